@@ -1,0 +1,1 @@
+"""Authenticated LoRa serial link to a mecanum base: paths down, odometry up."""

@@ -1,0 +1,1 @@
+"""Launch files, parameter files, the demo runner and the Foxglove layout for aslam."""

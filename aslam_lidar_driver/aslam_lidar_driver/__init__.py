@@ -1,0 +1,1 @@
+"""SICK LD-OEM 1000 TCP driver publishing sensor_msgs/LaserScan."""

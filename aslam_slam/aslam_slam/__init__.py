@@ -1,0 +1,1 @@
+"""KISS-ICP scan registration fused with wheel odometry, occupancy grid mapping and map I/O."""

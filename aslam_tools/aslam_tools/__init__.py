@@ -1,0 +1,1 @@
+"""MCAP bag record/play, Foxglove bridge, map saver and run reports for aslam."""
