@@ -38,7 +38,7 @@ export AMENT_PREFIX_PATH="$VENV${AMENT_PREFIX_PATH:+:$AMENT_PREFIX_PATH}"
 export CMAKE_PREFIX_PATH="$VENV${CMAKE_PREFIX_PATH:+:$CMAKE_PREFIX_PATH}"
 mkdir -p "$ROOT/log"
 echo "[setup] colcon build"
-colcon --log-base log build --base-paths . --build-base build --install-base install \
+colcon --log-base log build --symlink-install --base-paths . --build-base build --install-base install \
   --cmake-args -DPython3_EXECUTABLE="$VENV/bin/python" -DBUILD_TESTING=OFF >"$ROOT/log/colcon-build.txt" 2>&1 || {
     echo "[setup] colcon build failed:"; tail -60 "$ROOT/log/colcon-build.txt"; exit 1; }
 echo "[setup] done. Activate with: source scripts/activate.sh"

@@ -1,0 +1,87 @@
+"""Helpers for tests that run installed aslam nodes as real processes over DDS on loopback."""
+
+import os
+import pathlib
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+SHARED = ROOT.parent / 'shared'
+INSTALL = ROOT / 'install'
+
+
+def executable(package, name):
+    """Return the installed path of a console script, as `ros2 run package name` would."""
+    path = INSTALL / package / 'lib' / package / name
+    if not path.exists():
+        pytest.fail(f'{path} not installed: run `make setup` (colcon build) first')
+    return path
+
+
+def _param_args(params):
+    args = []
+    for key, value in (params or {}).items():
+        if isinstance(value, bool):
+            text = 'true' if value else 'false'
+        elif isinstance(value, (list, tuple)):
+            text = '[' + ','.join(repr(v) if isinstance(v, str) else str(v) for v in value) + ']'
+        else:
+            text = str(value)
+        args += ['-p', f'{key}:={text}']
+    return args
+
+
+class NodeProcess:
+    """One node started like `ros2 run pkg exe --ros-args -p k:=v`, output kept in a file."""
+
+    def __init__(self, package, name, params=None, args=(), log_dir=None, env=None):
+        self.name = name
+        log_dir = pathlib.Path(log_dir or '.')
+        self.log_path = log_dir / f'{name}.log'
+        cmd = [sys.executable, str(executable(package, name)), *args]
+        if params:
+            cmd += ['--ros-args', *_param_args(params)]
+        self.cmd = cmd
+        self._log = open(self.log_path, 'wb')
+        self.proc = subprocess.Popen(cmd, stdout=self._log, stderr=subprocess.STDOUT,
+                                     env=env or os.environ.copy(), start_new_session=True)
+
+    def output(self):
+        """Return everything the process printed so far."""
+        self._log.flush()
+        return self.log_path.read_text(errors='replace')
+
+    def alive(self):
+        return self.proc.poll() is None
+
+    def stop(self, timeout=10.0):
+        """SIGINT, then SIGKILL after timeout; return the exit code."""
+        if self.proc.poll() is None:
+            try:
+                os.killpg(self.proc.pid, signal.SIGINT)
+            except ProcessLookupError:
+                pass
+            try:
+                self.proc.wait(timeout)
+            except subprocess.TimeoutExpired:
+                os.killpg(self.proc.pid, signal.SIGKILL)
+                self.proc.wait(5)
+        self._log.close()
+        return self.proc.returncode
+
+
+def wait_for(predicate, timeout, period=0.05, spin=None):
+    """Poll predicate until it returns truthy or timeout seconds pass; return its last value."""
+    deadline = time.monotonic() + timeout
+    value = predicate()
+    while not value and time.monotonic() < deadline:
+        if spin is not None:
+            spin(period)
+        else:
+            time.sleep(period)
+        value = predicate()
+    return value
