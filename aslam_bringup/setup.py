@@ -28,7 +28,8 @@ setup(
     zip_safe=True,
     maintainer='aslam developers',
     maintainer_email='dev@aslam.invalid',
-    description='Launch files, parameter files, the demo runner and the Foxglove layout for aslam.',
+    description=('Launch files, parameter files, the demo runner and the Foxglove '
+                 'layout for aslam.'),
     license='Apache-2.0',
     extras_require={'test': ['pytest']},
     entry_points={

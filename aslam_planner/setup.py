@@ -28,7 +28,8 @@ setup(
     zip_safe=True,
     maintainer='aslam developers',
     maintainer_email='dev@aslam.invalid',
-    description='A* path planning on the inflated occupancy grid and the active-SLAM exploration loop.',
+    description=('A* path planning on the inflated occupancy grid and the active-SLAM '
+                 'exploration loop.'),
     license='Apache-2.0',
     extras_require={'test': ['pytest']},
     entry_points={

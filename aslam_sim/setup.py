@@ -28,7 +28,8 @@ setup(
     zip_safe=True,
     maintainer='aslam developers',
     maintainer_email='dev@aslam.invalid',
-    description='Simulated world, robot and device emulators (LD-OEM 1000 TCP server, base firmware on a serial pty).',
+    description=('Simulated world, robot and device emulators (LD-OEM 1000 TCP server, '
+                 'base firmware on a serial pty).'),
     license='Apache-2.0',
     extras_require={'test': ['pytest']},
     entry_points={

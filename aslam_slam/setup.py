@@ -28,7 +28,8 @@ setup(
     zip_safe=True,
     maintainer='aslam developers',
     maintainer_email='dev@aslam.invalid',
-    description='KISS-ICP scan registration fused with wheel odometry, occupancy grid mapping and map I/O.',
+    description=('KISS-ICP scan registration fused with wheel odometry, occupancy grid '
+                 'mapping and map I/O.'),
     license='Apache-2.0',
     extras_require={'test': ['pytest']},
     entry_points={

@@ -1,1 +1,1 @@
-"""Simulated world, robot and device emulators (LD-OEM 1000 TCP server, base firmware on a serial pty)."""
+"""Simulated world, robot and device emulators (LD-OEM 1000 TCP server, base firmware)."""
