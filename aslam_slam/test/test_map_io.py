@@ -134,11 +134,11 @@ def test_turtlebot3_world_facts(shared_dir):
     assert (m.width, m.height) == (384, 384)
     assert m.origin_xy == (-10.0, -10.0)
     # the map's outside is unknown (pixel 205); a pillar stands at the arena centre (0, 0) and
-    # world (-1, 0) is free floor: with the rows flipped, data[iy, ix] has iy counted from y_min
+    # world (-0.5, 0) is free floor: with the rows flipped, data[iy, ix] has iy counted from y_min
     assert m.data[0, 0] == -1
     iy0 = int((0.0 - m.origin_xy[1]) / m.resolution)
     assert (m.data[iy0 - 3:iy0 + 3, 197:203] == 100).any()
-    assert m.data[iy0, int((-1.0 - m.origin_xy[0]) / m.resolution)] == 0
+    assert m.data[iy0, int((-0.5 - m.origin_xy[0]) / m.resolution)] == 0
 
 
 def test_three_rooms_row_flip_matches_image(shared_dir):
