@@ -1,0 +1,478 @@
+"""The active-SLAM exploration loop (ARCHITECTURE §1, paper Fig. 6) as a state machine.
+
+select goal → plan A* path → base follows it → arrival (odometry within tolerance, the base's
+report, or a timeout) → select again, until max_iterations or no goal is left → return to the
+start pose → DONE. No ROS here: the node feeds timestamps (ROS time, float seconds) and the
+answers of services and actions in, and executes the command objects every method returns.
+
+Faults handled, so one bad goal or a silent sensor never wedges the loop: unreachable goals are
+blacklisted through SelectGoal.failed_goals and the next goal is chosen; a blocked base or no
+progress blacklists the goal too; silent LiDAR / odometry / map pauses the loop (the base is
+stopped) and fails it with a clear message after ``silence_limit_s``; services that do not
+answer are retried, then the run fails naming the service; frontiers left only in blacklisted
+goals get the blacklist cleared (a bounded number of times) before giving up on them.
+"""
+
+import math
+
+from aslam_planner.core.explorer_monitors import SENSOR_NAMES, GoalMonitor, SensorWatchdog
+from aslam_planner.core.explorer_types import (
+    GOAL_FAULT_CODES,
+    TERMINAL_STATES,
+    CancelFollow,
+    ExplorerConfig,
+    Finished,
+    FollowCode,
+    FollowPath,
+    GoalDispatched,
+    GoalRecord,
+    PlanPath,
+    Progress,
+    SaveMap,
+    SelectGoal,
+    State,
+)
+
+SERVICE_NAMES = {'select': 'frontier goal selection (/frontier/select_goal)',
+                 'plan': 'planner (/planner/plan_path)',
+                 'home_plan': 'planner (/planner/plan_path)',
+                 'save': 'map saving (/slam/save_map)'}
+MAX_ODOM_STEP_M = 2.0   # larger odometry jumps are resets, not travel
+
+
+def _dist(a, b):
+    return math.hypot(a[0] - b[0], a[1] - b[1])
+
+
+class Explorer:
+    """One exploration at a time; every public method returns a list of commands to run."""
+
+    def __init__(self, config=None):
+        self.config = (config or ExplorerConfig()).validate()
+        self.state = State.IDLE
+        self.message = 'idle'
+        self.progress = Progress()
+        self.robot_xy = None
+        self.home_xy = None
+        c = self.config
+        self.watchdog = SensorWatchdog({'scan': c.scan_silence_s, 'odom': c.odom_silence_s,
+                                        'map': c.map_silence_s})
+        self._last_odom_xy = None
+        self._next_id = 0
+        self._pending = None          # (kind, request_id, sent_at) of the service call in flight
+        self._follow_id = None        # FollowPath goal in flight
+        self._wake = None             # (time, callable) for delayed steps
+        self._final = None            # (state, message) while the map is being saved
+        self._done = True
+
+    # ---- lifecycle ----------------------------------------------------------------------------
+
+    @property
+    def active(self):
+        """True from start() until Finished was emitted."""
+        return not self._done
+
+    def start(self, now, aoi=None, max_iterations=0, strategy='', save_map_path='',
+              home_xy=None):
+        """Begin an exploration; home defaults to the robot's pose when it begins."""
+        if self.active:
+            return []
+        self._done = False
+        self.progress = Progress()
+        self.aoi = tuple(aoi) if aoi is not None else None
+        self.max_iterations = int(max_iterations) or self.config.max_iterations
+        self.strategy = strategy or self.config.strategy
+        self.save_map_path = save_map_path
+        self.home_xy = tuple(home_xy) if home_xy is not None else None
+        self._started_at = now
+        self._failed_unsent = []
+        self._consecutive_failures = 0
+        self._base_failures = 0
+        self._service_failures = 0
+        self._clears_used = 0
+        self._home_reason = ''
+        self._home_attempts = 0
+        self._pending = self._follow_id = self._wake = self._final = None
+        self._goal = None
+        self._monitor = None
+        self._phase = 'startup'
+        self.state = State.PAUSED
+        self.message = 'waiting for the first scan, odometry, map and pose'
+        self._paused_since = now
+        self._last_odom_xy = None
+        return self.tick(now)
+
+    def cancel(self, now):
+        """Stop the robot and end the exploration as ABORTED."""
+        if not self.active or self._final is not None:
+            return []
+        return self._finish(now, State.ABORTED, 'cancelled')
+
+    def fail(self, now, message):
+        """End the exploration as FAILED for a reason found outside the core."""
+        if not self.active or self._final is not None:
+            return []
+        return self._finish(now, State.FAILED, message)
+
+    # ---- inputs -------------------------------------------------------------------------------
+
+    def on_scan(self, now):
+        self.watchdog.mark('scan', now)
+
+    def on_map(self, now):
+        self.watchdog.mark('map', now)
+
+    def on_pose(self, now, map_xy):
+        """Latest robot position in the map frame."""
+        self.watchdog.mark('pose', now)
+        self.robot_xy = (float(map_xy[0]), float(map_xy[1]))
+
+    def on_odom(self, now, odom_xy):
+        """Wheel odometry position (odom frame); accumulates the distance travelled."""
+        self.watchdog.mark('odom', now)
+        xy = (float(odom_xy[0]), float(odom_xy[1]))
+        if self.active and self._final is None and self._last_odom_xy is not None:
+            step = _dist(xy, self._last_odom_xy)
+            if step <= MAX_ODOM_STEP_M:
+                self.progress.distance_m += step
+        self._last_odom_xy = xy
+
+    # ---- answers ------------------------------------------------------------------------------
+
+    def on_goal_selected(self, now, request_id, success, go_home, goal_xy, weight=0.0,
+                         message=''):
+        """Answer of SelectGoal."""
+        if not self._take('select', request_id):
+            return []
+        self._service_failures = 0
+        if not success:
+            return self._retry_select(now, f'goal selection failed: {message}')
+        self._failed_unsent = []
+        if go_home:
+            clears_left = self._clears_used < self.config.max_blacklist_clears
+            if self.progress.goals_blacklisted and clears_left:
+                self._clears_used += 1
+                self.progress.goals_blacklisted = 0
+                self.message = 'only blacklisted goals left: clearing the blacklist'
+                return [self._request_select(now, clear=True)]
+            reason = message or 'no frontier left'
+            return self._go_home(now, f'{reason} after {self.progress.iteration} iterations')
+        goal = (float(goal_xy[0]), float(goal_xy[1]))
+        self._goal = (goal, float(weight))
+        if self._near(goal, 1.0):
+            return self._goal_failed(now, 'goal at the robot: nothing new to see there')
+        self.state = State.PLANNING
+        self.message = f'planning to ({goal[0]:.2f}, {goal[1]:.2f})'
+        return [self._request_plan(now, 'plan', goal)]
+
+    def on_path_planned(self, now, request_id, success, path=None, length_m=0.0, message=''):
+        """Answer of PlanPath; path is passed back to the node untouched."""
+        kind = self._pending[0] if self._pending else None
+        if kind not in ('plan', 'home_plan') or not self._take(kind, request_id):
+            return []
+        self._service_failures = 0
+        if kind == 'home_plan':
+            if not success:
+                self._home_last_error = f'no path home: {message}'
+                return self._later(now, self._plan_home)
+            cmd = self._dispatch(now, path, length_m, self.home_xy, 0.0, home=True)
+            self.message = f'{self._home_reason}: returning home ({length_m:.1f} m path)'
+            return [GoalDispatched(self.progress.iteration, self.home_xy, 0.0, True), cmd]
+        if not success:
+            return self._goal_failed(now, f'no path: {message}')
+        self.progress.iteration += 1
+        goal, weight = self._goal
+        cmd = self._dispatch(now, path, length_m, goal, weight, home=False)
+        self.state = State.MOVING
+        self.message = f'moving to goal {self.progress.iteration} ({length_m:.1f} m path)'
+        return [GoalDispatched(self.progress.iteration, goal, weight, False), cmd]
+
+    def on_follow_feedback(self, now, request_id, following):
+        """FollowPath feedback; the progress clock starts when the base starts following."""
+        if request_id == self._follow_id and following and self._monitor is not None:
+            self._monitor.started_following(now)
+
+    def on_follow_result(self, now, request_id, code, message=''):
+        """Take the FollowPath result (FollowCode), or REJECTED when the goal was not accepted."""
+        if request_id != self._follow_id or self._final is not None:
+            return []
+        self._follow_id = None
+        code = FollowCode(code)
+        if self._phase == 'home_move':
+            if code == FollowCode.SUCCEEDED and self._near(self.home_xy, 2.0):
+                return self._finish(now, State.DONE, f'{self._home_reason}; back home')
+            self._home_last_error = f'base: {code.name} {message}'.strip()
+            return self._later(now, self._plan_home)
+        if code == FollowCode.SUCCEEDED:
+            return self._arrived(now, True)
+        if code in GOAL_FAULT_CODES:
+            return self._goal_failed(now, f'base reported {code.name}: {message}')
+        self._base_failures += 1
+        self._consecutive_failures += 1
+        if self._base_failures >= self.config.max_consecutive_failures:
+            return self._finish(now, State.FAILED,
+                                f'base failed {self._base_failures} times: {code.name} {message}')
+        if self.progress.iteration >= self.max_iterations:
+            return self._go_home(now, f'max_iterations ({self.max_iterations}) reached')
+        self.state = State.SELECTING
+        self.message = f'base {code.name}: {message}; selecting again'
+        return self._later(now, self._select_after_settle)
+
+    def on_map_saved(self, now, request_id, success, yaml_path='', message=''):
+        if not self._take('save', request_id):
+            return []
+        state, text = self._final
+        if not success:
+            return self._emit_finished(state, f'{text}; map not saved: {message}', '')
+        return self._emit_finished(state, text, yaml_path)
+
+    def on_request_failed(self, now, request_id, message):
+        """Report that the node could not call a service (not available, exception)."""
+        if not self._pending or self._pending[1] != request_id:
+            return []
+        return self._service_failed(now, message)
+
+    # ---- the clock ----------------------------------------------------------------------------
+
+    def tick(self, now):
+        """Check timeouts, silences and arrival; call at a few Hz."""
+        if not self.active:
+            return []
+        if self._pending and now - self._pending[2] > self.config.request_timeout_s:
+            return self._service_failed(now, f'no answer within {self.config.request_timeout_s} s')
+        if self._final is not None:
+            return []
+        cmds = self._check_sensors(now)
+        if cmds is not None:
+            return cmds
+        if self._wake is not None and now >= self._wake[0]:
+            fn = self._wake[1]
+            self._wake = None
+            return fn(now)
+        if self._phase == 'settle':
+            last_map = self.watchdog.seen['map']
+            settled = last_map is not None and (
+                last_map >= self._settle_from + self.config.map_settle_s)
+            if settled or now >= self._settle_from + self.config.map_wait_s:
+                return [self._request_select(now)]
+        if self._phase in ('move', 'home_move'):
+            return self._check_motion(now)
+        return []
+
+    def _check_sensors(self, now):
+        """Pause on silence, fail after the limit, resume when all are back; None = all fine."""
+        c = self.config
+        if self._phase == 'startup':
+            missing = self.watchdog.missing()
+            if not missing:
+                if self.home_xy is None:
+                    self.home_xy = self.robot_xy
+                return self._select_after_settle(now)
+            if now - self._started_at > c.startup_timeout_s:
+                names = ', '.join(SENSOR_NAMES[k] for k in missing)
+                return self._finish(now, State.FAILED,
+                                    f'no {names} within {c.startup_timeout_s:g} s of the start')
+            return []
+        silent = self.watchdog.silent(now)
+        if self._phase == 'paused':
+            if not silent:
+                self.message = 'sensors back: resuming'
+                if self._resume_home:
+                    return self._resume_going_home(now)
+                if self.progress.iteration >= self.max_iterations:
+                    return self._go_home(now, f'max_iterations ({self.max_iterations}) reached')
+                return self._select_after_settle(now)
+            if now - self._paused_since > c.silence_limit_s:
+                return self._finish(now, State.FAILED, f'{self.watchdog.describe(silent, now)}: '
+                                    f'gave up after {c.silence_limit_s:g} s paused')
+            return []
+        if not silent:
+            return None
+        cmds = self._cancel_follow()
+        self._resume_home = self.state == State.RETURNING_HOME
+        self._pending = self._wake = None
+        self._phase = 'paused'
+        self._paused_since = now
+        self.state = State.PAUSED
+        self.message = 'paused: ' + self.watchdog.describe(silent, now)
+        return cmds
+
+    def _check_motion(self, now):
+        verdict, d = self._monitor.update(now, self.robot_xy)
+        if verdict is None:
+            return []
+        cmds = self._cancel_follow()
+        if verdict == 'arrived':
+            if self._phase == 'home_move':
+                return cmds + self._finish(now, State.DONE, f'{self._home_reason}; back home')
+            return cmds + self._arrived(now, True)
+        if verdict == 'stuck':
+            why = f'no progress for {self.config.progress_timeout_s:g} s ({d:.2f} m left)'
+            if self._phase == 'home_move':
+                self._home_last_error = why
+                return cmds + self._plan_home(now)
+            return cmds + self._goal_failed(now, why)
+        if self._phase == 'home_move':
+            self._home_last_error = 'arrival timeout'
+            return cmds + self._plan_home(now)
+        self.message = f'arrival timeout ({d:.2f} m left)'
+        return cmds + self._arrived(now, False)
+
+    # ---- steps --------------------------------------------------------------------------------
+
+    def _select_after_settle(self, now):
+        """Select the next goal once a map newer than now + map_settle_s arrived (bounded)."""
+        self.state = State.SELECTING
+        self._phase = 'settle'
+        self._settle_from = now
+        return []
+
+    def _request_select(self, now, clear=False):
+        self.state = State.SELECTING
+        self._phase = 'select'
+        return SelectGoal(self._new_request('select', now), self.robot_xy, self.home_xy,
+                          self.strategy, self.aoi, tuple(self._failed_unsent), clear)
+
+    def _retry_select(self, now, why):
+        self._service_failures += 1
+        if self._service_failures > self.config.request_retries:
+            return self._finish(now, State.FAILED, why)
+        self.message = why + '; retrying'
+        return self._later(now, lambda t: [self._request_select(t)])
+
+    def _request_plan(self, now, kind, goal):
+        self._phase = kind
+        return PlanPath(self._new_request(kind, now), self.robot_xy, goal,
+                        self.config.goal_tolerance_m)
+
+    def _dispatch(self, now, path, length_m, goal, weight, home):
+        self._phase = 'home_move' if home else 'move'
+        self._follow_id = rid = self._new_id()
+        self._monitor = GoalMonitor(now, self.robot_xy, goal, length_m, self.config)
+        self.progress.goal_xy = goal
+        if not home:
+            self.progress.goals.append(GoalRecord(self.progress.iteration, goal[0], goal[1],
+                                                  weight))
+        return FollowPath(rid, path, goal)
+
+    def _arrived(self, now, reached):
+        if reached:
+            self.progress.goals[-1].reached = True
+            self._consecutive_failures = 0
+            self._base_failures = 0
+            self._clears_used = 0
+        if self.progress.iteration >= self.max_iterations:
+            return self._go_home(now, f'max_iterations ({self.max_iterations}) reached')
+        return self._select_after_settle(now)
+
+    def _goal_failed(self, now, why):
+        goal = self._goal[0]
+        self._failed_unsent.append(goal)
+        self.progress.goals_failed += 1
+        self.progress.goals_blacklisted += 1
+        self._consecutive_failures += 1
+        if self._consecutive_failures >= self.config.max_consecutive_failures:
+            return self._go_home(now, f'{self._consecutive_failures} goals failed in a row '
+                                      f'(last: {why})')
+        if self.progress.iteration >= self.max_iterations and self._phase == 'move':
+            return self._go_home(now, f'max_iterations ({self.max_iterations}) reached')
+        self.state = State.SELECTING
+        self.message = f'goal ({goal[0]:.2f}, {goal[1]:.2f}) failed: {why}; selecting again'
+        self._phase = 'settle'
+        self._settle_from = now - self.config.map_wait_s   # the map did not change: no wait
+        return []
+
+    def _go_home(self, now, why):
+        self._home_reason = why
+        if not self.config.return_home:
+            return self._finish(now, State.DONE, f'{why}; home return disabled')
+        self._home_attempts = 0
+        self._home_last_error = ''
+        return self._resume_going_home(now)
+
+    def _resume_going_home(self, now):
+        self.state = State.RETURNING_HOME
+        self.message = f'{self._home_reason}: returning home'
+        return self._plan_home(now)
+
+    def _plan_home(self, now):
+        self.state = State.RETURNING_HOME
+        if self._near(self.home_xy, 1.0):
+            return self._finish(now, State.DONE, f'{self._home_reason}; back home')
+        self._home_attempts += 1
+        if self._home_attempts > self.config.max_home_attempts:
+            return self._finish(now, State.FAILED,
+                                f'home unreachable after {self.config.max_home_attempts} '
+                                f'attempts: {self._home_last_error}')
+        return [self._request_plan(now, 'home_plan', self.home_xy)]
+
+    def _finish(self, now, state, message):
+        cmds = self._cancel_follow()
+        self._pending = self._wake = None
+        self.state = state
+        self.message = message
+        self._phase = 'finishing'
+        self._final = (state, message)
+        if self.save_map_path:
+            return cmds + [SaveMap(self._new_request('save', now), self.save_map_path)]
+        return cmds + self._emit_finished(state, message, '')
+
+    def _emit_finished(self, state, message, yaml_path):
+        self._done = True
+        self._phase = 'finished'
+        return [Finished(state, message, yaml_path)]
+
+    # ---- helpers ------------------------------------------------------------------------------
+
+    def _service_failed(self, now, message):
+        kind = self._pending[0]
+        self._pending = None
+        if kind == 'save':
+            state, text = self._final
+            return self._emit_finished(state, f'{text}; map not saved: {message}', '')
+        self._service_failures += 1
+        why = f'{SERVICE_NAMES[kind]}: {message}'
+        if self._service_failures > self.config.request_retries:
+            return self._finish(now, State.FAILED, f'{why} (after {self._service_failures} tries)')
+        self.message = why + '; retrying'
+        if kind == 'select':
+            return self._later(now, lambda t: [self._request_select(t)])
+        if kind == 'home_plan':
+            self._home_attempts -= 1      # not the path's fault: do not spend an attempt
+            return self._later(now, self._plan_home)
+        goal = self._goal[0]
+        return self._later(now, lambda t: [self._request_plan(t, 'plan', goal)])
+
+    def _later(self, now, fn):
+        self._phase = 'wait'
+        self._wake = (now + self.config.retry_delay_s, fn)
+        return []
+
+    def _cancel_follow(self):
+        if self._follow_id is None:
+            return []
+        self._follow_id = None
+        return [CancelFollow()]
+
+    def _near(self, xy, factor):
+        return (self.robot_xy is not None and xy is not None
+                and _dist(self.robot_xy, xy) <= factor * self.config.arrival_tolerance_m)
+
+    def _new_id(self):
+        self._next_id += 1
+        return self._next_id
+
+    def _new_request(self, kind, now):
+        rid = self._new_id()
+        self._pending = (kind, rid, now)
+        return rid
+
+    def _take(self, kind, request_id):
+        if not self._pending or self._pending[0] != kind or self._pending[1] != request_id:
+            return False
+        self._pending = None
+        return True
+
+    @property
+    def terminal(self):
+        return self.state in TERMINAL_STATES

@@ -1,0 +1,66 @@
+"""Small watchers the exploration loop consults: sensor silence and progress toward a goal."""
+
+import math
+
+SENSOR_NAMES = {'scan': 'LiDAR (/scan)', 'odom': 'odometry (/odom)', 'map': 'map (/map)',
+                'pose': 'robot pose (/tf map→odom or /slam/pose)'}
+
+
+class SensorWatchdog:
+    """Remember when each input was last seen; say which are missing or silent."""
+
+    def __init__(self, silence_s):
+        self.silence_s = dict(silence_s)      # name -> allowed silence [s]; others: presence only
+        self.seen = dict.fromkeys(SENSOR_NAMES)
+
+    def mark(self, name, now):
+        self.seen[name] = now
+
+    def missing(self):
+        """Return the inputs never seen so far."""
+        return [name for name, t in self.seen.items() if t is None]
+
+    def silent(self, now):
+        """Return the inputs silent for longer than allowed."""
+        return [name for name, limit in self.silence_s.items()
+                if self.seen[name] is None or now - self.seen[name] > limit]
+
+    def describe(self, names, now):
+        """Return e.g. 'LiDAR (/scan) silent for 4.2 s' for each of names."""
+        return ', '.join(f'{SENSOR_NAMES[n]} silent for {now - (self.seen[n] or 0.0):.1f} s'
+                         for n in names)
+
+
+class GoalMonitor:
+    """Watch the robot approach one goal: arrived, stuck (no progress) or out of time."""
+
+    def __init__(self, now, robot_xy, goal_xy, path_length_m, config):
+        self.goal_xy = goal_xy
+        self.config = config
+        self.best_dist_m = math.dist(robot_xy, goal_xy)
+        self.last_progress = now
+        self.following = False
+        expected_s = (config.arrival_timeout_factor * max(path_length_m, self.best_dist_m)
+                      / config.nominal_speed_mps)
+        self.deadline = now + min(max(expected_s, config.arrival_timeout_min_s),
+                                  config.arrival_timeout_max_s)
+
+    def started_following(self, now):
+        """Restart the progress clock once the path is delivered and the base moves."""
+        if not self.following:
+            self.following = True
+            self.last_progress = now
+
+    def update(self, now, robot_xy):
+        """Return ('arrived' | 'stuck' | 'timeout' | None, distance left [m])."""
+        d = math.dist(robot_xy, self.goal_xy)
+        if d <= self.config.arrival_tolerance_m:
+            return 'arrived', d
+        if d < self.best_dist_m - self.config.progress_min_m:
+            self.best_dist_m = d
+            self.last_progress = now
+        if now - self.last_progress > self.config.progress_timeout_s:
+            return 'stuck', d
+        if now > self.deadline:
+            return 'timeout', d
+        return None, d

@@ -1,0 +1,326 @@
+"""The exploration state machine without ROS: the normal loop and every fault it must survive."""
+
+import math
+import pathlib
+import sys
+
+from hypothesis import given, settings
+from hypothesis import strategies as st
+import pytest
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+
+from aslam_planner.core.explorer import Explorer  # noqa: E402
+from aslam_planner.core.explorer_types import ExplorerConfig, FollowCode, State  # noqa: E402
+from explorer_harness import Harness  # noqa: E402
+
+
+def test_normal_loop_visits_goals_then_returns_home_and_is_done():
+    h = Harness(goals=[(2.0, 0.0), (2.0, 2.0)])
+    h.start()
+    result = h.run()
+    assert result.state == State.DONE
+    assert 'no frontier left' in result.message and 'back home' in result.message
+    assert h.ex.progress.iteration == 2
+    assert [(g.x, g.y, g.reached) for g in h.ex.progress.goals] == [
+        (2.0, 0.0, True), (2.0, 2.0, True)]
+    assert math.dist(h.robot, (0.0, 0.0)) <= h.ex.config.arrival_tolerance_m
+    # 2 m + 2 m out, about sqrt(8) m back (arrival within tolerance ends each leg early)
+    assert 5.0 < h.ex.progress.distance_m < 2 + 2 + math.sqrt(8) + 1e-6
+    assert [d.home for d in h.dispatched] == [False, False, True]
+    assert h.selects[0].robot_xy == (0.0, 0.0) and h.selects[0].home_xy == (0.0, 0.0)
+    assert all(not s.failed_goals for s in h.selects)
+
+
+def test_state_numbers_equal_the_exploration_status_constants():
+    from aslam_msgs.msg import ExplorationStatus
+    for state in State:
+        assert getattr(ExplorationStatus, state.name) == state.value
+
+
+def test_follow_codes_equal_the_action_constants():
+    from aslam_msgs.action import FollowPath
+    for code in FollowCode:
+        assert getattr(FollowPath.Result, code.name) == code.value
+
+
+def test_unreachable_goal_is_blacklisted_and_the_next_one_is_taken():
+    h = Harness(goals=[(5.0, 5.0), (2.0, 0.0)])
+    h.plan_policy = lambda cmd: ((False, 0.0, 'goal in an obstacle') if cmd.goal_xy == (5.0, 5.0)
+                                 else (True, math.dist(cmd.start_xy, cmd.goal_xy), ''))
+    h.start()
+    result = h.run()
+    assert result.state == State.DONE
+    assert h.selects[1].failed_goals == ((5.0, 5.0),)
+    assert h.selects[2].failed_goals == ()      # sent once; the frontier node keeps it
+    assert h.ex.progress.iteration == 1 and h.ex.progress.goals_failed == 1
+    assert h.ex.progress.goals[0].x == 2.0
+
+
+def test_blocked_base_blacklists_the_goal_and_exploration_goes_on():
+    h = Harness(goals=[(2.0, 0.0), (0.0, 2.0)])
+    h.base = 'blocked'
+    h.start()
+    h.run(until=lambda h: len(h.selects) == 2)
+    assert h.selects[1].failed_goals == ((2.0, 0.0),)
+    assert h.ex.state == State.SELECTING
+    h.base = 'follow'
+    assert h.run().state == State.DONE
+    assert [g.reached for g in h.ex.progress.goals] == [False, True]
+
+
+def test_no_progress_times_out_cancels_the_base_and_blacklists():
+    h = Harness(goals=[(2.0, 0.0)], progress_timeout_s=5.0)
+    h.base = 'stuck'
+    h.start()
+    h.run(until=lambda h: len(h.selects) == 2)
+    assert h.cancels == 1
+    assert h.selects[1].failed_goals == ((2.0, 0.0),)
+    assert 5.0 < h.t < 7.5
+    assert 'no progress' in h.ex.message or h.ex.state == State.SELECTING
+
+
+def test_arrival_timeout_moves_on_without_blacklisting():
+    h = Harness(goals=[(4.0, 0.0), (0.0, 1.0)], arrival_timeout_min_s=10.0,
+                arrival_timeout_max_s=10.0, progress_timeout_s=100.0)
+    h.base = 'slow'
+    h.start()
+    h.run(until=lambda h: len(h.selects) == 2)
+    assert 10.0 < h.t < 12.0
+    assert h.cancels == 1 and h.selects[1].failed_goals == ()
+    assert h.ex.progress.goals[0].reached is False
+
+
+def test_lidar_silence_pauses_stops_the_base_and_resumes():
+    h = Harness(goals=[(4.0, 0.0)])
+    h.start()
+    h.run(until=lambda h: h.ex.state == State.MOVING)
+    h.sensors['scan'] = False
+    h.run(until=lambda h: h.ex.state == State.PAUSED)
+    assert 'LiDAR (/scan) silent' in h.ex.message
+    assert h.cancels == 1 and h.follow is None
+    paused_at = h.t
+    h.run(until=lambda h: h.t > paused_at + 10)
+    assert h.ex.state == State.PAUSED
+    h.sensors['scan'] = True
+    assert h.run().state == State.DONE
+    # the interrupted goal was selected again (it is still a frontier), not blacklisted
+    assert all(not s.failed_goals for s in h.selects)
+
+
+@pytest.mark.parametrize('sensor, name', [('scan', 'LiDAR (/scan)'), ('odom', 'odometry (/odom)'),
+                                          ('map', 'map (/map)')])
+def test_silence_beyond_the_limit_fails_with_a_clear_message(sensor, name):
+    h = Harness(goals=[(40.0, 0.0)], silence_limit_s=20.0, scan_silence_s=3.0,
+                odom_silence_s=3.0, map_silence_s=3.0, arrival_timeout_max_s=500.0)
+    h.start()
+    h.run(until=lambda h: h.ex.state == State.MOVING)
+    h.sensors[sensor] = False
+    result = h.run()
+    assert result.state == State.FAILED
+    assert name in result.message and 'gave up after 20 s' in result.message
+
+
+def test_no_sensor_at_start_fails_after_the_startup_timeout():
+    h = Harness(startup_timeout_s=10.0)
+    h.sensors['scan'] = False
+    h.start()
+    assert h.ex.state == State.PAUSED
+    result = h.run()
+    assert result.state == State.FAILED and 'LiDAR (/scan)' in result.message
+    assert 10.0 < h.t < 11.0 and not h.selects
+
+
+def test_max_iterations_ends_the_loop_and_returns_home():
+    h = Harness(goals=[(1.0, 0.0), (1.0, 1.0), (2.0, 1.0), (3.0, 1.0)])
+    h.start(max_iterations=2)
+    result = h.run()
+    assert result.state == State.DONE and 'max_iterations (2) reached' in result.message
+    assert h.ex.progress.iteration == 2 and len(h.selects) == 2
+    assert math.dist(h.robot, (0.0, 0.0)) <= h.ex.config.arrival_tolerance_m
+
+
+def test_nothing_to_explore_at_home_is_done_at_once():
+    h = Harness(goals=[])
+    h.start()
+    result = h.run()
+    assert result.state == State.DONE and not h.follows and h.ex.progress.iteration == 0
+
+
+def test_home_return_disabled_finishes_where_the_robot_is():
+    h = Harness(goals=[(2.0, 0.0)], return_home=False)
+    h.start()
+    result = h.run()
+    assert result.state == State.DONE and 'disabled' in result.message
+    assert math.dist(h.robot, (2.0, 0.0)) < 0.5
+
+
+def test_unreachable_home_fails_after_the_attempts():
+    h = Harness(goals=[(2.0, 0.0)], max_home_attempts=3)
+    h.plan_policy = lambda cmd: ((False, 0.0, 'start cell blocked') if cmd.goal_xy == (0.0, 0.0)
+                                 else (True, 2.0, ''))
+    h.start()
+    result = h.run()
+    assert result.state == State.FAILED
+    assert 'home unreachable after 3 attempts' in result.message
+    assert 'start cell blocked' in result.message
+    assert sum(p.goal_xy == (0.0, 0.0) for p in h.plans) == 3
+
+
+def test_cancel_stops_the_base_and_aborts():
+    h = Harness(goals=[(4.0, 0.0)])
+    h.start()
+    h.run(until=lambda h: h.ex.state == State.MOVING)
+    h.execute(h.ex.cancel(h.t))
+    assert h.cancels == 1 and h.finished[-1].state == State.ABORTED
+    assert not h.ex.active and h.ex.cancel(h.t) == []
+
+
+def test_a_silent_frontier_service_is_retried_then_fails_naming_it():
+    h = Harness(request_timeout_s=2.0, request_retries=2, retry_delay_s=0.5)
+    h.select_policy = lambda cmd: None
+    h.start()
+    result = h.run()
+    assert result.state == State.FAILED
+    assert '/frontier/select_goal' in result.message and '3 tries' in result.message
+    assert len(h.selects) == 3
+
+
+def test_planner_answering_late_is_ignored_and_the_plan_is_asked_again():
+    h = Harness(goals=[(2.0, 0.0)], request_timeout_s=2.0)
+    calls = []
+
+    def plan(cmd):
+        calls.append(cmd)
+        return None if len(calls) == 1 else (True, 2.0, '')
+    h.plan_policy = plan
+    h.start()
+    h.run(until=lambda h: len(h.plans) == 2)
+    first = h.plans[0]
+    # the late answer to the first request must not dispatch anything
+    assert h.ex.on_path_planned(h.t, first.request_id, True, 'late', 2.0) == []
+    assert h.run().state == State.DONE and h.ex.progress.iteration == 1
+
+
+def test_only_blacklisted_goals_left_clears_the_blacklist_once_before_home():
+    h = Harness(goals=[(3.0, 0.0)], max_blacklist_clears=1)
+    h.plan_policy = lambda cmd: ((False, 0.0, 'narrow') if cmd.goal_xy == (3.0, 0.0)
+                                 else (True, 1.0, ''))
+
+    def select(cmd):
+        if cmd.clear_blacklist:
+            return True, False, (3.0, 0.0), 1.0, ''      # the cleared goal comes back
+        return h.next_goal(cmd)
+    h.select_policy = select
+    h.start()
+    result = h.run()
+    assert result.state == State.DONE
+    assert [s.clear_blacklist for s in h.selects] == [False, False, True, False]
+    assert h.ex.progress.goals_failed == 2
+
+
+def test_goals_failing_in_a_row_end_in_home_not_in_a_loop():
+    h = Harness(goals=[(float(i), 3.0) for i in range(1, 30)], max_consecutive_failures=4)
+    h.plan_policy = lambda cmd: ((True, 1.0, '') if cmd.goal_xy == (0.0, 0.0)
+                                 else (False, 0.0, 'unknown space'))
+    h.start()
+    result = h.run()
+    assert result.state == State.DONE and '4 goals failed in a row' in result.message
+    assert len(h.selects) == 4
+
+
+def test_goal_at_the_robot_is_not_dispatched():
+    h = Harness(goals=[(0.1, 0.0), (2.0, 0.0)])
+    h.start()
+    assert h.run().state == State.DONE
+    assert h.selects[1].failed_goals == ((0.1, 0.0),) and h.ex.progress.iteration == 1
+
+
+def test_repeated_base_link_failures_fail_the_run():
+    h = Harness(goals=[(2.0, float(i)) for i in range(20)], max_consecutive_failures=3)
+    h.start()
+
+    def link_lost(h):
+        if h.follow is not None:
+            rid = h.follow[0]
+            h.follow = None
+            h.execute(h.ex.on_follow_result(h.t, rid, FollowCode.LINK_LOST, 'no ack'))
+        return False
+    h.run(until=link_lost)
+    assert h.finished[-1].state == State.FAILED and 'LINK_LOST' in h.finished[-1].message
+    assert all(not s.failed_goals for s in h.selects)   # a link fault is not the goal's fault
+
+
+def test_the_map_is_saved_before_the_result_and_its_path_reported():
+    h = Harness(goals=[(1.0, 0.0)])
+    h.start(save_map_path='/tmp/run/map')
+    result = h.run()
+    assert result.state == State.DONE and result.map_yaml_path == '/tmp/run/map.yaml'
+    assert [s.path for s in h.saves] == ['/tmp/run/map']
+
+
+def test_a_map_save_that_never_answers_still_finishes():
+    h = Harness(goals=[], request_timeout_s=3.0)
+    h.save_policy = lambda cmd: None
+    h.start(save_map_path='/tmp/x')
+    result = h.run()
+    assert result.state == State.DONE and 'map not saved' in result.message
+    assert result.map_yaml_path == ''
+
+
+def test_start_while_active_is_refused_and_aoi_strategy_pass_through():
+    h = Harness(goals=[(1.0, 0.0)])
+    h.start(aoi=(0, 5, -1, 1), strategy='nearest')
+    assert h.ex.start(h.t) == []
+    h.run()
+    assert h.selects[0].aoi == (0, 5, -1, 1) and h.selects[0].strategy == 'nearest'
+
+
+@pytest.mark.parametrize('field, value', [('max_iterations', 0), ('arrival_tolerance_m', -1.0),
+                                          ('scan_silence_s', float('nan')), ('strategy', '')])
+def test_bad_configuration_names_the_parameter(field, value):
+    with pytest.raises(ValueError, match=field):
+        Explorer(ExplorerConfig(**{field: value}))
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.sampled_from(['ok', 'plan_fail', 'no_answer', 'blocked', 'stuck', 'link',
+                                 'scan_gap', 'odom_gap', 'select_fail']),
+                min_size=1, max_size=12), st.integers(1, 6))
+def test_any_fault_sequence_terminates_with_exactly_one_result(faults, k):
+    """Whatever fails in whatever order, the loop ends (nothing blocks forever)."""
+    h = Harness(goals=[(float(i % 4), float(i // 4)) for i in range(1, 13)],
+                request_timeout_s=2.0, progress_timeout_s=4.0, silence_limit_s=8.0,
+                retry_delay_s=0.2, dt=0.2, arrival_timeout_max_s=40.0)
+    script = iter(faults)
+    state = {'fault': 'ok'}
+
+    def on_select(cmd):
+        state['fault'] = next(script, 'ok')
+        if state['fault'] == 'select_fail':
+            return False, False, (0.0, 0.0), 0.0, 'no map yet'
+        if state['fault'] == 'no_answer':
+            return None
+        return h.next_goal(cmd)
+
+    def on_plan(cmd):
+        if state['fault'] == 'plan_fail':
+            return False, 0.0, 'no path'
+        return True, math.dist(cmd.start_xy, cmd.goal_xy), ''
+
+    def faults_now(h):
+        f = state['fault']
+        h.base = {'blocked': 'blocked', 'stuck': 'stuck'}.get(f, 'follow')
+        h.sensors['scan'] = f != 'scan_gap' or h.t % 40 > 12
+        h.sensors['odom'] = f != 'odom_gap' or h.t % 40 > 12
+        if f == 'link' and h.follow is not None:
+            rid, h.follow = h.follow[0], None
+            h.execute(h.ex.on_follow_result(h.t, rid, FollowCode.LINK_LOST, ''))
+        return False
+
+    h.select_policy, h.plan_policy = on_select, on_plan
+    h.start(max_iterations=k)
+    h.run(max_t=3000.0, until=lambda h: faults_now(h))
+    assert len(h.finished) == 1, (faults, h.ex.state, h.ex.message)
+    assert h.finished[0].state in (State.DONE, State.FAILED)
+    assert h.ex.progress.iteration <= k
