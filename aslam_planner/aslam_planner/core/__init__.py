@@ -1,0 +1,1 @@
+"""A* planning core: no rclpy, numpy arrays in and out."""
