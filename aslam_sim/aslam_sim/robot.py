@@ -1,0 +1,167 @@
+"""Holonomic (mecanum) robot body: limits, seeded wheel slip, encoders, disc collisions.
+
+Wheel order and signs follow ros2_controllers' mecanum_drive_controller (FL, FR, RR, RL;
+reference/ros2_conventions.md §4.3) with L = lx + ly:
+
+    w_FL = (vx - vy - L wz) / r      w_FR = (vx + vy + L wz) / r
+    w_RR = (vx - vy + L wz) / r      w_RL = (vx + vy - L wz) / r
+
+The encoders (``wheel_angles_rad``) measure the commanded wheel motion; the body really moves
+by those wheel speeds times (1 + bias + noise) per wheel, so odometry integrated from the
+encoders drifts from ``true_pose`` like a real mecanum base on a slippery floor.
+"""
+
+from dataclasses import dataclass
+import math
+
+import numpy as np
+
+CONTACT_MARGIN_M = 0.02   # a contact ends once the body is this far clear of every wall
+
+
+@dataclass
+class RobotLimits:
+    max_vx_mps: float = 0.5
+    max_vy_mps: float = 0.5
+    max_wz_radps: float = 1.5
+    max_lin_acc_mps2: float = 1.0
+    max_ang_acc_radps2: float = 3.0
+
+
+@dataclass
+class WheelGeometry:
+    radius_m: float = 0.05
+    lx_m: float = 0.2      # half wheelbase: centre to axle along x (paper's l)
+    ly_m: float = 0.2      # half track: centre to wheel along y (paper's b)
+
+    @property
+    def sum_lx_ly_m(self):
+        return self.lx_m + self.ly_m
+
+
+@dataclass
+class SlipModel:
+    noise_std: float = 0.02     # multiplicative white noise on each wheel's true speed
+    bias_std: float = 0.01      # per-wheel constant scale error, drawn once from the seed
+
+
+def wheel_speeds(vx, vy, wz, geometry):
+    """Return wheel angular speeds (rad/s) FL, FR, RR, RL for a body twist (inverse kinematics)."""
+    r, L = geometry.radius_m, geometry.sum_lx_ly_m
+    return np.array([vx - vy - L * wz, vx + vy + L * wz,
+                     vx - vy + L * wz, vx + vy - L * wz]) / r
+
+
+def body_twist(w, geometry):
+    """Return the body twist (vx, vy, wz) from wheel speeds FL, FR, RR, RL (forward kinematics)."""
+    r, L = geometry.radius_m, geometry.sum_lx_ly_m
+    fl, fr, rr, rl = w
+    vx = r / 4.0 * (fl + rl + rr + fr)
+    vy = r / 4.0 * (-fl + rl - rr + fr)
+    wz = r / (4.0 * L) * (-fl - rl + rr + fr)
+    return float(vx), float(vy), float(wz)
+
+
+def integrate_pose(pose, vx, vy, wz, dt_s):
+    """Advance a pose by a body-frame twist over dt (midpoint heading, exact for small dt)."""
+    x, y, th = pose
+    mid = th + 0.5 * wz * dt_s
+    c, s = math.cos(mid), math.sin(mid)
+    x += (c * vx - s * vy) * dt_s
+    y += (s * vx + c * vy) * dt_s
+    th = math.atan2(math.sin(th + wz * dt_s), math.cos(th + wz * dt_s))
+    return (float(x), float(y), float(th))
+
+
+def _ramp(current, target, max_delta):
+    return current + max(-max_delta, min(max_delta, target - current))
+
+
+class RobotBody:
+    """A disc-footprint holonomic base moving in a World; not thread-safe (Simulation locks)."""
+
+    def __init__(self, world, start_pose=None, radius_m=0.25, limits=None, geometry=None,
+                 slip=None, seed=0):
+        if not radius_m > 0:
+            raise ValueError(f'radius_m must be > 0, got {radius_m}')
+        self.world = world
+        self.radius_m = float(radius_m)
+        self.limits = limits or RobotLimits()
+        self.geometry = geometry or WheelGeometry()
+        self.slip = slip or SlipModel()
+        for name in ('max_vx_mps', 'max_vy_mps', 'max_wz_radps', 'max_lin_acc_mps2',
+                     'max_ang_acc_radps2'):
+            if not getattr(self.limits, name) > 0:
+                raise ValueError(f'limits.{name} must be > 0')
+        if not (self.geometry.radius_m > 0 and self.geometry.sum_lx_ly_m > 0):
+            raise ValueError('wheel radius and lx + ly must be > 0')
+        if self.slip.noise_std < 0 or self.slip.bias_std < 0:
+            raise ValueError('slip noise_std and bias_std must be >= 0')
+        self._rng = np.random.default_rng(seed)
+        self._bias = self._rng.normal(0.0, self.slip.bias_std, 4)
+        pose = world.start_pose if start_pose is None else start_pose
+        self.true_pose = tuple(float(v) for v in pose)
+        self.start_pose = self.true_pose
+        self.odom_pose = (0.0, 0.0, 0.0)         # odometry frame starts at the start pose
+        self.wheel_angles_rad = np.zeros(4)
+        self.commanded_velocity = (0.0, 0.0, 0.0)  # after the acceleration ramp
+        self.body_velocity = (0.0, 0.0, 0.0)       # true twist, slip included
+        self.target_velocity = (0.0, 0.0, 0.0)     # set by set_body_velocity, clipped
+        self.collisions = 0
+        self.stopped_by_collision = False
+        self.distance_travelled_m = 0.0
+        self.start_collision_free = world.is_free_disc(self.true_pose[0], self.true_pose[1],
+                                                       self.radius_m)
+
+    def set_body_velocity(self, vx, vy, wz):
+        """Set the wanted body-frame twist (m/s, m/s, rad/s), clipped to the limits."""
+        lim = self.limits
+        self.target_velocity = (
+            float(np.clip(vx, -lim.max_vx_mps, lim.max_vx_mps)),
+            float(np.clip(vy, -lim.max_vy_mps, lim.max_vy_mps)),
+            float(np.clip(wz, -lim.max_wz_radps, lim.max_wz_radps)))
+
+    def step(self, dt_s):
+        """Advance dt_s: ramp towards the target twist, move unless that collides."""
+        lim = self.limits
+        cvx, cvy, cwz = self.commanded_velocity
+        tvx, tvy, twz = self.target_velocity
+        cvx = _ramp(cvx, tvx, lim.max_lin_acc_mps2 * dt_s)
+        cvy = _ramp(cvy, tvy, lim.max_lin_acc_mps2 * dt_s)
+        cwz = _ramp(cwz, twz, lim.max_ang_acc_radps2 * dt_s)
+        self.commanded_velocity = (cvx, cvy, cwz)
+        w_cmd = wheel_speeds(cvx, cvy, cwz, self.geometry)
+        if not w_cmd.any():
+            self.body_velocity = (0.0, 0.0, 0.0)
+            return
+        noise = self._rng.normal(0.0, self.slip.noise_std, 4) if self.slip.noise_std else 0.0
+        w_true = w_cmd * (1.0 + self._bias + noise)
+        vx, vy, wz = body_twist(w_true, self.geometry)
+        new_pose = integrate_pose(self.true_pose, vx, vy, wz, dt_s)
+        translating = (new_pose[0], new_pose[1]) != self.true_pose[:2]
+        if translating and not self.world.is_free_disc(new_pose[0], new_pose[1], self.radius_m):
+            if not self.stopped_by_collision:   # count each contact event once
+                self.collisions += 1
+            self.stopped_by_collision = True
+            # the body stops dead and the wheels stall: encoders do not turn
+            self.commanded_velocity = (0.0, 0.0, 0.0)
+            self.body_velocity = (0.0, 0.0, 0.0)
+            return
+        if self.stopped_by_collision and self.world.is_free_disc(
+                new_pose[0], new_pose[1], self.radius_m + CONTACT_MARGIN_M):
+            self.stopped_by_collision = False      # clear of the wall: the contact is over
+        self.distance_travelled_m += math.hypot(new_pose[0] - self.true_pose[0],
+                                                new_pose[1] - self.true_pose[1])
+        self.true_pose = new_pose
+        self.body_velocity = (vx, vy, wz)
+        self.wheel_angles_rad = self.wheel_angles_rad + w_cmd * dt_s
+        ovx, ovy, owz = body_twist(w_cmd, self.geometry)
+        self.odom_pose = integrate_pose(self.odom_pose, ovx, ovy, owz, dt_s)
+
+    def odom_in_world(self):
+        """Return the encoder odometry pose expressed in the world frame (start pose = origin)."""
+        sx, sy, sth = self.start_pose
+        ox, oy, oth = self.odom_pose
+        c, s = math.cos(sth), math.sin(sth)
+        th = math.atan2(math.sin(sth + oth), math.cos(sth + oth))
+        return (sx + c * ox - s * oy, sy + s * ox + c * oy, th)
