@@ -1,0 +1,103 @@
+"""Cost grid for A*: lethal inflated obstacles, a wall-distance cost, a policy for unknown cells.
+
+Costs are integers (what the compiled A* takes): ``COST_SCALE`` units per unit of traversal
+cost, 0 = lethal. A free cell far from walls costs ``COST_SCALE``; closer than
+``wall_cost_distance_m`` beyond the inflation radius it costs up to ``1 + wall_cost_weight``
+times that, which keeps paths in the middle of corridors.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+
+from aslam_planner.core.grid import OCCUPIED, UNKNOWN, GridGeometry
+from aslam_planner.core.inflate import clearance_m, inflate
+
+UNKNOWN_POLICIES = ('free', 'lethal', 'costly')
+COST_SCALE = 10
+EIGHT_CONNECTED = np.ones((3, 3), bool)
+
+
+@dataclass(frozen=True)
+class CostmapConfig:
+    """Costmap parameters; ``validate()`` raises ValueError naming the bad one."""
+
+    robot_radius_m: float = 0.25
+    inflation_margin_m: float = 0.05
+    unknown_policy: str = 'lethal'
+    unknown_cost: float = 10.0
+    wall_cost_weight: float = 5.0
+    wall_cost_distance_m: float = 0.5
+
+    @property
+    def lethal_radius_m(self):
+        """Distance to an obstacle below which a cell is lethal for the robot centre."""
+        return self.robot_radius_m + self.inflation_margin_m
+
+    def validate(self):
+        """Raise ValueError naming the first parameter out of range."""
+        checks = [('robot_radius_m', self.robot_radius_m >= 0.0),
+                  ('inflation_margin_m', self.inflation_margin_m >= 0.0),
+                  ('unknown_policy', self.unknown_policy in UNKNOWN_POLICIES),
+                  ('unknown_cost', self.unknown_cost >= 0.0),
+                  ('wall_cost_weight', self.wall_cost_weight >= 0.0),
+                  ('wall_cost_distance_m', self.wall_cost_distance_m >= 0.0)]
+        for name, ok in checks:
+            if not ok:
+                raise ValueError(f'invalid {name}: {getattr(self, name)!r}'
+                                 + (f' (expected one of {UNKNOWN_POLICIES})'
+                                    if name == 'unknown_policy' else ' (must be >= 0)'))
+        return self
+
+
+@dataclass
+class Costmap:
+    """A grid ready for A*: integer entry costs (0 = lethal) and connected components."""
+
+    cost: np.ndarray
+    labels: np.ndarray
+    clearance: np.ndarray
+    geometry: GridGeometry
+    config: CostmapConfig
+
+    @property
+    def traversable(self):
+        """Return the bool mask of cells the robot centre may enter."""
+        return self.cost > 0
+
+    def connected(self, a_cell, b_cell):
+        """Return True when two traversable cells (iy, ix) lie in one 8-connected component."""
+        la = self.labels[a_cell[0], a_cell[1]]
+        return bool(la > 0 and la == self.labels[b_cell[0], b_cell[1]])
+
+
+def wall_cost(clearance, lethal_radius_m, weight, distance_m):
+    """Return the float cost multiplier (>= 1) that decays from 1 + weight to 1 off the walls."""
+    if weight <= 0.0 or distance_m <= 0.0:
+        return np.ones(clearance.shape, np.float32)
+    closeness = np.clip(1.0 - (clearance - lethal_radius_m) / distance_m, 0.0, 1.0)
+    return (1.0 + weight * closeness * closeness).astype(np.float32)
+
+
+def build_costmap(grid, geometry, config=CostmapConfig(), clearance=None):
+    """Return the Costmap of a 0/1/-1 grid for the robot in config.
+
+    Pass ``clearance`` (from inflate.clearance_m) to share the distance map between policies.
+    """
+    config.validate()
+    grid = np.asarray(grid)
+    if clearance is None:
+        clearance = clearance_m(grid, geometry.resolution)
+    lethal = inflate(grid, geometry.resolution, config.lethal_radius_m, clearance)
+    cost = wall_cost(clearance, config.lethal_radius_m, config.wall_cost_weight,
+                     config.wall_cost_distance_m)
+    unknown = grid == UNKNOWN
+    if config.unknown_policy == 'lethal':
+        lethal |= unknown
+    elif config.unknown_policy == 'costly':
+        cost = np.where(unknown, cost + np.float32(config.unknown_cost), cost)
+    cost_int = np.rint(cost * COST_SCALE).astype(np.int32)
+    cost_int[lethal | (grid == OCCUPIED)] = 0
+    labels, _ = ndimage.label(cost_int > 0, structure=EIGHT_CONNECTED)
+    return Costmap(cost_int, labels.astype(np.int32), clearance, geometry, config)

@@ -1,0 +1,51 @@
+"""Coverage of the area of interest as the explorer sees it: the known share of its cells.
+
+Computed from the occupancy grid alone (no ground truth): a cell is known when it is not −1.
+AOI cells beyond the grid's current extent count as unknown (the map has not grown there).
+"""
+
+from dataclasses import dataclass
+import math
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class MapCoverage:
+    """Known share of the area of interest, in percent, with the cell counts behind it."""
+
+    pct: float
+    aoi_cells: int
+    unknown_cells: int
+
+
+def aoi_cell_ranges(aoi, resolution, origin_xy):
+    """Return the (ix0, ix1, iy0, iy1) half-open cell ranges whose centres lie inside aoi."""
+    x_min, x_max, y_min, y_max = aoi
+    ox, oy = origin_xy
+    # cell i spans [o + i r, o + (i + 1) r); inside when x_min <= o + (i + 0.5) r <= x_max
+    ix0 = math.ceil((x_min - ox) / resolution - 0.5 - 1e-9)
+    ix1 = math.floor((x_max - ox) / resolution - 0.5 + 1e-9) + 1
+    iy0 = math.ceil((y_min - oy) / resolution - 0.5 - 1e-9)
+    iy1 = math.floor((y_max - oy) / resolution - 0.5 + 1e-9) + 1
+    return ix0, max(ix0, ix1), iy0, max(iy0, iy1)
+
+
+def map_coverage(grid, resolution, origin_xy, aoi=None):
+    """Known share of the AOI on grid (int8 (H, W), row 0 = lowest y, −1 unknown).
+
+    aoi is (x_min, x_max, y_min, y_max) in metres, or None for the whole grid.
+    """
+    grid = np.asarray(grid)
+    height, width = grid.shape
+    if aoi is None:
+        total = grid.size
+        unknown = int(np.count_nonzero(grid < 0))
+    else:
+        ix0, ix1, iy0, iy1 = aoi_cell_ranges(aoi, resolution, origin_xy)
+        total = (ix1 - ix0) * (iy1 - iy0)
+        inside = grid[max(iy0, 0):max(min(iy1, height), 0), max(ix0, 0):max(min(ix1, width), 0)]
+        known = int(np.count_nonzero(inside >= 0))
+        unknown = total - known
+    pct = 100.0 * (total - unknown) / total if total else 0.0
+    return MapCoverage(pct, int(total), int(unknown))

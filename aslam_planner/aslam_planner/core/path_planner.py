@@ -1,0 +1,168 @@
+"""The planner: map in, start and goal poses in, a smoothed collision-free polyline out.
+
+One PathPlanner per map stream. Costmaps (one per unknown policy) and A* work arrays are built
+on first use after each ``set_map`` and reused by every plan on that map.
+"""
+
+from dataclasses import dataclass, field, replace
+import time
+
+import numpy as np
+
+from aslam_planner.core.astar import GridAStar
+from aslam_planner.core.costmap import CostmapConfig, build_costmap
+from aslam_planner.core.grid import GridGeometry
+from aslam_planner.core.inflate import clearance_m
+from aslam_planner.core.smoothing import path_length_m, shortcut, space_waypoints
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """Planner parameters (costmap ones in ``costmap``); ``validate()`` names a bad one."""
+
+    costmap: CostmapConfig = field(default_factory=CostmapConfig)
+    smoothing: bool = True
+    shortcut_tolerance: float = 0.02
+    waypoint_spacing_m: float = 0.0
+    start_escape_m: float = 0.5
+
+    def validate(self):
+        """Raise ValueError naming the first parameter out of range."""
+        self.costmap.validate()
+        for name in ('shortcut_tolerance', 'waypoint_spacing_m', 'start_escape_m'):
+            if not getattr(self, name) >= 0.0:
+                raise ValueError(f'invalid {name}: {getattr(self, name)!r} (must be >= 0)')
+        return self
+
+
+@dataclass
+class PlanResult:
+    """Outcome of one plan: waypoints xy (N, 2) [m] from start to goal, or a failure message."""
+
+    success: bool
+    message: str
+    xy: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    length_m: float = 0.0
+    cost: float = float('inf')
+    compute_time_s: float = 0.0
+    cells: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), np.int64))
+
+
+def nearest_cell(mask, cell, radius_cells):
+    """Return the mask cell nearest to cell (may lie outside) within radius_cells, or None."""
+    r = int(np.ceil(radius_cells))
+    y0, x0 = max(0, cell[0] - r), max(0, cell[1] - r)
+    y1, x1 = min(mask.shape[0], cell[0] + r + 1), min(mask.shape[1], cell[1] + r + 1)
+    if y0 >= y1 or x0 >= x1:
+        return None
+    found = np.argwhere(mask[y0:y1, x0:x1])
+    if not len(found):
+        return None
+    found += (y0, x0)
+    d2 = ((found - np.asarray(cell)) ** 2).sum(axis=1)
+    best = int(d2.argmin())
+    if d2[best] > radius_cells * radius_cells:
+        return None
+    return (int(found[best, 0]), int(found[best, 1]))
+
+
+class PathPlanner:
+    """A* on the inflated grid with shortcutting; plans in the map frame, metres."""
+
+    def __init__(self, config=PlannerConfig()):
+        self.config = config.validate()
+        self.grid = None
+        self.geometry = None
+        self._clearance = None
+        self._searches = {}
+
+    def set_map(self, grid, geometry):
+        """Use a new 0/1/-1 grid (H, W) placed by geometry (GridGeometry) for all next plans."""
+        self.grid = np.asarray(grid, np.int8)
+        self.geometry = GridGeometry(geometry.resolution, tuple(geometry.origin_xy),
+                                     self.grid.shape)
+        self._clearance = None
+        self._searches = {}
+
+    def costmap(self, unknown_policy=None):
+        """Return (Costmap, GridAStar) for a policy (None = configured one), built once per map."""
+        policy = unknown_policy or self.config.costmap.unknown_policy
+        if policy not in self._searches:
+            if self._clearance is None:
+                self._clearance = clearance_m(self.grid, self.geometry.resolution)
+            config = replace(self.config.costmap, unknown_policy=policy)
+            costmap = build_costmap(self.grid, self.geometry, config, self._clearance)
+            self._searches[policy] = (costmap, GridAStar(costmap.cost))
+        return self._searches[policy]
+
+    def plan(self, start_xy, goal_xy, goal_tolerance_m=0.0, unknown_policy=None):
+        """Return a PlanResult from start_xy to goal_xy (map frame, metres).
+
+        A goal on a lethal or unreachable cell is replaced by the nearest reachable cell within
+        goal_tolerance_m; a start on a lethal cell (the robot grazing the inflation) escapes to
+        the nearest free cell within start_escape_m.
+        """
+        began = time.perf_counter()
+        result = self._plan(np.asarray(start_xy, float), np.asarray(goal_xy, float),
+                            float(goal_tolerance_m), unknown_policy)
+        result.compute_time_s = time.perf_counter() - began
+        return result
+
+    def reachable(self, goal_xy, start_xy, goal_tolerance_m=0.0):
+        """Return True when a path from start_xy to goal_xy exists (the check before dispatch)."""
+        return self.plan(start_xy, goal_xy, goal_tolerance_m).success
+
+    def _plan(self, start_xy, goal_xy, tolerance_m, unknown_policy):
+        if self.grid is None:
+            return PlanResult(False, 'no map yet')
+        policy = unknown_policy or self.config.costmap.unknown_policy
+        if policy not in ('free', 'lethal', 'costly'):
+            return PlanResult(False, f'unknown_policy {policy!r}: expected free, lethal or costly')
+        if not (np.isfinite(start_xy).all() and np.isfinite(goal_xy).all()):
+            return PlanResult(False, 'start or goal is not finite')
+        geo = self.geometry
+        start, goal = (tuple(int(v) for v in geo.world_to_cell(p)) for p in (start_xy, goal_xy))
+        if not geo.contains(start):
+            return PlanResult(False, f'start {start_xy.tolist()} is outside the map')
+        if not geo.contains(goal) and tolerance_m <= 0.0:
+            return PlanResult(False, f'goal {goal_xy.tolist()} is outside the map')
+        costmap, search = self.costmap(policy)
+        traversable = costmap.traversable
+        resolution = geo.resolution
+        escaped = not traversable[start]
+        if escaped:
+            escape = nearest_cell(traversable, start, self.config.start_escape_m / resolution)
+            if escape is None:
+                return PlanResult(False, 'start is inside an obstacle (no free cell within '
+                                  f'start_escape_m={self.config.start_escape_m})')
+            start = escape
+        label = costmap.labels[start]
+        goal_exact = geo.contains(goal) and costmap.labels[goal] == label
+        if not goal_exact:
+            near = None
+            if tolerance_m > 0.0:
+                near = nearest_cell(costmap.labels == label, goal, tolerance_m / resolution)
+            if near is None:
+                lethal = not geo.contains(goal) or not traversable[goal]
+                why = 'lethal' if lethal else 'unreachable'
+                return PlanResult(False, f'goal {goal_xy.tolist()} is {why} '
+                                  f'(goal_tolerance_m={tolerance_m})')
+            goal = near
+        found = search.plan(start, goal)
+        if found is None:
+            return PlanResult(False, 'no path found')
+        cells = found.cells
+        corners = cells
+        if self.config.smoothing:
+            corners = cells[shortcut(costmap.cost, cells, self.config.shortcut_tolerance)]
+        xy = geo.cell_to_world(corners).astype(float)
+        if len(xy) == 1:
+            xy = np.vstack([xy, xy])
+        if escaped:
+            xy = np.vstack([start_xy, xy])
+        else:
+            xy[0] = start_xy
+        if goal_exact:
+            xy[-1] = goal_xy
+        xy = space_waypoints(xy, self.config.waypoint_spacing_m)
+        return PlanResult(True, 'ok', xy, path_length_m(xy), float(found.cost), cells=cells)
