@@ -1,0 +1,377 @@
+"""Node `explorer`: the exploration loop (aslam_msgs/Explore action `explore`).
+
+Thin ROS wiring around aslam_planner.core.explorer.Explorer: it converts messages, calls
+frontier/select_goal, planner/plan_path, the base's follow_path action and slam/save_map as
+the core asks, and publishes exploration/status and goal_pose. Everything runs in one
+single-threaded executor (service and action answers arrive as future callbacks), so the core
+needs no locks. Coverage is computed from /map alone (known share of the AOI cells).
+"""
+
+import math
+import time
+
+from geometry_msgs.msg import Point, PoseStamped, PoseWithCovarianceStamped
+from nav_msgs.msg import OccupancyGrid, Odometry
+import numpy as np
+from rcl_interfaces.msg import ParameterDescriptor
+import rclpy
+from rclpy.action import ActionClient, ActionServer, CancelResponse, GoalResponse
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.task import Future
+from sensor_msgs.msg import LaserScan
+from std_msgs.msg import UInt32
+
+try:
+    from tf2_msgs.msg import TFMessage
+except ImportError:     # no tf2_msgs wheel on pip installs: the pose then comes from slam/pose
+    TFMessage = None
+
+from aslam_msgs.action import Explore
+from aslam_msgs.action import FollowPath as FollowPathAction
+from aslam_msgs.msg import BaseStatus, ExplorationStatus
+from aslam_msgs.srv import PlanPath as PlanPathSrv
+from aslam_msgs.srv import SaveMap as SaveMapSrv
+from aslam_msgs.srv import SelectGoal as SelectGoalSrv
+from aslam_planner.core.explorer import Explorer
+from aslam_planner.core.explorer_coverage import map_coverage
+from aslam_planner.core.explorer_params import parameter_table, settings_from_values
+from aslam_planner.core.explorer_types import (
+    CancelFollow,
+    Finished,
+    FollowCode,
+    FollowPath,
+    GoalDispatched,
+    PlanPath,
+    SaveMap,
+    SelectGoal,
+    State,
+)
+
+MAP_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+RESULT_CODES = {State.DONE: 'succeed', State.ABORTED: 'canceled', State.FAILED: 'abort'}
+
+
+def yaw_of(q):
+    """Return the yaw [rad] of a geometry_msgs quaternion (planar robots)."""
+    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+
+
+def pose_stamped(xy, frame_id, stamp):
+    msg = PoseStamped()
+    msg.header.frame_id = frame_id
+    msg.header.stamp = stamp
+    msg.pose.position.x, msg.pose.position.y = float(xy[0]), float(xy[1])
+    msg.pose.orientation.w = 1.0
+    return msg
+
+
+class ExplorerNode(Node):
+    """Explore action server driving the frontier, planner, base and SLAM nodes."""
+
+    def __init__(self):
+        super().__init__('explorer')
+        self.p = self.declare_parameters_from_table()   # raises ValueError naming a bad one
+        self.core = Explorer(self.p.config)
+        self.grid = None                                # (data int8 (H, W), resolution, origin)
+        self.coverage = map_coverage(np.zeros((0, 0), np.int8), 1.0, (0.0, 0.0), None)
+        self.scans_integrated = 0
+        self.map_to_odom = None                         # (x, y, yaw)
+        self.pose_stamp_ns = -1
+        self.goal_handle = None
+        self.finished_future = None
+        self.follow = None                              # [request_id, ClientGoalHandle | None]
+        self.clock_watch = (None, time.monotonic())
+        self.last_result = None
+
+        self.select_client = self.create_client(SelectGoalSrv, 'frontier/select_goal')
+        self.plan_client = self.create_client(PlanPathSrv, 'planner/plan_path')
+        self.save_client = self.create_client(SaveMapSrv, 'slam/save_map')
+        self.follow_client = ActionClient(self, FollowPathAction, 'follow_path')
+        self.status_pub = self.create_publisher(ExplorationStatus, 'exploration/status', 10)
+        self.goal_pub = self.create_publisher(PoseStamped, 'goal_pose', 10)
+        self.create_subscription(OccupancyGrid, 'map', self.on_map, MAP_QOS)
+        self.create_subscription(LaserScan, 'scan', self.on_scan, qos_profile_sensor_data)
+        self.create_subscription(Odometry, 'odom', self.on_odom, 10)
+        if TFMessage is not None:
+            self.create_subscription(TFMessage, '/tf', self.on_tf, QoSProfile(depth=100))
+        self.create_subscription(PoseWithCovarianceStamped, 'slam/pose', self.on_slam_pose, 10)
+        self.create_subscription(UInt32, 'slam/scans_integrated', self.on_scans_integrated, 10)
+        self.server = ActionServer(self, Explore, 'explore', execute_callback=self.execute,
+                                   goal_callback=self.on_goal_request,
+                                   cancel_callback=lambda _: CancelResponse.ACCEPT)
+        # a steady (wall) timer keeps timeouts alive even if the simulated clock stalls
+        self.create_timer(self.p.tick_period_s, self.on_tick,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.get_logger().info(
+            f'explorer ready: strategy {self.p.config.strategy}, max_iterations '
+            f'{self.p.config.max_iterations}, aoi {self.p.aoi or "whole map"}')
+        if self.p.autostart:
+            self.run(self.core.start(self.now(), self.p.aoi, 0, '', self.p.save_map_path))
+
+    def declare_parameters_from_table(self):
+        """Declare every parameter (one table, core/explorer_params.py) and validate them."""
+        values = {}
+        for name, default, text in parameter_table():
+            descriptor = ParameterDescriptor(description=text, dynamic_typing=True)
+            values[name] = self.declare_parameter(name, default, descriptor).value
+        return settings_from_values(values)
+
+    def now(self):
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    # ---- sensor inputs ------------------------------------------------------------------------
+
+    def on_map(self, msg):
+        info = msg.info
+        data = np.asarray(msg.data, dtype=np.int8).reshape(info.height, info.width)
+        self.grid = (data, info.resolution, (info.origin.position.x, info.origin.position.y))
+        self.coverage = map_coverage(data, info.resolution, self.grid[2], self.current_aoi())
+        self.core.on_map(self.now())
+
+    def on_scan(self, _msg):
+        self.core.on_scan(self.now())
+
+    def on_odom(self, msg):
+        p = msg.pose.pose.position
+        now = self.now()
+        self.core.on_odom(now, (p.x, p.y))
+        stamp_ns = rclpy.time.Time.from_msg(msg.header.stamp).nanoseconds
+        if self.map_to_odom is not None and stamp_ns >= self.pose_stamp_ns:
+            mx, my, myaw = self.map_to_odom
+            c, s = math.cos(myaw), math.sin(myaw)
+            self.pose_stamp_ns = stamp_ns
+            self.core.on_pose(now, (mx + c * p.x - s * p.y, my + s * p.x + c * p.y))
+
+    def on_tf(self, msg):
+        for t in msg.transforms:
+            if t.header.frame_id == self.p.map_frame and t.child_frame_id == self.p.odom_frame:
+                tr = t.transform.translation
+                self.map_to_odom = (tr.x, tr.y, yaw_of(t.transform.rotation))
+
+    def on_slam_pose(self, msg):
+        stamp_ns = rclpy.time.Time.from_msg(msg.header.stamp).nanoseconds
+        if stamp_ns >= self.pose_stamp_ns:
+            self.pose_stamp_ns = stamp_ns
+            p = msg.pose.pose.position
+            self.core.on_pose(self.now(), (p.x, p.y))
+
+    def on_scans_integrated(self, msg):
+        self.scans_integrated = msg.data
+
+    # ---- the Explore action -------------------------------------------------------------------
+
+    def on_goal_request(self, _goal):
+        if self.core.active:
+            self.get_logger().warning('explore goal rejected: an exploration is running')
+            return GoalResponse.REJECT
+        return GoalResponse.ACCEPT
+
+    async def execute(self, goal_handle):
+        g = goal_handle.request
+        aoi = (g.aoi_x_min, g.aoi_x_max, g.aoi_y_min, g.aoi_y_max) if g.use_aoi else self.p.aoi
+        self.goal_handle = goal_handle
+        self.finished_future = Future()
+        self.get_logger().info(f'exploring: aoi {aoi or "whole map"}, strategy '
+                               f'{g.strategy or self.p.config.strategy}, max_iterations '
+                               f'{g.max_iterations or self.p.config.max_iterations}')
+        self.run(self.core.start(self.now(), aoi, g.max_iterations, g.strategy,
+                                 g.save_map_path))
+        finished = await self.finished_future
+        self.goal_handle = None
+        getattr(goal_handle, RESULT_CODES[finished.state])()
+        return self.result_msg(finished)
+
+    def result_msg(self, finished):
+        r = Explore.Result()
+        r.status, r.message = int(finished.state), finished.message
+        r.coverage_pct = float(self.coverage.pct)
+        r.iterations = self.core.progress.iteration
+        r.distance_m = float(self.core.progress.distance_m)
+        r.scans_integrated = int(self.scans_integrated)
+        r.map_yaml_path = finished.map_yaml_path
+        return r
+
+    def current_aoi(self):
+        return self.core.aoi if self.core.active or self.core.state != State.IDLE else self.p.aoi
+
+    # ---- the clock ----------------------------------------------------------------------------
+
+    def on_tick(self):
+        now = self.now()
+        if self.goal_handle is not None and self.goal_handle.is_cancel_requested:
+            self.run(self.core.cancel(now))
+        self.check_clock(now)
+        self.run(self.core.tick(now))
+        self.publish_status(now)
+
+    def check_clock(self, now):
+        """Fail the run when ROS time stops advancing (simulator gone) for too long."""
+        last, since = self.clock_watch
+        if last != now:
+            self.clock_watch = (now, time.monotonic())
+        elif self.core.active and time.monotonic() - since > self.p.clock_stall_timeout_s:
+            self.run(self.core.fail(now, f'ROS time stalled for {self.p.clock_stall_timeout_s:g} '
+                                         's of wall time (is /clock published?)'))
+
+    def publish_status(self, now):
+        core, prog, cov = self.core, self.core.progress, self.coverage
+        msg = ExplorationStatus()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.header.frame_id = self.p.map_frame
+        msg.state, msg.state_name, msg.message = int(core.state), core.state.name, core.message
+        msg.strategy = getattr(core, 'strategy', self.p.config.strategy)
+        msg.iteration = prog.iteration
+        msg.max_iterations = getattr(core, 'max_iterations', self.p.config.max_iterations)
+        msg.coverage_pct, msg.aoi_cells = cov.pct, cov.aoi_cells
+        msg.unknown_cells = cov.unknown_cells
+        msg.distance_m = float(prog.distance_m)
+        msg.scans_integrated = int(self.scans_integrated)
+        msg.goal = Point(x=float(prog.goal_xy[0]), y=float(prog.goal_xy[1]))
+        msg.goals_blacklisted, msg.goals_failed = prog.goals_blacklisted, prog.goals_failed
+        self.status_pub.publish(msg)
+        if self.goal_handle is not None and core.active:
+            fb = Explore.Feedback(iteration=msg.iteration, state=msg.state,
+                                  state_name=msg.state_name, coverage_pct=msg.coverage_pct,
+                                  distance_m=msg.distance_m, goal=msg.goal)
+            self.goal_handle.publish_feedback(fb)
+
+    # ---- commands from the core ---------------------------------------------------------------
+
+    def run(self, cmds):
+        for cmd in cmds:
+            getattr(self, 'do_' + type(cmd).__name__)(cmd)
+
+    def do_SelectGoal(self, cmd: SelectGoal):  # noqa: N802 (named after the command type)
+        req = SelectGoalSrv.Request(robot=Point(x=cmd.robot_xy[0], y=cmd.robot_xy[1]),
+                                    home=Point(x=cmd.home_xy[0], y=cmd.home_xy[1]),
+                                    strategy=cmd.strategy, clear_blacklist=cmd.clear_blacklist)
+        if cmd.aoi is not None:
+            req.use_aoi = True
+            req.aoi_x_min, req.aoi_x_max, req.aoi_y_min, req.aoi_y_max = map(float, cmd.aoi)
+        req.failed_goals = [Point(x=float(x), y=float(y)) for x, y in cmd.failed_goals]
+
+        def done(res):
+            self.run(self.core.on_goal_selected(self.now(), cmd.request_id, res.success,
+                                                res.go_home, (res.goal.x, res.goal.y),
+                                                res.weight, res.message))
+        self.call(self.select_client, req, cmd.request_id, done)
+
+    def do_PlanPath(self, cmd: PlanPath):  # noqa: N802
+        stamp = self.get_clock().now().to_msg()
+        req = PlanPathSrv.Request(start=pose_stamped(cmd.start_xy, self.p.map_frame, stamp),
+                                  goal=pose_stamped(cmd.goal_xy, self.p.map_frame, stamp),
+                                  goal_tolerance_m=float(cmd.tolerance_m))
+
+        def done(res):
+            self.run(self.core.on_path_planned(self.now(), cmd.request_id, res.success,
+                                               res.path, res.length_m, res.message))
+        self.call(self.plan_client, req, cmd.request_id, done)
+
+    def do_SaveMap(self, cmd: SaveMap):  # noqa: N802
+        def done(res):
+            self.run(self.core.on_map_saved(self.now(), cmd.request_id, res.success,
+                                            res.yaml_path, res.message))
+        self.call(self.save_client, SaveMapSrv.Request(path=cmd.path), cmd.request_id, done)
+
+    def call(self, client, request, request_id, on_response):
+        """Call a service; failures are reported to the core (its timeout covers no answer)."""
+        if not client.service_is_ready():
+            self.run(self.core.on_request_failed(self.now(), request_id,
+                                                 f'{client.srv_name} not available'))
+            return
+
+        def done(future):
+            try:
+                response = future.result()
+            except Exception as exc:  # noqa: BLE001 (any transport error is a failed call)
+                self.run(self.core.on_request_failed(self.now(), request_id, repr(exc)))
+                return
+            on_response(response)
+        client.call_async(request).add_done_callback(done)
+
+    def do_FollowPath(self, cmd: FollowPath):  # noqa: N802
+        rid = cmd.request_id
+        if not self.follow_client.server_is_ready():
+            self.run(self.core.on_follow_result(self.now(), rid, FollowCode.REJECTED,
+                                                'follow_path action server not available'))
+            return
+        self.follow = [rid, None]
+        goal = FollowPathAction.Goal(path=cmd.path, max_speed_mps=self.p.max_speed_mps)
+
+        def feedback(fb):
+            following = fb.feedback.path_state == BaseStatus.PATH_FOLLOWING
+            self.core.on_follow_feedback(self.now(), rid, following)
+        self.follow_client.send_goal_async(goal, feedback_callback=feedback).add_done_callback(
+            lambda future: self.on_follow_accepted(rid, future))
+
+    def on_follow_accepted(self, rid, future):
+        try:
+            handle = future.result()
+        except Exception as exc:  # noqa: BLE001
+            handle, reason = None, repr(exc)
+        else:
+            reason = 'goal rejected by the base driver'
+        if handle is None or not handle.accepted:
+            self.run(self.core.on_follow_result(self.now(), rid, FollowCode.REJECTED, reason))
+            return
+        if self.follow is None or self.follow[0] != rid:    # cancelled while being sent
+            handle.cancel_goal_async()
+            return
+        self.follow[1] = handle
+        handle.get_result_async().add_done_callback(lambda f: self.on_follow_done(rid, f))
+
+    def on_follow_done(self, rid, future):
+        try:
+            result = future.result().result
+            code, message = result.result_code, result.message
+        except Exception as exc:  # noqa: BLE001
+            code, message = FollowCode.LINK_LOST, repr(exc)
+        if self.follow is not None and self.follow[0] == rid:
+            self.follow = None
+        self.run(self.core.on_follow_result(self.now(), rid, code, message))
+
+    def do_CancelFollow(self, _cmd: CancelFollow):  # noqa: N802
+        if self.follow is not None and self.follow[1] is not None:
+            self.follow[1].cancel_goal_async()
+        self.follow = None
+
+    def do_GoalDispatched(self, cmd: GoalDispatched):  # noqa: N802
+        self.goal_pub.publish(pose_stamped(cmd.goal_xy, self.p.map_frame,
+                                           self.get_clock().now().to_msg()))
+        what = 'home' if cmd.home else f'goal ({cmd.goal_xy[0]:.2f}, {cmd.goal_xy[1]:.2f})'
+        self.get_logger().info(
+            f'iteration {cmd.iteration}/{self.core.max_iterations}: {what} weight '
+            f'{cmd.weight:.2f}, coverage {self.coverage.pct:.2f} %, distance '
+            f'{self.core.progress.distance_m:.2f} m')
+
+    def do_Finished(self, cmd: Finished):  # noqa: N802
+        log = self.get_logger().info if cmd.state == State.DONE else self.get_logger().warning
+        log(f'exploration {cmd.state.name}: {cmd.message}; coverage {self.coverage.pct:.2f} %, '
+            f'{self.core.progress.iteration} iterations, {self.core.progress.distance_m:.2f} m, '
+            f'{self.scans_integrated} scans' + (f', map {cmd.map_yaml_path}'
+                                                 if cmd.map_yaml_path else ''))
+        self.last_result = cmd
+        if self.finished_future is not None and not self.finished_future.done():
+            self.finished_future.set_result(cmd)
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    try:
+        node = ExplorerNode()
+    except ValueError as exc:
+        print(f'explorer: {exc}', flush=True)
+        rclpy.try_shutdown()
+        raise SystemExit(2) from None
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+

@@ -1,0 +1,171 @@
+"""The explorer node over real DDS: Explore action, service and action calls, status, errors.
+
+The test process plays the rest of the stack on the same DDS domain (map, scan, odometry,
+frontier goal selection, the planner and the base's follow_path action), so this checks the
+node's wiring and message conversions; tests/test_e2e_explore.py runs it with the real nodes.
+"""
+
+import math
+
+from aslam_testing import wait_for
+from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
+from nav_msgs.msg import OccupancyGrid, Odometry
+import numpy as np
+import pytest
+from rclpy.action import ActionClient, ActionServer
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.task import Future
+from sensor_msgs.msg import LaserScan
+
+from aslam_msgs.action import Explore, FollowPath
+from aslam_msgs.msg import ExplorationStatus
+from aslam_msgs.srv import PlanPath, SaveMap, SelectGoal
+
+MAP_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+class FakeStack(Node):
+    """Map, scan, odometry, frontier, planner and base, answering like the real nodes."""
+
+    def __init__(self, context, goals):
+        super().__init__('fake_stack', context=context)
+        self.robot = [0.0, 0.0]
+        self.goals = list(goals)
+        self.selects, self.plans, self.follows, self.saves = [], [], [], []
+        self.status, self.goal_poses = [], []
+        self.map_pub = self.create_publisher(OccupancyGrid, 'map', MAP_QOS)
+        self.scan_pub = self.create_publisher(LaserScan, 'scan', qos_profile_sensor_data)
+        self.odom_pub = self.create_publisher(Odometry, 'odom', 10)
+        self.pose_pub = self.create_publisher(PoseWithCovarianceStamped, 'slam/pose', 10)
+        self.create_service(SelectGoal, 'frontier/select_goal', self.select)
+        self.create_service(PlanPath, 'planner/plan_path', self.plan)
+        self.create_service(SaveMap, 'slam/save_map', self.save)
+        ActionServer(self, FollowPath, 'follow_path', execute_callback=self.follow_path)
+        self.create_subscription(ExplorationStatus, 'exploration/status', self.status.append, 10)
+        self.create_subscription(PoseStamped, 'goal_pose', self.goal_poses.append, 10)
+        self.create_timer(0.1, self.publish_sensors)
+        self.target = None
+        self.arrived = None
+        self.publish_map()
+
+    def publish_map(self):
+        grid = OccupancyGrid()
+        grid.header.frame_id = 'map'
+        grid.info.resolution, grid.info.width, grid.info.height = 0.1, 40, 20
+        grid.info.origin.position.x, grid.info.origin.position.y = -1.0, -1.0
+        data = np.full((20, 40), -1, np.int8)
+        data[:, :10] = 0                     # x in [-1, 0): known
+        grid.data = data.ravel().tolist()
+        self.map_pub.publish(grid)
+
+    def publish_sensors(self):
+        if self.target is not None:          # the base drives at 1 m/s toward the path end
+            dx, dy = self.target[0] - self.robot[0], self.target[1] - self.robot[1]
+            d = math.hypot(dx, dy)
+            step = min(d, 0.1)
+            if d > 0:
+                self.robot[0] += step * dx / d
+                self.robot[1] += step * dy / d
+            if d <= 0.1 and not self.arrived.done():
+                self.arrived.set_result(True)
+        self.publish_map()
+        stamp = self.get_clock().now().to_msg()
+        self.scan_pub.publish(LaserScan())
+        odom = Odometry()
+        odom.header.stamp = stamp
+        odom.pose.pose.position.x, odom.pose.pose.position.y = self.robot
+        self.odom_pub.publish(odom)
+        pose = PoseWithCovarianceStamped()
+        pose.header.stamp = stamp
+        pose.header.frame_id = 'map'
+        pose.pose.pose.position.x, pose.pose.pose.position.y = self.robot
+        self.pose_pub.publish(pose)
+
+    def select(self, req, res):
+        self.selects.append(req)
+        res.success = True
+        if self.goals:
+            res.goal.x, res.goal.y = self.goals.pop(0)
+            res.weight = 3.5
+        else:
+            res.go_home, res.goal = True, req.home
+        return res
+
+    def plan(self, req, res):
+        self.plans.append(req)
+        res.success = not (req.goal.pose.position.x == 9.0)   # (9, 0) is unreachable
+        res.message = '' if res.success else 'goal in an obstacle'
+        res.path.header.frame_id = 'map'
+        res.path.poses = [req.start, req.goal]
+        res.length_m = math.dist((req.start.pose.position.x, req.start.pose.position.y),
+                                 (req.goal.pose.position.x, req.goal.pose.position.y))
+        return res
+
+    def save(self, req, res):
+        self.saves.append(req.path)
+        res.success, res.yaml_path = True, req.path + '.yaml'
+        return res
+
+    async def follow_path(self, goal_handle):
+        end = goal_handle.request.path.poses[-1].pose.position
+        self.follows.append((end.x, end.y))
+        self.target, self.arrived = (end.x, end.y), Future()
+        await self.arrived
+        goal_handle.succeed()
+        return FollowPath.Result(result_code=FollowPath.Result.SUCCEEDED)
+
+
+@pytest.mark.timeout(90)
+def test_explore_action_runs_the_loop_against_the_services(rclpy_context, launch):
+    explorer = launch('aslam_planner', 'explorer', {
+        'arrival_tolerance_m': 0.2, 'map_settle_s': 0.0, 'map_wait_s': 0.3,
+        'request_timeout_s': 5.0, 'tick_period_s': 0.05})
+    stack = FakeStack(rclpy_context, goals=[(9.0, 0.0), (1.5, 0.0), (1.5, 0.5)])
+    executor = SingleThreadedExecutor(context=rclpy_context)
+    executor.add_node(stack)
+    client = ActionClient(stack, Explore, 'explore')
+    spin = lambda t: executor.spin_once(timeout_sec=t)  # noqa: E731
+    assert wait_for(client.server_is_ready, 30, spin=spin), explorer.output()
+
+    feedback = []
+    goal = Explore.Goal(use_aoi=True, aoi_x_min=-1.0, aoi_x_max=1.0, aoi_y_min=-1.0,
+                        aoi_y_max=1.0, max_iterations=5, strategy='nearest',
+                        save_map_path='/tmp/never/written')
+    sent = client.send_goal_async(goal, feedback_callback=lambda fb: feedback.append(fb.feedback))
+    assert wait_for(sent.done, 10, spin=spin)
+    handle = sent.result()
+    assert handle.accepted
+    result_future = handle.get_result_async()
+    assert wait_for(result_future.done, 60, spin=spin), explorer.output()
+    result = result_future.result().result
+
+    assert result.status == ExplorationStatus.DONE, result.message
+    assert 'no frontier left' in result.message and 'back home' in result.message
+    assert result.iterations == 2
+    assert result.map_yaml_path == '/tmp/never/written.yaml'
+    # known share of the AOI [-1, 1] x [-1, 1] on the fake map: x in [-1, 0) = half
+    assert result.coverage_pct == pytest.approx(50.0, abs=0.1)
+    assert 2.5 < result.distance_m < 4.5
+    # the unreachable goal was sent back as failed, then the next goal was used
+    assert [(p.x, p.y) for p in stack.selects[1].failed_goals] == [(9.0, 0.0)]
+    assert stack.selects[0].strategy == 'nearest' and stack.selects[0].use_aoi
+    assert stack.follows[:2] == [(1.5, 0.0), (1.5, 0.5)]
+    assert stack.follows[-1] == (0.0, 0.0)                     # home
+    assert [(round(p.pose.position.x, 2), round(p.pose.position.y, 2))
+            for p in stack.goal_poses] == [(1.5, 0.0), (1.5, 0.5), (0.0, 0.0)]
+    states = {s.state_name for s in stack.status}
+    assert {'SELECTING', 'MOVING', 'RETURNING_HOME'} <= states
+    assert any(f.state_name == 'MOVING' and f.iteration >= 1 for f in feedback)
+    assert 'iteration 1/5: goal (1.50, 0.00) weight 3.50' in explorer.output()
+    executor.shutdown()
+    stack.destroy_node()
+
+
+def test_bad_parameter_stops_the_node_naming_it(tmp_path, launch):
+    node = launch('aslam_planner', 'explorer', {'progress_timeout_s': 0.0})
+    assert wait_for(lambda: not node.alive(), 20)
+    assert node.proc.returncode == 2
+    assert 'progress_timeout_s' in node.output()
