@@ -1,0 +1,237 @@
+"""`ros2 run aslam_tools foxglove_bridge`: ROS topics live in Foxglove (foxglove-sdk WebSocket).
+
+Every ROS topic the graph shows becomes a Foxglove channel with its ros2msg schema and ``cdr``
+encoding, so Foxglove's Map, 3D, Plot and Raw Messages panels decode the native ROS types. The
+bytes are forwarded as received (raw subscriptions, no re-encoding). A ROS subscription exists
+only while at least one WebSocket client subscribes to the channel; latched (transient local)
+topics keep their last messages and send them to each client that subscribes later. Log time is
+the receive time of the node clock (simulation time with use_sim_time; the Time capability then
+broadcasts /clock to the clients).
+"""
+
+import collections
+import queue
+import re
+import sys
+
+import foxglove
+from foxglove import Channel, Schema
+from foxglove.websocket import Capability
+from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
+import rclpy
+from rclpy.exceptions import ParameterException
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+
+from .conversions import message_class, offered_qos, to_rclpy_qos
+from .core import qos_yaml
+from .core.recording import is_hidden
+from .core.schemas import message_definition
+
+
+class _Listener:
+    """foxglove ServerListener: forwards (un)subscribe events to the ROS thread."""
+
+    def __init__(self, requests, wake):
+        self._requests = requests
+        self._wake = wake
+
+    def on_subscribe(self, client, channel):
+        self._requests.put(('subscribe', client.id, channel.topic))
+        self._wake()
+
+    def on_unsubscribe(self, client, channel):
+        self._requests.put(('unsubscribe', client.id, channel.topic))
+        self._wake()
+
+
+class _Bridged:
+    """One bridged topic: its Foxglove channel, ROS subscription and client subscriptions."""
+
+    def __init__(self, topic, type_name, channel, latched, keep):
+        self.topic = topic
+        self.type_name = type_name
+        self.channel = channel
+        self.latched = latched
+        self.clients = set()
+        self.subscription = None
+        self.cache = collections.deque(maxlen=keep)
+
+
+class FoxgloveBridge(Node):
+    """Advertise ROS topics as Foxglove channels and forward their CDR bytes on demand."""
+
+    def __init__(self):
+        super().__init__('foxglove_bridge')
+        self._declare_parameters()
+        self.host = self.get_parameter('host').value
+        self.port = self.get_parameter('port').value
+        patterns = list(self.get_parameter('topic_whitelist').value)
+        try:
+            self._whitelist = [re.compile(p) for p in patterns]
+        except re.error as exc:
+            raise ValueError(f'parameter topic_whitelist: bad regular expression: {exc}') from exc
+        self._include_hidden = self.get_parameter('include_hidden').value
+        self._depth = self.get_parameter('max_qos_depth').value
+        self._use_sim_time = self.get_parameter('use_sim_time').value
+        self._topics = {}
+        self._unavailable = set()
+        self._requests = queue.SimpleQueue()
+        self._guard = self.create_guard_condition(self._apply_requests)
+        self.forwarded = 0
+        self._fox_context = foxglove.Context()
+        capabilities = [Capability.Time] if self._use_sim_time else []
+        self.server = foxglove.start_server(
+            name='aslam', host=self.host, port=self.port, capabilities=capabilities,
+            server_listener=_Listener(self._requests, self._guard.trigger),
+            context=self._fox_context,
+            message_backlog_size=self.get_parameter('send_buffer_limit').value)
+        self._discover()
+        self._timer = self.create_timer(self.get_parameter('discovery_period_s').value,
+                                        self._discover)
+        if self._use_sim_time:
+            self._time_timer = self.create_timer(0.1, self._broadcast_time)
+        self.get_logger().info(f'Foxglove WebSocket on ws://{self.host}:{self.server.port} '
+                               f'(subprotocol foxglove.sdk.v1); open {self.server.app_url()}')
+
+    def _declare_parameters(self):
+        text = ParameterDescriptor
+        self.declare_parameter('host', '127.0.0.1', text(
+            description='address to bind; 0.0.0.0 serves other machines (no authentication!)'))
+        self.declare_parameter('port', 8765, text(
+            description='WebSocket port (0 = any free port)',
+            integer_range=[IntegerRange(from_value=0, to_value=65535, step=1)]))
+        self.declare_parameter('topic_whitelist', ['.*'], text(
+            description='regular expressions; only matching topics are advertised'))
+        self.declare_parameter('include_hidden', False, text(
+            description='also advertise hidden topics (/_action/..., service events)'))
+        self.declare_parameter('max_qos_depth', 10, text(
+            description='queue depth of the ROS subscriptions and of the latched cache',
+            integer_range=[IntegerRange(from_value=1, to_value=1000, step=1)]))
+        self.declare_parameter('discovery_period_s', 0.5, text(
+            description='seconds between ROS graph scans for new or vanished topics'))
+        self.declare_parameter('send_buffer_limit', 1024, text(
+            description='messages buffered per client before the oldest is dropped',
+            integer_range=[IntegerRange(from_value=1, to_value=100000, step=1)]))
+        period = self.get_parameter('discovery_period_s').value
+        if not 0.01 <= period <= 60.0:
+            raise ValueError(f'parameter discovery_period_s must be within [0.01, 60], '
+                             f'got {period}')
+
+    # -- graph -> channels -------------------------------------------------------------
+    def _wanted(self, topic):
+        if is_hidden(topic) and not self._include_hidden:
+            return False
+        return any(p.fullmatch(topic) for p in self._whitelist)
+
+    def _discover(self):
+        seen = set()
+        for topic, types in self.get_topic_names_and_types():
+            seen.add(topic)
+            if topic in self._topics or topic in self._unavailable or not self._wanted(topic):
+                continue
+            offers = offered_qos(self, topic)
+            if offers:
+                self._advertise(topic, types[0], offers)
+        for topic in [t for t in self._topics if t not in seen]:
+            self._unadvertise(topic)
+
+    def _advertise(self, topic, type_name, offers):
+        definition = message_definition(type_name)
+        if not definition.encoding:
+            self.get_logger().warning(f'not bridging {topic}: no definition of {type_name}')
+            self._unavailable.add(topic)
+            return
+        channel = Channel(topic, schema=Schema(name=type_name, encoding=definition.encoding,
+                                               data=definition.text.encode('utf-8')),
+                          message_encoding='cdr', context=self._fox_context,
+                          metadata={'offered_qos_profiles': qos_yaml.dump_profiles(offers)})
+        latched = all(p.durability == 'transient_local' for p in offers)
+        self._topics[topic] = _Bridged(topic, type_name, channel, latched,
+                                       self._depth if latched else 0)
+        self.get_logger().info(f'advertised {topic} [{type_name}]')
+
+    def _unadvertise(self, topic):
+        bridged = self._topics.pop(topic)
+        if bridged.subscription is not None:
+            self.destroy_subscription(bridged.subscription)
+        bridged.channel.close()
+
+    # -- client subscriptions -> ROS subscriptions ----------------------------------------
+    def _apply_requests(self):
+        while True:
+            try:
+                action, client_id, topic = self._requests.get_nowait()
+            except queue.Empty:
+                return
+            bridged = self._topics.get(topic)
+            if bridged is None:
+                continue
+            if action == 'subscribe':
+                bridged.clients.add(client_id)
+                if bridged.subscription is None:
+                    self._subscribe(bridged)
+                else:
+                    for data, t_ns in list(bridged.cache):
+                        bridged.channel.log(data, log_time=t_ns)
+            else:
+                bridged.clients.discard(client_id)
+                if not bridged.clients and bridged.subscription is not None:
+                    self.destroy_subscription(bridged.subscription)
+                    bridged.subscription = None
+                    bridged.cache.clear()
+
+    def _subscribe(self, bridged):
+        try:
+            msg_type = message_class(bridged.type_name)
+        except ImportError as exc:
+            self.get_logger().error(f'cannot subscribe {bridged.topic}: {exc}')
+            return
+        profile, warning = qos_yaml.subscription_profile(
+            offered_qos(self, bridged.topic), bridged.topic, depth=self._depth)
+        if warning:
+            self.get_logger().warning(warning)
+        clock = self.get_clock()
+        channel = bridged.channel
+        cache = bridged.cache
+
+        def forward(data):
+            t_ns = clock.now().nanoseconds
+            if cache.maxlen:
+                cache.append((data, t_ns))
+            channel.log(data, log_time=t_ns)
+            self.forwarded += 1
+        bridged.subscription = self.create_subscription(
+            msg_type, bridged.topic, forward, to_rclpy_qos(profile), raw=True)
+
+    def _broadcast_time(self):
+        self.server.broadcast_time(self.get_clock().now().nanoseconds)
+
+    def close(self):
+        self.server.stop()
+        for topic in list(self._topics):
+            self._unadvertise(topic)
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = FoxgloveBridge()
+        rclpy.spin(node)
+    except (ValueError, OSError, RuntimeError, ParameterException) as exc:
+        print(f'foxglove_bridge: {exc}', file=sys.stderr)
+        rclpy.try_shutdown()
+        return 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
