@@ -1,0 +1,72 @@
+"""Map the device's 16-bit millisecond clock onto host (ROS) time, never going backwards.
+
+The device stamps sectors with a 16-bit ms counter that wraps every 65.536 s. `unwrap` turns
+it into a continuous count (steps of at most half a wrap between calls). Every received
+profile gives an upper bound of the clock offset, host receive time - device time of its last
+point (the data cannot arrive before it was measured); the offset estimate is the minimum
+over a sliding window, which rejects transport jitter and follows slow crystal drift. Output
+stamps are forced to increase strictly, also across reconnects and device reboots.
+"""
+
+import collections
+
+WRAP_MS = 1 << 16
+HALF_WRAP_MS = WRAP_MS // 2
+MIN_STEP_S = 1e-6
+
+
+class DeviceClockMapping:
+    """Device clock (16-bit ms) -> host seconds; one instance per driver, reset per link."""
+
+    def __init__(self, window=64):
+        self._window = collections.deque(maxlen=int(window))
+        self._last_raw = None
+        self._unwrapped_ms = 0
+        self._last_stamp_s = None
+
+    @property
+    def offset_s(self):
+        """Return the current estimate of host time - device time, or None before data."""
+        return min(self._window) if self._window else None
+
+    def reset(self):
+        """Forget the device clock (new connection, maybe a rebooted device); keep the floor."""
+        self._window.clear()
+        self._last_raw = None
+        self._unwrapped_ms = 0
+
+    def unwrap(self, raw_ms):
+        """Return the continuous device time in ms for a raw 16-bit clock value."""
+        raw_ms = int(raw_ms) & 0xFFFF
+        if self._last_raw is None:
+            self._unwrapped_ms = raw_ms
+        else:
+            step = (raw_ms - self._last_raw + HALF_WRAP_MS) % WRAP_MS - HALF_WRAP_MS
+            self._unwrapped_ms += step
+        self._last_raw = raw_ms
+        return self._unwrapped_ms
+
+    def observe(self, device_s, host_receive_s):
+        """Record that data measured at device_s (unwrapped) arrived at host_receive_s."""
+        self._window.append(host_receive_s - device_s)
+
+    def to_host(self, device_s):
+        """Return the host time of an unwrapped device time, strictly after the last one."""
+        offset = self.offset_s
+        if offset is None:
+            raise ValueError('to_host() before any observe()')
+        stamp = device_s + offset
+        if self._last_stamp_s is not None and stamp <= self._last_stamp_s:
+            stamp = self._last_stamp_s + MIN_STEP_S
+        self._last_stamp_s = stamp
+        return stamp
+
+    def stamp(self, ref_raw_ms, first_rel_s, last_rel_s, host_receive_s):
+        """Map one profile: stamp (host s) of the ray at first_rel_s after clock ref_raw_ms.
+
+        `last_rel_s` is the time of the profile's latest point relative to the same
+        reference; it feeds the offset estimate together with the receive time.
+        """
+        ref_s = self.unwrap(ref_raw_ms) / 1000.0
+        self.observe(ref_s + last_rel_s, host_receive_s)
+        return self.to_host(ref_s + first_rel_s)
