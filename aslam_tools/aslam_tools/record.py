@@ -104,6 +104,8 @@ def parse_args(argv):
                         help='split when a file spans this many seconds (0 = off)')
     parser.add_argument('--compression', default='zstd', choices=['zstd', 'lz4', 'none'],
                         help='MCAP chunk compression (default zstd)')
+    parser.add_argument('--custom-data', nargs='+', default=[], metavar='KEY=VALUE',
+                        help='strings stored in metadata.yaml custom_data (e.g. world=...)')
     parser.add_argument('--discovery-period', type=float, default=0.1,
                         help='seconds between topic discovery passes')
     args = parser.parse_args(argv)
@@ -116,6 +118,12 @@ def parse_args(argv):
                                       args.regex, args.exclude)
     except ValueError as exc:
         parser.error(str(exc))
+    args.custom = {}
+    for item in args.custom_data:
+        key, sep, value = item.partition('=')
+        if not sep or not key:
+            parser.error(f'bad --custom-data {item!r}: expected KEY=VALUE')
+        args.custom[key] = value
     if not args.output:
         args.output = datetime.datetime.now().strftime('rosbag2_%Y_%m_%d-%H_%M_%S')
     return args
@@ -139,7 +147,7 @@ def main(args=None):
     try:
         writer = BagWriter(options.output, max_bag_size_bytes=options.max_bag_size,
                            max_bag_duration_ns=int(options.max_bag_duration * 1e9),
-                           compression=options.compression)
+                           compression=options.compression, custom_data=options.custom)
     except BagWriterError as exc:
         print(f'record: {exc}', file=sys.stderr)
         return 2
