@@ -1,0 +1,298 @@
+"""Goal selection: the paper's Algorithm 1, plus failure-removers that act only on failures.
+
+With ``SelectionConfig.paper()`` (and no blacklist, previous goal or reachability callable)
+``select_goal`` is exactly Algorithm 1: candidates, k-means++, w = C_k / sqrt(d), 0 outside the
+area of interest, goal = argmax w, home when no w > 0. The failure-removers (on by default)
+change the result only when something would fail:
+
+- snapping: a goal with no room for the robot (clearance < goal_clearance_m) or off the robot's
+  free space moves to the nearest cell of the robot's free space within snap_max_m; goals that
+  cannot move there are skipped;
+- planner check: ``reachable(goal_xy)`` (e.g. PathPlanner.reachable) before returning a goal;
+- blacklist: candidates near goals that failed are skipped (blacklist.Blacklist, with expiry);
+- hysteresis: a previous goal not yet reached is kept unless the best beats it by a margin;
+- frontier fallback: when Algorithm 1 would go home but free/unknown edges remain, the
+  relaxed candidates (no 4-neighbour test) are tried before giving up.
+"""
+
+from dataclasses import dataclass, field, fields, replace
+import time
+
+import numpy as np
+
+from aslam_frontier.core import strategies
+from aslam_frontier.core.blacklist import Blacklist
+from aslam_frontier.core.candidates import candidate_cells, relaxed_candidate_cells
+from aslam_frontier.core.clustering import cluster_candidates
+from aslam_frontier.core.grid import GridGeometry
+from aslam_frontier.core.reachability import FreeSpace
+from aslam_frontier.core.weights import in_aoi
+
+_BULK_SNAP_AFTER = 16  # single-window snap failures before snapping all candidates at once
+
+
+@dataclass(frozen=True)
+class SelectionConfig:
+    """Goal-selection parameters; ``validate()`` raises ValueError naming a bad one."""
+
+    strategy: str = 'paper'
+    k: int = 7
+    seed: int = 0
+    snap_goals: bool = True
+    goal_clearance_m: float = 0.30
+    snap_max_m: float = 1.0
+    escape_m: float = 0.5
+    frontier_fallback: bool = True
+    hysteresis: bool = True
+    hysteresis_margin: float = 0.25
+    hysteresis_radius_m: float = 0.5
+    reached_radius_m: float = 0.5
+    blacklist_radius_m: float = 1.0
+    blacklist_expiry_s: float = 120.0
+    max_reachability_checks: int = 5
+    potential_scale: float = 3.0
+    gain_scale: float = 1.0
+    info_radius_m: float = 3.0
+    info_lambda: float = 0.2
+
+    @classmethod
+    def paper(cls, **overrides):
+        """Return the configuration that is exactly the paper's Algorithm 1 (removers off)."""
+        return cls(**{'snap_goals': False, 'frontier_fallback': False, 'hysteresis': False,
+                      'max_reachability_checks': 0, **overrides})
+
+    def validate(self):
+        """Raise ValueError naming the first parameter out of range."""
+        if self.strategy not in strategies.STRATEGIES:
+            raise ValueError(f'invalid strategy: {self.strategy!r} '
+                             f'(expected one of {strategies.STRATEGIES})')
+        if self.k < 1:
+            raise ValueError(f'invalid k: {self.k!r} (must be >= 1)')
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if f.type == 'float' and not (value >= 0.0 or f.name == 'blacklist_expiry_s'):
+                raise ValueError(f'invalid {f.name}: {value!r} (must be >= 0)')
+        if self.max_reachability_checks < 0:
+            raise ValueError('invalid max_reachability_checks: must be >= 0')
+        return self
+
+
+@dataclass
+class PreviousGoal:
+    """The goal handed out last (for hysteresis): its candidate cell and the goal sent."""
+
+    candidate_xy: tuple
+    goal_xy: tuple
+    strategy: str
+
+
+@dataclass
+class Cluster:
+    """One k-means cluster of candidates, summarised by its best candidate."""
+
+    centroid_xy: tuple
+    best_xy: tuple
+    size: int
+    distance_m: float
+    weight: float
+    in_aoi: bool
+    blacklisted: bool
+
+
+@dataclass
+class GoalSelection:
+    """Result of one selection. ``go_home``: nothing left, goal_xy is home."""
+
+    goal_xy: tuple
+    go_home: bool
+    weight: float
+    strategy: str
+    candidate_count: int = 0
+    clusters: list = field(default_factory=list)
+    selected: int = -1
+    candidate_xy: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    candidate: int = -1
+    snapped: bool = False
+    fallback: bool = False
+    kept_previous: bool = False
+    message: str = ''
+    compute_time_s: float = 0.0
+
+
+def select_goal(grid, resolution, origin_xy, robot_xy, home_xy=(0.0, 0.0), aoi=None,
+                config=None, *, free_space=None, reachable=None, blacklist=None, now_s=0.0,
+                previous=None):
+    """Select the next exploration goal on a 0/1/-1 grid (H, W), row 0 at the lowest y.
+
+    aoi: (x_min, x_max, y_min, y_max) [m] or None. free_space: a FreeSpace of this grid (built
+    when snapping or path lengths need one and none is given). reachable: callable goal_xy ->
+    bool. blacklist: a Blacklist, read at now_s [s]. previous: the PreviousGoal for hysteresis.
+    """
+    began = time.perf_counter()
+    config = (config or SelectionConfig()).validate()
+    grid = np.asarray(grid)
+    geometry = GridGeometry(float(resolution), tuple(origin_xy), grid.shape)
+    robot_xy = np.asarray(robot_xy, float)[:2]
+    if free_space is None and (config.snap_goals or config.strategy in strategies.NEEDS_PATHS):
+        free_space = FreeSpace(grid, geometry, config.goal_clearance_m)
+    args = (grid, geometry, robot_xy, home_xy, aoi, config, free_space, reachable, blacklist,
+            now_s, previous)
+    result = _select(candidate_cells(grid), *args)
+    if result.go_home and config.frontier_fallback:
+        relaxed = relaxed_candidate_cells(grid)
+        if relaxed.sum() > result.candidate_count:
+            alternative = _select(relaxed, *args)
+            if not alternative.go_home:
+                alternative.fallback = True
+                alternative.message = f'frontier fallback ({result.message})'
+                result = alternative
+    result.compute_time_s = time.perf_counter() - began
+    return result
+
+
+def _home(home_xy, strategy, message, **extra):
+    return GoalSelection((float(home_xy[0]), float(home_xy[1])), True, 0.0, strategy,
+                         message=message, **extra)
+
+
+def _scores(strategy, grid, geometry, cells, xy, labels, centres, robot_xy, config,
+            free_space, label, robot_cell):
+    if strategy == 'paper':
+        return strategies.paper_scores(xy, labels, robot_xy)
+    if strategy == 'explore_lite':
+        return strategies.explore_lite_scores(xy, labels, centres, robot_xy,
+                                              geometry.resolution, config.potential_scale,
+                                              config.gain_scale)
+    path_m = np.full(len(xy), np.inf)
+    if label:
+        path_m = free_space.path_length_m(robot_cell, label, cells)
+    if strategy == 'nearest':
+        return strategies.nearest_scores(path_m)
+    return strategies.info_gain_scores(grid, cells, path_m, geometry.resolution,
+                                       config.info_radius_m, config.info_lambda)
+
+
+def _select(mask, grid, geometry, robot_xy, home_xy, aoi, config, free_space, reachable,
+            blacklist, now_s, previous):
+    cells = np.argwhere(mask)
+    xy = geometry.cell_to_world(cells)
+    n = len(xy)
+    strategy = config.strategy
+    if n == 0:
+        return _home(home_xy, strategy, 'no candidate cells')
+    labels, centres = cluster_candidates(xy, config.k, config.seed)
+    label, robot_cell = free_space.component(robot_xy, config.escape_m) \
+        if free_space is not None else (0, None)
+    scores = _scores(strategy, grid, geometry, cells, xy, labels, centres, robot_xy, config,
+                     free_space, label, robot_cell)
+    inside = in_aoi(xy, aoi)
+    eligible = inside & (scores > 0 if strategy in ('paper', 'info_gain')
+                         else np.isfinite(scores))
+    banned = blacklist.mask(xy, now_s) if blacklist is not None else np.zeros(n, bool)
+    eligible &= ~banned
+    order = [int(i) for i in np.argsort(-scores, kind='stable') if eligible[i]]
+    kept = False
+    if order and previous is not None and config.hysteresis and previous.strategy == strategy \
+            and np.hypot(*(robot_xy - previous.goal_xy)) > config.reached_radius_m:
+        near = eligible & (np.hypot(*(xy - previous.candidate_xy).T) <= config.hysteresis_radius_m)
+        if near.any():
+            keep = int(np.flatnonzero(near)[np.argmax(scores[near])])
+            if scores[order[0]] <= scores[keep] + config.hysteresis_margin * abs(scores[keep]):
+                order.remove(keep)
+                order.insert(0, keep)
+                kept = True
+    chosen, goal_xy, snapped, why = _first_usable(order, cells, xy, geometry, config,
+                                                  free_space, label, reachable)
+    clusters = _clusters(xy, labels, centres, scores, eligible, inside, banned, robot_xy)
+    summary = {'candidate_count': n, 'candidate_xy': xy, 'clusters': clusters}
+    if chosen < 0:
+        return _home(home_xy, strategy, why, **summary)
+    return GoalSelection(goal_xy, False, float(scores[chosen]), strategy,
+                         selected=int(labels[chosen]), candidate=chosen, snapped=snapped,
+                         kept_previous=kept, message='ok', **summary)
+
+
+def _first_usable(order, cells, xy, geometry, config, free_space, label, reachable):
+    """Return (candidate index, goal_xy, snapped, message) of the best usable candidate."""
+    excluded = np.zeros(len(xy), bool)
+    snap = config.snap_goals and free_space is not None and label > 0
+    failures, bulk, checks = 0, None, 0
+    for idx in order:
+        if excluded[idx]:
+            continue
+        cell = tuple(int(v) for v in cells[idx])
+        goal_cell = cell
+        if snap and free_space.labels[cell] != label:
+            if bulk is not None:
+                goal_cell = tuple(int(v) for v in bulk[0][idx])
+            else:
+                goal_cell = free_space.snap_one(cell, label, config.snap_max_m)
+                if goal_cell is None:
+                    failures += 1
+                    if failures >= _BULK_SNAP_AFTER:
+                        bulk = free_space.snap(cells, label)
+                        excluded |= bulk[1] > config.snap_max_m
+                    continue
+        goal_xy = tuple(float(v) for v in geometry.cell_to_world(goal_cell)) \
+            if goal_cell != cell else (float(xy[idx, 0]), float(xy[idx, 1]))
+        if reachable is not None and config.max_reachability_checks > 0:
+            if checks >= config.max_reachability_checks:
+                return -1, None, False, f'no reachable goal after {checks} planner checks'
+            checks += 1
+            if not reachable(goal_xy):
+                excluded |= np.hypot(*(xy - xy[idx]).T) <= config.snap_max_m
+                continue
+        return idx, goal_xy, goal_cell != cell, 'ok'
+    if order:
+        return -1, None, False, 'no candidate reachable by the robot'
+    return -1, None, False, 'no positive weight'
+
+
+def _clusters(xy, labels, centres, scores, eligible, inside, banned, robot_xy):
+    out = []
+    for k in range(len(centres)):
+        members = np.flatnonzero(labels == k)
+        if not len(members):
+            continue
+        pool = members[eligible[members]] if eligible[members].any() else members
+        best = int(pool[np.argmax(scores[pool])])
+        out.append(Cluster((float(centres[k][0]), float(centres[k][1])),
+                           (float(xy[best, 0]), float(xy[best, 1])), len(members),
+                           float(np.hypot(*(xy[best] - robot_xy))),
+                           float(scores[best]) if eligible[best] else 0.0,
+                           bool(inside[best]), bool(banned[best])))
+    return out
+
+
+class GoalSelector:
+    """Goal selection with state: the blacklist and the previous goal (for hysteresis)."""
+
+    def __init__(self, config=None):
+        self.config = (config or SelectionConfig()).validate()
+        self.blacklist = Blacklist(self.config.blacklist_radius_m, self.config.blacklist_expiry_s)
+        self.previous = None
+
+    def report_failed(self, xy, now_s):
+        """Blacklist a goal that failed (and the candidate it was snapped from)."""
+        self.blacklist.add(xy, now_s)
+        prev = self.previous
+        if prev is not None and np.hypot(prev.goal_xy[0] - xy[0],
+                                          prev.goal_xy[1] - xy[1]) < 1e-6:
+            if np.hypot(*np.subtract(prev.candidate_xy, xy)) > self.blacklist.radius_m:
+                self.blacklist.add(prev.candidate_xy, now_s)
+            self.previous = None
+
+    def clear_blacklist(self):
+        """Forget every failed goal."""
+        self.blacklist.clear()
+
+    def select(self, grid, resolution, origin_xy, robot_xy, home_xy=(0.0, 0.0), aoi=None,
+               now_s=0.0, strategy=None, free_space=None, reachable=None):
+        """Select a goal with this selector's blacklist and hysteresis; remember it."""
+        config = replace(self.config, strategy=strategy) if strategy else self.config
+        result = select_goal(grid, resolution, origin_xy, robot_xy, home_xy, aoi, config,
+                             free_space=free_space, reachable=reachable,
+                             blacklist=self.blacklist, now_s=now_s, previous=self.previous)
+        self.previous = None if result.go_home else PreviousGoal(
+            tuple(result.candidate_xy[result.candidate]), result.goal_xy, result.strategy)
+        return result
