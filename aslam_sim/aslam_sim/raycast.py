@@ -1,9 +1,12 @@
 """Vectorised ray casting on a World's occupancy raster, and a planar 360° scanner model.
 
-All beams march together in steps of resolution/2 through the raster (in growing chunks, only
-the beams still in flight), then each hit is refined to the exact distance at which the ray
-enters the hit cell's square. Glass cells pass a beam through with a given probability (the
-beam then continues past the whole panel); anything else stops it.
+Exact grid traversal (the cells a ray visits are the start cell plus one new cell at every
+vertical and every horizontal grid line it crosses), computed for all beams at once: per
+distance window, numpy evaluates every x-line and y-line crossing of every beam still in
+flight and looks up the cell each crossing enters. The range is the distance to the first
+crossing that enters a wall, so it is exact, never a sampled approximation, and no ray leaks
+through a diagonal one-cell wall. Glass cells pass a beam through with a given probability
+(the beam then continues past the whole panel); anything else stops it.
 """
 
 import math
@@ -12,6 +15,7 @@ import numpy as np
 
 FREE, WALL, GLASS = 0, 1, 2
 MAX_GLASS_CROSSINGS = 4
+_EPS_M = 1e-9
 
 
 def cell_codes(world):
@@ -24,55 +28,96 @@ def cell_codes(world):
     return codes
 
 
-def _march(codes, origin_xy, res, x, y, c, s, t_start, t_end, passable):
-    """Return per beam the first sample distance whose cell code != passable, else inf.
+class _Rays:
+    """Per-beam constants of the traversal, in cell units relative to the raster origin."""
 
-    Samples are t_start + k * res / 2; cells outside the raster clip onto its border, which is
-    always wall. Only beams not yet stopped are advanced in each chunk.
-    """
-    h, w = codes.shape
-    flat = codes.ravel()
-    step = 0.5 * res
-    n = len(c)
-    first = np.full(n, np.inf)
-    active = np.flatnonzero(t_start <= t_end)
-    k0 = 0
-    chunk = 32
-    while active.size:
-        k = (k0 + np.arange(chunk)) * step
-        ts = t_start[active, None] + k[None, :]
-        px = (x - origin_xy[0]) / res + (c[active, None] / res) * ts
-        py = (y - origin_xy[1]) / res + (s[active, None] / res) * ts
-        # truncation maps (-1, 0) to cell 0 as well: harmless, the border is wall
-        ix = np.clip(px.astype(np.int64), 0, w - 1)
-        iy = np.clip(py.astype(np.int64), 0, h - 1)
-        stop = flat[iy * w + ix] != passable
-        stop &= ts <= t_end[active, None]
-        hit = stop.any(axis=1)
-        idx = np.argmax(stop, axis=1)
-        first[active[hit]] = ts[hit, idx[hit]]
-        k0 += chunk
-        active = active[~hit & (t_start[active] + k0 * step <= t_end[active])]
-        chunk = min(chunk * 2, 512)
-    return first
+    def __init__(self, world, x, y, angles):
+        res = world.resolution
+        self.codes = cell_codes(world)
+        self.flat = self.codes.ravel()
+        self.h, self.w = self.codes.shape
+        self.res = res
+        self.gx = (x - world.origin_xy[0]) / res      # ray origin in cell units
+        self.gy = (y - world.origin_xy[1]) / res
+        self.c = np.cos(angles)
+        self.s = np.sin(angles)
+        with np.errstate(divide='ignore'):
+            # distance (m) between successive crossings of x lines / y lines; inf if parallel
+            self.dtx = np.where(self.c != 0, res / np.abs(self.c), np.inf)
+            self.dty = np.where(self.s != 0, res / np.abs(self.s), np.inf)
+        # distance to the first x line / y line crossed, and that line's index
+        fx, fy = math.floor(self.gx), math.floor(self.gy)
+        self.x_line0 = np.where(self.c > 0, fx + 1, fx).astype(np.int64)
+        self.y_line0 = np.where(self.s > 0, fy + 1, fy).astype(np.int64)
+        with np.errstate(divide='ignore', invalid='ignore'):
+            self.tx0 = np.where(self.c != 0, (self.x_line0 - self.gx) * res / self.c, np.inf)
+            self.ty0 = np.where(self.s != 0, (self.y_line0 - self.gy) * res / self.s, np.inf)
+        self.sx = np.where(self.c > 0, 1, -1)
+        self.sy = np.where(self.s > 0, 1, -1)
 
+    def code_at(self, ix, iy):
+        # cells outside the raster clip onto its border, which World keeps as wall
+        ix = np.clip(ix, 0, self.w - 1)
+        iy = np.clip(iy, 0, self.h - 1)
+        return self.flat[iy * self.w + ix]
 
-def _entry_distance(origin_xy, res, x, y, c, s, t_hit):
-    """Return the distance at which each ray enters the cell sampled at t_hit (slab method)."""
-    px = x + c * t_hit
-    py = y + s * t_hit
-    cx0 = origin_xy[0] + np.floor((px - origin_xy[0]) / res) * res
-    cy0 = origin_xy[1] + np.floor((py - origin_xy[1]) / res) * res
-    with np.errstate(divide='ignore', invalid='ignore'):
-        tx1 = (cx0 - x) / c
-        tx2 = (cx0 + res - x) / c
-        ty1 = (cy0 - y) / s
-        ty2 = (cy0 + res - y) / s
-    tx = np.where(np.abs(c) > 1e-12, np.minimum(tx1, tx2), -np.inf)
-    ty = np.where(np.abs(s) > 1e-12, np.minimum(ty1, ty2), -np.inf)
-    t_enter = np.maximum(tx, ty)
-    # the sample lies inside the cell, so the entry is at most t_hit and at least one step back
-    return np.clip(t_enter, np.maximum(t_hit - res, 0.0), t_hit)
+    def cell_of_point(self, idx, t):
+        px = self.gx + self.c[idx] * t / self.res
+        py = self.gy + self.s[idx] * t / self.res
+        return np.floor(px).astype(np.int64), np.floor(py).astype(np.int64)
+
+    def first_stop(self, idx, t_start, t_end, passable):
+        """Return per beam (of idx) the first distance >= t_start in a cell != passable.
+
+        The cell containing the point at t_start counts too (distance t_start); inf if the
+        ray stays in passable cells up to t_end.
+        """
+        first = np.full(idx.size, np.inf)
+        ix, iy = self.cell_of_point(idx, t_start + _EPS_M)
+        stop0 = self.code_at(ix, iy) != passable
+        first[stop0] = t_start[stop0]
+        active = np.flatnonzero(~stop0 & (t_start < t_end))
+        lo = t_start.copy()
+        window = 16 * self.res
+        while active.size:
+            b = idx[active]
+            hi = np.minimum(lo[active] + window, t_end[active])
+            n = int(math.ceil(window / self.res)) + 2
+            t_hit = np.minimum(
+                self._crossings(b, lo[active], hi, n, self.tx0, self.dtx, True, passable),
+                self._crossings(b, lo[active], hi, n, self.ty0, self.dty, False, passable))
+            found = np.isfinite(t_hit)
+            first[active[found]] = t_hit[found]
+            lo[active] = hi
+            active = active[~found & (hi < t_end[active])]
+            window = min(window * 2, 256 * self.res)
+        return first
+
+    def _crossings(self, b, lo, hi, n, t0, dt, along_x, passable):
+        """Return the first crossing in (lo, hi] entering a cell != passable, inf if none."""
+        t0, dt = t0[b], dt[b]
+        with np.errstate(invalid='ignore'):
+            # a ray parallel to these lines has t0 = dt = inf: t is inf or nan, never valid
+            k0 = np.where(np.isfinite(dt), np.maximum(np.floor((lo - t0) / dt), 0), 0)
+            k = k0[:, None] + np.arange(n)[None, :]
+            t = t0[:, None] + k * dt[:, None]
+            valid = (t > lo[:, None]) & (t <= hi[:, None])
+        if along_x:
+            line = self.x_line0[b][:, None] + self.sx[b][:, None] * k.astype(np.int64)
+            ix = np.where(self.sx[b][:, None] > 0, line, line - 1)
+            iy = np.floor(self.gy + self.s[b][:, None] * np.where(valid, t, 0.0) / self.res)
+            iy = iy.astype(np.int64)
+        else:
+            line = self.y_line0[b][:, None] + self.sy[b][:, None] * k.astype(np.int64)
+            iy = np.where(self.sy[b][:, None] > 0, line, line - 1)
+            ix = np.floor(self.gx + self.c[b][:, None] * np.where(valid, t, 0.0) / self.res)
+            ix = ix.astype(np.int64)
+        stop = valid & (self.code_at(ix, iy) != passable)
+        any_stop = stop.any(axis=1)
+        out = np.full(b.size, np.inf)
+        j = np.argmax(stop, axis=1)
+        out[any_stop] = t[any_stop, j[any_stop]]
+        return out
 
 
 def cast_rays(world, x, y, world_angles_rad, max_range_m, glass_transmit_prob=0.0, rng=None):
@@ -82,79 +127,58 @@ def cast_rays(world, x, y, world_angles_rad, max_range_m, glass_transmit_prob=0.
     crossing, at most MAX_GLASS_CROSSINGS times) and otherwise returns from the glass.
     """
     angles = np.asarray(world_angles_rad, dtype=np.float64).ravel()
-    codes = cell_codes(world)
-    res = world.resolution
-    c, s = np.cos(angles), np.sin(angles)
-    t_end = np.full(angles.shape, float(max_range_m))
-    t_hit = _march(codes, world.origin_xy, res, x, y, c, s, np.zeros_like(angles), t_end, FREE)
-    ranges = np.full(angles.shape, np.inf)
-    hit = np.isfinite(t_hit)
-    ranges[hit] = _entry_distance(world.origin_xy, res, x, y, c[hit], s[hit], t_hit[hit])
-    if glass_transmit_prob <= 0.0 or not world.glass.any():
-        return _limit(ranges, max_range_m)
-    rng = rng if rng is not None else np.random.default_rng()
-    h, w = codes.shape
-    for _ in range(MAX_GLASS_CROSSINGS):
-        hit_idx = np.flatnonzero(np.isfinite(t_hit))
-        if not hit_idx.size:
-            break
-        ix, iy = _cells_at(world, x + c[hit_idx] * t_hit[hit_idx], y + s[hit_idx] * t_hit[hit_idx])
-        on_glass = codes[np.clip(iy, 0, h - 1), np.clip(ix, 0, w - 1)] == GLASS
-        through = hit_idx[on_glass]
-        through = through[rng.random(through.size) < glass_transmit_prob]
-        if not through.size:
-            break
-        # leave the panel, then look for the next obstacle beyond it
-        t_out = _march(codes, world.origin_xy, res, x, y, c[through], s[through],
-                       t_hit[through], t_end[through], GLASS)
-        t_next = np.full(through.size, np.inf)
-        left = np.isfinite(t_out)
-        if left.any():
-            t_next[left] = _march(codes, world.origin_xy, res, x, y, c[through][left],
-                                  s[through][left], t_out[left], t_end[through][left], FREE)
-        t_hit = np.full(angles.shape, np.inf)
-        t_hit[through] = t_next
-        new = through[np.isfinite(t_next)]
-        ranges[through] = np.inf
-        ranges[new] = _entry_distance(world.origin_xy, res, x, y, c[new], s[new], t_hit[new])
-    return _limit(ranges, max_range_m)
-
-
-def _cells_at(world, px, py):
-    ix = np.floor((px - world.origin_xy[0]) / world.resolution).astype(np.int64)
-    iy = np.floor((py - world.origin_xy[1]) / world.resolution).astype(np.int64)
-    return ix, iy
-
-
-def _limit(ranges, max_range_m):
+    rays = _Rays(world, float(x), float(y), angles)
+    all_idx = np.arange(angles.size)
+    t_end = np.full(angles.size, float(max_range_m))
+    ranges = rays.first_stop(all_idx, np.zeros(angles.size), t_end, FREE)
+    if glass_transmit_prob > 0.0 and world.glass.any():
+        rng = rng if rng is not None else np.random.default_rng()
+        pending = all_idx[np.isfinite(ranges)]
+        for _ in range(MAX_GLASS_CROSSINGS):
+            if not pending.size:
+                break
+            ix, iy = rays.cell_of_point(pending, ranges[pending] + _EPS_M)
+            pending = pending[rays.code_at(ix, iy) == GLASS]
+            pending = pending[rng.random(pending.size) < glass_transmit_prob]
+            if not pending.size:
+                break
+            # leave the panel, then look for the next obstacle beyond it
+            t_out = rays.first_stop(pending, ranges[pending], t_end[pending], GLASS)
+            left = np.isfinite(t_out)
+            t_next = np.full(pending.size, np.inf)
+            t_next[left] = rays.first_stop(pending[left], t_out[left], t_end[pending[left]],
+                                           FREE)
+            ranges[pending] = t_next
+            pending = pending[np.isfinite(t_next)]
     ranges[ranges > max_range_m] = np.inf
     return ranges
 
 
 def cast_rays_naive(world, x, y, world_angles_rad, max_range_m):
-    """Per-beam Python loop with the same sampling as cast_rays (benchmark baseline, no glass)."""
+    """Per-beam Python grid traversal (Amanatides-Woo), no glass: the benchmark baseline."""
     res = world.resolution
-    step = 0.5 * res
     h, w = world.occupied.shape
+    gx = (x - world.origin_xy[0]) / res
+    gy = (y - world.origin_xy[1]) / res
     out = []
     for a in np.asarray(world_angles_rad, dtype=float).ravel():
         c, s = math.cos(a), math.sin(a)
+        ix, iy = math.floor(gx), math.floor(gy)
+        step_x, step_y = (1 if c > 0 else -1), (1 if s > 0 else -1)
+        tx = ((ix + (c > 0)) - gx) * res / c if c != 0 else math.inf
+        ty = ((iy + (s > 0)) - gy) * res / s if s != 0 else math.inf
+        dtx = res / abs(c) if c != 0 else math.inf
+        dty = res / abs(s) if s != 0 else math.inf
+        t = 0.0
         r = math.inf
-        k = 0
-        while k * step <= max_range_m:
-            t = k * step
-            k += 1
-            fx = (x - world.origin_xy[0]) / res + c / res * t
-            fy = (y - world.origin_xy[1]) / res + s / res * t
-            ix = min(max(int(fx), 0), w - 1) if fx >= 0 else 0
-            iy = min(max(int(fy), 0), h - 1) if fy >= 0 else 0
-            if world.occupied[iy, ix]:
-                cx0 = world.origin_xy[0] + math.floor((x + c * t - world.origin_xy[0]) / res) * res
-                cy0 = world.origin_xy[1] + math.floor((y + s * t - world.origin_xy[1]) / res) * res
-                tx = min((cx0 - x) / c, (cx0 + res - x) / c) if abs(c) > 1e-12 else -math.inf
-                ty = min((cy0 - y) / s, (cy0 + res - y) / s) if abs(s) > 1e-12 else -math.inf
-                r = min(max(max(tx, ty), max(t - res, 0.0)), t)
+        while t <= max_range_m:
+            if world.occupied[min(max(iy, 0), h - 1), min(max(ix, 0), w - 1)]:
+                r = t
                 break
+            if tx <= ty:
+                t, tx, ix = tx, tx + dtx, ix + step_x
+            else:
+                t, ty, iy = ty, ty + dty, iy + step_y
         out.append(r if r <= max_range_m else math.inf)
     return np.array(out)
 

@@ -16,6 +16,7 @@ from aslam_slam import map_io
 from . import worlds
 
 DEFAULT_ROBOT_RADIUS_M = 0.25
+HALF_DIAGONAL = math.sqrt(0.5)   # in cells
 
 
 class WorldError(ValueError):
@@ -178,10 +179,14 @@ class World:
         return ~self.occupied
 
     def clearance_m(self):
-        """Return per cell the distance from its centre to the nearest occupied cell's edge."""
+        """Return per cell a lower bound of the distance from its centre to the nearest wall.
+
+        Centre-to-centre distance minus half a cell diagonal: a disc of that radius at the
+        centre never touches an occupied square (is_free_disc agrees).
+        """
         if self._clearance_cells is None:
             self._clearance_cells = ndimage.distance_transform_edt(~self.occupied)
-        return np.maximum(self._clearance_cells - 0.5, 0.0) * self.resolution
+        return np.maximum(self._clearance_cells - HALF_DIAGONAL, 0.0) * self.resolution
 
     def reachable_mask(self, start_xy, robot_radius_m=DEFAULT_ROBOT_RADIUS_M, connectivity=8):
         """Return the cells a disc robot's centre can reach from start_xy (8-connected moves).
@@ -229,13 +234,22 @@ class World:
         return in_y[:, None] & in_x[None, :]
 
     def _default_start_pose(self):
-        """Pick the passable cell nearest world (0, 0) in the largest open region, yaw 0."""
-        passable = self.clearance_m() >= DEFAULT_ROBOT_RADIUS_M
-        labels, count = ndimage.label(passable, structure=np.ones((3, 3), bool))
-        if count == 0:
+        """Pick the passable cell nearest world (0, 0) in the largest open region, yaw 0.
+
+        Passable = clearance for a DEFAULT_ROBOT_RADIUS_M disc; in maps too narrow for that
+        (a maze drawn at a small resolution) smaller discs are tried until the largest region
+        holds at least 1 % of the free cells.
+        """
+        clearance = self.clearance_m()
+        wanted = 0.01 * max(int((~self.occupied).sum()), 1)
+        for radius in (DEFAULT_ROBOT_RADIUS_M, 0.15, 0.1, 0.05, 0.02, 1e-6):
+            labels, count = ndimage.label(clearance >= radius, structure=np.ones((3, 3), bool))
+            sizes = np.bincount(labels.ravel())
+            sizes[0] = 0
+            if count and sizes.max() >= wanted:
+                break
+        if not count:
             return (0.0, 0.0, 0.0)
-        sizes = np.bincount(labels.ravel())
-        sizes[0] = 0
         iys, ixs = np.nonzero(labels == int(np.argmax(sizes)))
         xs, ys = self.cell_center(ixs, iys)
         k = int(np.argmin(xs ** 2 + ys ** 2))
