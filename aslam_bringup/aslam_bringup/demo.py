@@ -1,0 +1,370 @@
+"""`ros2 run aslam_bringup demo`: one exploration in simulation, end to end, with a report.
+
+Starts the whole stack as separate processes on a ROS domain of its own (sim with the LD-OEM
+emulator on a free TCP port and the base firmware on a pty, ld_oem_driver, base_driver, slam,
+frontier, planner, explorer, plus the bag recorder and the Foxglove bridge), sends one Explore
+goal, prints progress, waits for the result, stops everything (SIGINT, then SIGKILL), and
+writes OUT/: report.json, report.png, map.pgm/yaml, trajectory.tum, ground_truth.tum, run.json,
+logs/ and bag/. Exit code 0 when the exploration finished DONE, 1 otherwise, 2 on bad options.
+"""
+
+import argparse
+import datetime
+import json
+import math
+import os
+import pathlib
+import signal
+import sys
+import time
+
+from aslam_bringup import processes
+from aslam_bringup import scenario as scenarios
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent.parent    # repo root (symlink install)
+STACK = (   # name (= config file stem), package, executable
+    ('sim', 'aslam_sim', 'sim'),
+    ('ld_oem_driver', 'aslam_lidar_driver', 'ld_oem_driver'),
+    ('base_driver', 'aslam_base_lora', 'base_driver'),
+    ('slam', 'aslam_slam', 'slam'),
+    ('frontier', 'aslam_frontier', 'frontier'),
+    ('planner', 'aslam_planner', 'planner'),
+    ('explorer', 'aslam_planner', 'explorer'),
+)
+DEFAULT_SPEED = 2.0
+REACH_TOLERANCE_M = 0.45        # explorer arrival tolerance (0.3 m) + localisation slack
+
+
+def parse_args(argv):
+    p = argparse.ArgumentParser(prog='demo', description=__doc__.splitlines()[0])
+    p.add_argument('--world', default='paper_corridor',
+                   help='built-in world name or a nav2 map YAML (default paper_corridor)')
+    p.add_argument('--start', nargs=3, type=float, metavar=('X', 'Y', 'YAW'),
+                   help="start pose in the world frame (default: the world's own, or the "
+                        'free cell nearest the centre of a map YAML)')
+    p.add_argument('--aoi', nargs=4, type=float, metavar=('XMIN', 'XMAX', 'YMIN', 'YMAX'),
+                   help="area of interest (default: the built-in world's, or the whole map)")
+    p.add_argument('--strategy', default='paper',
+                   help='goal selection: paper | nearest | explore_lite | info_gain')
+    p.add_argument('--seed', type=int, default=0, help='seed of the simulator and k-means')
+    p.add_argument('--speed', type=float, default=DEFAULT_SPEED,
+                   help=f'simulated seconds per wall second (default {DEFAULT_SPEED})')
+    p.add_argument('--max-iterations', type=int, default=50, help="the paper's k (default 50)")
+    p.add_argument('--out', help='output directory (default runs/<timestamp>)')
+    p.add_argument('--no-bag', action='store_true', help='do not record OUT/bag/')
+    p.add_argument('--no-bridge', action='store_true', help='do not start the Foxglove bridge')
+    p.add_argument('--timeout', type=float, default=900.0,
+                   help='wall seconds allowed to the exploration (default 900)')
+    p.add_argument('--startup-timeout', type=float, default=120.0,
+                   help='wall seconds allowed for every node to come up (default 120)')
+    p.add_argument('--domain', type=int, help='ROS_DOMAIN_ID (default: a free one in 1..99)')
+    p.add_argument('--key-file', default='~/.config/aslam/lora.key',
+                   help='LoRa link key, created on first run (default ~/.config/aslam/lora.key)')
+    p.add_argument('--config-dir', help='parameter YAML directory (default: aslam_bringup/config)')
+    p.add_argument('--set', action='append', default=[], metavar='NODE.PARAM=VALUE',
+                   help='extra parameter for one node, e.g. explorer.arrival_tolerance_m=0.4')
+    args = p.parse_args(argv)
+    if not args.speed > 0 or not math.isfinite(args.speed):
+        p.error('--speed must be > 0')
+    if args.max_iterations < 1:
+        p.error('--max-iterations must be >= 1')
+    return args
+
+
+def config_dir(explicit=None):
+    """Return the folder of the per-node parameter YAML files."""
+    if explicit:
+        return pathlib.Path(explicit)
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        shared = pathlib.Path(get_package_share_directory('aslam_bringup')) / 'config'
+        if shared.is_dir() and any(shared.glob('*.yaml')):
+            return shared
+    except (ImportError, LookupError, ValueError):
+        pass
+    return ROOT / 'aslam_bringup' / 'config'
+
+
+def extra_params(settings):
+    """Parse --set NODE.PARAM=VALUE into {node: {param: value}} (values read as YAML)."""
+    import yaml
+    out = {}
+    for item in settings:
+        key, sep, value = item.partition('=')
+        node, dot, name = key.partition('.')
+        if not sep or not dot or not name:
+            raise ValueError(f'--set {item!r}: expected NODE.PARAM=VALUE')
+        out.setdefault(node, {})[name] = yaml.safe_load(value)
+    return out
+
+
+class Demo:
+    """One run: processes, the monitor node, the Explore goal, files in out."""
+
+    def __init__(self, args, scenario, world, out):
+        self.args, self.scenario, self.world, self.out = args, scenario, world, out
+        self.configs = config_dir(args.config_dir)
+        self.extra = extra_params(args.set)
+        self.group = None
+        self.context = self.monitor = self.executor = None
+        self.meta = {}
+
+    def say(self, text):
+        print(f'[demo] {text}', flush=True)
+
+    # ---- processes ----------------------------------------------------------------------------
+
+    def prefix(self, package):
+        return processes.package_prefix(package, ROOT / 'install')
+
+    def node_params(self, name, specific):
+        params = {'use_sim_time': True, **specific, **self.extra.get(name, {})}
+        yaml_path = self.configs / f'{name}.yaml'
+        return (yaml_path if yaml_path.is_file() else None), params
+
+    def start_stack(self, domain):
+        a, s = self.args, self.scenario
+        key = processes.ensure_key_file(a.key_file)
+        lidar_port = processes.free_tcp_port()
+        base_link = self.out / 'base_pty'
+        if base_link.is_symlink() or base_link.exists():
+            base_link.unlink()
+        specific = {
+            'sim': {'world': s.world_arg, 'seed': a.seed, 'speed': float(a.speed),
+                    'start_pose': list(s.start_pose), 'lidar_port': lidar_port,
+                    'base_port': str(base_link), 'key_file': str(key),
+                    'robot_radius_m': s.robot_radius_m},
+            'ld_oem_driver': {'host': '127.0.0.1', 'port': lidar_port},
+            'base_driver': {'port': str(base_link), 'key_file': str(key)},
+            'slam': {'initial_pose': list(s.start_pose)},
+            'frontier': {'seed': a.seed},
+        }
+        env = dict(os.environ, ROS_DOMAIN_ID=str(domain), RCUTILS_COLORIZED_OUTPUT='0',
+                   ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', PYTHONUNBUFFERED='1')
+        self.group = processes.ProcessGroup(self.out / 'logs', env)
+        for name, package, exe in STACK:
+            yaml_path, params = self.node_params(name, specific.get(name, {}))
+            cmd = processes.node_command(self.prefix(package), package, exe, yaml_path, params)
+            self.group.start(name, cmd)
+            if name == 'sim':       # the base driver opens the pty the emulator links
+                self.wait(lambda: base_link.exists(), 30.0, 'the base emulator pty')
+        if not a.no_bag:
+            custom = [f'{k}={v}' for k, v in (('world', s.name), ('strategy', a.strategy),
+                                              ('seed', a.seed))]
+            self.group.start('record', processes.node_command(
+                self.prefix('aslam_tools'), 'aslam_tools', 'record',
+                params={'use_sim_time': True},
+                args=['-o', str(self.out / 'bag'), '--all', '--custom-data', *custom]))
+        if not a.no_bridge:
+            port = processes.free_tcp_port(preferred=8765)
+            self.group.start('foxglove_bridge', processes.node_command(
+                self.prefix('aslam_tools'), 'aslam_tools', 'foxglove_bridge',
+                params={'use_sim_time': True, 'port': port}))
+            self.say(f'Foxglove: connect to ws://127.0.0.1:{port} and import the layout '
+                     f'{self.configs / "foxglove_layout.json"}')
+
+    def check_processes(self):
+        essential = [p for p in self.group.dead() if p.name not in ('record', 'foxglove_bridge')]
+        if essential:
+            p = essential[0]
+            raise RuntimeError(f'{p.name} exited with code {p.proc.returncode}; last output:\n'
+                               f'{p.tail(15)}')
+
+    def wait(self, predicate, timeout_s, what):
+        deadline = time.monotonic() + timeout_s
+        while not predicate():
+            if self.group is not None:
+                self.check_processes()
+            if time.monotonic() > deadline:
+                raise TimeoutError(f'no {what} after {timeout_s:g} s')
+            if self.executor is not None:
+                self.executor.spin_once(timeout_sec=0.1)
+            else:
+                time.sleep(0.1)
+
+    # ---- ROS side -----------------------------------------------------------------------------
+
+    def start_monitor(self, domain):
+        import rclpy
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.signals import SignalHandlerOptions
+
+        from aslam_bringup.run_monitor import RunMonitor
+        os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+        self.context = Context()
+        rclpy.init(context=self.context, domain_id=domain,
+                   signal_handler_options=SignalHandlerOptions.NO)
+        self.monitor = RunMonitor(context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.monitor)
+
+    def wait_ready(self):
+        from aslam_msgs.srv import PlanPath, SaveMap, SelectGoal
+        m = self.monitor
+        clients = {name: m.create_client(srv, name) for name, srv in (
+            ('frontier/select_goal', SelectGoal), ('planner/plan_path', PlanPath),
+            ('slam/save_map', SaveMap))}
+        self.save_client = clients['slam/save_map']
+
+        def missing():
+            gone = [n for n, c in clients.items() if not c.service_is_ready()]
+            return gone + ([] if m.explore.server_is_ready() else ['explore (action)'])
+        try:
+            self.wait(lambda: not missing(), self.args.startup_timeout, 'ready stack')
+        except TimeoutError:
+            raise TimeoutError(f'stack not ready after {self.args.startup_timeout:g} s; '
+                               f'missing: {", ".join(missing())}') from None
+
+    def explore(self):
+        """Send the goal, print progress, return (status name, message, result or None)."""
+        from aslam_msgs.action import Explore
+        from aslam_msgs.msg import ExplorationStatus
+        a, s, m = self.args, self.scenario, self.monitor
+        goal = Explore.Goal(use_aoi=True, aoi_x_min=s.aoi[0], aoi_x_max=s.aoi[1],
+                            aoi_y_min=s.aoi[2], aoi_y_max=s.aoi[3],
+                            max_iterations=a.max_iterations, strategy=a.strategy,
+                            save_map_path=str(self.out / 'map'))
+        sent = m.explore.send_goal_async(goal)
+        self.wait(sent.done, 30.0, 'answer to the Explore goal')
+        handle = sent.result()
+        if not handle.accepted:
+            return 'REJECTED', 'the explorer rejected the Explore goal', None
+        self.meta['sim_start_s'] = m.sim_time
+        result_future = handle.get_result_async()
+        deadline = time.monotonic() + a.timeout
+        shown, last_print = None, 0.0
+        while not result_future.done():
+            self.executor.spin_once(timeout_sec=0.1)
+            self.check_processes()
+            st = m.status
+            if st is not None:
+                key = (st.iteration, st.state)
+                if key != shown or time.monotonic() - last_print > 15.0:
+                    shown, last_print = key, time.monotonic()
+                    self.say(f'sim {m.sim_time or 0.0:7.1f} s  iteration {st.iteration}/'
+                             f'{st.max_iterations}  {st.state_name:<14} coverage '
+                             f'{st.coverage_pct:6.2f} %  {st.distance_m:6.1f} m  goal '
+                             f'({st.goal.x:.2f}, {st.goal.y:.2f})  {st.message}')
+            if time.monotonic() > deadline:
+                self.say(f'timeout after {a.timeout:g} s: cancelling')
+                cancel = handle.cancel_goal_async()
+                self.wait(lambda: result_future.done(), 30.0, 'result after cancelling')
+                del cancel
+                r = result_future.result().result
+                return 'TIMEOUT', f'exploration timed out after {a.timeout:g} s', r
+        r = result_future.result().result
+        names = {v: k for k, v in vars(ExplorationStatus).items()
+                 if k.isupper() and isinstance(v, int)}
+        return names.get(r.status, str(r.status)), r.message, r
+
+    def save_map_fallback(self):
+        from aslam_msgs.srv import SaveMap
+        if not self.save_client.service_is_ready():
+            return ''
+        future = self.save_client.call_async(SaveMap.Request(path=str(self.out / 'map')))
+        try:
+            self.wait(future.done, 20.0, 'map save')
+        except (TimeoutError, RuntimeError):
+            return ''
+        return future.result().yaml_path if future.result().success else ''
+
+    # ---- the run ------------------------------------------------------------------------------
+
+    def run(self):
+        from aslam_slam import evaluation
+        from aslam_tools import run_report
+        a, s = self.args, self.scenario
+        lease = processes.DomainLease(a.domain)
+        wall_start = time.monotonic()
+        status, message, result = 'ERROR', '', None
+        try:
+            self.say(f'ROS_DOMAIN_ID={lease.domain} (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST); '
+                     f'world {s.name}, start {s.start_pose}, aoi {s.aoi}, strategy '
+                     f'{a.strategy}, seed {a.seed}, speed {a.speed:g}; output {self.out}')
+            self.start_stack(lease.domain)
+            self.start_monitor(lease.domain)
+            self.wait_ready()
+            self.say(f'stack ready after {time.monotonic() - wall_start:.1f} s: exploring')
+            explore_start = time.monotonic()
+            status, message, result = self.explore()
+            self.meta['wall_duration_s'] = time.monotonic() - explore_start
+            self.meta['sim_end_s'] = self.monitor.sim_time
+            self.say(f'exploration {status}: {message}')
+            map_yaml = result.map_yaml_path if result is not None else ''
+            if not map_yaml:
+                map_yaml = self.save_map_fallback()
+            end = time.monotonic() + 1.0
+            while time.monotonic() < end:      # the last poses and collision count
+                self.executor.spin_once(timeout_sec=0.1)
+        except (RuntimeError, TimeoutError) as exc:
+            message = str(exc)
+            self.say(f'error: {message}')
+        finally:
+            if self.group is not None:
+                codes = self.group.stop(grace_s=10.0)
+                self.say('stopped: ' + ', '.join(f'{k} ({v})' for k, v in codes.items()))
+            lease.release()
+        m = self.monitor
+        if m is not None:
+            evaluation.write_tum(str(self.out / 'trajectory.tum'), m.trajectory)
+            evaluation.write_tum(str(self.out / 'ground_truth.tum'), m.ground_truth)
+        sim_s = None
+        if self.meta.get('sim_start_s') is not None and self.meta.get('sim_end_s') is not None:
+            sim_s = self.meta['sim_end_s'] - self.meta['sim_start_s']
+        run = {
+            'world': s.name, 'world_path': s.world_arg if s.world_arg != s.name else None,
+            'strategy': a.strategy, 'seed': a.seed, 'status': status, 'message': message,
+            'iterations': int(result.iterations) if result is not None else 0,
+            'scans_integrated': int(result.scans_integrated) if result is not None else 0,
+            'sim_duration_s': sim_s, 'wall_duration_s': self.meta.get('wall_duration_s'),
+            'collisions': m.collisions if m is not None else None,
+            'aoi': list(s.aoi), 'start_pose': list(s.start_pose),
+            'robot_radius_m': s.robot_radius_m, 'speed': a.speed,
+            'explorer_coverage_pct': float(result.coverage_pct) if result is not None else None,
+            'odometry_distance_m': float(result.distance_m) if result is not None else None,
+            'goals': m.goals(REACH_TOLERANCE_M) if m is not None else [],
+            'coverage_timeline': m.coverage_timeline if m is not None else [],
+            'total_wall_s': time.monotonic() - wall_start,
+        }
+        (self.out / 'run.json').write_text(json.dumps(run, indent=2) + '\n')
+        report = run_report.write_report(self.out, run_report.load_run_dir(self.out),
+                                         world=self.world)
+        self.say(f"report: {self.out / 'report.json'}: {report['status']}, coverage "
+                 f"{report['coverage_pct']:.2f} % of the AOI ({report['unknown_cells']} of "
+                 f"{report['aoi_cells']} cells unknown), {report['iterations']} iterations, "
+                 f"{report['path_length_m']:.1f} m, collisions {report['collisions']}, ATE "
+                 f"{report['ate_rmse_m']} m, {run['total_wall_s']:.0f} s wall")
+        return 0 if status == 'DONE' else 1
+
+    def close(self):
+        if self.context is not None:
+            self.executor.shutdown()
+            self.monitor.destroy_node()
+            self.context.try_shutdown()
+
+
+def main(argv=None):
+    args = parse_args(sys.argv[1:] if argv is None else argv)
+    try:
+        scenario, world = scenarios.resolve(args.world, args.start, args.aoi)
+        extra_params(args.set)
+    except ValueError as exc:
+        print(f'demo: {exc}', file=sys.stderr)
+        return 2
+    stamp = datetime.datetime.now().strftime('%Y%m%d-%H%M%S')
+    out = pathlib.Path(args.out or pathlib.Path('runs') / stamp).resolve()
+    out.mkdir(parents=True, exist_ok=True)
+    signal.signal(signal.SIGTERM, signal.default_int_handler)    # SIGTERM cleans up too
+    demo = Demo(args, scenario, world, out)
+    try:
+        return demo.run()
+    except KeyboardInterrupt:
+        print('[demo] interrupted', flush=True)
+        return 130
+    finally:
+        demo.close()
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,99 @@
+"""The demo's own node: sends the Explore goal and records what the run report needs.
+
+It subscribes to the ground truth, SLAM's pose, the exploration status, the frontier
+selections (for the goal weights), the simulator's collision counter and /clock. Everything
+lands in plain Python lists; the demo turns them into files when the run is over.
+"""
+
+import math
+
+from geometry_msgs.msg import PoseWithCovarianceStamped
+from nav_msgs.msg import Odometry
+from rclpy.action import ActionClient
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import UInt32
+
+from aslam_msgs.action import Explore
+from aslam_msgs.msg import ExplorationStatus, FrontierArray
+
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def _t(stamp):
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def _yaw(q):
+    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+
+
+class RunMonitor(Node):
+    """Action client for /explore plus recorders of trajectories, status and goals."""
+
+    def __init__(self, context=None):
+        super().__init__('aslam_demo', context=context)
+        self.ground_truth, self.trajectory = [], []      # (t, x, y, yaw)
+        self.coverage_timeline = []                      # (sim t, explorer coverage %)
+        self.dispatches = []                             # (sim t, iteration, x, y)
+        self.selections = []                             # (x, y, weight) of chosen goals
+        self.collisions = 0
+        self.sim_time = None
+        self.status = None
+        self.feedback = None
+        self.explore = ActionClient(self, Explore, 'explore')
+        self.create_subscription(Odometry, 'sim/ground_truth', self.on_ground_truth, 50)
+        self.create_subscription(PoseWithCovarianceStamped, 'slam/pose', self.on_slam_pose, 50)
+        self.create_subscription(ExplorationStatus, 'exploration/status', self.on_status, 10)
+        self.create_subscription(FrontierArray, 'frontiers', self.on_frontiers, 10)
+        self.create_subscription(UInt32, 'sim/collisions', self.on_collisions, LATCHED)
+        self.create_subscription(Clock, '/clock', self.on_clock, 10)
+
+    def on_clock(self, msg):
+        self.sim_time = _t(msg.clock)
+
+    def on_ground_truth(self, msg):
+        p, q = msg.pose.pose.position, msg.pose.pose.orientation
+        self.ground_truth.append((_t(msg.header.stamp), p.x, p.y, _yaw(q)))
+
+    def on_slam_pose(self, msg):
+        p, q = msg.pose.pose.position, msg.pose.pose.orientation
+        self.trajectory.append((_t(msg.header.stamp), p.x, p.y, _yaw(q)))
+
+    def on_collisions(self, msg):
+        self.collisions = int(msg.data)
+
+    def on_frontiers(self, msg):
+        if not msg.go_home and msg.selected >= 0:
+            self.selections.append((msg.goal.x, msg.goal.y,
+                                    float(msg.frontiers[msg.selected].weight)))
+
+    def on_status(self, msg):
+        self.status = msg
+        t = _t(msg.header.stamp)
+        if not self.coverage_timeline or t - self.coverage_timeline[-1][0] >= 1.0:
+            self.coverage_timeline.append((t, float(msg.coverage_pct)))
+        if msg.state == ExplorationStatus.MOVING and (
+                not self.dispatches or self.dispatches[-1][1] != msg.iteration):
+            self.dispatches.append((t, int(msg.iteration), msg.goal.x, msg.goal.y))
+
+    def weight_of(self, x, y):
+        """Return the weight the frontier node gave the goal at (x, y), None if unseen."""
+        for gx, gy, w in reversed(self.selections):
+            if math.hypot(gx - x, gy - y) < 1e-3:
+                return w
+        return None
+
+    def goals(self, reach_tolerance_m):
+        """Return [{iteration, x, y, weight, reached}]; reached = the true pose got there."""
+        out = []
+        for k, (t0, iteration, x, y) in enumerate(self.dispatches):
+            t1 = self.dispatches[k + 1][0] if k + 1 < len(self.dispatches) else math.inf
+            near = [math.hypot(gx - x, gy - y) for t, gx, gy, _ in self.ground_truth
+                    if t0 <= t <= t1]
+            out.append({'iteration': iteration, 'x': round(x, 3), 'y': round(y, 3),
+                        'weight': self.weight_of(x, y),
+                        'reached': bool(near) and min(near) <= reach_tolerance_m})
+        return out
