@@ -2,13 +2,39 @@
 
 The harness plays the part of the world around the state machine: sensors tick, the base
 drives the robot along a straight line to the dispatched goal, and the frontier and planner
-answer through policy callables a test replaces to inject faults.
+answer through policy callables a test replaces to inject faults. The explorer tests import it
+(after ``unshadow_workspace_packages``); its own tests check the harness itself.
 """
 
+import importlib
 import math
+import sys
 
-from aslam_planner.core.explorer import Explorer
-from aslam_planner.core.explorer_types import (
+
+def unshadow_workspace_packages():
+    """Replace pytest importlib-mode namespace shadows of aslam_* by the installed packages.
+
+    pytest (--import-mode=importlib) registers the source folder <repo>/aslam_planner, which
+    has no __init__.py, as a namespace package and so hides the installed aslam_planner.
+    """
+    for name, module in list(sys.modules.items()):
+        if '.' in name or not name.startswith('aslam_'):
+            continue
+        if getattr(module, '__file__', None) is None and hasattr(module, '__path__'):
+            del sys.modules[name]
+            try:
+                real = importlib.import_module(name)
+            except ImportError:
+                sys.modules[name] = module
+                continue
+            if getattr(real, '__file__', None) is None:
+                sys.modules[name] = module
+
+
+unshadow_workspace_packages()
+
+from aslam_planner.core.explorer import Explorer  # noqa: E402
+from aslam_planner.core.explorer_types import (  # noqa: E402
     CancelFollow,
     ExplorerConfig,
     Finished,
@@ -132,3 +158,11 @@ class Harness:
             if self.finished or (until is not None and until(self)):
                 break
         return self.finished[-1] if self.finished else None
+
+
+def test_the_harness_drives_the_robot_to_the_dispatched_goal():
+    h = Harness(goals=[(1.0, 1.0)], return_home=False)
+    h.start()
+    h.run()
+    assert math.dist(h.robot, (1.0, 1.0)) <= h.ex.config.arrival_tolerance_m
+    assert len(h.follows) == 1 and h.finished and h.t < 10.0
