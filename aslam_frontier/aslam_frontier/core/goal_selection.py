@@ -90,6 +90,7 @@ class PreviousGoal:
 class Cluster:
     """One k-means cluster of candidates, summarised by its best candidate."""
 
+    label: int
     centroid_xy: tuple
     best_xy: tuple
     size: int
@@ -256,7 +257,7 @@ def _clusters(xy, labels, centres, scores, eligible, inside, banned, robot_xy):
             continue
         pool = members[eligible[members]] if eligible[members].any() else members
         best = int(pool[np.argmax(scores[pool])])
-        out.append(Cluster((float(centres[k][0]), float(centres[k][1])),
+        out.append(Cluster(k, (float(centres[k][0]), float(centres[k][1])),
                            (float(xy[best, 0]), float(xy[best, 1])), len(members),
                            float(np.hypot(*(xy[best] - robot_xy))),
                            float(scores[best]) if eligible[best] else 0.0,

@@ -13,7 +13,6 @@ clusters, so a comparison isolates the scoring rule:
 """
 
 import numpy as np
-from scipy.signal import fftconvolve
 
 from aslam_frontier.core.grid import UNKNOWN
 from aslam_frontier.core.weights import cluster_weights
@@ -49,6 +48,8 @@ def explore_lite_scores(xy, labels, centres, robot_xy, resolution, potential_sca
 
 def unknown_within(grid, cells, resolution, radius_m):
     """Return the count of unknown cells within radius_m of each cell (N, 2) (a disc sum)."""
+    from scipy.signal import fftconvolve  # heavy import, only this baseline needs it
+
     r = max(0, int(round(radius_m / resolution)))
     yy, xx = np.mgrid[-r:r + 1, -r:r + 1]
     disc = (yy * yy + xx * xx <= r * r).astype(np.float32)
