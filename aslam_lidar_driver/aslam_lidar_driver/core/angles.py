@@ -16,13 +16,13 @@ HALF_REV_TICKS = TICKS_PER_REV // 2
 
 
 def device_to_laser_ticks(device_ticks, inverted=False):
-    """Map device ticks (clockwise, 0 at the base) to laser-frame ticks in (-2880, 2880]."""
+    """Map device ticks (clockwise, 0 at the base) to laser-frame ticks in [-2880, 2880)."""
     device_ticks = np.asarray(device_ticks, dtype=np.int64)
     if inverted:
         ticks = np.mod(device_ticks - HALF_REV_TICKS, TICKS_PER_REV)
     else:
         ticks = np.mod(HALF_REV_TICKS - device_ticks, TICKS_PER_REV)
-    return np.where(ticks > HALF_REV_TICKS, ticks - TICKS_PER_REV, ticks)
+    return np.where(ticks >= HALF_REV_TICKS, ticks - TICKS_PER_REV, ticks)
 
 
 def laser_to_device_ticks(laser_ticks, inverted=False):
@@ -34,7 +34,7 @@ def laser_to_device_ticks(laser_ticks, inverted=False):
 
 
 def device_to_laser_rad(device_ticks, inverted=False):
-    """Map device ticks to REP-103 laser-frame angles in radians, in (-pi, pi]."""
+    """Map device ticks to REP-103 laser-frame angles in radians, in [-pi, pi)."""
     return np.deg2rad(device_to_laser_ticks(device_ticks, inverted) / TICKS_PER_DEG)
 
 

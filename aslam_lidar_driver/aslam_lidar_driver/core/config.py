@@ -138,9 +138,9 @@ class DriverConfig:
 
     def _measuring_spans(self, step):
         """Return measuring spans as (start, stop) device ticks, start in [0, 5760)."""
-        values = [float(v) for v in self.sectors_deg]
-        if not values:
-            return [(0, TICKS_PER_REV - step)]
+        # Default: the full circle [-180, 180 - step] deg, swept so that no ray of the scan
+        # is out of time order (the seam lies between ray 0 and the last ray).
+        values = [float(v) for v in self.sectors_deg] or [-180.0, 180.0 - step / TICKS_PER_DEG]
         if len(values) % 2:
             raise ConfigError('sectors_deg', 'needs pairs [min_deg, max_deg, ...] '
                               f'in the laser frame, got {len(values)} numbers')

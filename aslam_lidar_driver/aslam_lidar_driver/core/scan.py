@@ -115,7 +115,7 @@ def profile_to_scan(profile, step_ticks, motor_hz, range_max_m, echo=True, inver
 def _window_start(sorted_ticks):
     """Return the index where the scan starts: just after the largest angular gap.
 
-    Ties keep the natural (-180, 180] window, so a full circle starts near -180 deg.
+    Ties keep the natural [-180, 180) window, so a full circle starts at -180 deg.
     """
     if len(sorted_ticks) < 2:
         return 0

@@ -53,7 +53,7 @@ class LdOemDevice:
         self.flash_sensor_id = 1
         self.flash_motor_hz = 10
         self.flash_step_ticks = 8
-        self.flash_sectors = [(SectorFunction.NORMAL_MEASUREMENT, TICKS_PER_REV - 8)]
+        self.flash_sectors = [(SectorFunction.NORMAL_MEASUREMENT, 0)]  # 0.5 .. 360 deg
         self.clock_start_ms = int(clock_start_ms)
         self.unanswered = 0
         self.power_cycle(0.0)
