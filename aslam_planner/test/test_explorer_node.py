@@ -7,7 +7,7 @@ node's wiring and message conversions; tests/test_e2e_explore.py runs it with th
 
 import math
 
-from aslam_testing import wait_for
+from aslam_testing import NodeProcess, wait_for
 from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
 from nav_msgs.msg import OccupancyGrid, Odometry
 import numpy as np
@@ -118,9 +118,25 @@ class FakeStack(Node):
         return FollowPath.Result(result_code=FollowPath.Result.SUCCEEDED)
 
 
+@pytest.fixture
+def explorer(tmp_path, ros_domain):
+    """Start the installed explorer node; stop it and show its output at teardown."""
+    started = []
+
+    def start(params):
+        node = NodeProcess('aslam_planner', 'explorer', params, log_dir=tmp_path)
+        started.append(node)
+        return node
+    yield start
+    for node in started:
+        text = node.output()
+        node.stop()
+        print(f'----- explorer -----\n{text[-4000:]}')
+
+
 @pytest.mark.timeout(90)
-def test_explore_action_runs_the_loop_against_the_services(rclpy_context, launch):
-    explorer = launch('aslam_planner', 'explorer', {
+def test_explore_action_runs_the_loop_against_the_services(rclpy_context, explorer):
+    explorer = explorer({
         'arrival_tolerance_m': 0.2, 'map_settle_s': 0.0, 'map_wait_s': 0.3,
         'request_timeout_s': 5.0, 'tick_period_s': 0.05})
     stack = FakeStack(rclpy_context, goals=[(9.0, 0.0), (1.5, 0.0), (1.5, 0.5)])
@@ -164,8 +180,8 @@ def test_explore_action_runs_the_loop_against_the_services(rclpy_context, launch
     stack.destroy_node()
 
 
-def test_bad_parameter_stops_the_node_naming_it(tmp_path, launch):
-    node = launch('aslam_planner', 'explorer', {'progress_timeout_s': 0.0})
+def test_bad_parameter_stops_the_node_naming_it(explorer):
+    node = explorer({'progress_timeout_s': 0.0})
     assert wait_for(lambda: not node.alive(), 20)
     assert node.proc.returncode == 2
     assert 'progress_timeout_s' in node.output()
