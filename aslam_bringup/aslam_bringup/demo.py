@@ -75,6 +75,9 @@ def config_dir(explicit=None):
     """Return the folder of the per-node parameter YAML files."""
     if explicit:
         return pathlib.Path(explicit)
+    source = ROOT / 'aslam_bringup' / 'config'      # symlink install: the files being edited
+    if source.is_dir() and any(source.glob('*.yaml')):
+        return source
     try:
         from ament_index_python.packages import get_package_share_directory
         shared = pathlib.Path(get_package_share_directory('aslam_bringup')) / 'config'

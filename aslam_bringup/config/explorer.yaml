@@ -1,0 +1,17 @@
+# aslam_planner `explorer`: the exploration loop (Explore action /explore).
+# An Explore goal overrides aoi, max_iterations and strategy for its run.
+explorer:
+  ros__parameters:
+    max_iterations: 50            # the paper's k
+    strategy: paper
+    aoi: [0.0, 0.0, 0.0, 0.0]     # [x_min, x_max, y_min, y_max]; empty = frontier default
+    arrival_tolerance_m: 0.3
+    goal_tolerance_m: 0.25
+    nominal_speed_mps: 0.25
+    progress_timeout_s: 30.0
+    scan_silence_s: 3.0
+    odom_silence_s: 6.0           # base telemetry over LoRa arrives at ~1-2 Hz
+    map_silence_s: 20.0
+    silence_limit_s: 60.0
+    return_home: true
+    autostart: false

@@ -1,0 +1,13 @@
+# aslam_frontier `frontier`: Algorithm 1 goal selection (paper default) + failure removers.
+frontier:
+  ros__parameters:
+    strategy: paper               # paper | nearest | explore_lite | info_gain
+    k: 7                          # the paper's K
+    seed: 0
+    robot_radius_m: 0.25          # keep equal to the planner's
+    inflation_margin_m: 0.05
+    snap_goals: true
+    hysteresis: true
+    blacklist_radius_m: 1.0
+    blacklist_expiry_s: 120.0
+    check_reachability: true

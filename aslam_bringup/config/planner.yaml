@@ -1,0 +1,9 @@
+# aslam_planner `planner`: A* on the inflated grid (/planner/plan_path, /plan).
+planner:
+  ros__parameters:
+    robot_radius_m: 0.25          # keep equal to the frontier node's
+    inflation_margin_m: 0.05
+    unknown_policy: lethal        # free | lethal | costly
+    wall_cost_weight: 5.0
+    wall_cost_distance_m: 0.5
+    smoothing: true
