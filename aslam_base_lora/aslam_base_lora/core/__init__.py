@@ -1,0 +1,1 @@
+"""LoRa link core: codec, MAC, airtime, duty-cycle budget, kinematics, odometry (no rclpy)."""
