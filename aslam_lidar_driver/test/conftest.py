@@ -6,7 +6,10 @@ real aslam_lidar_driver. Dropping the stand-in lets the normal import find the p
 """
 
 import importlib
+import pathlib
 import sys
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))  # fuzz_streams, emulators
 
 for _name in ('aslam_lidar_driver', 'aslam_sim'):
     if _name in sys.modules and getattr(sys.modules[_name], '__file__', None) is None:
