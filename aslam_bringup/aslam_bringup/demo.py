@@ -33,6 +33,7 @@ STACK = (   # name (= config file stem), package, executable
 )
 DEFAULT_SPEED = 2.0
 REACH_TOLERANCE_M = 0.45        # explorer arrival tolerance (0.3 m) + localisation slack
+COVERAGE_PERIOD_S = 2.0         # sim seconds between ground-truth coverage samples
 
 
 def parse_args(argv):
@@ -236,10 +237,13 @@ class Demo:
         self.meta['sim_start_s'] = m.sim_time
         result_future = handle.get_result_async()
         deadline = time.monotonic() + a.timeout
-        shown, last_print = None, 0.0
+        shown, last_print, last_sample = None, 0.0, -math.inf
         while not result_future.done():
             self.executor.spin_once(timeout_sec=0.1)
             self.check_processes()
+            if m.sim_time is not None and m.sim_time - last_sample >= COVERAGE_PERIOD_S:
+                last_sample = m.sim_time
+                m.sample_coverage(self.world, s.aoi, s.start_pose[:2], s.robot_radius_m)
             st = m.status
             if st is not None:
                 key = (st.iteration, st.state)
@@ -300,6 +304,7 @@ class Demo:
             end = time.monotonic() + 1.0
             while time.monotonic() < end:      # the last poses and collision count
                 self.executor.spin_once(timeout_sec=0.1)
+            self.monitor.sample_coverage(self.world, s.aoi, s.start_pose[:2], s.robot_radius_m)
         except (RuntimeError, TimeoutError) as exc:
             message = str(exc)
             self.say(f'error: {message}')
@@ -328,6 +333,7 @@ class Demo:
             'odometry_distance_m': float(result.distance_m) if result is not None else None,
             'goals': m.goals(REACH_TOLERANCE_M) if m is not None else [],
             'coverage_timeline': m.coverage_timeline if m is not None else [],
+            'truth_coverage_timeline': m.truth_coverage_timeline if m is not None else [],
             'total_wall_s': time.monotonic() - wall_start,
         }
         (self.out / 'run.json').write_text(json.dumps(run, indent=2) + '\n')

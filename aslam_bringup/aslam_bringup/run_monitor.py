@@ -8,7 +8,8 @@ lands in plain Python lists; the demo turns them into files when the run is over
 import math
 
 from geometry_msgs.msg import PoseWithCovarianceStamped
-from nav_msgs.msg import Odometry
+from nav_msgs.msg import OccupancyGrid, Odometry
+import numpy as np
 from rclpy.action import ActionClient
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -40,6 +41,9 @@ class RunMonitor(Node):
         self.dispatches = []                             # (sim t, iteration, x, y)
         self.selections = []                             # (x, y, weight) of chosen goals
         self.collisions = 0
+        self.path_m = 0.0                                # true distance travelled so far
+        self.truth_coverage_timeline = []                # (sim t, true AOI coverage %, path m)
+        self.map_msg = None
         self.sim_time = None
         self.status = None
         self.feedback = None
@@ -50,12 +54,34 @@ class RunMonitor(Node):
         self.create_subscription(FrontierArray, 'frontiers', self.on_frontiers, 10)
         self.create_subscription(UInt32, 'sim/collisions', self.on_collisions, LATCHED)
         self.create_subscription(Clock, '/clock', self.on_clock, 10)
+        self.create_subscription(OccupancyGrid, 'map', self.on_map, LATCHED)
+
+    def on_map(self, msg):
+        self.map_msg = msg          # decoded only when coverage is sampled
+
+    def sample_coverage(self, world, aoi, start_xy, robot_radius_m):
+        """Append the latest map's coverage against ground truth to the timeline."""
+        from aslam_sim.coverage import coverage
+        msg = self.map_msg
+        if msg is None or self.sim_time is None:
+            return None
+        info = msg.info
+        data = np.asarray(msg.data, dtype=np.int8)
+        cov = coverage(world, data, info.width, info.height, info.resolution,
+                       (info.origin.position.x, info.origin.position.y), aoi=aoi,
+                       start_xy=start_xy, robot_radius_m=robot_radius_m)
+        self.truth_coverage_timeline.append((self.sim_time, round(cov.aoi_pct, 3),
+                                             round(self.path_m, 3)))
+        return cov
 
     def on_clock(self, msg):
         self.sim_time = _t(msg.clock)
 
     def on_ground_truth(self, msg):
         p, q = msg.pose.pose.position, msg.pose.pose.orientation
+        if self.ground_truth:
+            _, x0, y0, _ = self.ground_truth[-1]
+            self.path_m += math.hypot(p.x - x0, p.y - y0)
         self.ground_truth.append((_t(msg.header.stamp), p.x, p.y, _yaw(q)))
 
     def on_slam_pose(self, msg):

@@ -4,8 +4,9 @@ A run directory (written by ``aslam_bringup demo``) holds:
 
 - ``run.json``: what only the run itself knows — world, strategy, seed, status, message,
   iterations, scans_integrated, sim/wall durations, collisions, aoi, start_pose, goals
-  (``[{iteration, x, y, weight, reached}]``) and ``coverage_timeline`` (``[[sim_t_s, pct]]``,
-  the explorer's own map-based view);
+  (``[{iteration, x, y, weight, reached}]``), ``coverage_timeline`` (``[[sim_t_s, pct]]``,
+  the explorer's own map-based view) and, from the demo, ``truth_coverage_timeline``
+  (``[[sim_t_s, pct against ground truth, true path length so far m]]``);
 - ``map.yaml`` + ``map.pgm``: the map the stack built (nav2 map_server format);
 - ``trajectory.tum`` (SLAM's corrected pose) and ``ground_truth.tum`` (the simulator's).
 
@@ -120,12 +121,21 @@ def build_report(data, world=None):
         goals=list(meta.get('goals', [])))
     report.update(
         message=meta.get('message', ''), aoi=list(aoi), start_pose=list(start),
+        path_length_to_95pct_m=path_to_coverage(meta.get('truth_coverage_timeline'), 95.0),
         explorer_coverage_pct=meta.get('explorer_coverage_pct'),
         odometry_distance_m=meta.get('odometry_distance_m'),
         finished_at_home=_at_home(data.ground_truth, start, meta.get('home_tolerance_m', 0.5)),
         map_yaml=pathlib.Path(data.map_yaml_path).name if data.map_yaml_path else '',
         trajectory_poses=int(len(data.trajectory)), ground_truth_poses=int(len(data.ground_truth)))
     return report
+
+
+def path_to_coverage(timeline, pct):
+    """Return the true path length [m] when coverage first reached pct, None if never."""
+    for row in timeline or []:
+        if len(row) >= 3 and row[1] >= pct:
+            return float(row[2])
+    return None
 
 
 def _at_home(ground_truth, start, tolerance_m):
@@ -189,10 +199,15 @@ def plot_report(png_path, data, report):
                  f"{report['status']}: {report['coverage_pct']:.2f} % of AOI, "
                  f"{report['iterations']} iterations, {report['path_length_m']:.1f} m",
                  fontsize=9)
-    timeline = np.asarray(data.meta.get('coverage_timeline', []), float).reshape(-1, 2)
+    timeline = np.asarray(data.meta.get('coverage_timeline') or [], float).reshape(-1, 2)
+    truth = np.asarray(data.meta.get('truth_coverage_timeline') or [], float).reshape(-1, 3)
+    t0 = min([a[0, 0] for a in (timeline, truth) if len(a)], default=0.0)
     if len(timeline):
-        ax_cov.plot(timeline[:, 0] - timeline[0, 0], timeline[:, 1], color='tab:blue',
-                    label="explorer's map")
+        ax_cov.plot(timeline[:, 0] - t0, timeline[:, 1], color='tab:blue', lw=1,
+                    label="explorer's map (all AOI cells)")
+    if len(truth):
+        ax_cov.plot(truth[:, 0] - t0, truth[:, 1], color='tab:green',
+                    label='vs ground truth (free AOI cells)')
     ax_cov.axhline(report['coverage_pct'], color='tab:green', ls='--',
                    label=f"final vs ground truth {report['coverage_pct']:.2f} %")
     ax_cov.set_ylim(0, 101)

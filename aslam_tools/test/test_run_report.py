@@ -36,7 +36,9 @@ def _run_dir(tmp_path, world, unknown_box=None, offset_m=0.0, **meta):
            'wall_duration_s': 15.5, 'collisions': 0,
            'goals': [{'iteration': 1, 'x': 2.0, 'y': 1.0, 'weight': 4.2, 'reached': True},
                      {'iteration': 2, 'x': 6.0, 'y': 4.0, 'weight': 1.1, 'reached': False}],
-           'coverage_timeline': [[0.0, 10.0], [20.0, 60.0], [40.0, 97.0]], **meta}
+           'coverage_timeline': [[0.0, 10.0], [20.0, 60.0], [40.0, 97.0]],
+           'truth_coverage_timeline': [[0.0, 12.0, 0.0], [20.0, 95.5, 2.0], [40.0, 99.0, 4.0]],
+           **meta}
     (tmp_path / 'run.json').write_text(json.dumps(run))
     return tmp_path
 
@@ -52,6 +54,7 @@ def test_a_complete_map_covers_the_aoi_and_the_report_has_every_field(tmp_path):
     assert report['ate_rmse_m'] == pytest.approx(0.1, abs=1e-3)
     assert report['status'] == 'DONE' and report['goals'][1]['reached'] is False
     assert report['finished_at_home'] is False        # the fake run ends 4 m from its start
+    assert report['path_length_to_95pct_m'] == 2.0
     saved = json.loads((tmp_path / 'report.json').read_text())
     assert saved == json.loads(json.dumps(report))
     png = Image.open(tmp_path / 'report.png')
