@@ -1,0 +1,1 @@
+"""SLAM core: registration, occupancy grid, pose graph; no rclpy, no message types."""

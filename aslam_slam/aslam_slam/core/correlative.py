@@ -1,0 +1,183 @@
+"""Correlative scan matching (Olson 2009 style): exhaustive search over a pose window.
+
+A likelihood field, exp(−d²/2σ²) of the distance d to the nearest reference point, scores
+each candidate pose by the mean field value under the scan's points. The field is a
+max-product "dilation" of the point image with a Gaussian, which is separable (two 1-D
+passes) and exact, and here 4× faster than a Euclidean distance transform. Two levels make it
+exact and fast: a coarse field holding the maximum of each k × k block of the fine field
+bounds every fine translation inside the block, so blocks are refined best-first and the
+search stops when no block's bound beats the best fine score (branch and bound).
+Used where the prior is poor: scans without odometry and loop-closure candidates.
+"""
+
+from dataclasses import dataclass
+import math
+
+import numpy as np
+
+from aslam_slam.core import se2
+
+
+@dataclass(frozen=True)
+class MatchResult:
+    """Best pose found (in the field's frame), its score (0..1) and the search effort."""
+
+    pose: tuple
+    score: float
+    evaluated: int
+
+
+def gaussian_dilation(image, sigma_cells, truncate=3.0):
+    """Return max over cells c' of image[c'] · exp(−|c − c'|²/2σ²), truncated at truncate·σ.
+
+    The Gaussian factorises over x and y, so the max-product runs as two 1-D passes.
+    """
+    reach = int(math.ceil(truncate * sigma_cells))
+    weights = np.exp(-0.5 * (np.arange(1, reach + 1) / sigma_cells) ** 2).astype(np.float32)
+    out = image.astype(np.float32, copy=True)
+    for axis in (0, 1):
+        src = out.copy()
+        n = src.shape[axis]
+        for d, w in zip(range(1, reach + 1), weights):
+            if d >= n:
+                break
+            lo = [slice(None)] * 2
+            hi = [slice(None)] * 2
+            lo[axis], hi[axis] = slice(0, n - d), slice(d, n)
+            np.maximum(out[tuple(lo)], w * src[tuple(hi)], out=out[tuple(lo)])
+            np.maximum(out[tuple(hi)], w * src[tuple(lo)], out=out[tuple(hi)])
+    return out
+
+
+class LikelihoodField:
+    """A smoothed occupancy likelihood of reference points, plus a block-max coarse level."""
+
+    def __init__(self, points_xy, resolution_m=0.05, sigma_m=0.08, margin_m=2.0, block=4,
+                 bounds=None):
+        pts = np.asarray(points_xy, dtype=float).reshape(-1, 2)
+        if bounds is not None:
+            (x0, y0), (x1, y1) = bounds
+            keep = (pts[:, 0] >= x0) & (pts[:, 0] <= x1) & (pts[:, 1] >= y0) & (pts[:, 1] <= y1)
+            pts = pts[keep]
+        self.resolution = resolution_m
+        self.block = int(block)
+        self.n_points = len(pts)
+        if len(pts) == 0:
+            self.origin = np.zeros(2)
+            self.fine = np.zeros((1, 1), np.float32)
+            self.coarse = self.fine
+            return
+        lo = pts.min(axis=0) - margin_m
+        hi = pts.max(axis=0) + margin_m
+        self.origin = lo
+        shape = np.ceil((hi - lo) / resolution_m).astype(int) + 1
+        hits = np.zeros((shape[1], shape[0]), np.float32)   # [iy, ix]
+        ij = ((pts - lo) / resolution_m).astype(int)
+        hits[ij[:, 1], ij[:, 0]] = 1.0
+        self.fine = gaussian_dilation(hits, sigma_m / resolution_m)
+        # coarse[i, j] = max(fine[i:i+k, j:j+k]) bounds every offset 0..k-1 in both axes.
+        k = self.block
+        h, w = self.fine.shape
+        pad = np.zeros((h + k, w + k), np.float32)
+        pad[:h, :w] = self.fine
+        row = pad.copy()
+        for s in range(1, k):
+            np.maximum(row[:, :w + k - s], pad[:, s:], out=row[:, :w + k - s])
+        col = row.copy()
+        for s in range(1, k):
+            np.maximum(col[:h + k - s, :], row[s:, :], out=col[:h + k - s, :])
+        self.coarse = col[:h, :w]
+
+    def score(self, points_xy):
+        """Mean fine-field value of map-frame points (points outside score 0)."""
+        return float(self._lookup(self.fine, np.asarray(points_xy)).mean()) if len(points_xy) \
+            else 0.0
+
+    def _lookup(self, field, pts):
+        ij = np.floor((pts - self.origin) / self.resolution).astype(np.int64)
+        h, w = field.shape
+        ok = (ij[..., 0] >= 0) & (ij[..., 0] < w) & (ij[..., 1] >= 0) & (ij[..., 1] < h)
+        vals = np.zeros(ij.shape[:-1], np.float32)
+        vals[ok] = field[ij[..., 1][ok], ij[..., 0][ok]]
+        return vals
+
+
+def _padded(grid, pad):
+    """Return grid with pad zero cells added on every side."""
+    out = np.zeros((grid.shape[0] + 2 * pad, grid.shape[1] + 2 * pad), grid.dtype)
+    out[pad:pad + grid.shape[0], pad:pad + grid.shape[1]] = grid
+    return out
+
+
+def match(field, points_xy, guess, window_xy_m=1.0, window_yaw_rad=0.35, yaw_step_rad=None,
+          max_points=120, batch=16, max_batches=8):
+    """Search poses around guess for the best fit of body-frame points to the field.
+
+    Returns MatchResult with the best pose (field frame) and its mean fine score. Blocks
+    are refined best-first in batches; the search ends when the best fine score reaches
+    the bound of the next unrefined block (exact) or after max_batches batches.
+    """
+    pts = np.asarray(points_xy, dtype=float).reshape(-1, 2)
+    if field.n_points == 0 or len(pts) == 0:
+        return MatchResult(tuple(guess), 0.0, 0)
+    if len(pts) > max_points:
+        pts = pts[np.linspace(0, len(pts) - 1, max_points).round().astype(int)]
+    res, k = field.resolution, field.block
+    if yaw_step_rad is None:
+        reach = max(float(np.percentile(np.hypot(pts[:, 0], pts[:, 1]), 90)), 1.0)
+        yaw_step_rad = min(res / reach * 2.0, math.radians(2.0))
+    n_yaw = int(math.ceil(window_yaw_rad / yaw_step_rad))
+    yaws = guess[2] + yaw_step_rad * np.arange(-n_yaw, n_yaw + 1)
+    c, s = np.cos(yaws), np.sin(yaws)
+    # (Y, N) cells of the scan points rotated by each yaw, placed at the guess translation.
+    rx = c[:, None] * pts[None, :, 0] - s[:, None] * pts[None, :, 1] + guess[0]
+    ry = s[:, None] * pts[None, :, 0] + c[:, None] * pts[None, :, 1] + guess[1]
+    base_ix = np.floor((rx - field.origin[0]) / res).astype(np.int32)
+    base_iy = np.floor((ry - field.origin[1]) / res).astype(np.int32)
+    n_blk = int(math.ceil(window_xy_m / (k * res)))
+    offs = (k * np.arange(-n_blk, n_blk + 1) - k // 2).astype(np.int32)
+    ox, oy = np.meshgrid(offs, offs, indexing='ij')
+    ox, oy = ox.ravel(), oy.ravel()                          # (T,) block corners, fine cells
+    n = pts.shape[0]
+    n_t = len(ox)
+    h, w = field.fine.shape
+    # Keep every gathered cell inside the arrays: clamp the points' cells by the search
+    # reach. A clamped point lands in the field's empty margin and scores ~0, as it should.
+    reach = n_blk * k + k
+    base_ix = np.clip(base_ix, reach, max(w - 1 - reach, reach))
+    base_iy = np.clip(base_iy, reach, max(h - 1 - reach, reach))
+    coarse = _padded(field.coarse, reach).ravel()
+    fine = _padded(field.fine, reach).ravel()
+    wp = w + 2 * reach
+    base = (base_iy + reach) * wp + (base_ix + reach)       # (Y, N) flat index, padded
+    toff = oy * wp + ox                                      # (T,)
+    scores = np.empty((len(yaws), n_t), np.float32)
+    chunk = max(1, 200000 // (n_t * n))
+    for a0 in range(0, len(yaws), chunk):
+        idx = base[a0:a0 + chunk, None, :] + toff[None, :, None]
+        scores[a0:a0 + chunk] = coarse[idx].sum(axis=2) / n
+    order = np.argsort(scores, axis=None)[::-1]
+    flat_scores = scores.ravel()[order]
+    fx, fy = np.meshgrid(np.arange(k, dtype=np.int32), np.arange(k, dtype=np.int32),
+                         indexing='ij')
+    fx, fy = fx.ravel(), fy.ravel()
+    best, best_score, evaluated = tuple(guess), -1.0, scores.size
+    for b in range(max_batches):
+        sel = order[b * batch:(b + 1) * batch]
+        if len(sel) == 0 or flat_scores[b * batch] <= best_score:
+            break
+        a, t = np.divmod(sel, n_t)
+        # (B, k², N) fine cells of every offset inside each selected block.
+        off = (oy[t][:, None] + fy[None, :]) * wp + (ox[t][:, None] + fx[None, :])
+        sc = fine[base[a][:, None, :] + off[:, :, None]].sum(axis=2) / n
+        evaluated += sc.size
+        bi, fi = np.unravel_index(int(np.argmax(sc)), sc.shape)
+        if sc[bi, fi] > best_score:
+            best_score = float(sc[bi, fi])
+            best = (guess[0] + float(ox[t[bi]] + fx[fi]) * res,
+                    guess[1] + float(oy[t[bi]] + fy[fi]) * res,
+                    float(se2.wrap_angle(yaws[a[bi]])))
+        nxt = (b + 1) * batch
+        if nxt >= len(flat_scores) or flat_scores[nxt] <= best_score:
+            break
+    return MatchResult(best, max(best_score, 0.0), evaluated)

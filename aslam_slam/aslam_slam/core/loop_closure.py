@@ -1,0 +1,183 @@
+"""Loop closure: find an old keyframe near the current one and verify a match to it.
+
+Candidates are keyframes within ``search_radius_m`` of the current estimate that were
+passed at least ``min_travel_m`` of path earlier. A submap of the candidate and its
+neighbours (in the candidate's frame) is searched with the correlative matcher around the
+relative pose the graph predicts, refined by KISS-ICP point-to-point ICP, and accepted only
+if enough points land near the submap (inlier fraction) — wrong closures bend the map for
+good, so the test is strict.
+"""
+
+from dataclasses import dataclass
+
+from kiss_icp.pybind import kiss_icp_pybind as kiss
+import numpy as np
+from scipy.spatial import cKDTree
+
+from aslam_slam.core import se2
+from aslam_slam.core.correlative import LikelihoodField, match
+from aslam_slam.core.scan_points import to_xyz
+
+
+@dataclass(frozen=True)
+class LoopClosureConfig:
+    """Loop search and verification settings."""
+
+    enabled: bool = True
+    search_radius_m: float = 4.0
+    min_travel_m: float = 10.0
+    submap_keyframes: int = 5          # neighbours on each side of the candidate
+    window_xy_m: float = 0.3            # search window right after a closure, growing by
+    window_xy_per_m: float = 0.05       # this per metre travelled since the last closure
+    max_window_xy_m: float = 2.0
+    window_yaw_rad: float = 0.1
+    window_yaw_per_m: float = 0.01
+    max_window_yaw_rad: float = 0.5
+    field_resolution_m: float = 0.05
+    field_sigma_m: float = 0.06
+    min_score: float = 0.45            # correlative score (mean likelihood) to try ICP
+    inlier_distance_m: float = 0.10
+    min_inlier_fraction: float = 0.65
+    min_points: int = 40
+    max_candidates: int = 2
+    attempt_every: int = 1             # try closures on every n-th keyframe
+    sigma_xy_m: float = 0.05           # information of an accepted loop edge
+    sigma_yaw_rad: float = 0.02
+
+    def validate(self):
+        checks = {
+            'search_radius_m': self.search_radius_m > 0.0,
+            'min_travel_m': self.min_travel_m >= 0.0,
+            'submap_keyframes': self.submap_keyframes >= 0,
+            'window_xy_m': 0.0 < self.window_xy_m <= self.max_window_xy_m,
+            'window_yaw_rad': 0.0 < self.window_yaw_rad <= self.max_window_yaw_rad,
+            'window_xy_per_m': self.window_xy_per_m >= 0.0,
+            'window_yaw_per_m': self.window_yaw_per_m >= 0.0,
+            'field_resolution_m': self.field_resolution_m > 0.0,
+            'field_sigma_m': self.field_sigma_m > 0.0,
+            'min_inlier_fraction': 0.0 < self.min_inlier_fraction <= 1.0,
+            'attempt_every': self.attempt_every >= 1,
+            'max_candidates': self.max_candidates >= 1,
+        }
+        bad = [k for k, ok in checks.items() if not ok]
+        if bad:
+            raise ValueError(f'invalid loop closure setting(s): {", ".join(bad)}')
+
+    def windows(self, travel_since_closure_m):
+        """Return the (xy, yaw) search half-widths after travelling that far unclosed."""
+        d = max(travel_since_closure_m, 0.0)
+        return (min(self.window_xy_m + self.window_xy_per_m * d, self.max_window_xy_m),
+                min(self.window_yaw_rad + self.window_yaw_per_m * d, self.max_window_yaw_rad))
+
+    @property
+    def information(self):
+        return np.diag([1.0 / self.sigma_xy_m ** 2, 1.0 / self.sigma_xy_m ** 2,
+                        1.0 / self.sigma_yaw_rad ** 2])
+
+
+@dataclass(frozen=True)
+class LoopClosure:
+    """A verified loop: pose of keyframe j in keyframe i's frame."""
+
+    i: int
+    j: int
+    z: tuple
+    score: float
+    inlier_fraction: float
+
+
+def candidates(poses, travel_m, j, config):
+    """Return up to max_candidates keyframe indices to test against keyframe j, nearest first."""
+    poses = np.asarray(poses)
+    travel = np.asarray(travel_m)
+    old = np.nonzero(travel[j] - travel[:j] >= config.min_travel_m)[0]
+    if len(old) == 0:
+        return []
+    d = np.hypot(*(poses[old, :2] - poses[j, :2]).T)
+    near = old[d <= config.search_radius_m]
+    if len(near) == 0:
+        return []
+    near = near[np.argsort(d[d <= config.search_radius_m])]
+    picked = []
+    for i in near:
+        # Spread the picks along the path: skip neighbours of an already picked candidate.
+        if all(abs(travel[i] - travel[p]) > config.min_travel_m / 2 for p in picked):
+            picked.append(int(i))
+        if len(picked) >= config.max_candidates:
+            break
+    return picked
+
+
+def submap_points(poses, points, i, travel_m, j, config):
+    """Return the points of keyframe i and its neighbours, in keyframe i's frame."""
+    lo = max(0, i - config.submap_keyframes)
+    hi = min(len(points), i + config.submap_keyframes + 1)
+    inv = se2.inverse(tuple(poses[i]))
+    out = []
+    for k in range(lo, hi):
+        if travel_m[j] - travel_m[k] < config.min_travel_m:
+            continue                       # part of the current trajectory segment
+        out.append(se2.transform_points(se2.compose(inv, tuple(poses[k])), points[k]))
+    return np.concatenate(out) if out else np.zeros((0, 2))
+
+
+class FieldCache:
+    """Likelihood fields of recent candidate submaps, reused while they are fresh.
+
+    A submap lives in its candidate's frame, so its field hardly changes when the graph is
+    re-optimised; successive keyframes often test the same candidate.
+    """
+
+    def __init__(self, size=8, max_age=30):
+        self.size, self.max_age = size, max_age
+        self._entries = {}       # candidate → (keyframe index when built, submap, field)
+
+    def get(self, i, j, build):
+        hit = self._entries.get(i)
+        if hit is not None and j - hit[0] <= self.max_age:
+            return hit[1], hit[2]
+        submap, field = build()
+        self._entries[i] = (j, submap, field)
+        if len(self._entries) > self.size:
+            oldest = min(self._entries, key=lambda k: self._entries[k][0])
+            del self._entries[oldest]
+        return submap, field
+
+
+def verify(submap, field, scan_points, guess, window_xy_m, window_yaw_rad, config):
+    """Match scan_points (body frame) to submap around guess; return (pose, score, inliers)."""
+    if len(submap) < config.min_points or len(scan_points) < config.min_points:
+        return None, 0.0, 0.0
+    coarse = match(field, scan_points, guess, window_xy_m, window_yaw_rad)
+    if coarse.score < config.min_score:
+        return None, coarse.score, 0.0
+    voxel = kiss._VoxelHashMap(0.1, 1e3, 20)
+    voxel._add_points(kiss._Vector3dVector(to_xyz(submap)))
+    icp = kiss._Registration(50, 1e-4, 1)
+    refined = icp._align_points_to_map(kiss._Vector3dVector(to_xyz(scan_points)), voxel,
+                                       se2.to_matrix4(coarse.pose), 0.3, 0.1)
+    pose = se2.from_matrix4(refined)
+    if np.hypot(pose[0] - coarse.pose[0], pose[1] - coarse.pose[1]) > 0.3:
+        return None, coarse.score, 0.0     # ICP ran away from the correlative peak
+    d, _ = cKDTree(submap).query(se2.transform_points(pose, scan_points))
+    inliers = float(np.mean(d <= config.inlier_distance_m))
+    return pose, coarse.score, inliers
+
+
+def detect(poses, points, travel_m, j, config, travel_since_closure_m=float('inf'),
+           cache=None):
+    """Return the LoopClosure list verified for keyframe j (possibly empty)."""
+    found = []
+    win_xy, win_yaw = config.windows(travel_since_closure_m)
+    for i in candidates(poses, travel_m, j, config):
+        def build(i=i):
+            submap = submap_points(poses, points, i, travel_m, j, config)
+            return submap, LikelihoodField(submap, config.field_resolution_m,
+                                           config.field_sigma_m,
+                                           margin_m=config.max_window_xy_m + 0.5)
+        submap, field = cache.get(i, j, build) if cache is not None else build()
+        guess = se2.relative(tuple(poses[i]), tuple(poses[j]))
+        pose, score, inliers = verify(submap, field, points[j], guess, win_xy, win_yaw, config)
+        if pose is not None and inliers >= config.min_inlier_fraction:
+            found.append(LoopClosure(i, j, pose, score, inliers))
+    return found

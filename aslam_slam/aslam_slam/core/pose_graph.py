@@ -1,0 +1,170 @@
+"""SE(2) pose graph: nodes are keyframe poses, edges relative-pose measurements.
+
+Optimised by Gauss–Newton on the sparse normal equations (Grisetti et al., "A tutorial on
+graph-based SLAM", 2010), with the first node fixed. Robust kernels converge badly when a
+true loop closes a large drift (its first error is huge), so wrong closures are handled
+after the fact instead: ``prune_loops`` drops loop edges that stay inconsistent with the
+rest of the graph after optimisation (χ² above a gate), and the graph is re-optimised.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.linalg import spsolve
+
+from aslam_slam.core import se2
+
+
+@dataclass
+class Edge:
+    """A relative measurement z = pose_i⁻¹ ⊕ pose_j with its 3 × 3 information."""
+
+    i: int
+    j: int
+    z: tuple
+    information: np.ndarray
+    loop: bool = False
+
+
+class PoseGraph:
+    """Keyframe poses (x, y, yaw) and the edges between them."""
+
+    def __init__(self, robust_scale=0.0):
+        self._poses = np.zeros((0, 3))
+        self.edges = []
+        self.robust_scale = robust_scale    # > 0: Cauchy weight on loop edges (χ units)
+
+    def __len__(self):
+        return len(self._poses)
+
+    @property
+    def poses(self):
+        return self._poses
+
+    def add_node(self, pose):
+        """Append a node; return its index."""
+        self._poses = np.vstack((self._poses, np.asarray(pose, dtype=float).reshape(1, 3)))
+        return len(self._poses) - 1
+
+    def set_pose(self, i, pose):
+        self._poses[i] = pose
+
+    def add_edge(self, i, j, z, information, loop=False):
+        self.edges.append(Edge(int(i), int(j), tuple(z), np.asarray(information, float), loop))
+
+    @property
+    def loop_count(self):
+        return sum(1 for e in self.edges if e.loop)
+
+    def _linearise(self, poses):
+        """Return errors (E, 3), Jacobians A, B (E, 3, 3), information (E, 3, 3), loop mask."""
+        ei = np.array([e.i for e in self.edges])
+        ej = np.array([e.j for e in self.edges])
+        z = np.array([e.z for e in self.edges], dtype=float)
+        omega = np.array([e.information for e in self.edges], dtype=float)
+        loop = np.array([e.loop for e in self.edges])
+        xi, xj = poses[ei], poses[ej]
+        ci, si = np.cos(xi[:, 2]), np.sin(xi[:, 2])
+        cz, sz = np.cos(z[:, 2]), np.sin(z[:, 2])
+        dx, dy = xj[:, 0] - xi[:, 0], xj[:, 1] - xi[:, 1]
+        # Position of j in i's frame, then compared with z in z's frame.
+        lx, ly = ci * dx + si * dy, -si * dx + ci * dy
+        ex = cz * (lx - z[:, 0]) + sz * (ly - z[:, 1])
+        ey = -sz * (lx - z[:, 0]) + cz * (ly - z[:, 1])
+        eth = se2.wrap_angle(xj[:, 2] - xi[:, 2] - z[:, 2])
+        err = np.column_stack((ex, ey, eth))
+        # R_zᵀ R_iᵀ and R_zᵀ dR_iᵀ/dθ (t_j − t_i).
+        c, s = cz * ci - sz * si, cz * si + sz * ci                # cos/sin(θ_i + θ_z)
+        rt = np.zeros((len(ei), 2, 2))
+        rt[:, 0, 0], rt[:, 0, 1], rt[:, 1, 0], rt[:, 1, 1] = c, s, -s, c
+        dlx, dly = -si * dx + ci * dy, -ci * dx - si * dy           # dR_iᵀ/dθ (t_j − t_i)
+        a = np.zeros((len(ei), 3, 3))
+        b = np.zeros((len(ei), 3, 3))
+        a[:, :2, :2] = -rt
+        a[:, 0, 2] = cz * dlx + sz * dly
+        a[:, 1, 2] = -sz * dlx + cz * dly
+        a[:, 2, 2] = -1.0
+        b[:, :2, :2] = rt
+        b[:, 2, 2] = 1.0
+        return ei, ej, err, a, b, omega, loop
+
+    def chi2(self, poses=None):
+        """Return the total weighted squared error of all edges."""
+        if not self.edges:
+            return 0.0
+        _, _, err, _, _, omega, _ = self._linearise(self._poses if poses is None else poses)
+        return float(np.einsum('ei,eij,ej->', err, omega, err))
+
+    def optimize(self, iterations=10, tolerance=1e-6, fixed=0):
+        """Run Gauss–Newton in place; return the number of iterations done."""
+        n = len(self._poses)
+        if n < 2 or not self.edges:
+            return 0
+        poses = self._poses.copy()
+        done = 0
+        for it in range(1, iterations + 1):
+            done = it
+            ei, ej, err, a, b, omega, loop = self._linearise(poses)
+            chi = np.sqrt(np.maximum(np.einsum('ei,eij,ej->e', err, omega, err), 0.0))
+            weight = np.ones(len(err))
+            c = self.robust_scale
+            if c > 0.0:
+                weight[loop] = 1.0 / (1.0 + (chi[loop] / c) ** 2)   # Cauchy
+            w_omega = omega * weight[:, None, None]
+            at_o = np.einsum('eki,ekj->eij', a, w_omega)
+            bt_o = np.einsum('eki,ekj->eij', b, w_omega)
+            h_ii = np.einsum('eij,ejk->eik', at_o, a)
+            h_ij = np.einsum('eij,ejk->eik', at_o, b)
+            h_jj = np.einsum('eij,ejk->eik', bt_o, b)
+            g_i = np.einsum('eij,ej->ei', at_o, err)
+            g_j = np.einsum('eij,ej->ei', bt_o, err)
+            rows, cols, vals = [], [], []
+            r3 = np.arange(3)
+            for blk, bi, bj in ((h_ii, ei, ei), (h_ij, ei, ej), (h_ij.transpose(0, 2, 1), ej, ei),
+                                (h_jj, ej, ej)):
+                rows.append((3 * bi[:, None, None] + r3[None, :, None]).repeat(3, 2).ravel())
+                cols.append((3 * bj[:, None, None] + r3[None, None, :]).repeat(3, 1).ravel())
+                vals.append(blk.ravel())
+            g = np.zeros(3 * n)
+            np.add.at(g, (3 * ei[:, None] + r3).ravel(), g_i.ravel())
+            np.add.at(g, (3 * ej[:, None] + r3).ravel(), g_j.ravel())
+            # Fix one node by a stiff prior on it (keeps the matrix's sparsity pattern).
+            rows.append(3 * fixed + r3)
+            cols.append(3 * fixed + r3)
+            vals.append(np.full(3, 1e9))
+            h = coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                           shape=(3 * n, 3 * n)).tocsc()
+            step = spsolve(h, -g)
+            if not np.all(np.isfinite(step)):
+                break
+            poses += step.reshape(n, 3)
+            poses[:, 2] = se2.wrap_angle(poses[:, 2])
+            if np.abs(step).max() < tolerance:
+                break
+        self._poses = poses
+        return done
+
+    def edge_chi2(self):
+        """Return the χ² of every edge at the current poses."""
+        if not self.edges:
+            return np.zeros(0)
+        _, _, err, _, _, omega, _ = self._linearise(self._poses)
+        return np.einsum('ei,eij,ej->e', err, omega, err)
+
+    def prune_loops(self, max_chi2, iterations=10):
+        """Drop the worst loop edge while any exceeds max_chi2, re-optimising each time.
+
+        Returns the list of removed edges.
+        """
+        removed = []
+        while True:
+            chi2 = self.edge_chi2()
+            loops = [k for k, e in enumerate(self.edges) if e.loop]
+            if not loops:
+                return removed
+            worst = max(loops, key=lambda k: chi2[k])
+            if chi2[worst] <= max_chi2:
+                return removed
+            removed.append(self.edges.pop(worst))
+            self.optimize(iterations)

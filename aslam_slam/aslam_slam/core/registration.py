@@ -1,0 +1,153 @@
+"""KISS-ICP scan-to-local-map registration of 2D scans with a wheel-odometry motion prior.
+
+KISS-ICP (PyPI kiss-icp) is used through its building blocks — voxel hash map, point-to-point
+ICP, adaptive threshold — rather than its ``KissICP`` class, because that class always predicts
+with a constant-velocity model. Here the prediction is the odometry increment when there is
+one. Scans are fed as z = 0 points with deskew off (identical beam stamps abort KISS-ICP).
+
+Degeneracy: the scan's point-to-line information (core/degeneracy.py) says how well
+translation is fixed. Along a weak direction (a featureless corridor) the ICP correction is
+faded out and the prediction kept, because ICP there drifts back towards old points.
+"""
+
+from dataclasses import dataclass
+import math
+
+from kiss_icp.pybind import kiss_icp_pybind as kiss
+import numpy as np
+
+from aslam_slam.core import se2
+from aslam_slam.core.degeneracy import scan_constraint
+from aslam_slam.core.scan_points import to_xyz
+
+
+@dataclass(frozen=True)
+class RegistrationConfig:
+    """KISS-ICP settings for a 2D indoor LiDAR (peer_systems.md §4.3) plus degeneracy limits."""
+
+    max_range_m: float = 30.0         # local map radius and adaptive-threshold range
+    voxel_size_m: float = 0.15
+    source_voxel_factor: float = 1.0  # KISS uses 1.5; sparse 2D scans need denser sources
+    max_points_per_voxel: int = 20
+    max_iterations: int = 100
+    convergence: float = 1e-4
+    threads: int = 1
+    initial_threshold_m: float = 1.0
+    min_motion_m: float = 0.05
+    fixed_threshold_m: float = 0.0    # > 0 disables the adaptive threshold
+    degenerate_ratio_low: float = 0.02   # at or below: the weak direction follows the prior
+    degenerate_ratio_high: float = 0.08  # at or above: ICP is trusted fully
+    line_sigma_m: float = 0.05
+
+    def validate(self):
+        checks = {
+            'max_range_m': self.max_range_m > 0.0,
+            'voxel_size_m': self.voxel_size_m > 0.0,
+            'source_voxel_factor': self.source_voxel_factor >= 0.5,
+            'max_points_per_voxel': self.max_points_per_voxel >= 1,
+            'max_iterations': self.max_iterations >= 1,
+            'convergence': self.convergence > 0.0,
+            'threads': self.threads >= 0,
+            'initial_threshold_m': self.initial_threshold_m > 0.0,
+            'min_motion_m': self.min_motion_m >= 0.0,
+            'fixed_threshold_m': self.fixed_threshold_m >= 0.0,
+            'degenerate_ratio_high': 0.0 <= self.degenerate_ratio_low
+            <= self.degenerate_ratio_high <= 1.0,
+        }
+        bad = [k for k, ok in checks.items() if not ok]
+        if bad:
+            raise ValueError(f'invalid registration setting(s): {", ".join(bad)}')
+
+
+@dataclass(frozen=True)
+class RegistrationResult:
+    """The outcome of registering one scan (all poses in the registration's own frame)."""
+
+    pose: tuple             # fused (x, y, yaw)
+    prediction: tuple       # the motion prior applied to the previous pose
+    icp_pose: tuple         # where ICP alone converged
+    constraint_ratio: float  # translational information λ_min/λ_max (0 = corridor)
+    prior_weight: float     # 0..1: how much of the weak direction came from the prior
+    weak_direction: tuple   # unit base-frame direction the scan constrains least
+    n_points: int           # ICP source points
+
+
+def _fade(ratio, low, high):
+    """Return 1 at or below low, 0 at or above high, linear between."""
+    if high <= low:
+        return 1.0 if ratio <= low else 0.0
+    return float(min(max((high - ratio) / (high - low), 0.0), 1.0))
+
+
+class ScanRegistration:
+    """Registers every scan against a KISS-ICP local voxel map; keeps its own pose frame."""
+
+    def __init__(self, config=RegistrationConfig(), initial_pose=(0.0, 0.0, 0.0)):
+        config.validate()
+        self.config = config
+        self.pose = tuple(initial_pose)
+        self.last_delta = (0.0, 0.0, 0.0)
+        self._map = kiss._VoxelHashMap(config.voxel_size_m, config.max_range_m,
+                                       config.max_points_per_voxel)
+        self._icp = kiss._Registration(config.max_iterations, config.convergence, config.threads)
+        self._threshold = kiss._AdaptiveThreshold(config.initial_threshold_m,
+                                                  config.min_motion_m, config.max_range_m)
+        self.frames = 0
+
+    def reset(self, pose=(0.0, 0.0, 0.0)):
+        """Drop the local map and restart at pose."""
+        self.__init__(self.config, pose)
+
+    def local_map_points(self):
+        """Return the local map as (M, 2) points (for coarse matching and display)."""
+        pts = np.asarray(self._map._point_cloud())
+        return pts[:, :2] if pts.size else np.zeros((0, 2))
+
+    def predict(self, motion=None):
+        """Return the prior pose: previous pose ⊕ motion (default: constant velocity)."""
+        return se2.compose(self.pose, self.last_delta if motion is None else motion)
+
+    def register(self, points_xy, motion=None, guess=None, prior_on_weak=True):
+        """Register one scan (points in beam order, base frame); return RegistrationResult.
+
+        ``motion`` is the odometry increment since the previous scan (None: constant
+        velocity) and gives the prediction; ``guess`` (e.g. a coarse search result) is
+        where ICP starts instead. Along a weak direction the result fades to the prediction
+        when ``prior_on_weak``, else to the start pose.
+        """
+        cfg = self.config
+        prediction = self.predict(motion)
+        start = prediction if guess is None else tuple(guess)
+        weak_anchor = prediction if prior_on_weak else start
+        pts = np.asarray(points_xy, dtype=float).reshape(-1, 2)
+        frame = kiss._Vector3dVector(to_xyz(pts))
+        downsampled = kiss._voxel_down_sample(frame, cfg.voxel_size_m * 0.5)
+        source = kiss._voxel_down_sample(downsampled, cfg.voxel_size_m * cfg.source_voxel_factor)
+        n_source = len(source)
+        if self._map._empty() or n_source < 3:
+            icp_pose = start
+        else:
+            sigma = (cfg.fixed_threshold_m if cfg.fixed_threshold_m > 0.0
+                     else self._threshold._compute_threshold())
+            result = self._icp._align_points_to_map(source, self._map, se2.to_matrix4(start),
+                                                    3.0 * sigma, sigma)
+            icp_pose = se2.from_matrix4(result)
+        constraint = scan_constraint(pts, sigma_m=cfg.line_sigma_m)
+        weight = _fade(constraint.ratio, cfg.degenerate_ratio_low, cfg.degenerate_ratio_high)
+        delta = se2.relative(weak_anchor, icp_pose)
+        v = constraint.weak_direction
+        along = delta[0] * v[0] + delta[1] * v[1]
+        delta = (delta[0] - weight * along * v[0], delta[1] - weight * along * v[1], delta[2])
+        pose = se2.compose(weak_anchor, delta)
+        if not all(math.isfinite(c) for c in pose):
+            pose = start
+        self._threshold._update_model_deviation(
+            np.linalg.inv(se2.to_matrix4(start)) @ se2.to_matrix4(pose))
+        self._map._update(downsampled, se2.to_matrix4(pose))
+        self.last_delta = se2.relative(self.pose, pose)
+        self.pose = pose
+        self.frames += 1
+        return RegistrationResult(pose=pose, prediction=weak_anchor, icp_pose=icp_pose,
+                                  constraint_ratio=constraint.ratio, prior_weight=weight,
+                                  weak_direction=tuple(constraint.weak_direction),
+                                  n_points=n_source)

@@ -1,0 +1,322 @@
+"""The SLAM pipeline: feed scans and odometry, get corrected poses, map→odom and the grid.
+
+Per scan: odometry at the scan stamp (interpolated or extrapolated) gives the motion prior;
+KISS-ICP registration against the local map corrects it (keeping the prior along directions
+the scan cannot see); every ``map_update_distance_m`` / ``map_update_angle_rad`` the scan
+becomes a keyframe: a pose-graph node, a loop-closure attempt, and an occupancy update.
+
+Frames: the registration runs in its own continuous frame; the pose graph's loop closures
+give a correction (map ← registration frame) updated at each closure, so the local map the
+registration matches against is never disturbed. map→odom = T_map_base · T_odom_base⁻¹.
+"""
+
+from dataclasses import dataclass, field
+import math
+import time
+
+import numpy as np
+
+from aslam_slam.core import se2
+from aslam_slam.core.correlative import LikelihoodField, match
+from aslam_slam.core.loop_closure import FieldCache, LoopClosureConfig, detect
+from aslam_slam.core.occupancy_grid import GridConfig, OccupancyGrid
+from aslam_slam.core.odometry import OdometryBuffer
+from aslam_slam.core.pose_graph import PoseGraph
+from aslam_slam.core.registration import RegistrationConfig, ScanRegistration
+from aslam_slam.core.scan_points import scan_to_rays
+
+COARSE_MODES = ('auto', 'always', 'never')
+
+
+@dataclass(frozen=True)
+class SlamConfig:
+    """Every setting of the pipeline; the defaults are the paper's and slam_toolbox's."""
+
+    initial_pose: tuple = (0.0, 0.0, 0.0)     # map pose of the first scan's base_link
+    range_min_m: float = 0.1
+    range_max_m: float = 30.0
+    no_return_clear_m: float = 4.0            # no-return beams clear free space this far
+    map_update_distance_m: float = 0.5        # paper: a scan into the map every 0.5 m
+    map_update_angle_rad: float = 0.5
+    use_odometry: bool = True
+    odom_timeout_s: float = 2.0               # older odometry is not used as a prior
+    max_extrapolation_s: float = 1.5
+    coarse_search: str = 'auto'               # auto: only when there is no odometry prior
+    coarse_window_xy_m: float = 1.3
+    coarse_window_yaw_rad: float = 0.7
+    coarse_max_range_m: float = 10.0
+    seq_sigma_xy_m: float = 0.02              # keyframe-to-keyframe edge noise, plus ...
+    seq_sigma_xy_per_m: float = 0.03          # ... this per metre travelled
+    seq_sigma_yaw_rad: float = 0.01
+    seq_sigma_yaw_per_rad: float = 0.03
+    rebuild_shift_m: float = 0.03             # rebuild the grid when a keyframe moved more
+    registration: RegistrationConfig = field(default_factory=RegistrationConfig)
+    grid: GridConfig = field(default_factory=GridConfig)
+    loop: LoopClosureConfig = field(default_factory=LoopClosureConfig)
+
+    def validate(self):
+        checks = {
+            'initial_pose': len(self.initial_pose) == 3
+            and all(math.isfinite(v) for v in self.initial_pose),
+            'range_min_m': self.range_min_m >= 0.0,
+            'range_max_m': self.range_max_m > self.range_min_m,
+            'no_return_clear_m': self.no_return_clear_m >= 0.0,
+            'map_update_distance_m': self.map_update_distance_m >= 0.0,
+            'map_update_angle_rad': self.map_update_angle_rad >= 0.0,
+            'odom_timeout_s': self.odom_timeout_s > 0.0,
+            'max_extrapolation_s': self.max_extrapolation_s >= 0.0,
+            'coarse_search': self.coarse_search in COARSE_MODES,
+            'coarse_window_xy_m': self.coarse_window_xy_m > 0.0,
+            'coarse_window_yaw_rad': self.coarse_window_yaw_rad > 0.0,
+            'coarse_max_range_m': self.coarse_max_range_m > 0.0,
+        }
+        bad = [k for k, ok in checks.items() if not ok]
+        if bad:
+            raise ValueError(f'invalid SLAM setting(s): {", ".join(bad)}')
+        self.registration.validate()
+        self.grid.validate()
+        self.loop.validate()
+
+
+@dataclass(frozen=True)
+class ScanResult:
+    """What processing one scan produced."""
+
+    stamp_s: float
+    pose: tuple               # corrected base_link pose in map
+    map_to_odom: tuple        # None until odometry has been seen
+    keyframe: bool            # integrated into the grid
+    loop_closures: int        # verified closures added at this scan
+    constraint_ratio: float   # 0 = corridor-like, 1 = well constrained
+    prior_weight: float       # share of the weak direction taken from the prior
+    used_odometry: bool
+    covariance: np.ndarray    # 3 × 3 (x, y, yaw), map frame
+    timing_ms: dict
+
+
+class Slam:
+    """One robot's SLAM state: registration, keyframes, pose graph, grid."""
+
+    def __init__(self, config=SlamConfig()):
+        config.validate()
+        self.config = config
+        self.odometry = OdometryBuffer(max_extrapolation_s=config.max_extrapolation_s)
+        self.registration = ScanRegistration(config.registration, config.initial_pose)
+        self.graph = PoseGraph()
+        self._grid = OccupancyGrid(config.grid)
+        self.correction = (0.0, 0.0, 0.0)     # map ← registration frame
+        self.pose = tuple(config.initial_pose)
+        self.map_to_odom = None
+        self._last_odom = None                # odom pose at the previous scan
+        self._kf_reg_poses = []               # registration-frame pose of each keyframe
+        self._kf_points = []                  # hit points (base frame, float32)
+        self._kf_rays = []                    # (end_xy float32, hit) for the grid
+        self._kf_stamps = []
+        self._kf_travel = []                  # path length at each keyframe
+        self._kf_integrated = np.zeros((0, 3))  # pose each keyframe was put in the grid with
+        self._travel_m = 0.0
+        self._scan_anchor = []                # (stamp, keyframe index, pose rel. to it)
+        self._field = None                    # cached coarse-search field and its centre
+        self._field_centre = None
+        self._field_age = 0
+        self._loop_cache = FieldCache()
+        self._travel_at_closure = 0.0
+        self.scans_processed = 0
+        self.loop_closures = 0
+        self.rejected_scans = 0
+        self.stale_odometry = 0
+
+    # ----------------------------------------------------------------- inputs
+    def add_odometry(self, stamp_s, pose, twist=None):
+        """Add one wheel-odometry sample (odom frame)."""
+        if all(math.isfinite(v) for v in pose):
+            self.odometry.add(stamp_s, pose, twist)
+
+    def process_scan(self, stamp_s, ranges_m, angles_rad, mount=(0.0, 0.0, 0.0)):
+        """Process one scan; return a ScanResult (None if the scan had too few points)."""
+        cfg = self.config
+        t0 = time.perf_counter()
+        rays = scan_to_rays(ranges_m, angles_rad, cfg.range_min_m, cfg.range_max_m, mount,
+                            cfg.no_return_clear_m)
+        points = rays.hit_points
+        if len(points) < 5:
+            self.rejected_scans += 1
+            return None
+        odom = self._odometry_at(stamp_s)
+        motion = None
+        if odom is not None and self._last_odom is not None:
+            motion = se2.relative(self._last_odom, odom)
+        guess = None
+        coarse = cfg.coarse_search == 'always' or (cfg.coarse_search == 'auto' and motion is None)
+        t1 = time.perf_counter()
+        if coarse and self.scans_processed > 0:
+            guess = self._coarse_guess(points, motion)
+        t2 = time.perf_counter()
+        result = self.registration.register(points, motion, guess=guess,
+                                            prior_on_weak=guess is None)
+        t3 = time.perf_counter()
+        pose = se2.compose(self.correction, result.pose)
+        step = se2.relative(self.pose, pose) if self.scans_processed else (0.0, 0.0, 0.0)
+        self._travel_m += math.hypot(step[0], step[1])
+        keyframe = self._is_keyframe(result.pose)
+        closures = 0
+        if keyframe:
+            closures = self._add_keyframe(stamp_s, result.pose, rays)
+            pose = se2.compose(self.correction, result.pose)
+        t4 = time.perf_counter()
+        if keyframe and self._grid_current():
+            self._integrate_pending()
+        t5 = time.perf_counter()
+        kf = len(self._kf_reg_poses) - 1
+        self._scan_anchor.append((stamp_s, kf, se2.relative(self._kf_reg_poses[kf], result.pose)))
+        self.pose = pose
+        if odom is not None:
+            self._last_odom = odom
+            self.map_to_odom = se2.compose(pose, se2.inverse(odom))
+        elif not cfg.use_odometry:
+            self.map_to_odom = self.correction
+        self.scans_processed += 1
+        return ScanResult(
+            stamp_s=stamp_s, pose=pose, map_to_odom=self.map_to_odom, keyframe=keyframe,
+            loop_closures=closures, constraint_ratio=result.constraint_ratio,
+            prior_weight=result.prior_weight, used_odometry=motion is not None,
+            covariance=self._covariance(pose, result),
+            timing_ms={'preprocess': (t1 - t0) * 1e3, 'coarse': (t2 - t1) * 1e3,
+                       'registration': (t3 - t2) * 1e3, 'loop': (t4 - t3) * 1e3,
+                       'map': (t5 - t4) * 1e3, 'total': (t5 - t0) * 1e3})
+
+    # ---------------------------------------------------------------- outputs
+    @property
+    def keyframes(self):
+        return len(self._kf_reg_poses)
+
+    def grid(self):
+        """Return the occupancy grid, rebuilt first if loop closures moved keyframes."""
+        if not self._grid_current():
+            self.rebuild_grid()
+        return self._grid
+
+    def rebuild_grid(self):
+        """Re-integrate every keyframe at its current graph pose."""
+        self._grid.clear()
+        self._kf_integrated = np.zeros((0, 3))
+        self._integrate_pending()
+
+    def keyframe_poses(self):
+        """Return the (K, 3) map poses of the keyframes (optimised)."""
+        return self.graph.poses.copy()
+
+    def keyframe_points(self):
+        """Return the base-frame hit points of every keyframe."""
+        return list(self._kf_points)
+
+    def trajectory(self):
+        """Return (N, 4) t, x, y, yaw of every processed scan with the final graph poses."""
+        poses = self.graph.poses
+        out = np.empty((len(self._scan_anchor), 4))
+        for n, (stamp, kf, rel) in enumerate(self._scan_anchor):
+            out[n] = (stamp, *se2.compose(tuple(poses[kf]), rel))
+        return out
+
+    # ---------------------------------------------------------------- helpers
+    def _odometry_at(self, stamp_s):
+        cfg = self.config
+        if not cfg.use_odometry or len(self.odometry) == 0:
+            return None
+        if stamp_s - self.odometry.latest_stamp > cfg.odom_timeout_s:
+            self.stale_odometry += 1
+            return None
+        return self.odometry.pose_at(stamp_s)
+
+    def _coarse_guess(self, points, motion):
+        """Correlative search of the scan against the local map around the prediction."""
+        cfg = self.config
+        # Without odometry the window is centred on "no motion": the robot may have stopped,
+        # and the window is wide enough for a scan period's worth of motion.
+        pred = self.registration.predict((0.0, 0.0, 0.0) if motion is None else motion)
+        reach = cfg.coarse_max_range_m + cfg.coarse_window_xy_m + 1.0
+        stale = (self._field is None or self._field_age >= 1
+                 or math.hypot(pred[0] - self._field_centre[0],
+                               pred[1] - self._field_centre[1]) > 2.0)
+        if stale:
+            local = self.registration.local_map_points()
+            self._field = LikelihoodField(
+                local, 0.05, 0.08, margin_m=cfg.coarse_window_xy_m + 0.5,
+                bounds=((pred[0] - reach, pred[1] - reach), (pred[0] + reach, pred[1] + reach)))
+            self._field_centre, self._field_age = pred, 0
+        self._field_age += 1
+        near = points[np.hypot(points[:, 0], points[:, 1]) <= cfg.coarse_max_range_m]
+        if len(near) < 10:
+            return None
+        found = match(self._field, near, pred, cfg.coarse_window_xy_m, cfg.coarse_window_yaw_rad,
+                      max_points=120)
+        return found.pose if found.score > 0.2 else None
+
+    def _is_keyframe(self, reg_pose):
+        if not self._kf_reg_poses:
+            return True
+        d = se2.relative(self._kf_reg_poses[-1], reg_pose)
+        return (math.hypot(d[0], d[1]) >= self.config.map_update_distance_m
+                or abs(d[2]) >= self.config.map_update_angle_rad)
+
+    def _add_keyframe(self, stamp_s, reg_pose, rays):
+        cfg = self.config
+        map_pose = se2.compose(self.correction, reg_pose)
+        j = self.graph.add_node(map_pose)
+        if j > 0:
+            z = se2.relative(self._kf_reg_poses[-1], reg_pose)
+            dist, turn = math.hypot(z[0], z[1]), abs(z[2])
+            s_xy = cfg.seq_sigma_xy_m + cfg.seq_sigma_xy_per_m * dist
+            s_th = cfg.seq_sigma_yaw_rad + cfg.seq_sigma_yaw_per_rad * turn
+            info = np.diag([1.0 / s_xy ** 2, 1.0 / s_xy ** 2, 1.0 / s_th ** 2])
+            self.graph.add_edge(j - 1, j, z, info)
+        self._kf_reg_poses.append(reg_pose)
+        self._kf_points.append(rays.hit_points.astype(np.float32))
+        self._kf_rays.append((rays.origin_xy, rays.end_xy.astype(np.float32), rays.hit.copy()))
+        self._kf_stamps.append(stamp_s)
+        self._kf_travel.append(self._travel_m)
+        if not cfg.loop.enabled or j % cfg.loop.attempt_every:
+            return 0
+        found = detect(self.graph.poses, self._kf_points, self._kf_travel, j, cfg.loop,
+                       self._travel_m - self._travel_at_closure, self._loop_cache)
+        for lc in found:
+            self.graph.add_edge(lc.i, lc.j, lc.z, cfg.loop.information, loop=True)
+        if found:
+            self.graph.optimize(iterations=10)
+            removed = self.graph.prune_loops(max_chi2=50.0)
+            self.loop_closures += len(found) - len(removed)
+            if len(found) > len(removed):
+                self._travel_at_closure = self._travel_m
+            last = tuple(self.graph.poses[-1])
+            self.correction = se2.compose(last, se2.inverse(reg_pose))
+        return len(found)
+
+    def _grid_current(self):
+        """Return True when no keyframe moved more than rebuild_shift_m since integration."""
+        n = len(self._kf_integrated)
+        if n == 0:
+            return True
+        moved = self.graph.poses[:n] - self._kf_integrated
+        shift = np.hypot(moved[:, 0], moved[:, 1]).max()
+        turn = np.abs(se2.wrap_angle(moved[:, 2])).max()
+        return shift <= self.config.rebuild_shift_m and turn <= 0.01
+
+    def _integrate_pending(self):
+        """Put every keyframe not yet in the grid into it, at its current graph pose."""
+        for k in range(len(self._kf_integrated), len(self._kf_rays)):
+            pose = tuple(self.graph.poses[k])
+            origin_xy, end_xy, hit = self._kf_rays[k]
+            laser = se2.transform_points(pose, np.asarray([origin_xy]))[0]
+            self._grid.integrate(laser, se2.transform_points(pose, end_xy), hit)
+            self._kf_integrated = np.vstack((self._kf_integrated, np.asarray(pose)[None]))
+
+    def _covariance(self, pose, result):
+        """Return a 3 × 3 map-frame covariance, loose along a weak direction the prior carried."""
+        s, s_weak = 0.03, 0.03 + 0.5 * result.prior_weight
+        v = np.asarray(result.weak_direction, dtype=float)
+        c, sn = math.cos(pose[2]), math.sin(pose[2])
+        v = np.array([c * v[0] - sn * v[1], sn * v[0] + c * v[1]])
+        cov = np.zeros((3, 3))
+        cov[:2, :2] = s * s * np.eye(2) + (s_weak ** 2 - s * s) * np.outer(v, v)
+        cov[2, 2] = 0.02 ** 2
+        return cov
