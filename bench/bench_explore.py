@@ -1,0 +1,139 @@
+"""Exploration benchmark: the demo on paper_corridor and every shared map, per strategy × seed.
+
+Runs ``aslam_bringup demo`` (the whole stack, one process per node, --no-bag --no-bridge) for
+each world × strategy × seed and prints one table: coverage of the AOI against ground truth
+(mean and worst), reachable coverage, iterations, true path length, path length until 95 %
+coverage, sim and wall time, collisions, clean finishes at home. The baseline is the
+``nearest`` strategy in the same run: ``path95 / nearest`` compares each strategy's path to
+95 % coverage with it. The paper's result on paper_corridor: 99.55 % in 13 iterations, 30.3 m.
+
+    python bench/bench_explore.py                       # everything (long: ~80 runs)
+    python bench/bench_explore.py --worlds paper_corridor --strategies paper nearest --seeds 0
+"""
+
+import argparse
+import datetime
+import json
+import pathlib
+import statistics
+import subprocess
+import sys
+import time
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+MAPS = ROOT.parent / 'shared' / 'data' / 'maps'
+DEMO = ROOT / 'install' / 'aslam_bringup' / 'lib' / 'aslam_bringup' / 'demo'
+STRATEGIES = ('paper', 'nearest', 'explore_lite', 'info_gain')
+BASELINE = 'nearest'
+
+
+def parse_args(argv):
+    worlds = ['paper_corridor'] + sorted(str(p) for p in MAPS.glob('*.yaml'))
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument('--worlds', nargs='+', default=worlds,
+                   help='built-in names or map YAML paths (default: paper_corridor + shared maps)')
+    p.add_argument('--strategies', nargs='+', default=list(STRATEGIES))
+    p.add_argument('--seeds', nargs='+', type=int, default=[0, 1, 2])
+    p.add_argument('--speed', type=float, default=3.0, help='sim speed factor (default 3)')
+    p.add_argument('--max-iterations', type=int, default=50)
+    p.add_argument('--timeout', type=float, default=1500.0, help='wall seconds per run')
+    p.add_argument('--out', help='folder for the runs (default runs/bench-<timestamp>)')
+    p.add_argument('--set', action='append', default=[], help='passed on to the demo')
+    return p.parse_args(argv)
+
+
+def world_label(world):
+    return pathlib.Path(world).stem if world.endswith(('.yaml', '.yml')) else world
+
+
+def run_one(args, world, strategy, seed, out):
+    cmd = [sys.executable, str(DEMO), '--world', world, '--strategy', strategy, '--seed',
+           str(seed), '--speed', str(args.speed), '--max-iterations', str(args.max_iterations),
+           '--out', str(out), '--no-bag', '--no-bridge', '--timeout', str(args.timeout)]
+    for item in args.set:
+        cmd += ['--set', item]
+    t0 = time.monotonic()
+    with open(out.parent / f'{out.name}.log', 'w') as log:
+        try:
+            subprocess.run(cmd, stdout=log, stderr=subprocess.STDOUT,
+                           timeout=args.timeout + 300)
+        except subprocess.TimeoutExpired:
+            pass
+    wall = time.monotonic() - t0
+    try:
+        report = json.loads((out / 'report.json').read_text())
+    except (OSError, ValueError):
+        report = {'status': 'NO REPORT'}
+    report['bench_wall_s'] = wall
+    return report
+
+
+def _mean(values):
+    values = [v for v in values if v is not None]
+    return statistics.fmean(values) if values else None
+
+
+def _fmt(value, spec='.1f'):
+    return '-' if value is None else format(value, spec)
+
+
+def table(rows):
+    """Return the results table: one line per world × strategy (means over seeds)."""
+    groups = {}
+    for r in rows:
+        groups.setdefault((r['world_label'], r['strategy']), []).append(r)
+    baseline = {w: _mean([r.get('path_length_to_95pct_m') for r in g])
+                for (w, s), g in groups.items() if s == BASELINE}
+    head = (f"{'world':<18} {'strategy':<12} {'runs':>4} {'done':>4} {'home':>4} "
+            f"{'cov %':>7} {'min %':>7} {'reach %':>7} {'iter':>5} {'path m':>7} "
+            f"{'path95':>7} {'/nearest':>8} {'sim s':>7} {'wall s':>7} {'coll':>4}")
+    lines = [head, '-' * len(head)]
+    for (w, s), g in groups.items():
+        cov = [r.get('coverage_pct') for r in g]
+        p95 = _mean([r.get('path_length_to_95pct_m') for r in g])
+        ratio = p95 / baseline[w] if p95 and baseline.get(w) else None
+        lines.append(
+            f"{w:<18} {s:<12} {len(g):>4} {sum(r.get('status') == 'DONE' for r in g):>4} "
+            f"{sum(bool(r.get('finished_at_home')) for r in g):>4} "
+            f"{_fmt(_mean(cov), '.2f'):>7} "
+            f"{_fmt(min((c for c in cov if c is not None), default=None), '.2f'):>7} "
+            f"{_fmt(_mean([r.get('reachable_coverage_pct') for r in g]), '.2f'):>7} "
+            f"{_fmt(_mean([r.get('iterations') for r in g])):>5} "
+            f"{_fmt(_mean([r.get('path_length_m') for r in g])):>7} {_fmt(p95):>7} "
+            f"{_fmt(ratio, '.2f'):>8} "
+            f"{_fmt(_mean([r.get('sim_duration_s') for r in g]), '.0f'):>7} "
+            f"{_fmt(_mean([r.get('bench_wall_s') for r in g]), '.0f'):>7} "
+            f"{sum(r.get('collisions') or 0 for r in g):>4}")
+    return '\n'.join(lines)
+
+
+def main(argv=None):
+    args = parse_args(sys.argv[1:] if argv is None else argv)
+    if not DEMO.exists():
+        sys.exit(f'{DEMO} is not installed: run `make setup` first')
+    stamp = datetime.datetime.now().strftime('%Y%m%d-%H%M%S')
+    out_root = pathlib.Path(args.out or ROOT / 'runs' / f'bench-{stamp}')
+    out_root.mkdir(parents=True, exist_ok=True)
+    combos = [(w, s, k) for w in args.worlds for s in args.strategies for k in args.seeds]
+    rows = []
+    for i, (world, strategy, seed) in enumerate(combos, 1):
+        label = world_label(world)
+        out = out_root / f'{label}-{strategy}-{seed}'
+        report = run_one(args, world, strategy, seed, out)
+        report.update(world_label=label, strategy=strategy, seed=seed)
+        rows.append(report)
+        print(f"[{i}/{len(combos)}] {label} {strategy} seed {seed}: {report.get('status')} "
+              f"coverage {_fmt(report.get('coverage_pct'), '.2f')} % in "
+              f"{report.get('iterations', '-')} iterations, "
+              f"{_fmt(report.get('path_length_m'))} m, collisions {report.get('collisions')}, "
+              f"{report['bench_wall_s']:.0f} s wall  ({out})", flush=True)
+    (out_root / 'bench.json').write_text(json.dumps(rows, indent=2, default=str) + '\n')
+    print()
+    print(f'exploration benchmark, speed {args.speed:g}, max_iterations {args.max_iterations} '
+          f'(paper on paper_corridor: 99.55 % in 13 iterations, 30.3 m); baseline: {BASELINE}')
+    print(table(rows))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
