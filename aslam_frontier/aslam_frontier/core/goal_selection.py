@@ -70,7 +70,7 @@ class SelectionConfig:
             raise ValueError(f'invalid k: {self.k!r} (must be >= 1)')
         for f in fields(self):
             value = getattr(self, f.name)
-            if f.type == 'float' and not (value >= 0.0 or f.name == 'blacklist_expiry_s'):
+            if f.type is float and not (value >= 0.0 or f.name == 'blacklist_expiry_s'):
                 raise ValueError(f'invalid {f.name}: {value!r} (must be >= 0)')
         if self.max_reachability_checks < 0:
             raise ValueError('invalid max_reachability_checks: must be >= 0')
@@ -238,12 +238,14 @@ def _first_usable(order, cells, xy, geometry, config, free_space, label, reachab
             if goal_cell != cell else (float(xy[idx, 0]), float(xy[idx, 1]))
         if reachable is not None and config.max_reachability_checks > 0:
             if checks >= config.max_reachability_checks:
-                return -1, None, False, f'no reachable goal after {checks} planner checks'
+                break
             checks += 1
             if not reachable(goal_xy):
                 excluded |= np.hypot(*(xy - xy[idx]).T) <= config.snap_max_m
                 continue
         return idx, goal_xy, goal_cell != cell, 'ok'
+    if checks:
+        return -1, None, False, f'no reachable goal after {checks} planner checks'
     if order:
         return -1, None, False, 'no candidate reachable by the robot'
     return -1, None, False, 'no positive weight'
