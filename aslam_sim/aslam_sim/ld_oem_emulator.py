@@ -176,6 +176,10 @@ class LdOemEmulator:
     def _close_listener(self):
         listener, self._listener = self._listener, None
         if listener is not None:
+            try:  # stop listening now, even while the accept thread still selects on it
+                listener.shutdown(socket.SHUT_RDWR)
+            except OSError:
+                pass
             listener.close()
 
     def _accept_loop(self):

@@ -1,0 +1,187 @@
+"""LD-OEM 1000 emulator: protocol rules, result codes, sim-time streaming, clients, faults."""
+
+import importlib
+import socket
+import sys
+import threading
+import time
+
+# pytest's importlib mode may have registered the source folder as a namespace 'aslam_sim'
+if getattr(sys.modules.get('aslam_sim'), '__file__', 1) is None:
+    del sys.modules['aslam_sim']
+importlib.import_module('aslam_sim')
+
+from aslam_lidar_driver.core import services as svc  # noqa: E402
+from aslam_lidar_driver.core.config import DriverConfig  # noqa: E402
+from aslam_lidar_driver.core.scan import profile_to_scan  # noqa: E402
+from aslam_lidar_driver.core.services import MotorMode, SensorMode  # noqa: E402
+from aslam_lidar_driver.core.session import LdOemSession, LinkError  # noqa: E402
+from aslam_sim.clock import SimClock  # noqa: E402
+from aslam_sim.ld_oem_emulator import LdOemEmulator  # noqa: E402
+from aslam_sim.raycast import Scanner, cast_rays  # noqa: E402
+from aslam_sim.robot import RobotBody  # noqa: E402
+from aslam_sim.simulation import Simulation  # noqa: E402
+from aslam_sim.world import World  # noqa: E402
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+
+@pytest.fixture(scope='module')
+def corridor():
+    return World.load('paper_corridor')
+
+
+@pytest.fixture
+def running_sim(corridor):
+    """Start real Simulations (paper corridor, noise-free scanner) stepping in threads."""
+    sims = []
+
+    def _make(speed=2.0, pose=(3.0, 0.5, 0.4), **emulator_options):
+        robot = RobotBody(corridor, start_pose=pose)
+        scanner = Scanner(corridor, noise_std_m=0.0, dropout_prob=0.0, glass_transmit_prob=0.0)
+        sim = Simulation(corridor, robot, scanner, SimClock(speed=speed))
+        stop = threading.Event()
+        thread = threading.Thread(target=sim.run, args=(stop,), daemon=True)
+        thread.start()
+        emu = sim.add_plugin(LdOemEmulator(port=0, **emulator_options))
+        sims.append((sim, stop, thread))
+        return sim, emu
+
+    yield _make
+    for sim, stop, thread in sims:
+        sim.close()
+        stop.set()
+        thread.join(2.0)
+
+
+def _session(emu, **kwargs):
+    kwargs.setdefault('reply_timeout_s', 0.5)
+    session = LdOemSession(DriverConfig(host='127.0.0.1', port=emu.port, **kwargs))
+    session.connect()
+    return session
+
+
+def _mode(session, request):
+    return svc.parse_status(session.request(request))[0]
+
+
+def test_replies_carry_code_or_0x80_and_mode_rules_hold(running_sim):
+    _, emu = running_sim()
+    s = _session(emu)
+    assert svc.service_of(s.request(svc.get_status())) == 0x8102
+    assert _mode(s, svc.trans_idle()) == SensorMode.IDLE
+    reply = s.request(svc.trans_measure())  # IDLE -> MEASURE is not allowed
+    assert svc.parse_trans_measure(reply)[0] == SensorMode.IDLE
+    assert _mode(s, svc.trans_rotate(10)) == SensorMode.ROTATE
+    assert svc.first_word(s.request(svc.get_config())) == 0xFFFF  # only in IDLE
+    assert svc.parse_trans_measure(s.request(svc.trans_measure()))[0] == SensorMode.MEASURE
+    assert _mode(s, svc.trans_idle()) == SensorMode.MEASURE  # MEASURE -> IDLE refused
+    assert svc.first_word(s.request(svc.set_function(0, 3, 0))) == 0xFFFF  # not in MEASURE
+    assert svc.parse_status(s.request(svc.cancel_profile()))[0] == SensorMode.MEASURE
+    assert _mode(s, svc.trans_rotate(0)) == SensorMode.ROTATE
+    assert _mode(s, svc.trans_idle()) == SensorMode.IDLE
+    with pytest.raises(LinkError):  # unknown service: no reply at all (no NAK is known)
+        s.request(svc.pack(0x0777), timeout_s=0.3)
+    assert svc.parse_identification(s.request(svc.get_identification(0x0001))) == 'LD-OEM1000'
+    s.close()
+
+
+@pytest.mark.parametrize('step, motor_hz, sectors, code', [
+    (8, 10, [(3, 0)], 0),                   # the factory full circle at 0.5 deg
+    (2, 10, [(3, 0)], 1),                   # 0.125 deg at 10 Hz: 28.8 kHz peak
+    (8, 20, [(3, 0)], 2),                   # 20 Hz full circle: mean 14.4 kHz
+    (8, 10, [(3, 2000), (1, 1000)], 3),     # stop angles not increasing
+    (8, 10, [(1, 1000)], 3),                # nothing measures
+    (8, 10, [(3, 1004), (1, 5752)], 4),     # 62.75 deg is not a multiple of 0.5 deg
+])
+def test_trans_measure_result_codes(running_sim, step, motor_hz, sectors, code):
+    _, emu = running_sim()
+    s = _session(emu)
+    for number, (function, stop) in enumerate(sectors + [(0, 0)]):
+        assert svc.first_word(s.request(svc.set_function(number, function, stop))) == number
+    assert svc.first_word(s.request(svc.set_config_global(1, motor_hz, step))) == 0
+    assert _mode(s, svc.trans_rotate(motor_hz)) == SensorMode.ROTATE
+    mode, motor, result = svc.parse_trans_measure(s.request(svc.trans_measure()))
+    assert result == code and motor == MotorMode.OK
+    assert mode == (SensorMode.MEASURE if code == 0 else SensorMode.ROTATE)
+    s.close(graceful=False)
+
+
+def test_profiles_stream_at_motor_hz_in_sim_time_with_ray_caster_ranges(running_sim, corridor):
+    sim, emu = running_sim(speed=4.0)
+    cfg = DriverConfig(host='127.0.0.1', port=emu.port, motor_hz=8, echo=True)
+    s = LdOemSession(cfg)
+    s.connect()
+    s.initialize()
+    profiles = [s.read_profile() for _ in range(9)]
+    starts = [p.sectors[0].t_start_ms for p in profiles]
+    assert np.diff(starts).tolist() == [125] * 8  # 8 Hz in sim time, whatever the speed
+    x, y, yaw = sim.true_pose
+    fields = profile_to_scan(profiles[-1], cfg.step_ticks, cfg.motor_hz, 250.0, echo=True)
+    angles = fields.angle_min_rad + np.arange(len(fields.ranges)) * fields.angle_increment_rad
+    truth = cast_rays(corridor, x, y, angles + yaw, sim.scanner.range_max_m)
+    both = np.isfinite(truth)
+    assert both.mean() > 0.9
+    assert np.array_equal(np.isfinite(fields.ranges), both)
+    assert np.abs(fields.ranges[both] - truth[both]).max() <= 1 / 256
+    assert (fields.intensities[both] > 0).all() and (fields.intensities[~both] == 0).all()
+    s.close()
+
+
+def test_new_client_replaces_the_old_and_later_clients_are_served(running_sim):
+    _, emu = running_sim()
+    first = _session(emu)
+    first.request(svc.get_status())
+    second = _session(emu)
+    second.request(svc.get_status())
+    with pytest.raises(LinkError):
+        first.request(svc.get_status())
+    second.close()
+    for _ in range(3):
+        again = _session(emu)
+        assert svc.service_of(again.request(svc.get_status())) == 0x8102
+        again.close()
+    assert emu.connections == 5
+
+
+def test_drop_after_profiles_and_power_cycle(running_sim):
+    _, emu = running_sim(speed=4.0, drop_after_profiles=3)
+    s = _session(emu)
+    s.initialize()
+    for _ in range(3):
+        s.read_profile()
+    with pytest.raises(LinkError):
+        s.read_profile(timeout_s=2.0)
+    s.close(graceful=False)
+    emu.set_online(False)
+    with pytest.raises(LinkError, match='connect'):
+        _session(emu)
+    emu.set_online(True)
+    s = _session(emu)
+    assert svc.parse_status(s.request(svc.get_status()))[0] == SensorMode.IDLE
+    s.close()
+
+
+def test_delay_and_clock_start_options(running_sim):
+    _, emu = running_sim(delay_s=0.1, clock_start_ms=65400)
+    s = _session(emu)
+    start = time.monotonic()
+    clock = svc.parse_clock(s.request(svc.get_sync_clock()))
+    assert time.monotonic() - start >= 0.09
+    assert clock >= 65400 or clock < 2000  # about to wrap (or just wrapped)
+    s.close(graceful=False)
+
+
+def test_port_in_use_is_an_os_error_at_start():
+    with socket.socket() as taken:
+        taken.bind(('127.0.0.1', 0))
+        taken.listen(1)
+        with pytest.raises(OSError):
+            LdOemEmulator(port=taken.getsockname()[1], ranges_fn=np.ones_like).start()
+
+
+def test_bad_options_are_rejected():
+    with pytest.raises(ValueError):
+        LdOemEmulator(corrupt_prob=2.0)
+    with pytest.raises(ValueError):
+        LdOemEmulator(ranges_fn=None).start()
