@@ -19,6 +19,7 @@ from foxglove import Channel, Schema
 from foxglove.websocket import Capability
 from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
 import rclpy
+from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
@@ -87,10 +88,11 @@ class FoxgloveBridge(Node):
             context=self._fox_context,
             message_backlog_size=self.get_parameter('send_buffer_limit').value)
         self._discover()
+        steady = Clock(clock_type=ClockType.STEADY_TIME)   # fires without /clock too
         self._timer = self.create_timer(self.get_parameter('discovery_period_s').value,
-                                        self._discover)
+                                        self._discover, clock=steady)
         if self._use_sim_time:
-            self._time_timer = self.create_timer(0.1, self._broadcast_time)
+            self._time_timer = self.create_timer(0.1, self._broadcast_time, clock=steady)
         self.get_logger().info(f'Foxglove WebSocket on ws://{self.host}:{self.server.port} '
                                f'(subprotocol foxglove.sdk.v1); open {self.server.app_url()}')
 

@@ -8,6 +8,7 @@ with use_sim_time. Late messages are published late, never dropped; the summary 
 """
 
 import argparse
+import math
 import signal
 import sys
 import threading
@@ -25,6 +26,8 @@ from .conversions import message_class, to_rclpy_qos
 from .core import qos_yaml
 from .core.bag_reader import BagReader, BagReaderError
 from .core.playback import PlaybackClock, PlaybackStats, parse_remaps
+
+CLOCK_LEAD_S = 0.002       # /clock goes out this long before the message it announces
 
 
 class Player(Node):
@@ -99,24 +102,29 @@ def play(player, options, stop):
             last_clock_ns = start_ns
         for msg in reader.messages(topics, start_ns=start_ns):
             due = clock.wall_time_of(msg.log_time_ns)
+            # /clock reaches the message's time CLOCK_LEAD_S before the message goes out, so a
+            # use_sim_time subscriber has already seen that time when the message arrives.
+            clock_due = due - CLOCK_LEAD_S if clock_period else math.inf
             while not stop.is_set():
                 now = time.monotonic()
-                if clock_period and next_tick <= min(now, due):
+                if clock_period and next_tick <= min(now, clock_due):
                     tick_ns = clock.bag_time_at(next_tick)
                     if tick_ns > last_clock_ns:
                         player.publish_clock(tick_ns)
                         last_clock_ns = tick_ns
                     next_tick += clock_period
                     continue
+                if now >= clock_due:
+                    if msg.log_time_ns > last_clock_ns:
+                        player.publish_clock(msg.log_time_ns)
+                        last_clock_ns = msg.log_time_ns
+                    clock_due = math.inf
                 if now >= due:
                     break
-                wake = min(due, next_tick) if clock_period else due
+                wake = min(due, next_tick, clock_due) if clock_period else due
                 stop.wait(max(0.0, wake - now))
             if stop.is_set():
                 break
-            if player.clock_pub is not None and msg.log_time_ns > last_clock_ns:
-                player.publish_clock(msg.log_time_ns)
-                last_clock_ns = msg.log_time_ns
             player.publishers_by_topic[msg.topic].publish(msg.data)
             stats.count(msg.topic, time.monotonic() - due)
         stats.loops += 1

@@ -15,6 +15,7 @@ import threading
 import time
 
 import rclpy
+from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
@@ -41,7 +42,10 @@ class Recorder(Node):
         self._skipped = set()
         self.received = 0
         self._discover()
-        self._timer = self.create_timer(discovery_period_s, self._discover)
+        # graph discovery runs on the steady clock: with use_sim_time and no /clock yet, a ROS
+        # time timer would never fire
+        self._timer = self.create_timer(discovery_period_s, self._discover,
+                                        clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def _discover(self):
         for topic, types in self.get_topic_names_and_types():
