@@ -1,6 +1,7 @@
 """The `sim` node as a real process over DDS: /clock speed, ground truth, collisions, errors."""
 
 import math
+import socket
 import time
 
 from aslam_testing import NodeProcess, wait_for
@@ -92,10 +93,13 @@ def test_clock_runs_speed_times_faster_and_ground_truth_at_start(start_sim, list
 
 
 def test_default_world_starts_at_the_paper_origin(start_sim, listener):
-    sim = start_sim({})
+    # use_sim_time (as bringup sets for every node) must not stall the sim's own wall pacing
+    sim = start_sim({'use_sim_time': True})
     assert wait_for(lambda: listener.truth, 30.0, spin=listener.spin), sim.output()
     p = listener.truth[-1].pose.pose.position
     assert (p.x, p.y) == pytest.approx((0.0, 0.0), abs=1e-6)
+    assert wait_for(lambda: listener.clock and listener.clock[-1][1] > 1.0, 10.0,
+                    spin=listener.spin)
     assert sim.stop() == 0
 
 
@@ -128,3 +132,18 @@ def test_short_key_file_is_rejected(tmp_path, ros_domain):
     assert proc.stop() == 2
     out = proc.log_path.read_text()
     assert "'key_file'" in out and 'short' not in out     # the key itself is never printed
+
+
+def test_lidar_port_in_use_is_a_clear_error(tmp_path, ros_domain):
+    with socket.socket() as busy:
+        busy.bind(('127.0.0.1', 0))
+        busy.listen()
+        port = busy.getsockname()[1]
+        proc = NodeProcess('aslam_sim', 'sim', {'lidar_port': port}, log_dir=tmp_path)
+        deadline = time.monotonic() + 30.0
+        while proc.alive() and time.monotonic() < deadline:
+            time.sleep(0.1)
+        code = proc.stop()
+    out = proc.log_path.read_text()
+    assert code not in (0, None), out
+    assert 'lidar_port' in out, out
