@@ -40,6 +40,7 @@ class LinkConfig:
     backoff_cap: float = 8.0
     jitter: float = 0.2
     hello_retry_s: float = 1.0
+    tx_queue_s: float = 0.25            # how far ahead frames may be queued in the module
     velocity_share: float = 0.5         # share of the duty-cycle budget for VELOCITY frames
     velocity_hold_s: float = 0.5        # a VELOCITY stays valid this long after the next slot
     max_speed_mps: float = 0.5
@@ -318,30 +319,42 @@ class HostLink:
         return now_s < self._vel_until_s or bool(odom_moving)
 
     def poll(self, now_s):
-        """Run timers; return the frames (bytes) to write to the UART now (at most one)."""
+        """Run timers; return the frames (bytes) to write to the UART now.
+
+        Frames may be handed over up to ``tx_queue_s`` before the radio is free: the module
+        buffers them and sends them back to back, so a coarse caller clock (sim time that
+        advances in /clock steps) does not leave air time unused. Each frame's air time is
+        accounted from the moment the radio will actually start it.
+        """
         self._timers(now_s)
-        if now_s < self.radio_free_s:
-            return []
+        out = []
+        while len(out) < 16 and max(now_s, self.radio_free_s) - now_s <= self.cfg.tx_queue_s:
+            frame = self._send_one(now_s, max(now_s, self.radio_free_s))
+            if frame is None:
+                break
+            out.append(frame)
+        return out
+
+    def _send_one(self, now_s, start_s):
         pick = self._next_message(now_s)
         if pick is None:
-            return []
+            return None
         msg, on_sent = pick
-        payload_len = len(msg.encode())
-        toa = self.frame_toa(payload_len)
-        if msg.TYPE in (m.KEEPALIVE, m.VELOCITY) and self._in_quiet_window(now_s, toa):
-            return []
-        if not self.budget.can_send(now_s, toa):
+        toa = self.frame_toa(len(msg.encode()))
+        if msg.TYPE in (m.KEEPALIVE, m.VELOCITY) and self._in_quiet_window(start_s, toa):
+            return None
+        if not self.budget.can_send(start_s, toa):
             if self._blocked_item is None:      # count each held-back frame once
                 self.frames_deferred += 1
                 self._blocked_item = msg.TYPE
-            return []
+            return None
         self._blocked_item = None
         frame = self.endpoint.seal(msg)
-        self.budget.record(now_s, toa)
-        self.radio_free_s = now_s + toa
-        self.last_tx_s = now_s
-        on_sent(now_s + toa)
-        return [frame]
+        self.budget.record(start_s, toa)
+        self.radio_free_s = start_s + toa
+        self.last_tx_s = start_s
+        on_sent(start_s + toa)
+        return frame
 
     def _in_quiet_window(self, now_s, toa_s):
         """Whether a packet sent now would overlap the base's next expected ODOM.

@@ -32,6 +32,25 @@ def integrate_twist(pose, twist, dt_s):
             wrap_angle(yaw + dtheta))
 
 
+def interpolate_pose(history, t_s, max_gap_s=2.0):
+    """Pose at t_s from a time-sorted [(t_s, (x, y, yaw)), ...], or None if not bracketed.
+
+    Linear in x, y and (shortest-way) yaw between the two samples around t_s; samples more
+    than max_gap_s apart are not trusted.
+    """
+    for (t0, p0), (t1, p1) in zip(history, list(history)[1:]):
+        if t0 <= t_s <= t1:
+            if t1 - t0 > max_gap_s:
+                return None
+            a = 0.0 if t1 == t0 else (t_s - t0) / (t1 - t0)
+            dyaw = wrap_angle(p1[2] - p0[2])
+            return (p0[0] + a * (p1[0] - p0[0]), p0[1] + a * (p1[1] - p0[1]),
+                    wrap_angle(p0[2] + a * dyaw))
+    if history and abs(history[-1][0] - t_s) < 1e-6:
+        return history[-1][1]
+    return None
+
+
 class WheelOdometry:
     """Dead reckoning from cumulative wheel encoder angles (FL, FR, RR, RL) [rad].
 

@@ -1,0 +1,374 @@
+"""Node `base_driver`: the mecanum base over an authenticated LoRa serial link.
+
+Thin ROS wiring around core.link.HostLink: paths from the follow_path action (or /plan) are
+moved from map to odom with the latest map->odom, thinned and sent to the base, which follows
+them on board; /cmd_vel becomes budget-paced VELOCITY frames; every ODOM telemetry frame
+becomes /odom and /tf odom->base_link stamped with the base's measurement time. Serial IO and
+the link run from a steady (wall) timer with the node clock (sim time in simulation) as `now`.
+"""
+
+from collections import deque
+import math
+import sys
+
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseWithCovarianceStamped, Twist
+from nav_msgs.msg import Odometry, Path
+from rcl_interfaces.msg import ParameterDescriptor
+import rclpy
+from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.task import Future
+from rclpy.time import Time
+import serial
+
+from aslam_msgs.action import FollowPath
+from aslam_msgs.msg import BaseStatus
+
+from . import conversions as conv
+from .core import messages as m
+from .core.driver_config import PARAMETERS, settings_from_values
+from .core.duty_cycle import DutyCycleBudget
+from .core.kinematics import limit_twist
+from .core.link import TERMINAL_STATES, HostLink
+from .core.odometry import interpolate_pose
+from .core.path_simplify import simplify_path
+
+TF_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+PLAN_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+REOPEN_PERIOD_S = 1.0
+R = FollowPath.Result
+
+
+def result_code(path):
+    """Map a finished PathTransfer to a FollowPath result code and message."""
+    if path.state == m.PATH_DONE:
+        return R.SUCCEEDED, 'path done'
+    if path.state == m.PATH_BLOCKED:
+        why = {m.REASON_COLLISION: 'bumper hit', m.REASON_STALL: 'no progress'}
+        return R.BLOCKED, f'blocked ({why.get(path.reason, "base report")})'
+    if path.state == m.PATH_FAILED:
+        if path.reason == m.REASON_REJECTED:
+            return R.REJECTED, 'the base rejected the path'
+        return R.DELIVERY_FAILED, 'path delivery failed after all retries'
+    if path.reason == m.REASON_LINK_LOST:
+        return R.LINK_LOST, 'the base abandoned the path after losing the link'
+    why = {m.REASON_PREEMPTED: 'preempted by cmd_vel', m.REASON_STOPPED: 'stopped'}
+    return R.CANCELLED, why.get(path.reason, 'cancelled')
+
+
+class _Goal:
+    """The follow_path goal (or /plan path) being executed."""
+
+    def __init__(self, handle, path, timeout_s):
+        self.handle, self.path, self.timeout_s = handle, path, timeout_s
+        self.future = Future()
+        self.cancel_sent = False
+        self.silent_since = None
+        self.last_feedback = None
+
+
+class BaseDriverNode(Node):
+    """FollowPath action server, /odom publisher and /cmd_vel sink for the LoRa base."""
+
+    def __init__(self):
+        super().__init__('base_driver')
+        values = {}
+        for name, default, text in PARAMETERS:
+            desc = ParameterDescriptor(description=text, dynamic_typing=True)
+            values[name] = self.declare_parameter(name, default, desc).value
+        self.s = settings_from_values(values)       # ValueError names the bad parameter
+        if self.s.insecure:
+            self.get_logger().warning('insecure_no_key: the link uses a PUBLIC test key')
+        budget = DutyCycleBudget(self.s.band, self.s.duty_window_s)
+        self.link = HostLink(self.s.key, self.s.radio, budget, self.s.link)
+        self.serial = None
+        self._next_open_wall = 0.0
+        self.goal = None
+        self.map_odom = None                # (x, y, yaw), source, host time
+        self._identity_warned = False
+        self._throttle_warned_s = -math.inf
+        self.odom_history = deque(maxlen=64)
+
+        self.odom_pub = self.create_publisher(Odometry, 'odom', 10)
+        self.tf_pub = None
+        if self.s.publish_tf and conv.TFMessage is not None:
+            self.tf_pub = self.create_publisher(conv.TFMessage, '/tf', TF_QOS)
+        elif self.s.publish_tf:
+            self.get_logger().warning('tf2_msgs is not installed: no odom->base_link on /tf')
+        self.status_pub = self.create_publisher(BaseStatus, 'base/status', 10)
+        self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        if conv.TFMessage is not None:
+            self.create_subscription(conv.TFMessage, '/tf', self.on_tf, TF_QOS)
+        self.create_subscription(PoseWithCovarianceStamped, 'slam/pose', self.on_slam_pose, 10)
+        self.create_subscription(Twist, 'cmd_vel', self.on_cmd_vel, 10)
+        if self.s.follow_plan_topic:
+            self.create_subscription(Path, 'plan', self.on_plan, PLAN_QOS)
+        self.server = ActionServer(self, FollowPath, 'follow_path', execute_callback=self.execute,
+                                   goal_callback=lambda _: GoalResponse.ACCEPT,
+                                   cancel_callback=lambda _: CancelResponse.ACCEPT)
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._steady = steady
+        self.create_timer(self.s.poll_period_s, self.on_poll, clock=steady)
+        self.create_timer(self.s.status_period_s, self.on_status, clock=steady)
+        self.get_logger().info(
+            f'base_driver on {self.s.port}: {self.s.radio.describe()}, {self.s.band.region} '
+            f'{self.s.band.label}, max_packet {self.s.link.max_packet} B, '
+            f'VELOCITY at most every {self.link.velocity_interval_s:.2f} s')
+
+    # -- time ----------------------------------------------------------------------------------
+    def now_s(self):
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def stamp(self, t_s):
+        return Time(nanoseconds=int(t_s * 1e9), clock_type=self.get_clock().clock_type).to_msg()
+
+    # -- serial IO -----------------------------------------------------------------------------
+    def _open(self):
+        wall = self._steady.now().nanoseconds * 1e-9
+        if wall < self._next_open_wall:
+            return
+        self._next_open_wall = wall + REOPEN_PERIOD_S
+        try:
+            self.serial = serial.serial_for_url(self.s.port, baudrate=self.s.baud, timeout=0,
+                                                write_timeout=0.5)
+            self.serial.reset_input_buffer()
+            self.get_logger().info(f'opened {self.s.port}')
+        except (serial.SerialException, OSError, ValueError) as exc:
+            self.serial = None
+            self.get_logger().warning(f'cannot open {self.s.port}: {exc}',
+                                      throttle_duration_sec=10.0)
+
+    def on_poll(self):
+        if self.serial is None:
+            self._open()
+        now = self.now_s()
+        try:
+            if self.serial is not None:
+                waiting = self.serial.in_waiting
+                if waiting:
+                    self.link.feed(self.serial.read(waiting), now)
+            frames = self.link.poll(now)
+            if self.serial is not None:
+                for frame in frames:
+                    self.serial.write(frame)
+        except (serial.SerialException, OSError) as exc:
+            self.get_logger().error(f'serial link {self.s.port} failed: {exc}; reopening')
+            self._close()
+        self._handle_events(now)
+        self._check_goal(now)
+
+    def _close(self):
+        if self.serial is not None:
+            try:
+                self.serial.close()
+            except (serial.SerialException, OSError):
+                pass
+        self.serial = None
+
+    def _handle_events(self, now):
+        log = self.get_logger()
+        while self.link.events:
+            ev = self.link.events.popleft()
+            kind = ev[0]
+            if kind == 'odom':
+                self._publish_odom(ev[1], ev[2])
+            elif kind == 'session':
+                log.info(f'session with the base: telemetry every '
+                         f'{ev[1].telemetry_period_ms / 1000:.2f} s, deadman '
+                         f'{ev[1].command_timeout_ms / 1000:.2f} s')
+            elif kind == 'link_up':
+                log.info('link up')
+            elif kind == 'link_lost':
+                log.warning(f'no telemetry for {self.link.rx_age_s(now):.1f} s: link down')
+            elif kind == 'command' and not ev[3]:
+                log.warning(f'{m.TYPE_NAMES.get(ev[1], ev[1])} {ev[2]} never acknowledged')
+
+    def _publish_odom(self, odom, stamp_s):
+        stamp = self.stamp(stamp_s)
+        s = self.s
+        self.odom_history.append((stamp_s, odom.pose))
+        self.odom_pub.publish(conv.odometry_msg(odom, stamp, s.odom_frame, s.base_frame,
+                                                s.pose_covariance_diagonal,
+                                                s.twist_covariance_diagonal))
+        if self.tf_pub is not None:
+            self.tf_pub.publish(conv.tf_msg(odom, stamp, s.odom_frame, s.base_frame))
+
+    def on_status(self):
+        now = self.now_s()
+        stamp = self.stamp(now)
+        self.status_pub.publish(conv.status_msg(self.link, self.s, now, stamp))
+        self.diag_pub.publish(conv.diagnostics_msg(self.link, self.s, now, stamp))
+
+    # -- map -> odom ---------------------------------------------------------------------------
+    def on_tf(self, msg):
+        pose = conv.find_transform(msg, self.s.map_frame, self.s.odom_frame)
+        if pose is not None:
+            self.map_odom = (pose, 'tf', self.now_s())
+
+    def on_slam_pose(self, msg):
+        """Derive map->odom from the SLAM pose and the odometry at its stamp (no /tf here)."""
+        if self.map_odom is not None and self.map_odom[1] == 'tf' \
+                and self.now_s() - self.map_odom[2] < 2.0:
+            return
+        t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        odom_pose = interpolate_pose(self.odom_history, t)
+        if odom_pose is None:
+            return
+        p = msg.pose.pose
+        map_base = (p.position.x, p.position.y, conv.yaw_of(p.orientation))
+        self.map_odom = (conv.compose(map_base, conv.invert(odom_pose)), 'slam/pose',
+                         self.now_s())
+
+    def path_in_odom(self, path_msg):
+        """Return the path's points in the odom frame, or raise ValueError why not."""
+        frame = path_msg.header.frame_id.lstrip('/') or self.s.odom_frame
+        pts = conv.path_points(path_msg)
+        if not pts:
+            raise ValueError('empty path')
+        if frame == self.s.odom_frame:
+            return pts
+        if frame != self.s.map_frame:
+            raise ValueError(f'path frame {frame!r} is neither {self.s.map_frame!r} nor '
+                             f'{self.s.odom_frame!r}')
+        if self.map_odom is None:
+            if not self.s.assume_identity_map_odom:
+                raise ValueError('no map->odom transform seen yet')
+            if not self._identity_warned:
+                self._identity_warned = True
+                self.get_logger().warning('no map->odom seen yet: assuming identity')
+            return pts
+        return conv.transform_points(pts, conv.invert(self.map_odom[0]))
+
+    # -- paths and goals -----------------------------------------------------------------------
+    def start_path(self, path_msg, speed_mps, handle=None):
+        """Send a path to the base; return the new _Goal (raises ValueError if impossible)."""
+        pts = simplify_path(self.path_in_odom(path_msg), self.s.path_simplify_tolerance_m)
+        now = self.now_s()
+        if self.goal is not None:
+            self._finish(self.goal, R.CANCELLED, 'preempted by a new path')
+        transfer = self.link.send_path([tuple(p) for p in pts], speed_mps, now)
+        length = float(sum(math.dist(a, b) for a, b in zip(pts, pts[1:])))
+        timeout = self.s.path_timeout_s or 3.0 * length / transfer.speed_mps + 30.0
+        self.goal = _Goal(handle, transfer, timeout)
+        self.get_logger().info(f'path {transfer.path_id}: {len(pts)} waypoints '
+                               f'({len(path_msg.poses)} given), {length:.1f} m, '
+                               f'{len(transfer.chunks)} chunk(s)')
+        return self.goal
+
+    async def execute(self, handle):
+        req = handle.request
+        try:
+            goal = self.start_path(req.path, req.max_speed_mps, handle)
+        except ValueError as exc:
+            handle.abort()
+            return R(result_code=R.REJECTED, message=str(exc), path_id=0)
+        return await goal.future
+
+    def on_plan(self, msg):
+        try:
+            self.start_path(msg, 0.0)
+        except ValueError as exc:
+            self.get_logger().warning(f'/plan not followed: {exc}')
+
+    def _finish(self, goal, code, message):
+        if goal.future.done():
+            return
+        result = R(result_code=code, message=message, path_id=goal.path.path_id)
+        h = goal.handle
+        if h is not None and h.is_active:
+            if code == R.SUCCEEDED:
+                h.succeed()
+            elif code == R.CANCELLED and h.is_cancel_requested:
+                h.canceled()
+            else:
+                h.abort()
+        goal.future.set_result(result)
+        if self.goal is goal:
+            self.goal = None
+        level = self.get_logger().info if code == R.SUCCEEDED else self.get_logger().warning
+        level(f'path {goal.path.path_id}: {message}')
+
+    def _check_goal(self, now):
+        goal = self.goal
+        if goal is None:
+            return
+        p = goal.path
+        if goal.handle is not None and goal.handle.is_cancel_requested and not goal.cancel_sent:
+            goal.cancel_sent = True
+            self.link.cancel_path(now)
+            if p.state == m.PATH_SENDING:
+                p.state = m.PATH_CANCELLED      # the CANCEL still goes out for partial chunks
+        if p.state in TERMINAL_STATES:
+            self._finish(goal, *result_code(p))
+            return
+        goal.silent_since = None if self.link.link_up else (goal.silent_since or now)
+        lost_after = max(10.0, 3.0 * self.s.link.link_timeout_s)
+        if goal.silent_since is not None and now - goal.silent_since > lost_after:
+            self.link.cancel_path(now)
+            self._finish(goal, R.LINK_LOST, f'no telemetry for {lost_after:.0f} s')
+            return
+        started = p.delivered_s if p.delivered_s is not None else p.started_s
+        if now - started > goal.timeout_s:
+            self.link.cancel_path(now)
+            self._finish(goal, R.TIMEOUT, f'not done after {goal.timeout_s:.0f} s')
+            return
+        fb = (p.state, p.waypoint_index, len(p.acked))
+        if goal.handle is not None and fb != goal.last_feedback:
+            goal.last_feedback = fb
+            goal.handle.publish_feedback(FollowPath.Feedback(
+                path_id=p.path_id, path_state=p.state, waypoint_index=p.waypoint_index,
+                waypoint_count=p.waypoint_count, chunks_acked=len(p.acked),
+                chunks_total=len(p.chunks)))
+
+    # -- manual driving ------------------------------------------------------------------------
+    def on_cmd_vel(self, msg):
+        s = self.s
+        vx, vy, wz = limit_twist(msg.linear.x, msg.linear.y, msg.angular.z, s.geometry,
+                                 s.max_vx_mps, s.max_vy_mps, s.link.max_wz_radps,
+                                 s.max_wheel_radps)
+        now = self.now_s()
+        if not self.link.set_velocity(vx, vy, wz, now) and now - self._throttle_warned_s > 5.0:
+            self._throttle_warned_s = now
+            self.get_logger().warning(
+                f'cmd_vel throttled: the {s.band.label} budget allows one VELOCITY frame every '
+                f'{self.link.velocity_interval_s:.2f} s')
+
+    def stop_base(self):
+        """Best effort on shutdown: one STOP frame if the budget allows it."""
+        if self.serial is None or not self.link.endpoint.has_session:
+            return
+        self.link.stop(self.now_s())
+        try:
+            for frame in self.link.poll(self.now_s()):
+                self.serial.write(frame)
+            self.serial.flush()
+        except (serial.SerialException, OSError):
+            pass
+        self._close()
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    try:
+        node = BaseDriverNode()
+    except ValueError as exc:
+        rclpy.logging.get_logger('base_driver').fatal(f'bad parameter: {exc}')
+        rclpy.try_shutdown()
+        sys.exit(2)
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.stop_base()
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,158 @@
+"""Message <-> core conversions for base_driver (Odometry, TF, Path, BaseStatus, diagnostics)."""
+
+import math
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import Quaternion, TransformStamped
+from nav_msgs.msg import Odometry
+from std_msgs.msg import Header
+
+try:
+    from tf2_msgs.msg import TFMessage
+except ImportError:     # no tf2_msgs wheel for pip installs; a full ROS 2 install has it
+    TFMessage = None
+
+from aslam_msgs.msg import BaseStatus
+
+from .core import messages as m
+
+
+def yaw_of(q):
+    """Return the yaw [rad] of a geometry_msgs quaternion (planar robots)."""
+    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+
+
+def quaternion(yaw):
+    return Quaternion(x=0.0, y=0.0, z=math.sin(yaw / 2.0), w=math.cos(yaw / 2.0))
+
+
+def compose(a, b):
+    """Return the SE(2) pose a * b (b expressed in a's frame)."""
+    ax, ay, ath = a
+    bx, by, bth = b
+    c, s = math.cos(ath), math.sin(ath)
+    th = math.atan2(math.sin(ath + bth), math.cos(ath + bth))
+    return ax + c * bx - s * by, ay + s * bx + c * by, th
+
+
+def invert(a):
+    x, y, th = a
+    c, s = math.cos(th), math.sin(th)
+    return -c * x - s * y, s * x - c * y, -th
+
+
+def path_points(path_msg):
+    """Return [(x, y), ...] of a nav_msgs/Path (positions only; the base holds its heading)."""
+    return [(p.pose.position.x, p.pose.position.y) for p in path_msg.poses]
+
+
+def transform_points(points, pose):
+    """Express points given in frame B in frame A, with pose = B's pose in A (x, y, yaw)."""
+    x0, y0, th = pose
+    c, s = math.cos(th), math.sin(th)
+    return [(x0 + c * x - s * y, y0 + s * x + c * y) for x, y in points]
+
+
+def _diag(values):
+    cov = [0.0] * 36
+    for i, v in enumerate(values):
+        cov[6 * i + i] = float(v)
+    return cov
+
+
+def odometry_msg(odom, stamp, odom_frame, base_frame, pose_diag, twist_diag):
+    """Return nav_msgs/Odometry for a core ODOM telemetry message (twist in base_frame)."""
+    msg = Odometry()
+    msg.header.stamp = stamp
+    msg.header.frame_id = odom_frame
+    msg.child_frame_id = base_frame
+    x, y, yaw = odom.pose
+    msg.pose.pose.position.x, msg.pose.pose.position.y = x, y
+    msg.pose.pose.orientation = quaternion(yaw)
+    msg.pose.covariance = _diag(pose_diag)
+    vx, vy, wz = odom.twist
+    msg.twist.twist.linear.x, msg.twist.twist.linear.y, msg.twist.twist.angular.z = vx, vy, wz
+    msg.twist.covariance = _diag(twist_diag)
+    return msg
+
+
+def tf_msg(odom, stamp, odom_frame, base_frame):
+    """Return a TFMessage with odom -> base_link, or None without tf2_msgs."""
+    if TFMessage is None:
+        return None
+    t = TransformStamped()
+    t.header.stamp = stamp
+    t.header.frame_id = odom_frame
+    t.child_frame_id = base_frame
+    x, y, yaw = odom.pose
+    t.transform.translation.x, t.transform.translation.y = x, y
+    t.transform.rotation = quaternion(yaw)
+    return TFMessage(transforms=[t])
+
+
+def find_transform(tf_message, parent, child):
+    """Return (x, y, yaw) of child in parent from a TFMessage, or None."""
+    for t in tf_message.transforms:
+        if t.header.frame_id.lstrip('/') == parent and t.child_frame_id.lstrip('/') == child:
+            tr = t.transform
+            return tr.translation.x, tr.translation.y, yaw_of(tr.rotation)
+    return None
+
+
+def status_msg(link, settings, now_s, stamp):
+    """Return aslam_msgs/BaseStatus from the host link's state."""
+    msg = BaseStatus()
+    msg.header.stamp = stamp
+    msg.link_up = link.link_up
+    msg.last_rx_age_s = float(min(link.rx_age_s(now_s), 1e9))
+    msg.rssi_dbm = math.nan
+    msg.snr_db = math.nan
+    band = settings.band
+    msg.region, msg.sub_band = band.region, band.label
+    msg.duty_cycle_limit = band.duty_limit
+    budget = link.budget
+    msg.airtime_window_s = budget.window_s
+    msg.airtime_used_s = budget.used_s(now_s)
+    msg.airtime_left_s = budget.left_s(now_s)
+    c = link.counters()
+    msg.frames_sent, msg.frames_received = c['sent'], c['received']
+    msg.frames_lost, msg.frames_rejected = c['lost'], c['rejected']
+    msg.frames_retried, msg.frames_deferred = c['retried'], c['deferred']
+    odom = link.last_odom
+    battery = odom.battery_v if odom is not None else None
+    msg.battery_voltage = math.nan if battery is None else battery
+    msg.battery_pct = math.nan
+    p = link.path
+    if p is not None:
+        msg.path_state, msg.path_id = p.state, p.path_id
+        msg.waypoint_index, msg.waypoint_count = p.waypoint_index, p.waypoint_count
+    msg.base_flags = odom.status if odom is not None else 0
+    return msg
+
+
+def diagnostics_msg(link, settings, now_s, stamp, name='base_driver: LoRa link'):
+    """Return a DiagnosticArray summarising link health and budget use."""
+    st = DiagnosticStatus(name=name, hardware_id=settings.port)
+    age = link.rx_age_s(now_s)
+    left = link.budget.left_s(now_s)
+    if not link.link_up:
+        st.level, st.message = DiagnosticStatus.ERROR, 'no telemetry from the base'
+    elif left < 0.1 * link.budget.allowed_s:
+        st.level, st.message = DiagnosticStatus.WARN, 'airtime budget almost used up'
+    elif link.last_odom is not None and link.last_odom.status & m.STATUS_LOW_BATTERY:
+        st.level, st.message = DiagnosticStatus.WARN, 'base battery low'
+    else:
+        st.level, st.message = DiagnosticStatus.OK, 'link up'
+    c = link.counters()
+    values = {'radio': settings.radio.describe(), 'band': settings.band.label,
+              'last_rx_age_s': f'{age:.2f}', 'airtime_left_s': f'{left:.2f}',
+              'loss_estimate': f'{link.loss_estimate:.2f}',
+              'telemetry_period_s': f'{link.telemetry_period_s:.2f}',
+              **{f'frames_{k}': str(v) for k, v in c.items()},
+              'rejected_by_reason': ', '.join(
+                  f'{k}={v}' for k, v in link.endpoint.stats.rejected.items() if v) or 'none'}
+    odom = link.last_odom
+    if odom is not None and odom.wheel_crads is not None:
+        values['wheel_speeds_radps'] = ' '.join(f'{w / 100:.2f}' for w in odom.wheel_crads)
+    st.values = [KeyValue(key=k, value=v) for k, v in values.items()]
+    return DiagnosticArray(header=Header(stamp=stamp), status=[st])
