@@ -72,7 +72,7 @@ PARAMETERS = {
 POSITIVE = ('speed', 'clock_period_s', 'ground_truth_rate_hz', 'robot_radius_m', 'max_vx_mps',
             'max_vy_mps', 'max_wz_radps', 'max_lin_acc_mps2', 'max_ang_acc_radps2',
             'wheel_radius_m', 'wheel_lx_m', 'wheel_ly_m', 'scan_range_max_m')
-NON_NEGATIVE = ('start_time_s', 'slip_noise_std', 'slip_bias_std', 'scan_range_min_m',
+NON_NEGATIVE = ('seed', 'start_time_s', 'slip_noise_std', 'slip_bias_std', 'scan_range_min_m',
                 'scan_noise_std_m')
 PROBABILITIES = ('scan_dropout_prob', 'glass_transmit_prob')
 
