@@ -6,11 +6,15 @@ value, and the replayed bytes with the live bytes exactly.
 """
 
 import math
+import os
+import signal
 import sys
 import time
 
 from aslam_testing import NodeProcess, wait_for
 from aslam_tools.core.bag_reader import BagReader
+from mcap.reader import make_reader
+from mcap.stream_reader import StreamReader
 from nav_msgs.msg import OccupancyGrid, Odometry
 import numpy as np
 import pytest
@@ -19,6 +23,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, QoSProfile, qos_profile_sensor_data
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import LaserScan
+from std_msgs.msg import String
 
 N_SCANS, N_ODOM = 40, 20
 TOPICS = ['/scan', '/odom', '/map']
@@ -172,3 +177,33 @@ def test_play_rejects_missing_bag_and_bad_rate(launch, tmp_path):
     bad = launch('aslam_tools', 'play', args=[str(tmp_path), '--rate', '0'])
     assert wait_for(lambda: not bad.alive(), 20)
     assert bad.proc.returncode == 2 and '--rate' in bad.output()
+
+
+def test_sigint_mid_record_keeps_every_message_and_valid_crcs(ros, launch, tmp_path):
+    node, executor = ros
+    pub = node.create_publisher(String, '/chatter', QoSProfile(depth=1000))
+    rec = launch('aslam_tools', 'record', args=['-o', str(tmp_path / 'cut'), '/chatter',
+                                                '--max-bag-size', '150000'])
+    assert wait_for(lambda: pub.get_subscription_count(), 30, spin=_spin(executor)), \
+        rec.output()
+    filler = 'x' * 2000
+    for i in range(400):                    # ~2 s at 200 Hz, 2 kB each: several split files
+        pub.publish(String(data=f'{i:06d}{filler}'))
+        time.sleep(0.005)
+    os.killpg(rec.proc.pid, signal.SIGINT)  # right after the last publish, no grace period
+    rec.proc.wait(30)
+    assert rec.proc.returncode == 0, rec.output()
+    files = sorted((tmp_path / 'cut').glob('*.mcap'))
+    assert len(files) >= 3
+    seen = []
+    for path in files:
+        with open(path, 'rb') as f:         # every record's CRC, linearly
+            assert list(StreamReader(f, validate_crcs=True, skip_magic=False).records)
+        with open(path, 'rb') as f:
+            reader = make_reader(f, validate_crcs=True)
+            messages = list(reader.iter_messages())
+            assert reader.get_summary().statistics.message_count == len(messages)
+            seen += [deserialize_message(m.data, String).data[:6] for _, _, m in messages]
+    assert seen == [f'{i:06d}' for i in range(400)]
+    with BagReader(tmp_path / 'cut') as bag:
+        assert bag.message_count == 400

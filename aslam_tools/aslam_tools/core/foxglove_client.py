@@ -44,7 +44,7 @@ class ReceivedMessage:
 class FoxgloveClient:
     """Async client: ``async with FoxgloveClient(url) as c: await c.subscribe([...])``."""
 
-    def __init__(self, url, open_timeout_s=10.0):
+    def __init__(self, url, open_timeout_s=30.0):
         self.url = url
         self.channels = {}
         self.server_info = None
@@ -56,10 +56,18 @@ class FoxgloveClient:
         self._pending = []
 
     async def __aenter__(self):
-        self._ws = await websockets.connect(self.url, subprotocols=[SUBPROTOCOL],
-                                            open_timeout=self._open_timeout_s,
-                                            max_size=None)
-        return self
+        """Connect, retrying while the server is not listening yet (up to open_timeout_s)."""
+        deadline = time.monotonic() + self._open_timeout_s
+        while True:
+            try:
+                self._ws = await websockets.connect(
+                    self.url, subprotocols=[SUBPROTOCOL], max_size=None,
+                    open_timeout=max(0.1, deadline - time.monotonic()))
+                return self
+            except OSError:
+                if time.monotonic() >= deadline:
+                    raise
+                await asyncio.sleep(0.1)
 
     async def __aexit__(self, *exc):
         await self._ws.close()
