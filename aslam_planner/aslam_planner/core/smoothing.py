@@ -28,21 +28,34 @@ def segment_cells(a_cell, b_cell):
 def segment_cost(cost_grid, a_cell, b_cell):
     """Return the model cost of driving straight from a to b, or np.inf if a cell is blocked.
 
-    Same units as astar.path_cost: mean entry cost along the segment x length x CARDINAL.
+    Same units as astar.path_cost: one cell is entered per step along the major axis (a
+    Bresenham line), each charged its cost x (segment length / steps) x CARDINAL, so straight
+    and diagonal runs cost exactly what A* charges for them. Blocked cells are looked for on a
+    denser sampling that includes corner-grazing cells.
     """
-    cells = segment_cells(a_cell, b_cell)
-    costs = cost_grid[cells[:, 0], cells[:, 1]]
-    if (costs[1:] <= 0).any():
+    a = np.asarray(a_cell, np.int64)
+    b = np.asarray(b_cell, np.int64)
+    steps = int(np.abs(b - a).max())
+    if steps == 0:
+        return 0.0
+    swept = segment_cells(a, b)
+    if (cost_grid[swept[:, 0], swept[:, 1]] <= 0).any() and steps > 1:
         return np.inf
-    length = float(np.hypot(*(np.asarray(b_cell, float) - np.asarray(a_cell, float))))
-    return float(costs[1:].mean()) * length * CARDINAL if len(costs) > 1 else 0.0
+    t = (np.arange(1, steps + 1) / steps)[:, None]
+    cells = np.floor(a + t * (b - a) + 0.5).astype(np.int64)
+    costs = cost_grid[cells[:, 0], cells[:, 1]]
+    if (costs <= 0).any():
+        return np.inf
+    length = float(np.hypot(*(b - a)))
+    return float(costs.sum()) * length / steps * CARDINAL
 
 
 def shortcut(cost_grid, cells, tolerance=0.02):
     """Return indices into cells (N, 2) of the corners of a shortcut path (first and last kept).
 
     From each corner, jumps ahead by doubling steps while the segment is clear and no more
-    expensive than (1 + tolerance) x the grid path, then bisects back to the farthest such cell.
+    expensive than (1 + tolerance) x the grid path, then bisects back to the farthest such cell;
+    so the whole shortcut path costs at most (1 + tolerance) x the A* path.
     """
     cells = np.asarray(cells)
     n = len(cells)
@@ -81,7 +94,24 @@ def shortcut(cost_grid, cells, tolerance=0.02):
                     bad = mid
         kept.append(good)
         i = good
-    return np.asarray(kept)
+    return _drop_collinear(cells, np.asarray(kept), ok)
+
+
+def _drop_collinear(cells, kept, ok):
+    """Return kept without corners on the straight line through their neighbours.
+
+    A corner is dropped only when ok(i, j) accepts the merged segment (its sampled cells and
+    cost can differ from those of the two pieces).
+    """
+    out = [int(kept[0])]
+    for k in range(1, len(kept) - 1):
+        a, b, c = cells[out[-1]], cells[kept[k]], cells[kept[k + 1]]
+        d1, d2 = b - a, c - b
+        straight = d1[0] * d2[1] - d1[1] * d2[0] == 0 and (d1 * d2).sum() > 0
+        if not (straight and ok(out[-1], int(kept[k + 1]))):
+            out.append(int(kept[k]))
+    out.append(int(kept[-1]))
+    return np.asarray(out)
 
 
 def space_waypoints(xy, spacing_m):
