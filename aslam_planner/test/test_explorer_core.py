@@ -262,7 +262,7 @@ def test_the_map_is_saved_before_the_result_and_its_path_reported():
 
 
 def test_a_map_save_that_never_answers_still_finishes():
-    h = Harness(goals=[], request_timeout_s=3.0)
+    h = Harness(goals=[], save_timeout_s=3.0)
     h.save_policy = lambda cmd: None
     h.start(save_map_path='/tmp/x')
     result = h.run()
@@ -326,3 +326,22 @@ def test_any_fault_sequence_terminates_with_exactly_one_result(faults, k):
     assert len(h.finished) == 1, (faults, h.ex.state, h.ex.message)
     assert h.finished[0].state in (State.DONE, State.FAILED)
     assert h.ex.progress.iteration <= k
+
+
+def test_a_reached_goal_selected_again_is_refused_not_driven_to():
+    """Flip-flop guard: a frontier still there after the robot stood on it is unobservable."""
+    h = Harness(goals=[(2.0, 0.0), (3.0, 0.0), (2.1, 0.05), (0.0, 2.0)])
+    h.start()
+    assert h.run().state == State.DONE
+    assert [(g.x, g.y) for g in h.ex.progress.goals] == [(2.0, 0.0), (3.0, 0.0), (0.0, 2.0)]
+    assert h.selects[3].failed_goals == ((2.1, 0.05),)
+
+
+def test_home_within_the_home_tolerance_counts_as_home():
+    h = Harness(goals=[(2.0, 0.0)], home_tolerance_m=0.5)
+    h.plan_policy = lambda cmd: (True, 2.0, '')
+    h.start()
+    h.run(until=lambda h: h.ex.state.name == 'RETURNING_HOME')
+    home_plan = h.plans[-1]
+    assert home_plan.goal_xy == (0.0, 0.0) and home_plan.tolerance_m == 0.5
+    assert h.run().state == State.DONE

@@ -159,8 +159,12 @@ class Explorer:
             return self._go_home(now, f'{reason} after {self.progress.iteration} iterations')
         goal = (float(goal_xy[0]), float(goal_xy[1]))
         self._goal = (goal, float(weight))
-        if self._near(goal, 1.0):
+        if self._near(goal, self.config.arrival_tolerance_m):
             return self._goal_failed(now, 'goal at the robot: nothing new to see there')
+        revisit = self._reached_near(goal)
+        if revisit is not None:
+            return self._goal_failed(now, f'reached before (iteration {revisit.iteration}) and '
+                                          'still a frontier: not observable from there')
         self.state = State.PLANNING
         self.message = f'planning to ({goal[0]:.2f}, {goal[1]:.2f})'
         return [self._request_plan(now, 'plan', goal)]
@@ -199,7 +203,8 @@ class Explorer:
         self._follow_id = None
         code = FollowCode(code)
         if self._phase == 'home_move':
-            if code == FollowCode.SUCCEEDED and self._near(self.home_xy, 2.0):
+            if code == FollowCode.SUCCEEDED and self._near(self.home_xy,
+                                                           self.config.home_tolerance_m):
                 return self._finish(now, State.DONE, f'{self._home_reason}; back home')
             self._home_last_error = f'base: {code.name} {message}'.strip()
             return self._later(now, self._plan_home)
@@ -238,8 +243,11 @@ class Explorer:
         """Check timeouts, silences and arrival; call at a few Hz."""
         if not self.active:
             return []
-        if self._pending and now - self._pending[2] > self.config.request_timeout_s:
-            return self._service_failed(now, f'no answer within {self.config.request_timeout_s} s')
+        if self._pending:
+            limit = (self.config.save_timeout_s if self._pending[0] == 'save'
+                     else self.config.request_timeout_s)
+            if now - self._pending[2] > limit:
+                return self._service_failed(now, f'no answer within {limit:g} s')
         if self._final is not None:
             return []
         cmds = self._check_sensors(now)
@@ -340,10 +348,10 @@ class Explorer:
         self.message = why + '; retrying'
         return self._later(now, lambda t: [self._request_select(t)])
 
-    def _request_plan(self, now, kind, goal):
+    def _request_plan(self, now, kind, goal, tolerance_m=None):
         self._phase = kind
-        return PlanPath(self._new_request(kind, now), self.robot_xy, goal,
-                        self.config.goal_tolerance_m)
+        tolerance_m = self.config.goal_tolerance_m if tolerance_m is None else tolerance_m
+        return PlanPath(self._new_request(kind, now), self.robot_xy, goal, tolerance_m)
 
     def _dispatch(self, now, path, length_m, goal, weight, home):
         self._phase = 'home_move' if home else 'move'
@@ -397,14 +405,15 @@ class Explorer:
 
     def _plan_home(self, now):
         self.state = State.RETURNING_HOME
-        if self._near(self.home_xy, 1.0):
+        if self._near(self.home_xy, self.config.home_tolerance_m):
             return self._finish(now, State.DONE, f'{self._home_reason}; back home')
         self._home_attempts += 1
         if self._home_attempts > self.config.max_home_attempts:
             return self._finish(now, State.FAILED,
                                 f'home unreachable after {self.config.max_home_attempts} '
                                 f'attempts: {self._home_last_error}')
-        return [self._request_plan(now, 'home_plan', self.home_xy)]
+        tolerance_m = max(self.config.goal_tolerance_m, self.config.home_tolerance_m)
+        return [self._request_plan(now, 'home_plan', self.home_xy, tolerance_m)]
 
     def _finish(self, now, state, message):
         cmds = self._cancel_follow()
@@ -454,9 +463,17 @@ class Explorer:
         self._follow_id = None
         return [CancelFollow()]
 
-    def _near(self, xy, factor):
+    def _near(self, xy, tolerance_m):
         return (self.robot_xy is not None and xy is not None
-                and _dist(self.robot_xy, xy) <= factor * self.config.arrival_tolerance_m)
+                and _dist(self.robot_xy, xy) <= tolerance_m)
+
+    def _reached_near(self, goal):
+        """Return the reached goal record within revisit_radius_m of goal, or None."""
+        radius_m = self.config.revisit_radius_m
+        for record in self.progress.goals:
+            if record.reached and _dist((record.x, record.y), goal) <= radius_m:
+                return record
+        return None
 
     def _new_id(self):
         self._next_id += 1

@@ -33,6 +33,9 @@ _CONFIG_HELP = {
     'max_consecutive_failures': 'goals failing in a row before the robot goes home',
     'max_blacklist_clears': 'times the blacklist is cleared when only blacklisted goals remain',
     'max_home_attempts': 'path attempts to the start pose before failing',
+    'home_tolerance_m': 'this close to the start pose counts as home [m]',
+    'revisit_radius_m': 'a new goal this close to a goal reached before is refused (it is '
+                        'still a frontier, so not observable from there) [m]; 0 = off',
     'return_home': 'drive back to the start pose when exploration ends',
     'map_settle_s': 'after arrival, wait for a map this much newer before selecting [s]',
     'map_wait_s': 'never wait longer than this for that map [s]',

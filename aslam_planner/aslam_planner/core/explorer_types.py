@@ -68,6 +68,8 @@ class ExplorerConfig:
     max_consecutive_failures: int = 8     # goals failing in a row before giving up on them
     max_blacklist_clears: int = 2         # re-select with a cleared blacklist before going home
     max_home_attempts: int = 3
+    home_tolerance_m: float = 0.35        # this close to the start pose = home
+    revisit_radius_m: float = 0.5         # a new goal this close to a reached one is refused
     return_home: bool = True
     map_settle_s: float = 0.5             # after arrival, wait for a map this much newer ...
     map_wait_s: float = 4.0               # ... but never longer than this
@@ -85,7 +87,7 @@ class ExplorerConfig:
                     'arrival_timeout_factor', 'progress_timeout_s', 'scan_silence_s',
                     'odom_silence_s', 'map_silence_s', 'silence_limit_s', 'startup_timeout_s',
                     'request_timeout_s', 'max_consecutive_failures', 'max_home_attempts',
-                    'save_timeout_s')
+                    'save_timeout_s', 'home_tolerance_m')
         for name in positive:
             if getattr(self, name) <= 0:
                 raise ValueError(f'parameter {name} must be > 0, got {getattr(self, name)}')
