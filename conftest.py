@@ -16,6 +16,18 @@ sys.path.insert(0, str(ROOT / 'tests'))
 
 from aslam_testing import SHARED, NodeProcess  # noqa: E402
 
+# pytest's importlib mode would otherwise register the source folder /work/main/<pkg> (which
+# holds the package folder <pkg>/<pkg>) as the package itself; importing the installed
+# packages first makes `import aslam_sim.world` in <pkg>/test/ resolve to the real package.
+import aslam_base_lora  # noqa: E402, F401, I001
+import aslam_bringup  # noqa: E402, F401
+import aslam_frontier  # noqa: E402, F401
+import aslam_lidar_driver  # noqa: E402, F401
+import aslam_planner  # noqa: E402, F401
+import aslam_sim  # noqa: E402, F401
+import aslam_slam  # noqa: E402, F401
+import aslam_tools  # noqa: E402, F401
+
 # Every pytest process gets its own block of DDS domains so parallel runs never cross-talk;
 # each test that needs ROS takes the next id of the block (domains 100..229 are unused by CI
 # defaults, 0 is the ROS default and deliberately avoided).
