@@ -49,7 +49,6 @@ PARAMETERS = (
     ('diagnostics_period_s', 1.0, 'float', 'period of /diagnostics in s (wall time)'),
 )
 CONFIG_FIELDS = set(DriverConfig.__dataclass_fields__)
-LOG_LEVELS = {'info': 'info', 'warn': 'warning', 'error': 'error'}
 
 
 def _convert(name, kind, value):
@@ -123,7 +122,14 @@ class LdOemDriverNode(Node):
                                                        self._now_s() or 0.0))
 
     def _log(self, level, text):
-        getattr(self.get_logger(), LOG_LEVELS.get(level, 'info'))(text)
+        # one call site per severity: rclpy refuses to change the severity of a call site
+        logger = self.get_logger()
+        if level == 'error':
+            logger.error(text)
+        elif level == 'warn':
+            logger.warning(text)
+        else:
+            logger.info(text)
 
     def destroy_node(self):
         """Park the device (CANCEL_PROFILE, TRANS_IDLE), close the link, then destroy."""

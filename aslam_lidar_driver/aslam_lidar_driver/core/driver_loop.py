@@ -54,7 +54,7 @@ class DriverLoop:
         self.config = config
         self._on_scan = on_scan
         self._now_s = now_s
-        self._log = log or (lambda level, text: None)
+        self._log_fn = log
         self._stop = threading.Event()
         self._thread = None
         self._lock = threading.Lock()
@@ -96,7 +96,11 @@ class DriverLoop:
         """Blocking loop; returns after stop()."""
         backoff = self.config.reconnect_backoff_s
         while not self._stop.is_set():
-            streamed = self._run_session()
+            try:
+                streamed = self._run_session()
+            except Exception as exc:  # noqa: BLE001 - the worker thread must never die
+                self._log('error', f'driver loop: {type(exc).__name__}: {exc}')
+                streamed = False
             if self._stop.is_set():
                 break
             if streamed:
@@ -110,13 +114,14 @@ class DriverLoop:
         """Run one connection to its end; return whether it delivered at least one scan."""
         cfg = self.config
         session = LdOemSession(cfg, self._stop)
-        streamed = False
+        streamed = initialized = False
         with self._lock:
             self._session = session
         self._set(state='connecting')
         try:
             session.connect()
             info = session.initialize()
+            initialized = True
             self._clock.reset()
             self._receipts.clear()
             with self._lock:
@@ -134,9 +139,9 @@ class DriverLoop:
         except SessionStoppedError:
             pass
         except (LinkError, DeviceError, UspError, OSError) as exc:
-            self._lost(session, f'{type(exc).__name__}: {exc}', streamed)
+            self._lost(f'{type(exc).__name__}: {exc}', initialized)
         except Exception as exc:  # noqa: BLE001 - the worker must survive any bad input
-            self._lost(session, f'unexpected {type(exc).__name__}: {exc}', streamed)
+            self._lost(f'unexpected {type(exc).__name__}: {exc}', initialized)
         finally:
             session.close(graceful=self._stop.is_set())
             with self._lock:
@@ -166,16 +171,25 @@ class DriverLoop:
             self._status.scans += 1
         return True
 
-    def _lost(self, session, text, streamed):
+    def _lost(self, text, initialized):
+        """Record why a session ended; a session that had started streaming is a link loss."""
         with self._lock:
             repeated = text == self._status.last_error
             self._status.last_error = text
-            if streamed:
+            if initialized:
                 self._status.link_losses += 1
         self._repeats = self._repeats + 1 if repeated else 0
         if self._repeats % LOG_EVERY_REPEAT == 0:
             suffix = f' (x{self._repeats + 1})' if self._repeats else ''
-            self._log('warn' if streamed or session.streaming else 'error', text + suffix)
+            self._log('warn' if initialized else 'error', text + suffix)
+
+    def _log(self, level, text):
+        if self._log_fn is None:
+            return
+        try:
+            self._log_fn(level, text)
+        except Exception:  # noqa: BLE001, S110 - logging must not stop the stream
+            pass
 
     def _note_receipt(self):
         now = time.monotonic()

@@ -1,0 +1,216 @@
+"""The ld_oem_driver node as a real process: TCP to the emulator, DDS to this test."""
+
+import math
+import socket
+import threading
+import time
+
+from aslam_lidar_driver.core.services import SensorMode, Service
+from aslam_sim.clock import SimClock
+from aslam_sim.ld_oem_emulator import LdOemEmulator
+from aslam_sim.raycast import Scanner, cast_rays
+from aslam_sim.robot import RobotBody
+from aslam_sim.simulation import Simulation
+from aslam_sim.world import World
+from aslam_testing import NodeProcess, wait_for
+from diagnostic_msgs.msg import DiagnosticArray
+import numpy as np
+import pytest
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from sensor_msgs.msg import LaserScan
+
+from aslam_lidar_driver import conversions
+
+NOISE_STD_M = 0.01
+
+
+class Listener(Node):
+    """Records /scan (with wall receive times), /diagnostics and /tf_static."""
+
+    def __init__(self, context):
+        super().__init__('lidar_listener', context=context)
+        self.scans = []
+        self.diagnostics = []
+        self.tf_static = []
+        self.create_subscription(LaserScan, 'scan', self._on_scan, qos_profile_sensor_data)
+        self.create_subscription(DiagnosticArray, '/diagnostics', self.diagnostics.append, 10)
+        if conversions.TFMessage is not None:
+            latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                                 reliability=ReliabilityPolicy.RELIABLE)
+            self.create_subscription(conversions.TFMessage, '/tf_static',
+                                     self.tf_static.append, latched)
+
+    def _on_scan(self, msg):
+        self.scans.append((time.monotonic(), msg))
+
+    def diagnostic_values(self):
+        if not self.diagnostics:
+            return {}
+        return {kv.key: kv.value for kv in self.diagnostics[-1].status[0].values}
+
+
+@pytest.fixture
+def listener(rclpy_context):
+    node = Listener(rclpy_context)
+    executor = SingleThreadedExecutor(context=rclpy_context)
+    executor.add_node(node)
+    node.spin = lambda period: executor.spin_once(timeout_sec=period)
+    yield node
+    executor.shutdown()
+    node.destroy_node()
+
+
+@pytest.fixture
+def start_node(tmp_path, ros_domain):
+    """Start installed nodes; stop them at teardown and print their logs."""
+    started = []
+
+    def _start(package, name, params):
+        proc = NodeProcess(package, name, params, log_dir=tmp_path)
+        started.append(proc)
+        return proc
+
+    yield _start
+    for proc in started:
+        proc.stop()
+        print(f'----- {proc.name} -----\n{proc.log_path.read_text(errors="replace")[-4000:]}')
+
+
+@pytest.fixture(scope='module')
+def corridor():
+    return World.load('paper_corridor')
+
+
+@pytest.fixture
+def sim_with_emulator(corridor):
+    """Run a real Simulation (with scan noise) and an LD-OEM emulator plugged into it."""
+    robot = RobotBody(corridor, start_pose=(4.0, 0.3, 0.3))
+    scanner = Scanner(corridor, noise_std_m=NOISE_STD_M, glass_transmit_prob=0.0, seed=5)
+    sim = Simulation(corridor, robot, scanner, SimClock(speed=1.0))
+    stop = threading.Event()
+    thread = threading.Thread(target=sim.run, args=(stop,), daemon=True)
+    thread.start()
+    emu = sim.add_plugin(LdOemEmulator(port=0))
+    yield sim, emu
+    sim.close()
+    stop.set()
+    thread.join(2.0)
+
+
+def _free_port():
+    with socket.socket() as probe:
+        probe.bind(('127.0.0.1', 0))
+        return probe.getsockname()[1]
+
+
+def _stamp(msg):
+    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+
+
+def _angles(msg):
+    return msg.angle_min + np.arange(len(msg.ranges)) * msg.angle_increment
+
+
+def _assert_matches_truth(msg, world, pose, max_range_m=30.0):
+    ranges = np.asarray(msg.ranges)
+    truth = cast_rays(world, pose[0], pose[1], _angles(msg) + pose[2], max_range_m)
+    hit = np.isfinite(truth)
+    assert hit.mean() > 0.9
+    close = np.abs(ranges[hit] - truth[hit]) < 5 * NOISE_STD_M + 1 / 256
+    assert close.mean() > 0.97, close.mean()  # glass may let a few beams through
+    assert np.isinf(ranges[~hit]).all()
+
+
+def test_scan_from_sim_node_equals_the_scanner_view_in_sim_time(start_node, listener,
+                                                               corridor):
+    """Sim (lidar_port) -> TCP -> driver (use_sim_time) -> DDS: ranges, angles, frame, time."""
+    port = _free_port()
+    sim = start_node('aslam_sim', 'sim', {'world': 'paper_corridor', 'lidar_port': port,
+                                          'speed': 2.0, 'seed': 3})
+    driver = start_node('aslam_lidar_driver', 'ld_oem_driver', {
+        'host': '127.0.0.1', 'port': port, 'use_sim_time': True, 'echo': True,
+        'diagnostics_period_s': 0.2})
+    assert wait_for(lambda: len(listener.scans) >= 6, 40.0, spin=listener.spin), (
+        driver.output() + sim.output())
+    msg = listener.scans[-1][1]
+    assert msg.header.frame_id == 'laser'
+    assert len(msg.ranges) == 720 and len(msg.intensities) == 720
+    assert msg.angle_min == pytest.approx(-math.pi)
+    assert msg.angle_increment == pytest.approx(math.radians(0.5))
+    assert msg.angle_max == pytest.approx(math.pi - math.radians(0.5))
+    assert msg.time_increment == pytest.approx(-0.1 / 720, rel=0.02)
+    assert msg.scan_time == pytest.approx(0.1, rel=0.02)
+    assert (msg.range_min, msg.range_max) == (0.5, 250.0)
+    # the sim's defaults: laser at the robot centre, yaw 0; robot at the world's start pose
+    _assert_matches_truth(msg, corridor, corridor.start_pose)
+    stamps = [_stamp(m) for _, m in listener.scans]
+    assert all(b > a for a, b in zip(stamps, stamps[1:]))
+    assert 0.0 < stamps[-1] < 300.0  # sim time since start, not wall time
+    assert np.diff(stamps[-4:]) == pytest.approx([0.1] * 3, abs=0.01)  # 10 Hz of sim time
+    assert wait_for(lambda: listener.diagnostic_values().get('state') == 'streaming', 10.0,
+                    spin=listener.spin)
+    values = listener.diagnostic_values()
+    assert values['sensor name'] == 'LD-OEM1000' and values['sensor mode'] == 'MEASURE'
+    assert values['motor status'] == 'OK'
+    assert listener.diagnostics[-1].status[0].hardware_id == 'EMU00001'
+    if conversions.TFMessage is not None:
+        assert wait_for(lambda: listener.tf_static, 5.0, spin=listener.spin)
+        (tf,) = listener.tf_static[-1].transforms
+        assert (tf.header.frame_id, tf.child_frame_id) == ('base_link', 'laser')
+    assert driver.stop() == 0
+
+
+def test_ten_forced_disconnects_give_ten_reconnects_and_nothing_stale(
+        start_node, listener, sim_with_emulator, corridor):
+    sim, emu = sim_with_emulator
+    driver = start_node('aslam_lidar_driver', 'ld_oem_driver', {
+        'host': '127.0.0.1', 'port': emu.port, 'diagnostics_period_s': 0.2})
+    assert wait_for(lambda: listener.scans, 30.0, spin=listener.spin), driver.output()
+    _assert_matches_truth(listener.scans[-1][1], corridor, sim.true_pose)
+    for k in range(10):
+        emu.drop_connection()
+        dropped_at = time.time()  # the driver stamps in wall time here (no use_sim_time)
+        assert wait_for(lambda k=k: emu.connections == k + 2, 10.0), driver.output()
+        # a scan measured after the reconnect, not one still queued from before the drop
+        assert wait_for(lambda t=dropped_at: _stamp(listener.scans[-1][1]) > t + 0.05, 10.0,
+                        spin=listener.spin), driver.output()
+    listener.spin(0.3)
+    assert emu.connections == 11
+    received = [m for _, m in listener.scans]
+    stamps = [_stamp(m) for m in received]
+    assert all(b > a for a, b in zip(stamps, stamps[1:]))
+    assert len(received) <= emu.profiles_sent  # every scan comes from a fresh profile
+    assert wait_for(lambda: listener.diagnostic_values().get('connections') == '11', 5.0,
+                    spin=listener.spin)
+    assert listener.diagnostic_values()['link losses'] == '10'
+    _assert_matches_truth(received[-1], corridor, sim.true_pose)
+    # device powered off and on: the driver backs off, then re-initialises from scratch
+    emu.set_online(False)
+    listener.spin(1.0)
+    back = time.time()
+    emu.set_online(True)
+    assert wait_for(lambda: _stamp(listener.scans[-1][1]) > back, 10.0, spin=listener.spin)
+    # shutdown parks the device
+    assert driver.stop() == 0
+    assert emu.services_received()[-3:] == [Service.CANCEL_PROFILE, Service.TRANS_ROTATE,
+                                            Service.TRANS_IDLE]
+    assert emu.device.state.mode == SensorMode.IDLE
+
+
+@pytest.mark.parametrize('params, parameter', [
+    ({'motor_hz': 25}, 'motor_hz'),
+    ({'angle_step_deg': 0.3}, 'angle_step_deg'),
+    ({'motor_hz': 20, 'angle_step_deg': 0.5}, 'angle_step_deg'),  # mean pulse rate
+    ({'sectors_deg': [10.0]}, 'sectors_deg'),
+    ({'port': 'abc'}, 'port'),
+])
+def test_bad_parameters_stop_the_node_naming_the_parameter(start_node, params, parameter):
+    driver = start_node('aslam_lidar_driver', 'ld_oem_driver', {'host': '127.0.0.1', **params})
+    try:
+        code = driver.proc.wait(30.0)
+    except Exception:  # noqa: BLE001 - report below
+        code = None
+    assert code not in (None, 0), driver.output()
+    assert repr(parameter) in driver.output() or parameter in driver.output()
