@@ -1,0 +1,50 @@
+"""On the robot: the SICK LD-OEM 1000 driver (TCP) and the mecanum base driver (LoRa serial).
+
+ros2 launch aslam_bringup robot.launch.py lidar_host:=192.168.1.10 base_port:=/dev/ttyUSB0 \
+    key_file:=/etc/aslam/lora.key
+"""
+
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument
+from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
+from launch_ros.actions import Node
+from launch_ros.substitutions import FindPackageShare
+
+
+def config(name):
+    return PathJoinSubstitution([FindPackageShare('aslam_bringup'), 'config', name])
+
+
+def generate_launch_description():
+    args = [
+        DeclareLaunchArgument('use_sim_time', default_value='false',
+                              description='use /clock (simulation or bag replay)'),
+        DeclareLaunchArgument('lidar_params_file', default_value=config('ld_oem_driver.yaml'),
+                              description='ld_oem_driver parameters'),
+        DeclareLaunchArgument('base_params_file', default_value=config('base_driver.yaml'),
+                              description='base_driver parameters'),
+        DeclareLaunchArgument('lidar_host', default_value='192.168.1.10',
+                              description='LD-OEM 1000 address (factory default)'),
+        DeclareLaunchArgument('lidar_port', default_value='49152',
+                              description='LD-OEM 1000 TCP port (factory default)'),
+        DeclareLaunchArgument('base_port', default_value='/dev/ttyUSB0',
+                              description='serial device (or pyserial URL) of the LoRa module'),
+        DeclareLaunchArgument('key_file', default_value='/etc/aslam/lora.key',
+                              description='shared LoRa link key (raw bytes, >= 16)'),
+    ]
+    use_sim_time = LaunchConfiguration('use_sim_time')
+    lidar = Node(
+        package='aslam_lidar_driver', executable='ld_oem_driver', name='ld_oem_driver',
+        output='screen',
+        parameters=[LaunchConfiguration('lidar_params_file'),
+                    {'use_sim_time': use_sim_time,
+                     'host': LaunchConfiguration('lidar_host'),
+                     'port': LaunchConfiguration('lidar_port')}])
+    base = Node(
+        package='aslam_base_lora', executable='base_driver', name='base_driver',
+        output='screen',
+        parameters=[LaunchConfiguration('base_params_file'),
+                    {'use_sim_time': use_sim_time,
+                     'port': LaunchConfiguration('base_port'),
+                     'key_file': LaunchConfiguration('key_file')}])
+    return LaunchDescription(args + [lidar, base])
