@@ -174,19 +174,26 @@ class BaseDriverNode(Node):
         log = self.get_logger()
         while self.link.events:
             ev = self.link.events.popleft()
-            kind = ev[0]
-            if kind == 'odom':
-                self._publish_odom(ev[1], ev[2])
-            elif kind == 'session':
-                log.info(f'session with the base: telemetry every '
-                         f'{ev[1].telemetry_period_ms / 1000:.2f} s, deadman '
-                         f'{ev[1].command_timeout_ms / 1000:.2f} s')
-            elif kind == 'link_up':
-                log.info('link up')
-            elif kind == 'link_lost':
-                log.warning(f'no telemetry for {self.link.rx_age_s(now):.1f} s: link down')
-            elif kind == 'command' and not ev[3]:
-                log.warning(f'{m.TYPE_NAMES.get(ev[1], ev[1])} {ev[2]} never acknowledged')
+            try:
+                self._handle_event(ev, now)
+            except Exception as exc:  # noqa: BLE001 - bad telemetry must not kill the driver
+                log.error(f'cannot handle {ev[0]} event: {exc!r}', throttle_duration_sec=5.0)
+
+    def _handle_event(self, ev, now):
+        log = self.get_logger()
+        kind = ev[0]
+        if kind == 'odom':
+            self._publish_odom(ev[1], ev[2])
+        elif kind == 'session':
+            log.info(f'session with the base: telemetry every '
+                     f'{ev[1].telemetry_period_ms / 1000:.2f} s, deadman '
+                     f'{ev[1].command_timeout_ms / 1000:.2f} s')
+        elif kind == 'link_up':
+            log.info('link up')
+        elif kind == 'link_lost':
+            log.warning(f'no telemetry for {self.link.rx_age_s(now):.1f} s: link down')
+        elif kind == 'command' and not ev[3]:
+            log.warning(f'{m.TYPE_NAMES.get(ev[1], ev[1])} {ev[2]} never acknowledged')
 
     def _publish_odom(self, odom, stamp_s):
         stamp = self.stamp(stamp_s)

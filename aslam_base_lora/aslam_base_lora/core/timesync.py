@@ -8,6 +8,8 @@ frames bound it from above, and the window lets the estimate follow clock drift.
 
 from collections import deque
 
+JUMP_S = 5.0        # an offset this far from the others means one of the clocks jumped
+
 
 class BaseClockMapper:
     """Host time [s] for base timestamps [ms, 32-bit wrapping]."""
@@ -30,8 +32,11 @@ class BaseClockMapper:
     def observe(self, base_ms, arrival_s, toa_s=0.0):
         """Record one frame; return its measurement time in host seconds (<= arrival_s)."""
         base_s = self._unwrap(base_ms)
-        self._offsets.append(arrival_s - toa_s - base_s)
-        return min(arrival_s, base_s + min(self._offsets))
+        offset = arrival_s - toa_s - base_s
+        if self._offsets and abs(offset - min(self._offsets)) > JUMP_S:
+            self._offsets.clear()   # a clock jumped (sim time started, base rebooted)
+        self._offsets.append(offset)
+        return max(0.0, min(arrival_s, base_s + min(self._offsets)))
 
     @property
     def offset_s(self):

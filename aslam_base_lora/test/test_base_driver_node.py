@@ -1,0 +1,171 @@
+"""base_driver as a real process over a real pty to the base emulator and a real Simulation."""
+
+import math
+import time
+
+from action_msgs.msg import GoalStatus
+from aslam_testing import wait_for
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Odometry, Path
+import pytest
+import rclpy
+from rclpy.action import ActionClient
+from rclpy.executors import SingleThreadedExecutor
+
+from aslam_msgs.action import FollowPath
+from aslam_msgs.msg import BaseStatus
+
+R = FollowPath.Result
+
+
+def zigzag_path(n=40, frame='odom'):
+    """Return n waypoints along the corridor, weaving 0.3 m either side of y = 0.9."""
+    path = Path()
+    path.header.frame_id = frame
+    for i in range(n):
+        p = PoseStamped()
+        p.header.frame_id = frame
+        p.pose.position.x = 0.2 * (i + 1)
+        p.pose.position.y = 0.9 + 0.3 * math.sin(i * 0.5)
+        p.pose.orientation.w = 1.0
+        path.poses.append(p)
+    return path
+
+
+class Client:
+    """Test-side ROS node: FollowPath client, /odom and /base/status listener."""
+
+    def __init__(self, ctx):
+        self.node = rclpy.create_node('test_base_client', context=ctx)
+        self.executor = SingleThreadedExecutor(context=ctx)
+        self.executor.add_node(self.node)
+        self.action = ActionClient(self.node, FollowPath, 'follow_path')
+        self.odom, self.status, self.feedback = [], [], []
+        self.node.create_subscription(Odometry, 'odom', self.odom.append, 10)
+        self.node.create_subscription(BaseStatus, 'base/status', self.status.append, 10)
+
+    def spin(self, period):
+        self.executor.spin_once(timeout_sec=period)
+
+    def send(self, path, timeout=20.0):
+        assert wait_for(lambda: self.action.server_is_ready(), timeout, spin=self.spin)
+        future = self.action.send_goal_async(FollowPath.Goal(path=path),
+                                             feedback_callback=self.feedback.append)
+        assert wait_for(future.done, timeout, spin=self.spin)
+        handle = future.result()
+        assert handle.accepted
+        return handle
+
+    def close(self):
+        self.action.destroy()
+        self.executor.shutdown()
+        self.node.destroy_node()
+
+
+@pytest.fixture
+def client(rclpy_context):
+    c = Client(rclpy_context)
+    yield c
+    c.close()
+
+
+def driver_params(link, key_file, **extra):
+    params = {'port': link, 'key_file': str(key_file), 'use_sim_time': True,
+              'max_packet': 240, 'status_period': 0.5}
+    params.update(extra)
+    return params
+
+
+@pytest.mark.timeout(120)
+def test_path_delivered_and_followed_under_loss(launch, sim_base, client, key_file):
+    """A 40-waypoint path crosses a 30 % loss + bit-error link and the robot follows it."""
+    sb = sim_base(key_file.read_bytes(), speed=5.0, loss_rate=0.3, bit_error_rate=1e-4, seed=7)
+    driver = launch('aslam_base_lora', 'base_driver',
+                    driver_params(sb.link_path, key_file, path_simplify_tolerance_m=0.0))
+    assert wait_for(lambda: client.status and client.status[-1].link_up, 40, spin=client.spin)
+    handle = client.send(zigzag_path())
+    result_future = handle.get_result_async()
+    assert wait_for(result_future.done, 90, spin=client.spin), driver.output()[-3000:]
+    result = result_future.result().result
+    assert result.result_code == R.SUCCEEDED, result.message
+    assert result_future.result().status == GoalStatus.STATUS_SUCCEEDED
+    x, y, _ = sb.sim.true_pose
+    assert math.hypot(x - 8.0, y - (0.9 + 0.3 * math.sin(39 * 0.5))) < 0.25   # slip drift
+    fb = client.feedback[-1].feedback
+    assert fb.waypoint_count == 40 and fb.chunks_total == 1
+    # /odom: one per telemetry frame, measurement-time stamps, covariance, twist in base_link
+    assert len(client.odom) >= 5
+    stamps = [o.header.stamp.sec + o.header.stamp.nanosec * 1e-9 for o in client.odom]
+    assert stamps == sorted(stamps)
+    o = client.odom[-1]
+    assert o.header.frame_id == 'odom' and o.child_frame_id == 'base_link'
+    assert o.pose.covariance[0] > 0 and o.pose.covariance[35] > 0
+    assert any(abs(m.twist.twist.linear.x) > 0.1 for m in client.odom)
+    st = client.status[-1]
+    assert st.region == 'EU868' and 'g3' in st.sub_band
+    assert st.duty_cycle_limit == pytest.approx(0.1)
+    assert 0 < st.airtime_used_s <= st.duty_cycle_limit * st.airtime_window_s
+    assert st.frames_sent > 0 and st.frames_received > 0
+    assert st.frames_lost > 0      # 30 % loss must show up as counter gaps
+
+
+@pytest.mark.timeout(90)
+def test_link_cut_stops_robot_within_command_timeout(launch, sim_base, client, key_file):
+    """Cutting the radio mid-path: the base commands zero within the 1 s deadman."""
+    sb = sim_base(key_file.read_bytes(), speed=3.0)
+    launch('aslam_base_lora', 'base_driver', driver_params(sb.link_path, key_file))
+    assert wait_for(lambda: client.status and client.status[-1].link_up, 40, spin=client.spin)
+    client.send(zigzag_path())
+    robot = sb.sim.robot
+    assert wait_for(lambda: robot.body_velocity[0] > 0.2, 30, spin=client.spin)
+    sb.emulator.set_link_cut(True)
+    t_cut = sb.now()
+    commanded_zero = at_rest = None
+    deadline = time.monotonic() + 10.0
+    while time.monotonic() < deadline and at_rest is None:
+        with sb.sim.lock:
+            target, velocity, now = robot.target_velocity, robot.body_velocity, sb.now()
+        if commanded_zero is None and not any(target):
+            commanded_zero = now
+        if commanded_zero is not None and not any(velocity):
+            at_rest = now
+        time.sleep(0.002)
+    assert commanded_zero is not None and at_rest is not None
+    # deadman = 1 s after the last frame heard (<= the cut), checked every 50 ms control tick
+    assert commanded_zero - t_cut <= 1.0 + 0.1
+    assert at_rest - t_cut <= 1.0 + 0.1 + 0.4 / robot.limits.max_lin_acc_mps2 + 0.05
+    x0 = robot.true_pose[0]
+    sb.sim.clock.sleep(1.0, timeout_s=5.0)
+    assert robot.true_pose[0] == pytest.approx(x0, abs=1e-6)     # it stays stopped
+
+
+BAD_PARAMETERS = [
+    ({'max_packet': 20}, 'max_packet'),
+    ({'sf': 13}, 'sf'),
+    ({'sub_band': 'g9'}, 'sub_band'),
+    ({'region': 'AS923'}, 'region'),
+    ({'keepalive_period': 2.0}, 'keepalive_period'),
+    ({'bw_khz': 100.0}, 'bw_khz'),
+    ({'l': -0.1}, 'l'),
+]
+
+
+@pytest.mark.parametrize('bad, name', BAD_PARAMETERS)
+def test_bad_parameter_is_a_startup_error(launch, key_file, bad, name):
+    params = {'port': '/tmp/nonexistent_tty', 'key_file': str(key_file), **bad}
+    node = launch('aslam_base_lora', 'base_driver', params)
+    assert wait_for(lambda: not node.alive(), 20)
+    assert node.proc.returncode not in (0, None)
+    assert f"'{name}'" in node.output()
+
+
+def test_missing_or_short_key_refused(launch, tmp_path):
+    short = tmp_path / 'short.key'
+    short.write_bytes(b'0123456789')
+    nodes = [launch('aslam_base_lora', 'base_driver', {'port': '/tmp/x'}),
+             launch('aslam_base_lora', 'base_driver', {'port': '/tmp/x', 'key_file': str(short)})]
+    for node in nodes:
+        assert wait_for(lambda n=node: not n.alive(), 20)
+        assert node.proc.returncode != 0
+        assert "'key_file'" in node.output()
+    assert '0123456789' not in nodes[1].output()       # the key is never logged
