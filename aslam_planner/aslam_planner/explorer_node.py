@@ -35,8 +35,10 @@ from aslam_msgs.msg import BaseStatus, ExplorationStatus
 from aslam_msgs.srv import PlanPath as PlanPathSrv
 from aslam_msgs.srv import SaveMap as SaveMapSrv
 from aslam_msgs.srv import SelectGoal as SelectGoalSrv
+from aslam_planner.conversions import path_to_msg, yaw_of
 from aslam_planner.core.explorer import Explorer
 from aslam_planner.core.explorer_coverage import map_coverage
+from aslam_planner.core.explorer_frames import MapOdomEstimator
 from aslam_planner.core.explorer_params import parameter_table, settings_from_values
 from aslam_planner.core.explorer_types import (
     CancelFollow,
@@ -53,11 +55,6 @@ from aslam_planner.core.explorer_types import (
 MAP_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 RESULT_CODES = {State.DONE: 'succeed', State.ABORTED: 'canceled', State.FAILED: 'abort'}
-
-
-def yaw_of(q):
-    """Return the yaw [rad] of a geometry_msgs quaternion (planar robots)."""
-    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
 
 
 def pose_stamped(xy, frame_id, stamp):
@@ -79,7 +76,8 @@ class ExplorerNode(Node):
         self.grid = None                                # (data int8 (H, W), resolution, origin)
         self.coverage = map_coverage(np.zeros((0, 0), np.int8), 1.0, (0.0, 0.0), None)
         self.scans_integrated = 0
-        self.map_to_odom = None                         # (x, y, yaw)
+        self.map_to_odom = None                         # (x, y, yaw) from /tf
+        self.frames = MapOdomEstimator()                # map→odom from slam/pose + /odom
         self.pose_stamp_ns = -1
         self.goal_handle = None
         self.finished_future = None
@@ -140,6 +138,7 @@ class ExplorerNode(Node):
         now = self.now()
         self.core.on_odom(now, (p.x, p.y))
         stamp_ns = rclpy.time.Time.from_msg(msg.header.stamp).nanoseconds
+        self.frames.add_odom(stamp_ns * 1e-9, (p.x, p.y, yaw_of(msg.pose.pose.orientation)))
         if self.map_to_odom is not None and stamp_ns >= self.pose_stamp_ns:
             mx, my, myaw = self.map_to_odom
             c, s = math.cos(myaw), math.sin(myaw)
@@ -151,12 +150,17 @@ class ExplorerNode(Node):
             if t.header.frame_id == self.p.map_frame and t.child_frame_id == self.p.odom_frame:
                 tr = t.transform.translation
                 self.map_to_odom = (tr.x, tr.y, yaw_of(t.transform.rotation))
+                stamp_s = rclpy.time.Time.from_msg(t.header.stamp).nanoseconds * 1e-9
+                self.frames.set_map_to_odom(stamp_s, self.map_to_odom)
 
     def on_slam_pose(self, msg):
         stamp_ns = rclpy.time.Time.from_msg(msg.header.stamp).nanoseconds
+        p = msg.pose.pose.position
+        if self.map_to_odom is None:        # no /tf: estimate map→odom from the two poses
+            self.frames.add_slam_pose(stamp_ns * 1e-9,
+                                      (p.x, p.y, yaw_of(msg.pose.pose.orientation)))
         if stamp_ns >= self.pose_stamp_ns:
             self.pose_stamp_ns = stamp_ns
-            p = msg.pose.pose.position
             self.core.on_pose(self.now(), (p.x, p.y))
 
     def on_scans_integrated(self, msg):
@@ -300,13 +304,25 @@ class ExplorerNode(Node):
                                                 'follow_path action server not available'))
             return
         self.follow = [rid, None]
-        goal = FollowPathAction.Goal(path=cmd.path, max_speed_mps=self.p.max_speed_mps)
+        goal = FollowPathAction.Goal(path=self.path_for_base(cmd.path),
+                                     max_speed_mps=self.p.max_speed_mps)
 
         def feedback(fb):
             following = fb.feedback.path_state == BaseStatus.PATH_FOLLOWING
             self.core.on_follow_feedback(self.now(), rid, following)
         self.follow_client.send_goal_async(goal, feedback_callback=feedback).add_done_callback(
             lambda future: self.on_follow_accepted(rid, future))
+
+    def path_for_base(self, path):
+        """Return the planned map-frame path in the odom frame when map→odom is known."""
+        if self.p.path_frame != 'odom' or path.header.frame_id != self.p.map_frame:
+            return path
+        xy = [(ps.pose.position.x, ps.pose.position.y) for ps in path.poses]
+        moved = self.frames.map_to_odom_points(xy) if xy else None
+        if moved is None:
+            return path                     # the base driver transforms it (or assumes identity)
+        final_yaw = yaw_of(path.poses[-1].pose.orientation) - self.frames.map_to_odom[2]
+        return path_to_msg(moved, self.p.odom_frame, path.header.stamp, final_yaw)
 
     def on_follow_accepted(self, rid, future):
         try:

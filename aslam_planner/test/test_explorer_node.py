@@ -23,6 +23,19 @@ from aslam_msgs.action import Explore, FollowPath
 from aslam_msgs.msg import ExplorationStatus
 from aslam_msgs.srv import PlanPath, SaveMap, SelectGoal
 
+MAP_TO_ODOM = (0.5, -0.3, 0.2)       # the fake SLAM's correction: odom differs from map
+
+
+def _se2(a, b):
+    c, s = math.cos(a[2]), math.sin(a[2])
+    return (a[0] + c * b[0] - s * b[1], a[1] + s * b[0] + c * b[1], a[2] + b[2])
+
+
+def _inv(a):
+    c, s = math.cos(a[2]), math.sin(a[2])
+    return (-c * a[0] - s * a[1], s * a[0] - c * a[1], -a[2])
+
+
 MAP_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
@@ -35,6 +48,7 @@ class FakeStack(Node):
         self.robot = [0.0, 0.0]
         self.goals = list(goals)
         self.selects, self.plans, self.follows, self.saves = [], [], [], []
+        self.path_frames = []
         self.status, self.goal_poses = [], []
         self.map_pub = self.create_publisher(OccupancyGrid, 'map', MAP_QOS)
         self.scan_pub = self.create_publisher(LaserScan, 'scan', qos_profile_sensor_data)
@@ -76,7 +90,10 @@ class FakeStack(Node):
         self.scan_pub.publish(LaserScan())
         odom = Odometry()
         odom.header.stamp = stamp
-        odom.pose.pose.position.x, odom.pose.pose.position.y = self.robot
+        ox, oy, oyaw = _se2(_inv(MAP_TO_ODOM), (*self.robot, 0.0))
+        odom.pose.pose.position.x, odom.pose.pose.position.y = ox, oy
+        odom.pose.pose.orientation.z, odom.pose.pose.orientation.w = (
+            math.sin(oyaw / 2), math.cos(oyaw / 2))
         self.odom_pub.publish(odom)
         pose = PoseWithCovarianceStamped()
         pose.header.stamp = stamp
@@ -110,8 +127,13 @@ class FakeStack(Node):
         return res
 
     async def follow_path(self, goal_handle):
-        end = goal_handle.request.path.poses[-1].pose.position
-        self.follows.append((end.x, end.y))
+        path = goal_handle.request.path
+        end = path.poses[-1].pose.position
+        self.path_frames.append(path.header.frame_id)
+        if path.header.frame_id == 'odom':      # the base drives odom paths: back to map here
+            x, y, _ = _se2(MAP_TO_ODOM, (end.x, end.y, 0.0))
+            end = type(end)(x=x, y=y)
+        self.follows.append((round(end.x, 3), round(end.y, 3)))
         self.target, self.arrived = (end.x, end.y), Future()
         await self.arrived
         goal_handle.succeed()
@@ -139,7 +161,7 @@ def test_explore_action_runs_the_loop_against_the_services(rclpy_context, explor
     explorer = explorer({
         'arrival_tolerance_m': 0.2, 'map_settle_s': 0.0, 'map_wait_s': 0.3,
         'request_timeout_s': 5.0, 'tick_period_s': 0.05})
-    stack = FakeStack(rclpy_context, goals=[(9.0, 0.0), (1.5, 0.0), (1.5, 0.5)])
+    stack = FakeStack(rclpy_context, goals=[(9.0, 0.0), (1.5, 0.0), (1.5, 1.0)])
     executor = SingleThreadedExecutor(context=rclpy_context)
     executor.add_node(stack)
     client = ActionClient(stack, Explore, 'explore')
@@ -164,14 +186,15 @@ def test_explore_action_runs_the_loop_against_the_services(rclpy_context, explor
     assert result.map_yaml_path == '/tmp/never/written.yaml'
     # known share of the AOI [-1, 1] x [-1, 1] on the fake map: x in [-1, 0) = half
     assert result.coverage_pct == pytest.approx(50.0, abs=0.1)
-    assert 2.5 < result.distance_m < 4.5
+    assert 3.0 < result.distance_m < 5.0
     # the unreachable goal was sent back as failed, then the next goal was used
     assert [(p.x, p.y) for p in stack.selects[1].failed_goals] == [(9.0, 0.0)]
     assert stack.selects[0].strategy == 'nearest' and stack.selects[0].use_aoi
-    assert stack.follows[:2] == [(1.5, 0.0), (1.5, 0.5)]
-    assert stack.follows[-1] == (0.0, 0.0)                     # home
+    # paths go to the base in odom, via map→odom estimated from slam/pose and /odom
+    assert stack.path_frames == ['odom'] * 3
+    assert stack.follows == [(1.5, 0.0), (1.5, 1.0), (0.0, 0.0)]   # the last one is home
     assert [(round(p.pose.position.x, 2), round(p.pose.position.y, 2))
-            for p in stack.goal_poses] == [(1.5, 0.0), (1.5, 0.5), (0.0, 0.0)]
+            for p in stack.goal_poses] == [(1.5, 0.0), (1.5, 1.0), (0.0, 0.0)]
     states = {s.state_name for s in stack.status}
     assert {'SELECTING', 'MOVING', 'RETURNING_HOME'} <= states
     assert any(f.state_name == 'MOVING' and f.iteration >= 1 for f in feedback)

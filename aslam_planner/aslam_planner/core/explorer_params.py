@@ -52,6 +52,8 @@ NODE_PARAMS = {
                       '(wall clock) [s]'),
     'clock_stall_timeout_s': (30.0, 'ROS time not advancing for this many wall seconds '
                               'during a run: fail (simulator gone) [s]'),
+    'path_frame': ('odom', 'frame of the paths sent to the base: odom (transformed with '
+                   'map→odom from /tf, or estimated from slam/pose and /odom) | map'),
     'map_frame': ('map', 'frame of the map, goals and paths'),
     'odom_frame': ('odom', 'odometry frame (child of map_frame on /tf)'),
 }
@@ -68,6 +70,7 @@ class ExplorerSettings:
     max_speed_mps: float
     tick_period_s: float
     clock_stall_timeout_s: float
+    path_frame: str
     map_frame: str
     odom_frame: str
 
@@ -131,11 +134,14 @@ def settings_from_values(values):
         max_speed_mps=_as('max_speed_mps', node['max_speed_mps'], float),
         tick_period_s=_as('tick_period_s', node['tick_period_s'], float),
         clock_stall_timeout_s=_as('clock_stall_timeout_s', node['clock_stall_timeout_s'], float),
+        path_frame=_as('path_frame', node['path_frame'], str),
         map_frame=_as('map_frame', node['map_frame'], str),
         odom_frame=_as('odom_frame', node['odom_frame'], str))
     for name in ('tick_period_s', 'clock_stall_timeout_s'):
         if not getattr(settings, name) > 0:
             raise ValueError(f'parameter {name} must be > 0, got {getattr(settings, name)}')
+    if settings.path_frame not in ('odom', 'map'):
+        raise ValueError(f'parameter path_frame must be odom or map, got {settings.path_frame!r}')
     if settings.max_speed_mps < 0 or not math.isfinite(settings.max_speed_mps):
         raise ValueError(f'parameter max_speed_mps must be >= 0, got {settings.max_speed_mps}')
     return settings
