@@ -1,0 +1,15 @@
+# aslam_slam `slam`: KISS-ICP + wheel odometry -> /map, map->odom, /slam/pose.
+# The demo sets initial_pose to the start pose, so the map is in the world frame.
+slam:
+  ros__parameters:
+    initial_pose: [0.0, 0.0, 0.0]
+    resolution: 0.05
+    map_update_distance: 0.5      # the paper's: a scan into the grid every 0.5 m
+    map_update_angle: 0.5
+    range_min_m: 0.15
+    range_max_m: 30.0
+    use_odometry: true
+    loop_closure: true
+    map_publish_period_s: 1.0
+    occupied_thresh: 0.65
+    free_thresh: 0.25
