@@ -166,8 +166,15 @@ def test_ten_forced_disconnects_give_ten_reconnects_and_nothing_stale(
         start_node, listener, sim_with_emulator, corridor):
     sim, emu = sim_with_emulator
     driver = start_node('aslam_lidar_driver', 'ld_oem_driver', {
-        'host': '127.0.0.1', 'port': emu.port, 'diagnostics_period_s': 0.2})
+        'host': '127.0.0.1', 'port': emu.port, 'diagnostics_period_s': 0.2,
+        'mount_x': 0.12, 'mount_y': -0.05, 'mount_yaw': 0.3})
     assert wait_for(lambda: listener.scans, 30.0, spin=listener.spin), driver.output()
+    if conversions.TFMessage is not None:  # latched: arrives although published long ago
+        assert wait_for(lambda: listener.tf_static, 5.0, spin=listener.spin)
+        (tf,) = listener.tf_static[-1].transforms
+        t, q = tf.transform.translation, tf.transform.rotation
+        assert (t.x, t.y, t.z) == pytest.approx((0.12, -0.05, 0.0))
+        assert (q.x, q.y, q.z, q.w) == pytest.approx((0, 0, math.sin(0.15), math.cos(0.15)))
     _assert_matches_truth(listener.scans[-1][1], corridor, sim.true_pose)
     for k in range(10):
         emu.drop_connection()
