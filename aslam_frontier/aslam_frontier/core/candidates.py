@@ -16,8 +16,15 @@ MIN_UNKNOWN = 9  # smallest count >= 25 / 3
 def window_sums(mask):
     """Return the 5 x 5 window sums of a bool mask (H, W) over valid windows: (H - 4, W - 4)."""
     a = mask.view(np.uint8)
-    rows = a[:, 0:-4] + a[:, 1:-3] + a[:, 2:-2] + a[:, 3:-1] + a[:, 4:]
-    return rows[0:-4] + rows[1:-3] + rows[2:-2] + rows[3:-1] + rows[4:]
+    rows = a[:, 0:-4] + a[:, 1:-3]
+    for k in (2, 3):
+        rows += a[:, k:k - 4]
+    rows += a[:, 4:]
+    out = rows[0:-4] + rows[1:-3]
+    for k in (2, 3):
+        out += rows[k:k - 4]
+    out += rows[4:]
+    return out
 
 
 def candidate_cells(grid):
@@ -27,8 +34,10 @@ def candidate_cells(grid):
     if grid.shape[0] < WINDOW or grid.shape[1] < WINDOW:
         return mask
     free = grid == FREE
-    inner = (free[2:-2, 2:-2] & free[1:-3, 2:-2] & free[3:-1, 2:-2]
-             & free[2:-2, 1:-3] & free[2:-2, 3:-1])
+    inner = free[2:-2, 2:-2] & free[1:-3, 2:-2]
+    inner &= free[3:-1, 2:-2]
+    inner &= free[2:-2, 1:-3]
+    inner &= free[2:-2, 3:-1]
     inner &= window_sums(grid == OCCUPIED) == 0
     inner &= window_sums(grid == UNKNOWN) >= MIN_UNKNOWN
     mask[2:-2, 2:-2] = inner

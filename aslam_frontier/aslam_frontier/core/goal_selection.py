@@ -175,7 +175,7 @@ def _scores(strategy, grid, geometry, cells, xy, labels, centres, robot_xy, conf
 
 def _select(mask, grid, geometry, robot_xy, home_xy, aoi, config, free_space, reachable,
             blacklist, now_s, previous):
-    cells = np.argwhere(mask)
+    cells = np.stack(np.divmod(np.flatnonzero(mask), mask.shape[1]), axis=1)  # (iy, ix)
     xy = geometry.cell_to_world(cells)
     n = len(xy)
     strategy = config.strategy
@@ -191,7 +191,8 @@ def _select(mask, grid, geometry, robot_xy, home_xy, aoi, config, free_space, re
                          else np.isfinite(scores))
     banned = blacklist.mask(xy, now_s) if blacklist is not None else np.zeros(n, bool)
     eligible &= ~banned
-    order = [int(i) for i in np.argsort(-scores, kind='stable') if eligible[i]]
+    ranked = np.argsort(-scores, kind='stable')
+    order = ranked[eligible[ranked]].tolist()
     kept = False
     if order and previous is not None and config.hysteresis and previous.strategy == strategy \
             and np.hypot(*(robot_xy - previous.goal_xy)) > config.reached_radius_m:
