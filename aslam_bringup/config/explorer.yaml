@@ -11,7 +11,7 @@ explorer:
     progress_timeout_s: 30.0
     scan_silence_s: 3.0
     odom_silence_s: 6.0           # base telemetry over LoRa arrives at ~1-2 Hz
-    map_silence_s: 20.0
+    pose_silence_s: 5.0           # SLAM pose (slam/pose per scan); /map is only sent on change
     silence_limit_s: 60.0
     return_home: true
     autostart: false

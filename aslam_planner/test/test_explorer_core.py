@@ -111,7 +111,7 @@ def test_lidar_silence_pauses_stops_the_base_and_resumes():
 
 
 @pytest.mark.parametrize('sensor, name', [('scan', 'LiDAR (/scan)'), ('odom', 'odometry (/odom)'),
-                                          ('map', 'map (/map)')])
+                                          ('pose', 'SLAM pose'), ('map', 'map (/map)')])
 def test_silence_beyond_the_limit_fails_with_a_clear_message(sensor, name):
     h = Harness(goals=[(40.0, 0.0)], silence_limit_s=20.0, scan_silence_s=3.0,
                 odom_silence_s=3.0, map_silence_s=3.0, arrival_timeout_max_s=500.0)
@@ -345,3 +345,12 @@ def test_home_within_the_home_tolerance_counts_as_home():
     home_plan = h.plans[-1]
     assert home_plan.goal_xy == (0.0, 0.0) and home_plan.tolerance_m == 0.5
     assert h.run().state == State.DONE
+
+
+def test_a_map_published_only_on_change_is_not_silence_by_default():
+    h = Harness(goals=[(30.0, 0.0)], arrival_timeout_max_s=500.0, speed_mps=0.5)
+    h.start()
+    h.run(until=lambda h: h.ex.state == State.MOVING)
+    h.sensors['map'] = False
+    h.run(until=lambda h: h.t > 40.0)
+    assert h.ex.state == State.MOVING

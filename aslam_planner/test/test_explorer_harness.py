@@ -62,7 +62,7 @@ class Harness:
         self.odom = list(start_xy)
         self.speed = speed_mps
         self.goals = list(goals)
-        self.sensors = {'scan': True, 'odom': True, 'map': True}
+        self.sensors = {'scan': True, 'odom': True, 'map': True, 'pose': True}
         self.base = 'follow'           # follow | blocked | stuck | slow | silent
         self.follow = None             # (request_id, goal_xy) being driven
         self.selects, self.plans, self.follows, self.cancels = [], [], [], 0
@@ -128,6 +128,7 @@ class Harness:
             self.ex.on_map(self.t)
         if self.sensors['odom']:
             self.ex.on_odom(self.t, self.odom)
+        if self.sensors['pose']:
             self.ex.on_pose(self.t, self.robot)
         self.execute(self.ex.tick(self.t))
 

@@ -55,8 +55,9 @@ class Explorer:
         self.robot_xy = None
         self.home_xy = None
         c = self.config
-        self.watchdog = SensorWatchdog({'scan': c.scan_silence_s, 'odom': c.odom_silence_s,
-                                        'map': c.map_silence_s})
+        silences = {'scan': c.scan_silence_s, 'odom': c.odom_silence_s,
+                    'pose': c.pose_silence_s, 'map': c.map_silence_s}
+        self.watchdog = SensorWatchdog({k: v for k, v in silences.items() if v > 0})
         self._last_odom_xy = None
         self._next_id = 0
         self._pending = None          # (kind, request_id, sent_at) of the service call in flight

@@ -3,7 +3,7 @@
 import math
 
 SENSOR_NAMES = {'scan': 'LiDAR (/scan)', 'odom': 'odometry (/odom)', 'map': 'map (/map)',
-                'pose': 'robot pose (/tf map→odom or /slam/pose)'}
+                'pose': 'SLAM pose (/slam/pose or /tf map→odom)'}
 
 
 class SensorWatchdog:

@@ -24,7 +24,10 @@ _CONFIG_HELP = {
     'progress_min_m': 'approach to the goal that counts as progress [m]',
     'scan_silence_s': 'no /scan for this long: pause [s]',
     'odom_silence_s': 'no /odom for this long: pause (LoRa telemetry is ~1-2 Hz) [s]',
-    'map_silence_s': 'no /map for this long: pause [s]',
+    'pose_silence_s': 'no robot pose (slam/pose or /tf map→odom with /odom) for this long: '
+                      'pause [s]',
+    'map_silence_s': 'no /map for this long: pause [s]; 0 = off (SLAM publishes /map only '
+                     'when it changed)',
     'silence_limit_s': 'paused for this long: the exploration fails [s]',
     'startup_timeout_s': 'first scan, odometry, map and pose must arrive within this [s]',
     'request_timeout_s': 'answer time allowed to a service call [s]',

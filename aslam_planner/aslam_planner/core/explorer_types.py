@@ -59,7 +59,9 @@ class ExplorerConfig:
     progress_min_m: float = 0.1           # approach that counts as progress
     scan_silence_s: float = 3.0           # no /scan for this long: pause
     odom_silence_s: float = 6.0           # no /odom for this long: pause (LoRa telemetry ~1 Hz)
-    map_silence_s: float = 20.0           # no /map for this long: pause
+    pose_silence_s: float = 5.0           # no robot pose (SLAM) for this long: pause
+    map_silence_s: float = 0.0            # no /map for this long: pause (0 = off: SLAM
+                                          # publishes /map only when it changed)
     silence_limit_s: float = 60.0         # paused for this long: fail
     startup_timeout_s: float = 60.0       # first scan/odom/map/pose must arrive within this
     request_timeout_s: float = 15.0       # a service call or action goal answer
@@ -85,7 +87,7 @@ class ExplorerConfig:
                 raise ValueError(f'parameter {f.name} must be a finite number >= 0, got {value}')
         positive = ('max_iterations', 'arrival_tolerance_m', 'nominal_speed_mps',
                     'arrival_timeout_factor', 'progress_timeout_s', 'scan_silence_s',
-                    'odom_silence_s', 'map_silence_s', 'silence_limit_s', 'startup_timeout_s',
+                    'odom_silence_s', 'pose_silence_s', 'silence_limit_s', 'startup_timeout_s',
                     'request_timeout_s', 'max_consecutive_failures', 'max_home_attempts',
                     'save_timeout_s', 'home_tolerance_m')
         for name in positive:
