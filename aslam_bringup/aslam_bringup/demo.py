@@ -235,6 +235,7 @@ class Demo:
         if not handle.accepted:
             return 'REJECTED', 'the explorer rejected the Explore goal', None
         self.meta['sim_start_s'] = m.sim_time
+        m.coverage_timeline.clear()             # keep the exploration itself only
         result_future = handle.get_result_async()
         deadline = time.monotonic() + a.timeout
         shown, last_print, last_sample = None, 0.0, -math.inf

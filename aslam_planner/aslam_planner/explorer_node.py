@@ -127,8 +127,13 @@ class ExplorerNode(Node):
         info = msg.info
         data = np.asarray(msg.data, dtype=np.int8).reshape(info.height, info.width)
         self.grid = (data, info.resolution, (info.origin.position.x, info.origin.position.y))
-        self.coverage = map_coverage(data, info.resolution, self.grid[2], self.current_aoi())
+        self.update_coverage()
         self.core.on_map(self.now())
+
+    def update_coverage(self):
+        if self.grid is not None:
+            data, resolution, origin = self.grid
+            self.coverage = map_coverage(data, resolution, origin, self.current_aoi())
 
     def on_scan(self, _msg):
         self.core.on_scan(self.now())
@@ -184,6 +189,7 @@ class ExplorerNode(Node):
                                f'{g.max_iterations or self.p.config.max_iterations}')
         self.run(self.core.start(self.now(), aoi, g.max_iterations, g.strategy,
                                  g.save_map_path))
+        self.update_coverage()
         finished = await self.finished_future
         self.goal_handle = None
         getattr(goal_handle, RESULT_CODES[finished.state])()

@@ -182,8 +182,8 @@ def plot_report(png_path, data, report):
         ax.plot(data.ground_truth[:, 1], data.ground_truth[:, 2], color='tab:green', lw=1.2,
                 label='ground truth')
     if len(data.trajectory):
-        ax.plot(data.trajectory[:, 1], data.trajectory[:, 2], color='tab:blue', lw=0.9,
-                ls=':', label='SLAM pose')
+        ax.plot(data.trajectory[:, 1], data.trajectory[:, 2], color='tab:blue', lw=1.2,
+                ls='--', label='SLAM pose')
     for g in report['goals']:
         ax.plot(g['x'], g['y'], 'o', ms=7, mec='tab:red',
                 mfc='tab:red' if g.get('reached') else 'none')
@@ -191,6 +191,15 @@ def plot_report(png_path, data, report):
                     xytext=(4, 4), fontsize=7, color='tab:red')
     sx, sy = report['start_pose'][:2]
     ax.plot(sx, sy, '*', ms=12, color='gold', mec='k', label='start / home')
+    xs = [x0, x1, sx] + [g['x'] for g in report['goals']]
+    ys = [y0, y1, sy] + [g['y'] for g in report['goals']]
+    for traj in (data.ground_truth, data.trajectory):
+        if len(traj):
+            xs += [traj[:, 1].min(), traj[:, 1].max()]
+            ys += [traj[:, 2].min(), traj[:, 2].max()]
+    margin = 0.05 * max(max(xs) - min(xs), max(ys) - min(ys)) + 0.5
+    ax.set_xlim(min(xs) - margin, max(xs) + margin)
+    ax.set_ylim(min(ys) - margin, max(ys) + margin)
     ax.set_aspect('equal')
     ax.set_xlabel('x [m]')
     ax.set_ylabel('y [m]')

@@ -331,6 +331,8 @@ class Explorer:
 
     def _select_after_settle(self, now):
         """Select the next goal once a map newer than now + map_settle_s arrived (bounded)."""
+        if self.state != State.SELECTING:
+            self.message = 'selecting the next goal'
         self.state = State.SELECTING
         self._phase = 'settle'
         self._settle_from = now
@@ -365,6 +367,8 @@ class Explorer:
         return FollowPath(rid, path, goal)
 
     def _arrived(self, now, reached):
+        self.message = (f'goal {self.progress.iteration} reached: selecting the next goal'
+                        if reached else self.message + ': selecting the next goal')
         if reached:
             self.progress.goals[-1].reached = True
             self._consecutive_failures = 0
