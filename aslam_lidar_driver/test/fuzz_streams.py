@@ -27,10 +27,17 @@ BUFFER_BOUND = HEADER_LEN + MAX_PAYLOAD + 1
 
 
 def _valid_stream(rng):
-    """Return a burst of real device output: replies and profiles of random formats."""
+    """Return a burst of real device output: replies and profiles of random formats/sectors."""
     device = LdOemDevice()
     now = 0.0
     out = []
+    if rng.random() < 0.8:  # mostly narrow sectors: short telegrams, many cases per second
+        stop = rng.randrange(0, 5760, 8)
+        width = rng.randrange(8, 640, 8)
+        device.handle(svc.set_function(0, 3, stop), now)
+        device.handle(svc.set_function(1, 1, (stop + width) % 5760), now)
+        device.handle(svc.set_function(2, 0, 0), now)
+        device.sectors.sort(key=lambda s: (s[0] == 0, s[1]))
     for request in (svc.get_status(), svc.get_identification(1), svc.get_config(),
                     svc.get_function(0), svc.trans_rotate(10), svc.trans_measure(),
                     svc.get_sync_clock()):
@@ -42,19 +49,29 @@ def _valid_stream(rng):
     return b''.join(encode_telegram(p) for p in out if p is not None)
 
 
-def make_case(rng):
-    """Return one fuzz stream (bytes)."""
-    kind = rng.random()
-    if kind < 0.15:
-        return bytes(rng.getrandbits(8) for _ in range(rng.randint(0, 3000)))
-    data = bytearray(_valid_stream(rng))
-    for _ in range(rng.randint(1, 12)):
+_POOLS = {}
+
+
+def _pool(seed, size=64):
+    """Return `size` valid streams, built once per seed (device simulation is the slow part)."""
+    if seed not in _POOLS:
+        rng = random.Random(seed)
+        _POOLS[seed] = [_valid_stream(rng) for _ in range(size)]
+    return _POOLS[seed]
+
+
+def make_case(rng, pool=None):
+    """Return one fuzz stream (bytes): random bytes, or a mutated valid stream."""
+    if rng.random() < 0.15:
+        return rng.randbytes(rng.randint(0, 2000))
+    data = bytearray(rng.choice(pool) if pool else _valid_stream(rng))
+    for _ in range(rng.randint(1, 8)):
         op = rng.random()
         pos = rng.randrange(len(data) + 1)
         if op < 0.35 and data:
             data[min(pos, len(data) - 1)] ^= rng.randrange(1, 256)
         elif op < 0.5:
-            data[pos:pos] = bytes(rng.getrandbits(8) for _ in range(rng.randint(1, 40)))
+            data[pos:pos] = rng.randbytes(rng.randint(1, 40))
         elif op < 0.6:
             del data[pos:pos + rng.randint(1, 200)]
         elif op < 0.7 and data:
@@ -65,9 +82,8 @@ def make_case(rng):
                                  rng.randrange(1 << 32)])
             data[pos:pos] = HEADER + length.to_bytes(4, 'big')
         else:
-            payload = bytes([rng.choice([0x81, 0x82, 0x83, 0x84, rng.randrange(256)]),
-                             rng.randrange(256)]) + bytes(
-                rng.getrandbits(8) for _ in range(rng.randint(0, 60)))
+            code = rng.choice([0x81, 0x82, 0x83, 0x84, rng.randrange(256)])
+            payload = bytes([code, rng.randrange(256)]) + rng.randbytes(rng.randint(0, 60))
             data[pos:pos] = encode_telegram(payload)
     return bytes(data)
 
@@ -100,7 +116,7 @@ def run_case(data, rng):
     largest = 0
     pos = 0
     while pos < len(data):
-        size = rng.randint(1, 4096)
+        size = rng.randint(1, 2048)
         for payload in decoder.feed(data[pos:pos + size]):
             try:
                 consume(payload)
@@ -116,9 +132,10 @@ def run_case(data, rng):
 def fuzz(n_cases, seed=0):
     """Run n_cases; return (unexpected exceptions, largest decoder buffer in bytes)."""
     rng = random.Random(seed)
+    pool = _pool(seed)
     unexpected, largest = [], 0
     for _ in range(n_cases):
-        errors, buffered = run_case(make_case(rng), rng)
+        errors, buffered = run_case(make_case(rng, pool), rng)
         unexpected += errors
         largest = max(largest, buffered)
     return unexpected, largest

@@ -40,10 +40,17 @@ class Field(enum.IntFlag):
 KNOWN_BITS = 0x3FFF
 RANGE_FORMAT = 0x39FF
 RANGE_ECHO_FORMAT = 0x3DFF
-_HEAD_FIELDS = (Field.PROFILESENT, Field.PROFILECOUNT, Field.LAYERNUM)
-_SECTOR_HEAD = (Field.SECTORNUM, Field.DIRSTEP, Field.POINTNUM, Field.TSTART, Field.STARTDIR)
-_POINT_FIELDS = (Field.DISTANCE, Field.DIRECTION, Field.ECHO)
-_SECTOR_TAIL = (Field.TEND, Field.ENDDIR)
+# Plain ints in the hot paths: IntFlag arithmetic costs microseconds per operation.
+_HEAD_FIELDS = tuple(int(f) for f in (Field.PROFILESENT, Field.PROFILECOUNT, Field.LAYERNUM))
+_SECTOR_HEAD = tuple(int(f) for f in (Field.SECTORNUM, Field.DIRSTEP, Field.POINTNUM,
+                                      Field.TSTART, Field.STARTDIR))
+_POINT_FIELDS = tuple(int(f) for f in (Field.DISTANCE, Field.DIRECTION, Field.ECHO))
+_SECTOR_TAIL = tuple(int(f) for f in (Field.TEND, Field.ENDDIR))
+_POINTNUM = int(Field.POINTNUM)
+_SENSTAT = int(Field.SENSTAT)
+_SECTOR_NAMES = ('sector_num', 'step_ticks', 'n_points', 't_start_ms', 'start_dir_ticks')
+_POINT_NAMES = ('distance_raw', 'direction_raw', 'echo_raw')
+_TAIL_NAMES = ('t_end_ms', 'end_dir_ticks')
 
 
 class ProfileError(UspError):
@@ -122,16 +129,15 @@ def parse_profile(payload, points_hint=None):
             head.append(None)
     per_point = point_words(fmt)
     tail_words = sum(1 for f in _SECTOR_TAIL if fmt & f)
-    status_len = 4 if fmt & Field.SENSTAT else 0
+    status_len = 4 if fmt & _SENSTAT else 0
     sectors = []
     for index in range(n_sectors):
         sector = Sector()
-        for field, name in zip(_SECTOR_HEAD, ('sector_num', 'step_ticks', 'n_points',
-                                               't_start_ms', 'start_dir_ticks')):
+        for field, name in zip(_SECTOR_HEAD, _SECTOR_NAMES):
             if fmt & field:
                 setattr(sector, name, _word(payload, pos))
                 pos += 2
-        if not fmt & Field.POINTNUM:
+        if not fmt & _POINTNUM:
             sector.n_points = _points_without_pointnum(
                 index, n_sectors, points_hint, size - pos - 2 * tail_words - status_len,
                 per_point)
@@ -143,12 +149,12 @@ def parse_profile(payload, points_hint=None):
             block = np.frombuffer(payload, dtype='>u2', count=per_point * n, offset=pos)
             block = block.reshape(n, per_point)
             column = 0
-            for field, name in zip(_POINT_FIELDS, ('distance_raw', 'direction_raw', 'echo_raw')):
+            for field, name in zip(_POINT_FIELDS, _POINT_NAMES):
                 if fmt & field:
                     setattr(sector, name, block[:, column])
                     column += 1
             pos = end
-        for field, name in zip(_SECTOR_TAIL, ('t_end_ms', 'end_dir_ticks')):
+        for field, name in zip(_SECTOR_TAIL, _TAIL_NAMES):
             if fmt & field:
                 setattr(sector, name, _word(payload, pos))
                 pos += 2
@@ -195,11 +201,11 @@ def expected_length(payload):
     fmt, n_sectors = struct.unpack_from('>2H', payload, 2)
     if fmt & ~KNOWN_BITS or n_sectors > MAX_SECTORS:
         return -1
-    if not fmt & Field.POINTNUM:
+    if not fmt & _POINTNUM:
         return None
     pos = 6 + 2 * sum(1 for f in _HEAD_FIELDS if fmt & f)
     before = sum(1 for f in _SECTOR_HEAD if fmt & f)
-    pointnum_at = 2 * sum(1 for f in (Field.SECTORNUM, Field.DIRSTEP) if fmt & f)
+    pointnum_at = 2 * sum(1 for f in _SECTOR_HEAD[:2] if fmt & f)
     per_point = point_words(fmt)
     tail = 2 * sum(1 for f in _SECTOR_TAIL if fmt & f)
     for _ in range(n_sectors):
@@ -207,7 +213,7 @@ def expected_length(payload):
             return -1
         n = _word(payload, pos + pointnum_at)
         pos += 2 * before + 2 * per_point * n + tail
-    return pos + (4 if fmt & Field.SENSTAT else 0)
+    return pos + (4 if fmt & _SENSTAT else 0)
 
 
 def build_profile(profile):
@@ -233,14 +239,15 @@ def build_profile(profile):
             if fmt & field:
                 column = np.zeros(n, np.uint16) if values is None else np.asarray(values)
                 if column.shape != (n,):
-                    raise ProfileError(f'{field.name}: {column.shape} values for {n} points')
+                    raise ProfileError(f'{Field(field).name}: {column.shape} values for {n} '
+                                       'points')
                 columns.append(column.astype('>u2'))
         if columns and n:
             parts.append(np.stack(columns, axis=1).astype('>u2').tobytes())
         for field, value in zip(_SECTOR_TAIL, (sector.t_end_ms, sector.end_dir_ticks)):
             if fmt & field:
                 parts.append(struct.pack('>H', (value or 0) & 0xFFFF))
-    if fmt & Field.SENSTAT:
+    if fmt & _SENSTAT:
         status = profile.status or bytes(4)
         if len(status) != 4:
             raise ProfileError('SENSTAT must be 4 bytes')

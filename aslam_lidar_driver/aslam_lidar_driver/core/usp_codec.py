@@ -22,13 +22,21 @@ class UspError(Exception):
 
 
 def xor_checksum(payload):
-    """Return the 8-bit XOR of all payload bytes."""
-    if len(payload) < 32:
-        value = 0
-        for byte in payload:
-            value ^= byte
-        return value
-    return int(np.bitwise_xor.reduce(np.frombuffer(payload, dtype=np.uint8)))
+    """Return the 8-bit XOR of all payload bytes (64 bits at a time, then folded)."""
+    size = len(payload)
+    whole = size - size % 8
+    value = 0
+    if whole >= 64:
+        value = int(np.bitwise_xor.reduce(np.frombuffer(payload, np.uint64, whole // 8)))
+        value ^= value >> 32
+        value ^= value >> 16
+        value ^= value >> 8
+        value &= 0xFF
+    else:
+        whole = 0
+    for byte in payload[whole:]:
+        value ^= byte
+    return value
 
 
 def encode_telegram(payload):
