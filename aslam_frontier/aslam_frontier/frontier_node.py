@@ -124,6 +124,14 @@ class FrontierNode(Node):
         return self.get_clock().now().nanoseconds * 1e-9
 
     def on_select_goal(self, request, response):
+        try:
+            return self._select_goal(request, response)
+        except Exception as exc:  # noqa: BLE001 (a bad request must not kill the node)
+            self.get_logger().error(f'select_goal failed: {exc!r}')
+            response.success, response.message = False, f'internal error: {exc!r}'
+            return response
+
+    def _select_goal(self, request, response):
         strategy = request.strategy or self.params['strategy']
         if strategy not in STRATEGIES:
             response.success, response.message = False, f'unknown strategy {strategy!r}'

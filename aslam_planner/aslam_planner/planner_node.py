@@ -129,6 +129,14 @@ class PlannerNode(Node):
 
     def on_plan_path(self, request, response):
         try:
+            return self._plan_path(request, response)
+        except Exception as exc:  # noqa: BLE001 (a bad request must not kill the node)
+            self.get_logger().error(f'plan_path failed: {exc!r}')
+            response.success, response.message = False, f'internal error: {exc!r}'
+            return response
+
+    def _plan_path(self, request, response):
+        try:
             start = self._to_map(request.start, 'start')
             goal = self._to_map(request.goal, 'goal')
         except ValueError as exc:
