@@ -5,8 +5,9 @@ packet ends is enough for every window: with one radio (no overlapping packets) 
 window always ends at the end of some packet.
 """
 
-from collections import deque
+import bisect
 from dataclasses import dataclass
+import math
 
 
 @dataclass(frozen=True)
@@ -53,6 +54,8 @@ class DutyCycleBudget:
 
     Times are the caller's clock in seconds (ROS time in the node, sim time in the emulator).
     ``window_s`` may be shortened for tests; the regulatory value is the band's default.
+    Packets are kept for two windows with cumulative sums, so a query is O(log n) even with
+    an hour of telemetry in the window.
     """
 
     def __init__(self, band, window_s=None):
@@ -60,8 +63,9 @@ class DutyCycleBudget:
         self.window_s = float(window_s if window_s is not None else band.window_s)
         if self.window_s <= 0:
             raise ValueError('window_s must be > 0')
-        self._tx = deque()          # (start_s, end_s) of past packets, oldest first
-        self.deferred = 0           # packets refused (the caller retries later)
+        self._starts, self._ends, self._cum = [], [], [0.0]
+        self._head = 0              # packets before it are older than two windows
+        self.deferred = 0           # packets refused by try_send
         self.total_airtime_s = 0.0
 
     @property
@@ -69,16 +73,22 @@ class DutyCycleBudget:
         """Airtime allowed in one window [s]."""
         return self.band.duty_limit * self.window_s
 
-    def _prune(self, now_s):
-        while self._tx and self._tx[0][1] <= now_s - self.window_s:
-            self._tx.popleft()
+    @property
+    def last_end_s(self):
+        return self._ends[-1] if self._ends else -math.inf
 
     def used_s(self, now_s, window_end_s=None):
         """Airtime inside the window ending at window_end_s (default now_s) [s]."""
         end = now_s if window_end_s is None else window_end_s
         start = end - self.window_s
-        self._prune(now_s)
-        return sum(max(0.0, min(e, end) - max(s, start)) for s, e in self._tx)
+        i = bisect.bisect_right(self._ends, start, self._head)
+        j = bisect.bisect_left(self._starts, end, i)
+        if i >= j:
+            return 0.0
+        total = self._cum[j] - self._cum[i]
+        total -= max(0.0, start - self._starts[i])
+        total -= max(0.0, self._ends[j - 1] - end)
+        return max(0.0, total)
 
     def left_s(self, now_s):
         """Airtime still allowed in the window ending now [s]."""
@@ -94,15 +104,27 @@ class DutyCycleBudget:
         """Whether a packet of toa_s starting at now_s keeps every window within the limit."""
         if not self.fits(toa_s):
             return False
-        if self._tx and now_s < self._tx[-1][1] - 1e-9:
+        if now_s < self.last_end_s - 1e-9:
             return False    # the radio is still sending the previous packet
-        used = self.used_s(now_s, now_s + toa_s)
-        return used + toa_s <= self.allowed_s + 1e-12
+        return self.used_s(now_s, now_s + toa_s) + toa_s <= self.allowed_s + 1e-12
 
     def record(self, now_s, toa_s):
-        """Account a packet sent at now_s lasting toa_s."""
-        self._tx.append((now_s, now_s + toa_s))
+        """Account a packet sent at now_s lasting toa_s (packets must not overlap)."""
+        start = max(float(now_s), self.last_end_s)
+        self._starts.append(start)
+        self._ends.append(start + toa_s)
+        self._cum.append(self._cum[-1] + toa_s)
         self.total_airtime_s += toa_s
+        self._forget(start - 2.0 * self.window_s)
+
+    def _forget(self, before_s):
+        while self._head < len(self._ends) and self._ends[self._head] < before_s:
+            self._head += 1
+        if self._head > 4096:
+            h = self._head
+            self._starts, self._ends = self._starts[h:], self._ends[h:]
+            self._cum = self._cum[h:]
+            self._head = 0
 
     def try_send(self, now_s, toa_s):
         """Record and return True if allowed, else count a deferral and return False."""
@@ -113,16 +135,27 @@ class DutyCycleBudget:
         return False
 
     def next_allowed_s(self, now_s, toa_s):
-        """Earliest time >= now_s at which a packet of toa_s would be allowed (inf if never)."""
+        """Earliest time >= now_s at which a packet of toa_s would be allowed (inf if never).
+
+        Slides the window forward: across a gap before the next old packet in one jump,
+        through an old packet by at most the excess (which frees that much airtime).
+        """
         if not self.fits(toa_s):
-            return float('inf')
-        t = max(now_s, self._tx[-1][1] if self._tx else now_s)
-        for _ in range(4 * len(self._tx) + 16):
-            over = self.used_s(now_s, t + toa_s) + toa_s - self.allowed_s
+            return math.inf
+        t = max(now_s, self.last_end_s)
+        for _ in range(4 * (len(self._ends) - self._head) + 8):
+            end = t + toa_s
+            over = self.used_s(now_s, end) + toa_s - self.allowed_s
             if over <= 1e-12:
                 return t
-            t += over       # the window must slide forward by at least the excess
-        return t
+            start = end - self.window_s
+            i = bisect.bisect_right(self._ends, start + 1e-9, self._head)
+            if i >= len(self._ends):
+                break
+            a, b = self._starts[i], self._ends[i]
+            t += (a - start) if a > start else max(min(over, b - start), 1e-9)
+        # numerically stuck: once the window has passed every old packet it is surely free
+        return max(t, self.last_end_s + self.window_s)
 
     def sustained_rate_hz(self, toa_s):
         """Packets per second this band allows on average for packets of toa_s."""

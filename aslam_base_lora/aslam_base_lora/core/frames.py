@@ -138,10 +138,10 @@ class FrameReader:
 
     The UART gives no frame boundaries (the module splits and merges packets), so the reader
     hunts for SYNC, reads LEN and asks ``check(raw_bytes)`` whether the candidate
-    authenticates. A rejected candidate costs one byte of resync; bytes inside it that look
-    like another frame start are tried again but not counted twice. An incomplete candidate is
-    skipped if a later complete one authenticates (a false SYNC with a large LEN must not stall
-    the link).
+    authenticates. A rejected candidate costs one byte of resync; candidates starting inside
+    it (a SYNC byte in its payload or MAC) are tried again but not counted twice. An
+    incomplete candidate is given up as soon as a later complete one authenticates (a false
+    SYNC with a large LEN must not stall the link).
     """
 
     def __init__(self, check, max_buffer=4 * MAX_FRAME, on_reject=None):
@@ -149,12 +149,15 @@ class FrameReader:
         self._on_reject = on_reject
         self._buf = bytearray()
         self._max_buffer = max_buffer
-        self._shadow = 0            # bytes still inside the last rejected candidate
-        self.rejected = 0           # candidates with a good length that failed check
+        self._consumed = 0          # bytes dropped from the front so far (absolute offset)
+        self._shadow = 0            # bytes still inside the last counted rejected candidate
+        self._pending = None        # (absolute offset, result, length) of a frame found ahead
+        self.rejected = 0           # rejected candidates (counted once per bad span)
         self.garbage_bytes = 0      # bytes dropped while hunting for SYNC
 
     def _drop(self, n):
         self._shadow = max(0, self._shadow - n)
+        self._consumed += n
         del self._buf[:n]
 
     def feed(self, data):
@@ -164,52 +167,71 @@ class FrameReader:
             excess = len(self._buf) - self._max_buffer
             self.garbage_bytes += excess
             self._drop(excess)
+            self._pending = None
         out = []
         while self._buf:
+            if self._pending is not None and self._pending[0] <= self._consumed:
+                offset, result, n = self._pending
+                self._pending = None
+                if offset == self._consumed:
+                    self._drop(n)
+                    out.append(result)
+                continue
             i = self._buf.find(SYNC)
             if i < 0:
-                self.garbage_bytes += len(self._buf)
-                self._drop(len(self._buf))
+                self._hunt(len(self._buf))
                 break
             if i:
-                if self._shadow == 0:
-                    self.garbage_bytes += i
-                self._drop(i)
+                self._hunt(i)
+                continue
             if len(self._buf) < 2:
                 break
             length = self._buf[1]
             if length < MIN_LEN_FIELD:
-                self._drop(1)
+                self._hunt(1)
                 continue
+            if len(self._buf) < 2 + length and not self._give_up_incomplete():
+                break
             if len(self._buf) < 2 + length:
-                later = self._later_valid()
-                if later is None:
-                    break
-                start, result = later
-                self._count_reject('malformed')     # truncated: its tail never arrived
-                self._drop(start)
-                self._drop(2 + self._buf[1])
-                out.append(result)
                 continue
             candidate = bytes(self._buf[:2 + length])
             result = self._check(candidate)
             if result is not None:
                 self._drop(len(candidate))
                 out.append(result)
-            else:
+                continue
+            if self._shadow == 0:       # candidates inside a rejected one are not counted
                 self._count_reject()
-                self._shadow = max(self._shadow, len(candidate))
-                self._drop(1)
+                self._shadow = len(candidate)
+            self._drop(1)
         return out
 
-    def _count_reject(self, reason=None):
+    def _hunt(self, n):
         if self._shadow == 0:
-            self.rejected += 1
-            if self._on_reject is not None:
-                self._on_reject(reason)
+            self.garbage_bytes += n
+        self._drop(n)
+
+    def _give_up_incomplete(self):
+        """Drop the incomplete candidate at the front if a complete valid frame follows it."""
+        if self._pending is None:
+            later = self._later_valid()
+            if later is None:
+                return False
+            offset, result, n = later
+            self._pending = (self._consumed + offset, result, n)
+        if self._shadow == 0:
+            self._count_reject('malformed')         # truncated: its tail never arrived
+            self._shadow = self._pending[0] - self._consumed
+        self._drop(1)
+        return True
+
+    def _count_reject(self, reason=None):
+        self.rejected += 1
+        if self._on_reject is not None:
+            self._on_reject(reason)
 
     def _later_valid(self):
-        """Find a later complete candidate that authenticates: (offset, result) or None."""
+        """Find a later complete candidate that authenticates: (offset, result, len) or None."""
         j = self._buf.find(SYNC, 1)
         while j >= 0:
             if j + 2 <= len(self._buf):
@@ -218,6 +240,6 @@ class FrameReader:
                 if length >= MIN_LEN_FIELD and end <= len(self._buf):
                     result = self._check(bytes(self._buf[j:end]))
                     if result is not None:
-                        return j, result
+                        return j, result, 2 + length
             j = self._buf.find(SYNC, j + 1)
         return None
