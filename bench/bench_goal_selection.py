@@ -159,7 +159,7 @@ def main():
     for name, runs, ms, cpu, cands, same_goal in rows:
         print(f'{name:46s} {runs!s:>5s} {ms:9.1f} {cpu:9.1f} {cands!s:>6s} {same_goal:>9s}')
     print(f'{"paper, Matlab (Mihalik et al. 2022, quoted)":46s} {"-":>5s} {360.0:9.1f}')
-    print(f'\nspeed-up vectorised vs per-cell loop: {loop_ms / rows[1][2]:.0f}x; '
+    print(f'\nspeed-up vectorised vs per-cell loop: {loop_cpu / rows[1][3]:.0f}x (CPU); '
           f'total bench time {time.perf_counter() - began:.0f} s')
     return 0
 
