@@ -17,6 +17,7 @@ Fault injection (constructor options, all off by default):
 and at run time: drop_connection(), stall(duration_s), set_online(flag) (power off/on).
 """
 
+import collections
 import math
 import random
 import select
@@ -35,26 +36,31 @@ WAIT_SLICE_S = 0.2
 
 
 class WallClock:
-    """Wall time with the SimClock interface, for standalone use."""
+    """Wall time (times speed) with the SimClock interface, for standalone use."""
 
-    def __init__(self):
+    def __init__(self, speed=1.0):
+        if not speed > 0:
+            raise ValueError(f'speed must be > 0, got {speed}')
+        self.speed = float(speed)
         self._t0 = time.monotonic()
 
     def now(self):
-        return time.monotonic() - self._t0
+        return (time.monotonic() - self._t0) * self.speed
 
     def wait_until(self, t_s, stop=None, timeout_s=None):
+        """Block until now() >= t_s; False if stop was set or timeout_s (wall) passed first."""
         deadline = None if timeout_s is None else time.monotonic() + timeout_s
         while True:
-            left = t_s - self.now()
             if stop is not None and stop.is_set():
                 return False
+            left = (t_s - self.now()) / self.speed
             if left <= 0:
                 return True
             if deadline is not None:
-                if time.monotonic() >= deadline:
+                remaining = deadline - time.monotonic()
+                if remaining <= 0:
                     return False
-                left = min(left, deadline - time.monotonic())
+                left = min(left, remaining)
             if stop is not None:
                 stop.wait(min(left, WAIT_SLICE_S))
             else:
@@ -103,6 +109,7 @@ class LdOemEmulator:
         self._stall_until = 0.0
         self.connections = 0
         self.profiles_sent = 0
+        self.profile_times = collections.deque(maxlen=100000)  # monotonic s after last byte
         self.requests = []  # (connection number, service word) of every decoded request
 
     # Plug-in interface.
@@ -269,6 +276,7 @@ class LdOemEmulator:
                 st.next_rev_s = rev_start + period
                 payload = device.build_profile(rev_start, self._ranges_fn)
             if self._send(client, payload):
+                self.profile_times.append(time.monotonic())
                 self.profiles_sent += 1
             since_drop += 1
             if self.drop_after_profiles and since_drop >= self.drop_after_profiles:

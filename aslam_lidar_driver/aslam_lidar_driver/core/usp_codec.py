@@ -7,6 +7,8 @@ trailer, so the decoder finds frames by their header and trusts nothing until th
 after the suspect header, so frames swallowed by a corrupted length field are recovered.
 """
 
+import struct
+
 import numpy as np
 
 HEADER = b'\x02USP'
@@ -15,6 +17,7 @@ TRAILER_LEN = 1
 # The largest sane payload: 2881 points x (range, direction, echo) + 8 sectors of overhead.
 # [ST] allows 5816 bytes, [HD] 14400; range+echo at 0.125 deg needs 11554.
 MAX_PAYLOAD = 20000
+_LENGTH = struct.Struct('>I')
 
 
 class UspError(Exception):
@@ -102,7 +105,7 @@ class StreamDecoder:
             pos = start
             if size - pos < HEADER_LEN:
                 break
-            length = int.from_bytes(buf[pos + 4:pos + 8], 'big')
+            (length,) = _LENGTH.unpack_from(buf, pos + 4)
             if length < 2 or length > self.max_payload:
                 self.bad_lengths += 1
                 pos += 1
@@ -110,7 +113,8 @@ class StreamDecoder:
             end = pos + HEADER_LEN + length + TRAILER_LEN
             if size < end:
                 break
-            payload = bytes(buf[pos + HEADER_LEN:end - 1])
+            with memoryview(buf) as view:
+                payload = bytes(view[pos + HEADER_LEN:end - 1])
             if xor_checksum(payload) != buf[end - 1]:
                 self.bad_checksums += 1
                 pos += 1
