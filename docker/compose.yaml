@@ -13,6 +13,8 @@ x-aslam: &aslam
   environment:
     ROS_DOMAIN_ID: "42"
     RMW_IMPLEMENTATION: rmw_fastrtps_cpp
+    # 16 MB shared-memory segments: 1 MB maps no longer crowd out best-effort scans
+    FASTRTPS_DEFAULT_PROFILES_FILE: /aslam/install/aslam_tools/share/aslam_tools/config/fastdds_large_messages.xml
 
 services:
   robot:
