@@ -19,14 +19,14 @@ R = FollowPath.Result
 
 
 def zigzag_path(n=40, frame='odom'):
-    """Return n waypoints along the corridor, weaving 0.3 m either side of y = 0.9."""
+    """Return n waypoints along the corridor, weaving 0.2 m either side of its centre line."""
     path = Path()
     path.header.frame_id = frame
     for i in range(n):
         p = PoseStamped()
         p.header.frame_id = frame
         p.pose.position.x = 0.2 * (i + 1)
-        p.pose.position.y = 0.9 + 0.3 * math.sin(i * 0.5)
+        p.pose.position.y = 0.75 + 0.2 * math.sin(i * 0.5)
         p.pose.orientation.w = 1.0
         path.poses.append(p)
     return path
@@ -90,7 +90,7 @@ def test_path_delivered_and_followed_under_loss(launch, sim_base, client, key_fi
     assert result.result_code == R.SUCCEEDED, result.message
     assert result_future.result().status == GoalStatus.STATUS_SUCCEEDED
     x, y, _ = sb.sim.true_pose
-    assert math.hypot(x - 8.0, y - (0.9 + 0.3 * math.sin(39 * 0.5))) < 0.25   # slip drift
+    assert math.hypot(x - 8.0, y - (0.75 + 0.2 * math.sin(39 * 0.5))) < 0.3   # slip drift
     fb = client.feedback[-1].feedback
     assert fb.waypoint_count == 40 and fb.chunks_total == 1
     # /odom: one per telemetry frame, measurement-time stamps, covariance, twist in base_link

@@ -21,8 +21,9 @@ MESSAGES = st.one_of(
     st.builds(m.Ack, u8, u16, u8), st.builds(m.Progress, u16, u8, u16, u16, u8),
     st.builds(m.Odom, st.integers(0, 0xFFFFFFFF), st.integers(-0x800000, 0x7FFFFF),
               st.integers(-0x800000, 0x7FFFFF), i16, i16, i16, i16,
-              st.integers(0, 255).map(lambda s: s & ~m.STATUS_WHEELS), u8, u16, u16, u8,
-              st.none() | st.tuples(i16, i16, i16, i16)),
+              st.integers(0, 255).map(lambda s: s & ~m.STATUS_WHEELS), st.integers(0, 15),
+              u16, u16, u8,
+              st.none() | st.tuples(i16, i16, i16, i16), st.integers(0, 15)),
     st.builds(lambda c, r: m.PathAck(1, c, frozenset(i for i in r if i < c), 0),
               st.integers(1, 255), st.sets(st.integers(0, 254))),
     st.builds(lambda n, idx: m.PathChunk(7, 100, idx % 3, 3, 40, 1,
@@ -41,7 +42,7 @@ def test_round_trip(msg):
         back = m.Odom(*[getattr(back, f) for f in ('t_ms', 'x_mm', 'y_mm', 'yaw_e4', 'vx_mm_s',
                                                   'vy_mm_s', 'wz_mrad_s')],
                       back.status & ~m.STATUS_WHEELS, back.path_state, back.path_id,
-                      back.waypoint_index, back.battery_dv, back.wheel_crads)
+                      back.waypoint_index, back.battery_dv, back.wheel_crads, back.path_reason)
     assert back == msg
 
 

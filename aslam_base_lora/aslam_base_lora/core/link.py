@@ -242,7 +242,8 @@ class HostLink:
             self._odom_toa_s = toa
             self._odom_next_s = now_s - toa + self.telemetry_period_s
             self.last_odom = msg
-            self._path_report(msg.path_id, msg.path_state, msg.waypoint_index, None, now_s)
+            self._path_report(msg.path_id, msg.path_state, msg.waypoint_index,
+                              msg.path_reason, now_s)
             self.events.append(('odom', msg, stamp))
         elif isinstance(msg, m.Progress):
             self._path_report(msg.path_id, msg.path_state, msg.waypoint_index, msg.reason, now_s)

@@ -38,7 +38,7 @@ STATUS_ESTOP, STATUS_VELOCITY_MODE, STATUS_WHEELS, STATUS_BUDGET = 0x10, 0x20, 0
 # acknowledges after BURST_GAP_S without another chunk (in case the flagged one was lost).
 PATH_FLAG_ACK_REQUEST = 0x01
 PATH_FLAG_LOSSY = 0x02          # the host sees losses: the base sends its PATH_ACK twice
-BURST_GAP_S = 0.25
+BURST_GAP_S = 0.15
 
 NONCE_LEN = 8
 PATH_HEADER_LEN = 8
@@ -277,6 +277,7 @@ class Odom:
     waypoint_index: int
     battery_dv: int = 0             # 0.1 V, 0 = unknown
     wheel_crads: tuple | None = None    # 4 x int16, 0.01 rad/s, FL FR RR RL
+    path_reason: int = REASON_NONE  # why the path ended (high nibble of the path byte)
 
     _HEAD = struct.Struct('>I')
     _TAIL = struct.Struct('>hhhhBBHHB')
@@ -285,8 +286,8 @@ class Odom:
         status = (self.status & ~STATUS_WHEELS) | (STATUS_WHEELS if self.wheel_crads else 0)
         data = (self._HEAD.pack(self.t_ms & 0xFFFFFFFF) + _i24(self.x_mm) + _i24(self.y_mm)
                 + self._TAIL.pack(self.yaw_e4, self.vx_mm_s, self.vy_mm_s, self.wz_mrad_s,
-                                  status, self.path_state, self.path_id, self.waypoint_index,
-                                  self.battery_dv))
+                                  status, (self.path_state & 0x0F) | (self.path_reason << 4),
+                                  self.path_id, self.waypoint_index, self.battery_dv))
         if self.wheel_crads is not None:
             data += struct.pack('>4h', *self.wheel_crads)
         return data
@@ -306,11 +307,11 @@ class Odom:
             wheels = struct.unpack_from('>4h', p, base_len)
         elif len(p) != base_len:
             raise ValueError('ODOM wheel speeds without flag')
-        return cls(t, x, y, yaw, vx, vy, wz, st, ps, pid, wi, bat, wheels)
+        return cls(t, x, y, yaw, vx, vy, wz, st, ps & 0x0F, pid, wi, bat, wheels, ps >> 4)
 
     @classmethod
     def from_state(cls, t_s, pose, twist, status, path_state, path_id, waypoint_index,
-                   battery_v=None, wheel_radps=None):
+                   battery_v=None, wheel_radps=None, path_reason=REASON_NONE):
         """Quantise SI values (s, m, rad, m/s, rad/s) into an ODOM message."""
         x, y, yaw = pose
         vx, vy, wz = twist
@@ -320,7 +321,7 @@ class Odom:
         return cls(int(round(t_s * 1000)) & 0xFFFFFFFF, int(round(x * 1000)),
                    int(round(y * 1000)), _clamp_i16(yaw * 1e4), _clamp_i16(vx * 1000),
                    _clamp_i16(vy * 1000), _clamp_i16(wz * 1000), status, path_state,
-                   path_id, waypoint_index, bat, wheels)
+                   path_id, waypoint_index, bat, wheels, path_reason & 0x0F)
 
     @property
     def pose(self):

@@ -70,6 +70,7 @@ class BaseFirmware:
         self.tracker = None
         self.path_id = 0
         self.path_state = m.PATH_NONE
+        self.path_reason = m.REASON_NONE
         self.velocity = None                # (vx, vy, wz, until_s)
         self.last_host_rx_s = None
         self.deadman = False
@@ -114,7 +115,7 @@ class BaseFirmware:
         self._outbox[(msg.TYPE, key)] = (now_s + self.cfg.turnaround_s, msg)
 
     def _set_path_state(self, state, reason, now_s):
-        self.path_state = state
+        self.path_state, self.path_reason = state, reason
         self.tracker = None if state != m.PATH_FOLLOWING else self.tracker
         if state != m.PATH_FOLLOWING:
             self._command(0.0, 0.0, 0.0)
@@ -320,7 +321,8 @@ class BaseFirmware:
         t_meas = self.odometry.last_update_s or 0.0
         return m.Odom.from_state(t_meas, self.odometry.pose, self.odometry.twist,
                                  self.status_bits(now_s), self.path_state, self.path_id,
-                                 self._reported_index, self.battery_v(now_s), wheels)
+                                 self._reported_index, self.battery_v(now_s), wheels,
+                                 self.path_reason)
 
     def _transmit(self, now_s):
         if now_s < self.radio_free_s or now_s < self._burst_until_s or not self._outbox:
