@@ -50,6 +50,23 @@ def test_stamps_never_go_backwards(samples, reset_at):
         last = stamp
 
 
+def test_offset_falls_at_once_and_rises_slowly():
+    mapping = DeviceClockMapping(window=4)
+    mapping.observe(0.0, 10.0)
+    assert mapping.offset_s == 10.0
+    mapping.observe(1.0, 10.5)  # a faster delivery: the old bound was too late
+    assert mapping.offset_s == 9.5
+    for k in range(2, 8):  # the low sample leaves the window: rise by MAX_RISE_S per sample
+        mapping.observe(float(k), k + 9.52)
+    assert mapping.offset_s == pytest.approx(9.5 + 0.0005 * 3, abs=1e-9)  # 3 samples later
+    jumped = DeviceClockMapping(window=2)
+    jumped.observe(0.0, 10.0)
+    jumped.observe(1.0, 31.0)
+    assert jumped.offset_s == 10.0  # one late sample proves nothing
+    jumped.observe(2.0, 32.0)  # the window agrees: 30 s off is a jump, taken over at once
+    assert jumped.offset_s == 30.0
+
+
 def test_to_host_needs_an_observation():
     with pytest.raises(ValueError):
         DeviceClockMapping().to_host(1.0)

@@ -148,7 +148,8 @@ def test_scan_from_sim_node_equals_the_scanner_view_in_sim_time(start_node, list
     stamps = [_stamp(m) for _, m in listener.scans]
     assert all(b > a for a, b in zip(stamps, stamps[1:]))
     assert 0.0 < stamps[-1] < 300.0  # sim time since start, not wall time
-    assert np.diff(stamps[-4:]) == pytest.approx([0.1] * 3, abs=0.01)  # 10 Hz of sim time
+    # 10 Hz of sim time; sim time reaches the driver in /clock steps (40 ms of sim time here)
+    assert np.diff(stamps[-4:]) == pytest.approx([0.1] * 3, abs=0.045)
     assert wait_for(lambda: listener.diagnostic_values().get('state') == 'streaming', 10.0,
                     spin=listener.spin)
     values = listener.diagnostic_values()

@@ -3,9 +3,13 @@
 The device stamps sectors with a 16-bit ms counter that wraps every 65.536 s. `unwrap` turns
 it into a continuous count (steps of at most half a wrap between calls). Every received
 profile gives an upper bound of the clock offset, host receive time - device time of its last
-point (the data cannot arrive before it was measured); the offset estimate is the minimum
-over a sliding window, which rejects transport jitter and follows slow crystal drift. Output
-stamps are forced to increase strictly, also across reconnects and device reboots.
+point (the data cannot arrive before it was measured); the target offset is the minimum over
+a sliding window, which rejects transport jitter. The applied offset follows the target down
+at once (a stamp is never later than the data could have been measured) but up only by
+MAX_RISE_S per profile, so an expiring minimum or a jittery host clock (sim time arrives in
+/clock steps) does not make the stamps jump; crystal drift is far slower than that. Offsets
+more than JUMP_S away are taken over at once. Output stamps increase strictly, also across
+reconnects and device reboots.
 """
 
 import collections
@@ -13,6 +17,8 @@ import collections
 WRAP_MS = 1 << 16
 HALF_WRAP_MS = WRAP_MS // 2
 MIN_STEP_S = 1e-6
+MAX_RISE_S = 0.0005
+JUMP_S = 0.5
 
 
 class DeviceClockMapping:
@@ -20,18 +26,20 @@ class DeviceClockMapping:
 
     def __init__(self, window=64):
         self._window = collections.deque(maxlen=int(window))
+        self._offset_s = None
         self._last_raw = None
         self._unwrapped_ms = 0
         self._last_stamp_s = None
 
     @property
     def offset_s(self):
-        """Return the current estimate of host time - device time, or None before data."""
-        return min(self._window) if self._window else None
+        """Return the applied estimate of host time - device time, or None before data."""
+        return self._offset_s
 
     def reset(self):
         """Forget the device clock (new connection, maybe a rebooted device); keep the floor."""
         self._window.clear()
+        self._offset_s = None
         self._last_raw = None
         self._unwrapped_ms = 0
 
@@ -49,6 +57,12 @@ class DeviceClockMapping:
     def observe(self, device_s, host_receive_s):
         """Record that data measured at device_s (unwrapped) arrived at host_receive_s."""
         self._window.append(host_receive_s - device_s)
+        target = min(self._window)
+        offset = self._offset_s
+        if offset is None or target <= offset or target - offset > JUMP_S:
+            self._offset_s = target
+        else:
+            self._offset_s = offset + min(target - offset, MAX_RISE_S)
 
     def to_host(self, device_s):
         """Return the host time of an unwrapped device time, strictly after the last one."""
