@@ -169,3 +169,21 @@ def test_missing_or_short_key_refused(launch, tmp_path):
         assert node.proc.returncode != 0
         assert "'key_file'" in node.output()
     assert '0123456789' not in nodes[1].output()       # the key is never logged
+
+
+@pytest.mark.timeout(90)
+def test_with_the_sim_node(launch, client, key_file, tmp_path):
+    """The demo wiring: `sim` links its base emulator at base_port, base_driver opens it."""
+    link = tmp_path / 'sim_base'
+    launch('aslam_sim', 'sim', {'world': 'paper_corridor', 'speed': 4.0, 'base_port': str(link),
+                                'key_file': str(key_file)})
+    driver = launch('aslam_base_lora', 'base_driver', driver_params(str(link), key_file))
+    assert wait_for(lambda: client.status and client.status[-1].link_up, 40, spin=client.spin), \
+        driver.output()[-2000:]
+    handle = client.send(zigzag_path(10))
+    result_future = handle.get_result_async()
+    assert wait_for(result_future.done, 60, spin=client.spin), driver.output()[-3000:]
+    assert result_future.result().result.result_code == R.SUCCEEDED
+    # /odom comes at the telemetry rate: the frame after arrival shows the base at the goal
+    assert wait_for(lambda: abs(client.odom[-1].pose.pose.position.x - 2.0) < 0.1, 5,
+                    spin=client.spin)
