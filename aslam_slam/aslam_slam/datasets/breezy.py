@@ -1,0 +1,84 @@
+"""BreezySLAM / CoreSLAM .dat logs: one scan per line with raw wheel encoder ticks.
+
+Tokens (../shared/data/SOURCES.md): [0] timestamp µs, [2] left and [3] right wheel ticks,
+[24..24+n) ranges in mm (0 = no return). The exp1 robot (Steux & El Hamzaoui 2010): wheel
+radius 77 mm, half axle 165 mm, 2000 ticks per wheel turn, Hokuyo URG-04LX (240°, 682
+beams) 145 mm ahead of the axle, 70 rays at each edge ignored. (BreezySLAM writes wheel
+degrees as ticks · 180 / 2000 but then sums both wheels without halving, which is the same
+as 2000 ticks per turn in the textbook differential-drive formulas used here; the distance
+travelled then agrees with scan matching.)
+"""
+
+from dataclasses import dataclass
+import math
+import pathlib
+
+import numpy as np
+
+from aslam_slam.core import se2
+from aslam_slam.datasets.recording import OdometrySample, Recording, Scan
+
+
+@dataclass(frozen=True)
+class BreezyRobot:
+    """Geometry of the robot that recorded the log (defaults: exp1's Mines rover)."""
+
+    wheel_radius_m: float = 0.077
+    half_axle_m: float = 0.165
+    ticks_per_turn: float = 2000.0
+    laser_offset_m: float = 0.145
+    n_beams: int = 682
+    field_of_view_deg: float = 240.0
+    edge_rays_ignored: int = 70
+    range_max_m: float = 4.0                # nominal limit; longer values are kept
+    first_range_token: int = 24
+    clockwise_beams: bool = False           # True: beam 0 at +120° (reversed order)
+
+
+def wheel_odometry(left_ticks, right_ticks, robot=BreezyRobot()):
+    """Integrate differential-drive odometry from cumulative ticks; return (N, 3) poses."""
+    to_rad = 2.0 * math.pi / robot.ticks_per_turn
+    dl = np.diff(np.asarray(left_ticks, float)) * to_rad * robot.wheel_radius_m
+    dr = np.diff(np.asarray(right_ticks, float)) * to_rad * robot.wheel_radius_m
+    poses = [(0.0, 0.0, 0.0)]
+    for a, b in zip(dl, dr):
+        ds, dth = 0.5 * (a + b), (b - a) / (2.0 * robot.half_axle_m)
+        poses.append(se2.compose(poses[-1], (ds * math.cos(dth / 2), ds * math.sin(dth / 2),
+                                             dth)))
+    return np.array(poses)
+
+
+def read(path, robot=BreezyRobot(), name=None):
+    """Read a BreezySLAM .dat log into a Recording (lines with the wrong size are skipped)."""
+    stamps, left, right, ranges = [], [], [], []
+    bad = 0
+    first, n = robot.first_range_token, robot.n_beams
+    with open(path, 'rt', errors='replace') as f:
+        for line in f:
+            tok = line.split()
+            if not tok:
+                continue
+            try:
+                if len(tok) < first + n:
+                    raise ValueError('short line')
+                stamps.append(int(tok[0]) * 1e-6)
+                left.append(int(tok[2]))
+                right.append(int(tok[3]))
+                ranges.append(np.asarray(tok[first:first + n], dtype=np.float32) / 1000.0)
+            except ValueError:
+                bad += 1
+    inc = math.radians(robot.field_of_view_deg) / (n - 1)
+    half = math.radians(robot.field_of_view_deg) / 2.0
+    edge = robot.edge_rays_ignored
+    scans = []
+    for t, r in zip(stamps, ranges):
+        r = r[::-1].copy() if robot.clockwise_beams else r.copy()
+        r[r <= 0.0] = np.inf
+        r[:edge] = np.nan
+        r[n - edge:] = np.nan
+        scans.append(Scan(t, r, -half, inc, 0.02, max(robot.range_max_m, float(
+            np.nanmax(np.where(np.isfinite(r), r, 0.0))))))
+    poses = wheel_odometry(left, right, robot) if stamps else np.zeros((0, 3))
+    odometry = [OdometrySample(t, tuple(p)) for t, p in zip(stamps, poses)]
+    return Recording(name or pathlib.Path(path).name, scans, odometry, None,
+                     (robot.laser_offset_m, 0.0, 0.0), {'bad_lines': bad, 'format': 'breezy'})

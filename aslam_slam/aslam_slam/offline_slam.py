@@ -1,0 +1,96 @@
+"""`ros2 run aslam_slam offline_slam`: the SLAM core over a recorded log, as fast as it goes.
+
+    offline_slam --carmen LOG | --breezy DAT | --bag DIR [--no-odom] --out DIR
+
+Writes DIR/trajectory.tum (t x y z qx qy qz qw), DIR/map.pgm + map.yaml (nav2 map_server)
+and DIR/report.json (scans, processing seconds, real-time factor, per-scan timing
+percentiles). Settings are the slam node's parameters: ``--params slam.yaml`` (a ROS
+parameter file) and ``--set name=value`` override the defaults.
+"""
+
+import argparse
+import json
+import sys
+
+import yaml
+
+from aslam_slam import pipeline
+from aslam_slam.settings import PARAMETERS, ConfigError, convert, slam_config
+
+KINDS = {name: kind for name, _, kind, _ in PARAMETERS}
+
+
+def _parse_args(argv):
+    p = argparse.ArgumentParser(prog='offline_slam', description=__doc__.split('\n')[0])
+    src = p.add_mutually_exclusive_group(required=True)
+    src.add_argument('--carmen', metavar='LOG', help='CARMEN log (.log, .clf, .gz)')
+    src.add_argument('--breezy', metavar='DAT', help='BreezySLAM .dat log')
+    src.add_argument('--bag', metavar='DIR', help='rosbag2 bag with /scan and /odom')
+    p.add_argument('--out', required=True, metavar='DIR', help='output directory')
+    p.add_argument('--no-odom', action='store_true', help='ignore odometry: scans alone')
+    p.add_argument('--params', metavar='YAML', help='ROS parameter file (slam: ros__parameters)')
+    p.add_argument('--set', action='append', default=[], metavar='NAME=VALUE',
+                   help='override one slam parameter (YAML value syntax)')
+    p.add_argument('--first', type=int, default=0, help='first scan to use')
+    p.add_argument('--count', type=int, default=0, help='number of scans (0 = all)')
+    p.add_argument('--scan-topic', default='/scan')
+    p.add_argument('--odom-topic', default='/odom')
+    return p.parse_args(argv)
+
+
+def _load_params(args):
+    values = {}
+    if args.params:
+        with open(args.params) as f:
+            doc = yaml.safe_load(f) or {}
+        node = next((v for k, v in doc.items() if k.strip('/').endswith('slam')), doc)
+        values.update((node or {}).get('ros__parameters', node or {}))
+    for item in args.set:
+        name, _, text = item.partition('=')
+        values[name.strip()] = yaml.safe_load(text)
+    unknown = sorted(set(values) - set(KINDS))
+    if unknown:
+        raise ConfigError(unknown[0], 'unknown parameter')
+    return {k: convert(k, KINDS[k], v) for k, v in values.items()}
+
+
+def _read(args):
+    if args.carmen:
+        from aslam_slam.datasets import carmen
+        return carmen.read(args.carmen)
+    if args.breezy:
+        from aslam_slam.datasets import breezy
+        return breezy.read(args.breezy)
+    from aslam_slam.datasets import rosbag
+    return rosbag.read(args.bag, args.scan_topic, args.odom_topic)
+
+
+def main(argv=None):
+    args = _parse_args(sys.argv[1:] if argv is None else argv)
+    try:
+        values = _load_params(args)
+        config = slam_config(values)
+    except (ConfigError, OSError, yaml.YAMLError) as exc:
+        print(f'offline_slam: invalid configuration: {exc}', file=sys.stderr)
+        return 2
+    try:
+        recording = _read(args)
+    except (OSError, ValueError) as exc:
+        print(f'offline_slam: cannot read the recording: {exc}', file=sys.stderr)
+        return 1
+    if args.first or args.count:
+        recording = recording.subset(args.first, args.count or len(recording.scans))
+    if not recording.scans:
+        print('offline_slam: the recording has no scans', file=sys.stderr)
+        return 1
+    initial = values.get('initial_pose')
+    result = pipeline.run(recording, config, use_odometry=not args.no_odom,
+                          initial_pose=initial)
+    data = pipeline.write_outputs(args.out, result, recording)
+    print(json.dumps({k: data[k] for k in ('scans', 'keyframes', 'loop_closures',
+                                           'processing_s', 'real_time_factor')}, default=float))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

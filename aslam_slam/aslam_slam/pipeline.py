@@ -1,0 +1,126 @@
+"""Run the SLAM core over a Recording as fast as possible and gather the figures.
+
+The offline tool, the tests and the benchmark all go through ``run``, so what they measure
+is what the node runs (the same Slam object, fed in time order).
+"""
+
+from dataclasses import dataclass, replace
+import json
+import os
+import pathlib
+import time
+
+import numpy as np
+
+from aslam_slam import evaluation, map_io
+from aslam_slam.core.slam import Slam
+
+
+@dataclass
+class RunResult:
+    """The SLAM state after a run, plus timings."""
+
+    slam: Slam
+    wall_s: float
+    timing_ms: dict          # stage → (N,) per-scan milliseconds
+    scans: int
+    skipped_scans: int
+    duration_s: float        # recording time span
+    cpu_s: float = 0.0       # process CPU time of the run (robust on a shared machine)
+
+    @property
+    def real_time_factor(self):
+        return self.duration_s / self.wall_s if self.wall_s > 0 else float('inf')
+
+    @property
+    def real_time_factor_cpu(self):
+        return self.duration_s / self.cpu_s if self.cpu_s > 0 else float('inf')
+
+
+def run(recording, config, use_odometry=True, initial_pose=None):
+    """Feed every odometry sample and scan of the recording, in time order, to a new Slam."""
+    if initial_pose is None and recording.reference is not None and len(recording.reference):
+        initial_pose = tuple(recording.reference[0, 1:])
+    config = replace(config, use_odometry=use_odometry and bool(recording.odometry),
+                     initial_pose=tuple(initial_pose) if initial_pose is not None
+                     else config.initial_pose)
+    slam = Slam(config)
+    timings = {}
+    skipped = 0
+    start = time.perf_counter()
+    cpu_start = time.process_time()
+    for kind, item in recording.events():
+        if kind == 'odom':
+            if config.use_odometry:
+                slam.add_odometry(item.stamp_s, item.pose, item.twist)
+            continue
+        result = slam.process_scan(item.stamp_s, item.ranges_m, item.angles_rad,
+                                   recording.laser_mount)
+        if result is None:
+            skipped += 1
+            continue
+        for stage, ms in result.timing_ms.items():
+            timings.setdefault(stage, []).append(ms)
+    slam.grid()                      # a final rebuild after the last loop closures counts too
+    wall = time.perf_counter() - start
+    cpu = time.process_time() - cpu_start
+    return RunResult(slam, wall, {k: np.asarray(v) for k, v in timings.items()},
+                     len(recording.scans), skipped, recording.duration_s, cpu)
+
+
+def percentiles(values_ms):
+    """Return median / p90 / p99 / max of per-scan times (ms)."""
+    v = np.asarray(values_ms, dtype=float)
+    if v.size == 0:
+        return {}
+    return {'median': float(np.median(v)), 'p90': float(np.percentile(v, 90)),
+            'p99': float(np.percentile(v, 99)), 'max': float(v.max())}
+
+
+def report(result, recording, extra=None):
+    """Return the report dict (what report.json holds)."""
+    slam = result.slam
+    traj = slam.trajectory()
+    out = {
+        'recording': recording.name,
+        'format': recording.notes.get('format'),
+        'scans': result.scans,
+        'scans_processed': slam.scans_processed,
+        'scans_skipped': result.skipped_scans,
+        'keyframes': slam.keyframes,
+        'loop_closures': slam.loop_closures,
+        'used_odometry': slam.config.use_odometry,
+        'processing_s': result.wall_s,
+        'recording_s': result.duration_s,
+        'real_time_factor': result.real_time_factor,
+        'processing_cpu_s': result.cpu_s,
+        'real_time_factor_cpu': result.real_time_factor_cpu,
+        'per_scan_ms': {stage: percentiles(v) for stage, v in result.timing_ms.items()},
+        'path_length_m': evaluation.path_length(traj[:, 1:3]),
+        'grid': {'width': slam.grid().width, 'height': slam.grid().height,
+                 'resolution': slam.grid().resolution},
+    }
+    if recording.reference is not None and len(recording.reference):
+        try:
+            ate = evaluation.ate(traj, recording.reference)
+            ate.pop('alignment')
+            out['vs_recording_poses'] = ate
+        except ValueError:
+            pass
+    out.update(extra or {})
+    return out
+
+
+def write_outputs(out_dir, result, recording, extra=None):
+    """Write trajectory.tum, map.pgm + map.yaml and report.json into out_dir."""
+    out = pathlib.Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    evaluation.write_tum(out / 'trajectory.tum', result.slam.trajectory())
+    grid = result.slam.grid()
+    map_io.save_map(out / 'map', grid.to_ros_values(trinary=False), grid.resolution,
+                    grid.origin_xy)
+    data = report(result, recording, extra)
+    tmp = out / '.report.json.tmp'
+    tmp.write_text(json.dumps(data, indent=2, default=float) + '\n')
+    os.replace(tmp, out / 'report.json')
+    return data
