@@ -114,8 +114,15 @@ class LdOemDriverNode(Node):
 
     def _publish_scan(self, fields, stamp_s):
         cfg = self.config
-        self._scan_pub.publish(conversions.to_laser_scan(
-            fields, stamp_s, cfg.frame_id, cfg.range_min_m, cfg.range_max_m))
+        msg = conversions.to_laser_scan(fields, stamp_s, cfg.frame_id, cfg.range_min_m,
+                                        cfg.range_max_m)
+        try:
+            self._scan_pub.publish(msg)
+        except Exception:
+            # Ctrl-C shuts the context down before destroy_node() stops the worker: keep the
+            # session alive so that destroy_node() can still park the device.
+            if self.context.ok():
+                raise
 
     def _publish_diagnostics(self):
         self._diag_pub.publish(conversions.diagnostics(self._loop.status(), self.config,

@@ -275,7 +275,9 @@ class LdOemEmulator:
                     rev_start += (complete - 1) * period
                 st.next_rev_s = rev_start + period
                 payload = device.build_profile(rev_start, self._ranges_fn)
-            if self._send(client, payload):
+                # sent under the device lock, so no reply (CANCEL_PROFILE) can overtake it
+                sent = self._send(client, payload)
+            if sent:
                 self.profile_times.append(time.monotonic())
                 self.profiles_sent += 1
             since_drop += 1

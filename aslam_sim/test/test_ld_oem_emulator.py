@@ -128,6 +128,18 @@ def test_profiles_stream_at_motor_hz_in_sim_time_with_ray_caster_ranges(running_
     s.close()
 
 
+def test_get_profile_with_a_count_sends_that_many(running_sim):
+    _, emu = running_sim(speed=4.0)
+    s = _session(emu)
+    s.initialize()  # streaming (count 0) ...
+    s.request(svc.cancel_profile())  # ... stopped, then exactly two single profiles
+    s.request(svc.get_profile(2, 0x39FF), timeout_s=2.0)  # the first profile is the reply
+    assert s.read_profile(timeout_s=2.0).profile_format == 0x39FF
+    with pytest.raises(LinkError):
+        s.read_profile(timeout_s=0.6)
+    s.close()
+
+
 def test_new_client_replaces_the_old_and_later_clients_are_served(running_sim):
     _, emu = running_sim()
     first = _session(emu)
