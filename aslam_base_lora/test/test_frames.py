@@ -35,17 +35,16 @@ def linked_pair(key=KEY):
 
 
 def test_layout_and_worked_example():
-    """The byte layout of docs/lora_protocol.md section 2 (STOP, counter 1)."""
+    """The byte layout of docs/lora_protocol.md section 2 (STOP, counter 1).
+
+    The bytes themselves are pinned by test_protocol_doc.py.
+    """
     mk = MacKey(bytes(16))
     frame = encode_frame(mk, m.STOP, 1, m.Stop(0x1234).encode())
     assert frame[:5] == bytes([SYNC, 3 + 2 + MAC_LEN, m.STOP, 0x00, 0x01])
     assert frame[5:7] == b'\x12\x34' and len(frame) == OVERHEAD + 2
-    assert frame.hex() == DOC_STOP_HEX
     raw = RawFrame.parse(frame)
     assert (raw.msg_type, raw.counter16, raw.payload) == (m.STOP, 1, b'\x124')
-
-
-DOC_STOP_HEX = encode_frame(MacKey(bytes(16)), m.STOP, 1, b'\x12\x34').hex()
 
 
 @settings(max_examples=100, deadline=None)
