@@ -332,6 +332,7 @@ class Demo:
             'robot_radius_m': s.robot_radius_m, 'speed': a.speed,
             'explorer_coverage_pct': float(result.coverage_pct) if result is not None else None,
             'odometry_distance_m': float(result.distance_m) if result is not None else None,
+            'exploration_path_m': m.exploration_path_m if m is not None else None,
             'goals': m.goals(REACH_TOLERANCE_M) if m is not None else [],
             'coverage_timeline': m.coverage_timeline if m is not None else [],
             'truth_coverage_timeline': m.truth_coverage_timeline if m is not None else [],

@@ -44,6 +44,7 @@ class RunMonitor(Node):
         self.path_m = 0.0                                # true distance travelled so far
         self.truth_coverage_timeline = []                # (sim t, true AOI coverage %, path m)
         self.map_msg = None
+        self.exploration_path_m = None                   # true path until the return home
         self.sim_time = None
         self.status = None
         self.feedback = None
@@ -101,6 +102,8 @@ class RunMonitor(Node):
         t = _t(msg.header.stamp)
         if not self.coverage_timeline or t - self.coverage_timeline[-1][0] >= 1.0:
             self.coverage_timeline.append((t, float(msg.coverage_pct)))
+        if msg.state == ExplorationStatus.RETURNING_HOME and self.exploration_path_m is None:
+            self.exploration_path_m = round(self.path_m, 3)
         if msg.state == ExplorationStatus.MOVING and (
                 not self.dispatches or self.dispatches[-1][1] != msg.iteration):
             self.dispatches.append((t, int(msg.iteration), msg.goal.x, msg.goal.y))

@@ -38,7 +38,7 @@ from aslam_msgs.srv import SelectGoal as SelectGoalSrv
 from aslam_planner.conversions import path_to_msg, yaw_of
 from aslam_planner.core.explorer import Explorer
 from aslam_planner.core.explorer_coverage import map_coverage
-from aslam_planner.core.explorer_frames import MapOdomEstimator
+from aslam_planner.core.explorer_frames import MapOdomEstimator, truncate_polyline
 from aslam_planner.core.explorer_params import parameter_table, settings_from_values
 from aslam_planner.core.explorer_types import (
     CancelFollow,
@@ -310,7 +310,7 @@ class ExplorerNode(Node):
                                                 'follow_path action server not available'))
             return
         self.follow = [rid, None]
-        goal = FollowPathAction.Goal(path=self.path_for_base(cmd.path),
+        goal = FollowPathAction.Goal(path=self.path_for_base(cmd.path, cmd.max_length_m),
                                      max_speed_mps=self.p.max_speed_mps)
 
         def feedback(fb):
@@ -319,16 +319,23 @@ class ExplorerNode(Node):
         self.follow_client.send_goal_async(goal, feedback_callback=feedback).add_done_callback(
             lambda future: self.on_follow_accepted(rid, future))
 
-    def path_for_base(self, path):
-        """Return the planned map-frame path in the odom frame when map→odom is known."""
-        if self.p.path_frame != 'odom' or path.header.frame_id != self.p.map_frame:
+    def path_for_base(self, path, max_length_m=0.0):
+        """Return the first max_length_m of the planned path, in odom when map→odom is known."""
+        if not path.poses:
             return path
         xy = [(ps.pose.position.x, ps.pose.position.y) for ps in path.poses]
-        moved = self.frames.map_to_odom_points(xy) if xy else None
-        if moved is None:
-            return path                     # the base driver transforms it (or assumes identity)
-        final_yaw = yaw_of(path.poses[-1].pose.orientation) - self.frames.map_to_odom[2]
-        return path_to_msg(moved, self.p.odom_frame, path.header.stamp, final_yaw)
+        cut = truncate_polyline(xy, max_length_m)
+        final_yaw = yaw_of(path.poses[-1].pose.orientation) if len(cut) == len(xy) else None
+        frame = path.header.frame_id
+        if self.p.path_frame == 'odom' and frame == self.p.map_frame:
+            moved = self.frames.map_to_odom_points(cut)
+            if moved is not None:           # else the base driver transforms it
+                cut, frame = moved, self.p.odom_frame
+                if final_yaw is not None:
+                    final_yaw -= self.frames.map_to_odom[2]
+        if frame == path.header.frame_id and len(cut) == len(xy):
+            return path
+        return path_to_msg(cut, frame, path.header.stamp, final_yaw)
 
     def on_follow_accepted(self, rid, future):
         try:

@@ -354,3 +354,17 @@ def test_a_map_published_only_on_change_is_not_silence_by_default():
     h.sensors['map'] = False
     h.run(until=lambda h: h.t > 40.0)
     assert h.ex.state == State.MOVING
+
+
+def test_long_paths_go_to_the_base_segment_by_segment_in_one_iteration():
+    h = Harness(goals=[(20.0, 0.0)], segment_m=6.0, speed_mps=1.0)
+    h.start()
+    assert h.run().state == State.DONE
+    out = [f for f in h.follows if f.goal_xy == (20.0, 0.0)]
+    home = [f for f in h.follows if f.goal_xy == (0.0, 0.0)]
+    assert len(out) == 4 and all(f.max_length_m == 6.0 for f in out[:3])
+    assert out[-1].max_length_m == 0.0            # the last piece is short: sent whole
+    assert len(home) == 4 and h.ex.progress.iteration == 1
+    starts = [p.start_xy[0] for p in h.plans if p.goal_xy == (20.0, 0.0)]
+    assert starts == pytest.approx([0.0, 6.0, 12.0, 18.0], abs=0.11)  # from the fresh pose
+    assert h.ex.progress.goals[0].reached

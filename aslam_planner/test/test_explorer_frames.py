@@ -13,7 +13,13 @@ sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 
 from test_explorer_harness import unshadow_workspace_packages  # noqa: E402, I001
 unshadow_workspace_packages()
-from aslam_planner.core.explorer_frames import MapOdomEstimator, compose, inverse, transform_points  # noqa: E402
+from aslam_planner.core.explorer_frames import (  # noqa: E402
+    MapOdomEstimator,
+    compose,
+    inverse,
+    transform_points,
+    truncate_polyline,
+)
 
 poses = st.tuples(st.floats(-50, 50), st.floats(-50, 50), st.floats(-math.pi, math.pi))
 
@@ -56,3 +62,23 @@ def test_time_going_back_restarts_the_buffer():
     est.add_odom(10.0, (5.0, 0.0, 0.0))
     est.add_odom(1.0, (0.0, 0.0, 0.0))
     assert len(est.odom) == 1 and est.odom_at(1.0) == (0.0, 0.0, 0.0)
+
+
+def test_truncate_polyline_keeps_the_first_metres():
+    xy = [(0, 0), (4, 0), (4, 4), (0, 4)]
+    cut = truncate_polyline(xy, 6.0)
+    assert cut.tolist() == [[0, 0], [4, 0], [4, 2]]
+    assert truncate_polyline(xy, 12.0).tolist() == [[0, 0], [4, 0], [4, 4], [0, 4]]
+    assert truncate_polyline(xy, 0.0).shape == (4, 2)
+    assert truncate_polyline(xy, 4.0).tolist() == [[0, 0], [4, 0]]
+
+
+@settings(max_examples=50, deadline=None)
+@given(st.lists(st.tuples(st.floats(-20, 20), st.floats(-20, 20)), min_size=2, max_size=12),
+       st.floats(0.1, 60))
+def test_truncated_length_is_the_requested_one(points, max_m):
+    xy = np.asarray(points, float)
+    full = np.hypot(*np.diff(xy, axis=0).T).sum()
+    cut = truncate_polyline(xy, max_m)
+    length = np.hypot(*np.diff(cut, axis=0).T).sum() if len(cut) > 1 else 0.0
+    assert length == pytest.approx(min(full, max_m), abs=1e-6)

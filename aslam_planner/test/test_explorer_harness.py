@@ -99,7 +99,14 @@ class Harness:
                                                 n, m)))
             elif isinstance(cmd, FollowPath):
                 self.follows.append(cmd)
-                self.follow = (cmd.request_id, cmd.goal_xy)
+                goal = cmd.goal_xy
+                if cmd.max_length_m > 0:        # the node sends only the first piece
+                    d = math.dist(self.robot, goal)
+                    if d > cmd.max_length_m:
+                        f = cmd.max_length_m / d
+                        goal = (self.robot[0] + f * (goal[0] - self.robot[0]),
+                                self.robot[1] + f * (goal[1] - self.robot[1]))
+                self.follow = (cmd.request_id, goal)
             elif isinstance(cmd, CancelFollow):
                 self.cancels += 1
                 self.follow = None

@@ -122,6 +122,7 @@ def build_report(data, world=None):
     report.update(
         message=meta.get('message', ''), aoi=list(aoi), start_pose=list(start),
         path_length_to_95pct_m=path_to_coverage(meta.get('truth_coverage_timeline'), 95.0),
+        exploration_path_m=meta.get('exploration_path_m'),
         explorer_coverage_pct=meta.get('explorer_coverage_pct'),
         odometry_distance_m=meta.get('odometry_distance_m'),
         finished_at_home=_at_home(data.ground_truth, start, meta.get('home_tolerance_m', 0.5)),

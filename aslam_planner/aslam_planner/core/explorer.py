@@ -35,6 +35,7 @@ from aslam_planner.core.explorer_types import (
 
 SERVICE_NAMES = {'select': 'frontier goal selection (/frontier/select_goal)',
                  'plan': 'planner (/planner/plan_path)',
+                 'replan': 'planner (/planner/plan_path)',
                  'home_plan': 'planner (/planner/plan_path)',
                  'save': 'map saving (/slam/save_map)'}
 MAX_ODOM_STEP_M = 2.0   # larger odometry jumps are resets, not travel
@@ -96,6 +97,7 @@ class Explorer:
         self._pending = self._follow_id = self._wake = self._final = None
         self._goal = None
         self._monitor = None
+        self._segmented = False
         self._phase = 'startup'
         self.state = State.PAUSED
         self.message = 'waiting for the first scan, odometry, map and pose'
@@ -173,9 +175,11 @@ class Explorer:
     def on_path_planned(self, now, request_id, success, path=None, length_m=0.0, message=''):
         """Answer of PlanPath; path is passed back to the node untouched."""
         kind = self._pending[0] if self._pending else None
-        if kind not in ('plan', 'home_plan') or not self._take(kind, request_id):
+        if kind not in ('plan', 'home_plan', 'replan') or not self._take(kind, request_id):
             return []
         self._service_failures = 0
+        if kind == 'replan':
+            return self._continued(now, success, path, length_m, message)
         if kind == 'home_plan':
             if not success:
                 self._home_last_error = f'no path home: {message}'
@@ -207,9 +211,14 @@ class Explorer:
             if code == FollowCode.SUCCEEDED and self._near(self.home_xy,
                                                            self.config.home_tolerance_m):
                 return self._finish(now, State.DONE, f'{self._home_reason}; back home')
+            if code == FollowCode.SUCCEEDED and self._segmented:
+                return [self._request_plan(now, 'replan', self.home_xy, self._home_tolerance())]
             self._home_last_error = f'base: {code.name} {message}'.strip()
             return self._later(now, self._plan_home)
         if code == FollowCode.SUCCEEDED:
+            if self._segmented and not self._near(self._goal[0],
+                                                  self.config.arrival_tolerance_m):
+                return [self._request_plan(now, 'replan', self._goal[0])]
             return self._arrived(now, True)
         if code in GOAL_FAULT_CODES:
             return self._goal_failed(now, f'base reported {code.name}: {message}')
@@ -357,14 +366,31 @@ class Explorer:
         return PlanPath(self._new_request(kind, now), self.robot_xy, goal, tolerance_m)
 
     def _dispatch(self, now, path, length_m, goal, weight, home):
-        self._phase = 'home_move' if home else 'move'
-        self._follow_id = rid = self._new_id()
         self._monitor = GoalMonitor(now, self.robot_xy, goal, length_m, self.config)
         self.progress.goal_xy = goal
         if not home:
             self.progress.goals.append(GoalRecord(self.progress.iteration, goal[0], goal[1],
                                                   weight))
-        return FollowPath(rid, path, goal)
+        return self._follow(path, length_m, goal, home)
+
+    def _follow(self, path, length_m, goal, home):
+        """Send (the first segment_m of) a path; long paths go out segment by segment."""
+        self._phase = 'home_move' if home else 'move'
+        self._follow_id = rid = self._new_id()
+        segment_m = self.config.segment_m
+        self._segmented = segment_m > 0 and length_m > segment_m + self.config.arrival_tolerance_m
+        return FollowPath(rid, path, goal, segment_m if self._segmented else 0.0)
+
+    def _continued(self, now, success, path, length_m, message):
+        """Send the next segment toward the same goal (no new iteration)."""
+        home = self.state == State.RETURNING_HOME
+        if not success:
+            if home:
+                self._home_last_error = f'no path home: {message}'
+                return self._later(now, self._plan_home)
+            return self._goal_failed(now, f'no path for the next segment: {message}')
+        target = self.home_xy if home else self._goal[0]
+        return [self._follow(path, length_m, target, home)]
 
     def _arrived(self, now, reached):
         self.message = (f'goal {self.progress.iteration} reached: selecting the next goal'
@@ -417,8 +443,10 @@ class Explorer:
             return self._finish(now, State.FAILED,
                                 f'home unreachable after {self.config.max_home_attempts} '
                                 f'attempts: {self._home_last_error}')
-        tolerance_m = max(self.config.goal_tolerance_m, self.config.home_tolerance_m)
-        return [self._request_plan(now, 'home_plan', self.home_xy, tolerance_m)]
+        return [self._request_plan(now, 'home_plan', self.home_xy, self._home_tolerance())]
+
+    def _home_tolerance(self):
+        return max(self.config.goal_tolerance_m, self.config.home_tolerance_m)
 
     def _finish(self, now, state, message):
         cmds = self._cancel_follow()
@@ -454,8 +482,12 @@ class Explorer:
         if kind == 'home_plan':
             self._home_attempts -= 1      # not the path's fault: do not spend an attempt
             return self._later(now, self._plan_home)
+        if kind == 'replan' and self.state == State.RETURNING_HOME:
+            tolerance_m = self._home_tolerance()
+            return self._later(now, lambda t: [self._request_plan(t, kind, self.home_xy,
+                                                                  tolerance_m)])
         goal = self._goal[0]
-        return self._later(now, lambda t: [self._request_plan(t, 'plan', goal)])
+        return self._later(now, lambda t: [self._request_plan(t, kind, goal)])
 
     def _later(self, now, fn):
         self._phase = 'wait'

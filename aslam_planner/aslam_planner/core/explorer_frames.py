@@ -87,3 +87,18 @@ class MapOdomEstimator:
         if self.map_to_odom is None:
             return None
         return transform_points(inverse(self.map_to_odom), xy)
+
+
+def truncate_polyline(xy, max_length_m):
+    """Return the first max_length_m of a polyline (N, 2), ending on an interpolated point."""
+    xy = np.asarray(xy, float).reshape(-1, 2)
+    if max_length_m <= 0 or len(xy) < 2:
+        return xy
+    seg = np.hypot(*np.diff(xy, axis=0).T)
+    cum = np.concatenate([[0.0], np.cumsum(seg)])
+    if cum[-1] <= max_length_m:
+        return xy
+    k = int(np.searchsorted(cum, max_length_m))          # cum[k-1] < max <= cum[k]
+    f = (max_length_m - cum[k - 1]) / seg[k - 1] if seg[k - 1] > 0 else 0.0
+    end = xy[k - 1] + f * (xy[k] - xy[k - 1])
+    return np.vstack([xy[:k], end])

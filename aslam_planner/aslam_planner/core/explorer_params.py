@@ -37,6 +37,8 @@ _CONFIG_HELP = {
     'max_blacklist_clears': 'times the blacklist is cleared when only blacklisted goals remain',
     'max_home_attempts': 'path attempts to the start pose before failing',
     'home_tolerance_m': 'this close to the start pose counts as home [m]',
+    'segment_m': 'paths longer than this go to the base in pieces of this length, each '
+                 'planned from the fresh SLAM pose, so odometry drift stays small [m]; 0 = off',
     'revisit_radius_m': 'a new goal this close to a goal reached before is refused (it is '
                         'still a frontier, so not observable from there) [m]; 0 = off',
     'return_home': 'drive back to the start pose when exploration ends',

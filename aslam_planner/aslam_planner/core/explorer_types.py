@@ -72,6 +72,8 @@ class ExplorerConfig:
     max_home_attempts: int = 3
     home_tolerance_m: float = 0.35        # this close to the start pose = home
     revisit_radius_m: float = 0.5         # a new goal this close to a reached one is refused
+    segment_m: float = 6.0                # longer paths go to the base in pieces this long,
+                                          # re-planned with a fresh pose (odometry drift)
     return_home: bool = True
     map_settle_s: float = 0.5             # after arrival, wait for a map this much newer ...
     map_wait_s: float = 4.0               # ... but never longer than this
@@ -132,6 +134,7 @@ class FollowPath:
     request_id: int
     path: object
     goal_xy: tuple
+    max_length_m: float = 0.0             # send only this much of the path (0 = all of it)
 
 
 @dataclass(frozen=True)
