@@ -130,17 +130,43 @@ def _latencies(sent_times, received_times):
     return out
 
 
+def _serve(speed, to_parent, stop):
+    emu = LdOemEmulator(ranges_fn=lambda a: 2.0 + np.cos(a), clock=WallClock(speed=speed))
+    emu.start()
+    to_parent.put(emu.port)
+    stop.wait(60.0)
+    emu.stop()
+    to_parent.put(list(emu.profile_times))
+
+
+class EmulatorProcess:
+    """The emulator in a child process, so it does not share the GIL with what it measures."""
+
+    def __init__(self, speed):
+        ctx = multiprocessing.get_context('fork')
+        self._queue, self._stop = ctx.Queue(), ctx.Event()
+        self._proc = ctx.Process(target=_serve, args=(speed, self._queue, self._stop))
+        self._proc.start()
+        self.port = self._queue.get(timeout=20.0)
+
+    def finish(self):
+        """Stop the emulator; return the monotonic times at which profiles were sent."""
+        self._stop.set()
+        times = self._queue.get(timeout=20.0)
+        self._proc.join(10.0)
+        return times
+
+
 def bench_latency_in_process():
-    emu = LdOemEmulator(ranges_fn=lambda a: 2.0 + np.cos(a), clock=WallClock(speed=10)).start()
+    emu = EmulatorProcess(speed=10)
     cfg = DriverConfig(host='127.0.0.1', port=emu.port, echo=True)
     received = []
     loop = DriverLoop(cfg, lambda fields, stamp: received.append(time.monotonic()), time.time)
     loop.start()
     time.sleep(3.0)
     loop.stop()
-    emu.stop()
-    p50, p99, n = _percentiles(_latencies(emu.profile_times, received[5:]))
-    row(f'latency last byte -> scan, core path (n={n})', f'{p50:.2f} / {p99:.2f}',
+    p50, p99, n = _percentiles(_latencies(emu.finish(), received[5:]))
+    row(f'latency last byte -> scan fields, core path (n={n})', f'{p50:.2f} / {p99:.2f}',
         'ms p50 / p99')
 
 
@@ -150,7 +176,7 @@ def bench_latency_node():
     from rclpy.qos import qos_profile_sensor_data
     from sensor_msgs.msg import LaserScan
 
-    emu = LdOemEmulator(ranges_fn=lambda a: 2.0 + np.cos(a), clock=WallClock(speed=5)).start()
+    emu = EmulatorProcess(speed=5)
     env = dict(os.environ, ROS_DOMAIN_ID=str(150 + os.getpid() % 50),
                ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
     exe = ROOT / 'install' / 'aslam_lidar_driver' / 'lib' / 'aslam_lidar_driver' / 'ld_oem_driver'
@@ -175,16 +201,17 @@ def bench_latency_node():
             time.sleep(0.1)
         first = len(received)
         time.sleep(5.0)
-        p50, p99, n = _percentiles(_latencies(emu.profile_times, received[first:]))
-        row(f'latency last byte -> LaserScan via node + DDS (n={n})', f'{p50:.2f} / {p99:.2f}',
-            'ms p50 / p99', 'p99 <= 2')
+        last = len(received)
     finally:
         proc.send_signal(2)
         proc.wait(10)
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
-        emu.stop()
+        sent = emu.finish()
+    p50, p99, n = _percentiles(_latencies(sent, received[first:last]))
+    row(f'latency last byte -> LaserScan via node + DDS (n={n})', f'{p50:.2f} / {p99:.2f}',
+        'ms p50 / p99', 'p99 <= 2')
 
 
 def bench_reconnect():
