@@ -8,80 +8,15 @@ exactly, and fast. The same code runs over a real pty in test_base_driver_node.p
 import math
 
 from aslam_base_lora.core import messages as m
-from aslam_base_lora.core.airtime import RadioConfig
-from aslam_base_lora.core.channel import LoraChannel, UartPacketizer
-from aslam_base_lora.core.duty_cycle import DutyCycleBudget, sub_band
-from aslam_base_lora.core.kinematics import MecanumGeometry
-from aslam_base_lora.core.link import HostLink, LinkConfig
+from aslam_sim.base_firmware.loopback import DT_S as DT
+from aslam_sim.base_firmware.loopback import LinkLoopback
 import pytest
 
 KEY = b'0123456789abcdef0123456789abcdef'
-DT = 0.01
 
 
-class RobotIO:
-    """The firmware's robot interface on a bare RobotBody (no threads)."""
-
-    def __init__(self, body, channel):
-        self.body, self.channel = body, channel
-
-    def read_encoders(self):
-        return self.body.wheel_angles_rad.copy()
-
-    def set_velocity(self, vx, vy, wz):
-        self.body.set_body_velocity(vx, vy, wz)
-
-    def bumper_count(self):
-        return self.body.collisions
-
-    def channel_busy(self, now_s):
-        return self.channel.on_air('host', now_s)
-
-
-class Bench:
-    """Host link + channel + firmware + robot, stepped together in sim time."""
-
-    def __init__(self, loss=0.0, ber=0.0, max_packet=240, band=('EU868', 'g3'), window_s=None,
-                 seed=1, start=(0.0, 0.0, 0.0), slip=(0.0, 0.0), **link_kwargs):
-        from aslam_sim.base_firmware.firmware import BaseFirmware
-        from aslam_sim.robot import RobotBody, SlipModel
-        from aslam_sim.world import World
-        self.radio = RadioConfig()
-        self.band = sub_band(*band)
-        self.body = RobotBody(World.builtin('paper_corridor'), start_pose=start, seed=seed,
-                              slip=SlipModel(*slip))
-        self.channel = LoraChannel(self.radio, loss_rate=loss, bit_error_rate=ber, seed=seed)
-        self.host = HostLink(KEY, self.radio, DutyCycleBudget(self.band, window_s),
-                             LinkConfig(max_packet=max_packet, **link_kwargs), seed=seed)
-        g = self.body.geometry
-        self.firmware = BaseFirmware(KEY, RobotIO(self.body, self.channel), self.radio,
-                                     DutyCycleBudget(self.band, window_s),
-                                     MecanumGeometry(g.radius_m, g.lx_m, g.ly_m))
-        self.uart = UartPacketizer(max_packet)
-        self.now = 0.0
-        self.events = []
-
-    def step(self):
-        now = self.now
-        for frame in self.host.poll(now):
-            for pkt in self.uart.feed(frame):
-                self.channel.send('host', pkt, now)
-        for dest, pkt in self.channel.due(now):
-            (self.firmware.feed if dest == 'base' else self.host.feed)(pkt, now)
-        for frame in self.firmware.step(now):
-            self.channel.send('base', frame, now)
-        while self.host.events:
-            self.events.append((now, self.host.events.popleft()))
-        self.body.step(DT)
-        self.now += DT
-
-    def run_until(self, predicate, timeout_s):
-        end = self.now + timeout_s
-        while self.now < end:
-            if predicate():
-                return True
-            self.step()
-        return predicate()
+def make_loop(**kwargs):
+    return LinkLoopback(KEY, **kwargs)
 
 
 def zigzag(n=40):
@@ -98,7 +33,7 @@ def deliver(bench, n=40, speed=0.4):
 
 @pytest.mark.parametrize('max_packet', [240, 58])
 def test_path_followed_to_the_end(max_packet):
-    b = Bench(max_packet=max_packet)
+    b = make_loop(max_packet=max_packet)
     path = deliver(b)
     assert path.state == m.PATH_FOLLOWING
     assert len(path.chunks) == (1 if max_packet == 240 else 5)
@@ -114,7 +49,7 @@ def test_delivery_under_30_percent_loss_and_bit_errors(max_packet):
     for loss, ber in ((0.0, 0.0), (0.3, 1e-4)):
         samples = []
         for seed in range(40):
-            b = Bench(loss=loss, ber=ber, max_packet=max_packet, seed=seed)
+            b = make_loop(loss=loss, ber=ber, max_packet=max_packet, seed=seed)
             path = deliver(b)
             assert path.state == m.PATH_FOLLOWING, f'seed {seed}: {path.state}'
             assert set(path.acked) == set(range(len(path.chunks)))
@@ -125,7 +60,7 @@ def test_delivery_under_30_percent_loss_and_bit_errors(max_packet):
 
 
 def test_lost_frames_rejected_frames_and_retries_are_counted():
-    b = Bench(loss=0.3, ber=3e-4, seed=4)
+    b = make_loop(loss=0.3, ber=3e-4, seed=4)
     deliver(b)
     b.run_until(lambda: False, 20)
     c = b.host.counters()
@@ -136,7 +71,7 @@ def test_lost_frames_rejected_frames_and_retries_are_counted():
 
 
 def test_deadman_stops_the_robot_when_the_link_is_cut():
-    b = Bench()
+    b = make_loop()
     deliver(b)
     assert b.run_until(lambda: b.body.commanded_velocity[0] > 0.2, 10)
     b.channel.cut = True
@@ -149,7 +84,7 @@ def test_deadman_stops_the_robot_when_the_link_is_cut():
 
 
 def test_long_outage_abandons_the_path():
-    b = Bench()
+    b = make_loop()
     path = deliver(b)
     b.firmware.cfg.link_lost_abort_s = 3.0
     b.channel.cut = True
@@ -161,7 +96,7 @@ def test_long_outage_abandons_the_path():
 
 
 def test_cancel_and_stop_are_acknowledged():
-    b = Bench(loss=0.2, seed=2)
+    b = make_loop(loss=0.2, seed=2)
     path = deliver(b)
     b.run_until(lambda: False, 2)
     b.host.cancel_path(b.now)
@@ -179,7 +114,7 @@ def test_cancel_and_stop_are_acknowledged():
 
 
 def test_velocity_is_paced_by_the_budget_share():
-    b = Bench(band=('EU868', 'g1'))                     # 1 %: one VELOCITY every ~10 s
+    b = make_loop(band=('EU868', 'g1'))                     # 1 %: one VELOCITY every ~10 s
     assert b.run_until(lambda: b.host.link_up, 60)
     interval = b.host.velocity_interval_s
     assert interval == pytest.approx(0.0515 / (0.5 * 0.01), rel=0.01)
@@ -199,7 +134,7 @@ def test_velocity_is_paced_by_the_budget_share():
 
 def test_duty_cycle_never_exceeded_on_air():
     """Both radios, measured on the channel, over every window (window shortened to 20 s)."""
-    b = Bench(loss=0.3, max_packet=58, band=('EU868', 'g1'), window_s=20.0, seed=5)
+    b = make_loop(loss=0.3, max_packet=58, band=('EU868', 'g1'), window_s=20.0, seed=5)
     assert b.run_until(lambda: b.host.link_up, 60)
     path = b.host.send_path(zigzag(120), 0.4, b.now)
     b.run_until(lambda: path.state not in (m.PATH_SENDING, m.PATH_FOLLOWING), 120)
@@ -213,13 +148,9 @@ def test_duty_cycle_never_exceeded_on_air():
 
 
 def test_base_reboot_is_recovered_with_a_new_session():
-    from aslam_sim.base_firmware.firmware import BaseFirmware
-    b = Bench()
+    b = make_loop()
     assert b.run_until(lambda: b.host.link_up, 30)
-    g = b.body.geometry
-    b.firmware = BaseFirmware(KEY, RobotIO(b.body, b.channel), b.radio,
-                              DutyCycleBudget(b.band), MecanumGeometry(g.radius_m, g.lx_m,
-                                                                        g.ly_m))
+    b.firmware = b.new_firmware()
     assert b.run_until(lambda: any(e[0] == 'link_lost' for _, e in b.events), 20)
     assert b.run_until(lambda: b.host.link_up, 30)
     path = b.host.send_path(zigzag(5), 0.3, b.now)
