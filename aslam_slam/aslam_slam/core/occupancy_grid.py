@@ -130,6 +130,8 @@ class OccupancyGrid:
         if far.any():
             self.clipped_rays += int(far.sum())
             end, hit = end[~far], hit[~far]
+        if end.shape[0] == 0:
+            return 0
         x_min, x_max = min(ox, end[:, 0].min()), max(ox, end[:, 0].max())
         y_min, y_max = min(oy, end[:, 1].min()), max(oy, end[:, 1].max())
         if not self._ensure_extent(x_min, y_min, x_max, y_max):

@@ -1,0 +1,87 @@
+"""Occupancy grid: ray updates, growth keeping old cells aligned, ROS values, bounds."""
+
+from aslam_slam.core.occupancy_grid import GridConfig, OccupancyGrid
+from hypothesis import given, settings
+from hypothesis import strategies as st
+import numpy as np
+import pytest
+
+
+def _value_at(grid, values, x, y):
+    ix, iy = grid.world_to_cell(x, y)
+    return values[int(iy), int(ix)]
+
+
+def test_one_ray_clears_its_cells_and_marks_the_hit():
+    g = OccupancyGrid(GridConfig(resolution_m=0.1, hit_free_margin_m=0.0))
+    g.integrate((0.05, 0.05), np.array([[2.05, 0.05]]), np.array([True]))
+    v = g.to_ros_values()
+    assert _value_at(g, v, 2.05, 0.05) == 100
+    for x in np.arange(0.05, 2.0, 0.1):
+        assert _value_at(g, v, x, 0.05) == 0
+    assert _value_at(g, v, 2.25, 0.05) == -1          # behind the hit: unknown
+    assert _value_at(g, v, 1.0, 0.55) == -1           # beside the ray: unknown
+    assert g.scans_integrated == 1
+
+
+def test_free_only_rays_clear_up_to_their_end_without_an_obstacle():
+    g = OccupancyGrid(GridConfig(resolution_m=0.1))
+    g.integrate((0.05, 0.05), np.array([[0.05, 1.05]]), np.array([False]))
+    v = g.to_ros_values()
+    assert _value_at(g, v, 0.05, 1.05) == 0
+    assert (v == 100).sum() == 0
+
+
+def test_repeated_misses_erode_a_wall_but_one_pass_does_not():
+    g = OccupancyGrid(GridConfig(resolution_m=0.1, hit_free_margin_m=0.0))
+    g.integrate((0.05, 0.05), np.array([[1.05, 0.05]]), np.array([True]))
+    g.integrate((0.05, 0.05), np.array([[2.05, 0.05]]), np.array([True]))   # passes through
+    assert _value_at(g, g.to_ros_values(), 1.05, 0.05) == 100
+    for _ in range(3):
+        g.integrate((0.05, 0.05), np.array([[2.05, 0.05]]), np.array([True]))
+    assert _value_at(g, g.to_ros_values(), 1.05, 0.05) == 0
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.lists(st.tuples(st.floats(-30, 30), st.floats(-30, 30)), min_size=2, max_size=6))
+def test_growth_keeps_cells_in_place(origins):
+    """However the grid grows, a cell keeps its value at its world position."""
+    g = OccupancyGrid(GridConfig(resolution_m=0.1, grow_margin_m=1.0))
+    end = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0]])
+    g.integrate(origins[0], end + origins[0], np.ones(3, bool))
+    first = g.to_ros_values()
+    probe = [(origins[0][0] + 1.0, origins[0][1]), (origins[0][0] + 0.5, origins[0][1])]
+    before = [_value_at(g, first, *p) for p in probe]
+    for o in origins[1:]:
+        g.integrate(o, end + o, np.ones(3, bool))
+    after = g.to_ros_values()
+    for p, b in zip(probe, before):
+        if min(np.hypot(p[0] - o[0], p[1] - o[1]) for o in origins[1:]) > 1.6:
+            assert _value_at(g, after, *p) == b
+    ox, oy = g.origin_xy
+    for o in origins:        # every ray origin is inside the grid
+        assert ox <= o[0] < ox + g.width * g.resolution
+        assert oy <= o[1] < oy + g.height * g.resolution
+
+
+def test_ros_values_trinary_and_graded():
+    g = OccupancyGrid(GridConfig(resolution_m=0.1))
+    g.integrate((0.05, 0.05), np.array([[1.05, 0.05]]), np.array([True]))
+    tri = g.to_ros_values(0.65, 0.25, trinary=True)
+    graded = g.to_ros_values(trinary=False)
+    assert set(np.unique(tri)) == {-1, 0, 100}
+    assert graded.dtype == np.int8
+    assert graded[~g.observed].tolist() == [-1] * int((~g.observed).sum())
+    hit = _value_at(g, graded, 1.05, 0.05)
+    assert 85 <= hit <= 90                                # p = 0.88 after one hit
+    assert _value_at(g, graded, 0.55, 0.05) <= 25         # free after one pass
+
+
+def test_far_rays_are_clipped_so_memory_stays_bounded():
+    g = OccupancyGrid(GridConfig(resolution_m=0.1, max_side_m=20.0))
+    g.integrate((0.0, 0.0), np.array([[5.0, 0.0], [500.0, 0.0]]), np.array([True, True]))
+    assert g.clipped_rays == 1
+    assert max(g.shape) * g.resolution <= 20.0
+    g.integrate((0.0, 0.0), np.array([[np.nan, 1.0]]), np.array([True]))   # ignored
+    with pytest.raises(ValueError):
+        OccupancyGrid(GridConfig(resolution_m=0.0))
