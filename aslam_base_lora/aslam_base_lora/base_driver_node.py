@@ -115,6 +115,12 @@ class BaseDriverNode(Node):
         self._steady = steady
         self.create_timer(self.s.poll_period_s, self.on_poll, clock=steady)
         self.create_timer(self.s.status_period_s, self.on_status, clock=steady)
+        share = self.link.frame_toa(0) / self.s.link.keepalive_period_s / self.s.band.duty_limit
+        if share > 0.5:
+            self.get_logger().warning(
+                f'keepalives every {self.s.link.keepalive_period_s:.2f} s use {share:.0%} of the '
+                f'{self.s.band.label} budget while the base moves: expect deadman pauses on '
+                f'long runs (raise command_timeout/keepalive_period, or bw_khz, or lower sf)')
         self.get_logger().info(
             f'base_driver on {self.s.port}: {self.s.radio.describe()}, {self.s.band.region} '
             f'{self.s.band.label}, max_packet {self.s.link.max_packet} B, '
