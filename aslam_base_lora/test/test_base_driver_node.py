@@ -187,3 +187,50 @@ def test_with_the_sim_node(launch, client, key_file, tmp_path):
     # /odom comes at the telemetry rate: the frame after arrival shows the base at the goal
     assert wait_for(lambda: abs(client.odom[-1].pose.pose.position.x - 2.0) < 0.1, 5,
                     spin=client.spin)
+
+
+@pytest.mark.timeout(90)
+def test_cmd_vel_plan_topic_and_map_frame(launch, sim_base, client, key_file):
+    """Manual /cmd_vel driving, then a map-frame /plan moved to odom via /slam/pose."""
+    from geometry_msgs.msg import PoseWithCovarianceStamped, Twist
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    sb = sim_base(key_file.read_bytes(), speed=3.0)
+    driver = launch('aslam_base_lora', 'base_driver',
+                    driver_params(sb.link_path, key_file, follow_plan_topic=True))
+    assert wait_for(lambda: client.status and client.status[-1].link_up, 40, spin=client.spin)
+    cmd = client.node.create_publisher(Twist, 'cmd_vel', 10)
+    twist = Twist()
+    twist.linear.x = 0.2
+    robot = sb.sim.robot
+    t_end = time.monotonic() + 3.0
+    while time.monotonic() < t_end and robot.true_pose[0] < 0.3:
+        cmd.publish(twist)                      # a joystick at ~20 Hz: the budget throttles
+        client.spin(0.05)
+    assert robot.true_pose[0] > 0.1
+    assert 'cmd_vel throttled' in driver.output()
+    cmd.publish(Twist())                        # zero after motion: an acknowledged STOP
+    assert wait_for(lambda: not any(robot.target_velocity), 10, spin=client.spin)
+    # SLAM says the robot is 1.0 m further along x and 0.5 m further along y in map
+    assert wait_for(lambda: len(client.odom) >= 2, 10, spin=client.spin)
+    odom = client.odom[-1]
+    slam = PoseWithCovarianceStamped()
+    slam.header.stamp = odom.header.stamp
+    slam.header.frame_id = 'map'
+    slam.pose.pose.position.x = odom.pose.pose.position.x + 1.0
+    slam.pose.pose.position.y = odom.pose.pose.position.y + 0.5
+    slam.pose.pose.orientation = odom.pose.pose.orientation
+    client.node.create_publisher(PoseWithCovarianceStamped, 'slam/pose', 10).publish(slam)
+    client.spin(0.5)
+    plan_qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    plan = Path()
+    plan.header.frame_id = 'map'
+    for x in (2.0, 2.5, 3.0):
+        p = PoseStamped()
+        p.pose.position.x, p.pose.position.y = x, 1.25
+        plan.poses.append(p)
+    client.node.create_publisher(Path, 'plan', plan_qos).publish(plan)
+    assert wait_for(lambda: client.status[-1].path_state == 3, 40, spin=client.spin), \
+        driver.output()[-2000:]
+    x, y, _ = sb.sim.true_pose                  # world = odom here (start pose at the origin)
+    assert math.hypot(x - 2.0, y - 0.75) < 0.15
