@@ -155,3 +155,17 @@ def test_base_reboot_is_recovered_with_a_new_session():
     assert b.run_until(lambda: b.host.link_up, 30)
     path = b.host.send_path(zigzag(5), 0.3, b.now)
     assert b.run_until(lambda: path.state == m.PATH_DONE, 60)
+
+
+def test_host_clock_jumping_back_does_not_wedge_the_link():
+    """A restarted simulation sends ROS time back to 0: the host link re-arms its timers."""
+    b = make_loop()
+    assert b.run_until(lambda: b.host.link_up, 30)
+    b.run_until(lambda: False, 20)
+    host_offset = 1000.0                        # the host clock runs ahead of the base...
+    real_poll = b.host.poll
+    b.host.poll = lambda now: real_poll(now + host_offset)
+    b.run_until(lambda: False, 2)
+    b.host.poll = real_poll                     # ...then jumps back
+    path = b.host.send_path(zigzag(5), 0.3, b.now)
+    assert b.run_until(lambda: path.state == m.PATH_DONE, 40)

@@ -15,6 +15,7 @@ import random
 
 from . import messages as m
 from .airtime import time_on_air
+from .duty_cycle import DutyCycleBudget
 from .frames import OVERHEAD
 from .session import SecureEndpoint
 from .timesync import BaseClockMapper
@@ -118,6 +119,7 @@ class HostLink:
         self._vel_until_s = -math.inf
         self._blocked_item = None
         self._odom_next_s = None            # predicted start of the next ODOM on air
+        self._last_now_s = -math.inf
         self._odom_toa_s = 0.0
         self.frames_retried = 0
         self.frames_deferred = 0
@@ -373,7 +375,24 @@ class HostLink:
         self._odom_next_s = expected
         return now_s + toa_s + QUIET_GUARD_S > expected
 
+    def _clock_jumped_back(self, now_s):
+        """Re-arm every timer after the caller's clock went backwards (a restarted sim)."""
+        self.radio_free_s = self.last_tx_s = -math.inf
+        self.budget = DutyCycleBudget(self.budget.band, self.budget.window_s)
+        self.last_rx_s = now_s if self.last_rx_s is not None else None
+        self._hello_due_s = min(self._hello_due_s, now_s)
+        self._confirm_due_s = min(self._confirm_due_s, now_s)
+        self._vel_next_s, self._vel_until_s, self._odom_next_s = now_s, -math.inf, None
+        for cmd in self._commands.values():
+            cmd.due_s = now_s
+        if self.path is not None and self.path.deadline_s is not None:
+            self.path.deadline_s = now_s
+        self.clock.reset()
+
     def _timers(self, now_s):
+        if now_s < self._last_now_s - 1.0:
+            self._clock_jumped_back(now_s)
+        self._last_now_s = now_s
         if self.state != 'down' and self.rx_age_s(now_s) > self._link_timeout():
             self.state = 'down'
             self._hello_due_s = now_s
