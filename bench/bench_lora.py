@@ -21,6 +21,7 @@ from aslam_base_lora.core import messages as m
 from aslam_base_lora.core.airtime import RadioConfig, time_on_air
 from aslam_base_lora.core.duty_cycle import SUB_BANDS, DutyCycleBudget
 from aslam_base_lora.core.frames import MAC_LEN, OVERHEAD, MacKey, encode_frame
+from aslam_base_lora.core.path_chunks import path_chunks
 from aslam_base_lora.core.session import SecureEndpoint
 
 KEY = os.urandom(32)
@@ -107,7 +108,7 @@ def budget_table():
             toa_odom = time_on_air(odom, radio)
             per_path = {}
             for size in (240, 58):
-                chunks = m.path_chunks(1, pts, 0.3, size)
+                chunks = path_chunks(1, pts, 0.3, size)
                 air = sum(time_on_air(OVERHEAD + len(c.encode()), radio) for c in chunks)
                 ok = all(b.fits(time_on_air(OVERHEAD + len(c.encode()), radio))
                          for c in chunks)

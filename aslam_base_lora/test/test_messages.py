@@ -3,6 +3,7 @@
 import math
 
 from aslam_base_lora.core import messages as m
+from aslam_base_lora.core import path_chunks as pc
 from aslam_base_lora.core.frames import OVERHEAD
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -69,11 +70,11 @@ def test_odom_fits_small_frame_and_quantises():
 @pytest.mark.parametrize('max_packet, per', [(58, 9), (240, 55)])
 def test_chunking_fits_packets(max_packet, per):
     pts = [(0.05 * i, math.sin(i)) for i in range(123)]
-    chunks = m.path_chunks(5, pts, 0.3, max_packet)
-    assert m.waypoints_per_chunk(max_packet) == per
+    chunks = pc.path_chunks(5, pts, 0.3, max_packet)
+    assert pc.waypoints_per_chunk(max_packet) == per
     assert len(chunks) == math.ceil(123 / per)
     assert all(OVERHEAD + len(c.encode()) <= max_packet for c in chunks)
-    asm = m.PathAssembler()
+    asm = pc.PathAssembler()
     statuses = [asm.add(c) for c in reversed(chunks)] + [asm.add(chunks[0])]   # any order, dup
     assert statuses[-2] == m.PathAck.COMPLETE and statuses[-1] == m.PathAck.COMPLETE
     back = asm.waypoints_m()
@@ -84,18 +85,18 @@ def test_chunking_fits_packets(max_packet, per):
 
 
 def test_assembler_resets_on_new_path_and_rejects_inconsistent_chunks():
-    a = m.path_chunks(1, [(i, i) for i in range(12)], 0.3, 40)     # 5 waypoints per chunk
-    b = m.path_chunks(2, [(i, 0) for i in range(8)], 0.3, 40)
-    asm = m.PathAssembler(max_waypoints=20)
+    a = pc.path_chunks(1, [(i, i) for i in range(12)], 0.3, 40)     # 5 waypoints per chunk
+    b = pc.path_chunks(2, [(i, 0) for i in range(8)], 0.3, 40)
+    asm = pc.PathAssembler(max_waypoints=20)
     assert asm.add(a[0]) == m.PathAck.RECEIVING
     assert asm.add(b[0]) == m.PathAck.RECEIVING and asm.path_id == 2
     bad = m.PathChunk(2, 8, 1, 5, 30, 0, ((1, 1),))
     assert asm.add(bad) == m.PathAck.REJECTED
-    assert m.PathAssembler(max_waypoints=10).add(a[0]) == m.PathAck.REJECTED
+    assert pc.PathAssembler(max_waypoints=10).add(a[0]) == m.PathAck.REJECTED
 
 
 def test_out_of_range_or_empty_path_refused():
     with pytest.raises(ValueError):
-        m.path_chunks(1, [(400.0, 0.0)], 0.3, 58)
+        pc.path_chunks(1, [(400.0, 0.0)], 0.3, 58)
     with pytest.raises(ValueError):
-        m.path_chunks(1, [], 0.3, 58)
+        pc.path_chunks(1, [], 0.3, 58)

@@ -4,6 +4,7 @@ import pathlib
 import re
 
 from aslam_base_lora.core import messages as m
+from aslam_base_lora.core import path_chunks as pc
 from aslam_base_lora.core.frames import SESSION_LABEL, MacKey
 from aslam_base_lora.core.session import SecureEndpoint
 
@@ -32,7 +33,7 @@ def frames():
     out['hello_ack'] = base.seal(ack)
     assert host.feed(out['hello_ack'])
     out['keepalive'] = host.seal(m.Keepalive())
-    (chunk,) = m.path_chunks(0x0102, [(0.5, 0.0), (1.0, 0.25), (1.5, 0.5)], 0.3, 58)
+    (chunk,) = pc.path_chunks(0x0102, [(0.5, 0.0), (1.0, 0.25), (1.5, 0.5)], 0.3, 58)
     chunk = m.PathChunk(chunk.path_id, chunk.total_waypoints, 0, 1, chunk.speed_cm_s,
                         m.PATH_FLAG_ACK_REQUEST, chunk.waypoints_cm)
     out['path'] = host.seal(chunk)

@@ -8,7 +8,6 @@ docs/lora_protocol.md section 5 for the state machines.
 """
 
 from collections import deque
-from dataclasses import dataclass, field
 import math
 import os
 import random
@@ -17,78 +16,13 @@ from . import messages as m
 from .airtime import time_on_air
 from .duty_cycle import DutyCycleBudget
 from .frames import OVERHEAD
+from .link_state import TERMINAL_STATES, LinkConfig, PathTransfer, PendingCommand
+from .path_chunks import path_chunks
 from .session import SecureEndpoint
 from .timesync import BaseClockMapper
 
 QUIET_GUARD_S = 0.04
 HELLO_BACKOFF_CAP = 4.0
-TERMINAL_STATES = (m.PATH_DONE, m.PATH_BLOCKED, m.PATH_CANCELLED, m.PATH_FAILED)
-
-
-@dataclass
-class LinkConfig:
-    """Host link settings (times in seconds, speeds in m/s and rad/s)."""
-
-    max_packet: int = 58
-    telemetry_period_s: float = 1.0
-    command_timeout_s: float = 1.0
-    keepalive_period_s: float = 0.45
-    link_timeout_s: float = 3.0
-    ack_timeout_s: float = 0.0          # 0: from the time on air of the reply
-    turnaround_s: float = 0.05          # base firmware latency before it answers
-    max_retries: int = 12
-    backoff: float = 1.5
-    backoff_cap: float = 8.0
-    jitter: float = 0.2
-    hello_retry_s: float = 1.0
-    tx_queue_s: float = 0.25            # how far ahead frames may be queued in the module
-    velocity_share: float = 0.5         # share of the duty-cycle budget for VELOCITY frames
-    velocity_hold_s: float = 0.5        # a VELOCITY stays valid this long after the next slot
-    max_speed_mps: float = 0.5
-    max_wz_radps: float = 1.0
-    goal_tolerance_m: float = 0.05
-    wheel_every: int = 0
-
-    def __post_init__(self):
-        if not 40 <= self.max_packet <= 255:
-            raise ValueError(f'max_packet must be 40..255, got {self.max_packet}')
-        if not 0 < self.keepalive_period_s < self.command_timeout_s:
-            raise ValueError('keepalive_period must be > 0 and < command_timeout')
-
-
-@dataclass
-class PathTransfer:
-    """One path on its way to the base and then being followed."""
-
-    path_id: int
-    chunks: list
-    speed_mps: float
-    state: int = m.PATH_SENDING
-    reason: int = m.REASON_NONE
-    acked: set = field(default_factory=set)
-    burst: deque = field(default_factory=deque)
-    deadline_s: float | None = None
-    tries: int = 0
-    copies: int = 1
-    waypoint_index: int = 0
-    started_s: float = 0.0
-    delivered_s: float | None = None
-
-    @property
-    def waypoint_count(self):
-        return self.chunks[0].total_waypoints
-
-    @property
-    def missing(self):
-        return [i for i in range(len(self.chunks)) if i not in self.acked]
-
-
-@dataclass
-class _Command:
-    msg: object
-    due_s: float
-    tries: int = 0
-    waiting: bool = False
 
 
 class HostLink:
@@ -166,7 +100,7 @@ class HostLink:
     def send_path(self, waypoints_xy_m, speed_mps, now_s):
         """Start delivering a path (odom frame); return its PathTransfer (replaces any other)."""
         speed = min(speed_mps or self.cfg.max_speed_mps, self.cfg.max_speed_mps)
-        chunks = m.path_chunks(self._next_path_id, waypoints_xy_m, speed, self.cfg.max_packet)
+        chunks = path_chunks(self._next_path_id, waypoints_xy_m, speed, self.cfg.max_packet)
         self._next_path_id = self._next_path_id % 0xFFFE + 1
         self.path = PathTransfer(chunks[0].path_id, chunks, speed, started_s=now_s)
         self._fill_burst(self.path)
@@ -212,7 +146,7 @@ class HostLink:
         return self._next_cmd_id
 
     def _queue_command(self, msg, now_s):
-        self._commands[(msg.TYPE, msg.command_id)] = _Command(msg, now_s)
+        self._commands[(msg.TYPE, msg.command_id)] = PendingCommand(msg, now_s)
 
     # -- receiving ----------------------------------------------------------------------------
     def feed(self, data, now_s):

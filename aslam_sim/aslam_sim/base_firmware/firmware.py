@@ -15,6 +15,7 @@ from aslam_base_lora.core import messages as m
 from aslam_base_lora.core.airtime import time_on_air
 from aslam_base_lora.core.frames import OVERHEAD
 from aslam_base_lora.core.odometry import WheelOdometry
+from aslam_base_lora.core.path_chunks import PathAssembler
 from aslam_base_lora.core.session import SecureEndpoint
 
 from .tracker import PathTracker, TrackerConfig
@@ -62,7 +63,7 @@ class BaseFirmware:
         self.budget = budget
         self.endpoint = SecureEndpoint('base', key, nonce_source)
         self.odometry = WheelOdometry(geometry)
-        self.assembler = m.PathAssembler(self.cfg.max_waypoints)
+        self.assembler = PathAssembler(self.cfg.max_waypoints)
         self.telemetry_period_s = self._telemetry_period(self.cfg.telemetry_period_s)
         self.command_timeout_s = self.cfg.command_timeout_s
         self.wheel_every = self.cfg.wheel_every
@@ -143,7 +144,7 @@ class BaseFirmware:
         self.last_host_rx_s = now_s
         if self.endpoint.session_epoch != self._epoch:
             self._epoch = self.endpoint.session_epoch
-            self.assembler = m.PathAssembler(self.cfg.max_waypoints)
+            self.assembler = PathAssembler(self.cfg.max_waypoints)
             self._next_telemetry_s = now_s      # tell the host at once that the session works
         if isinstance(msg, m.PathChunk):
             self._on_chunk(msg, now_s)
@@ -152,7 +153,7 @@ class BaseFirmware:
                 self._cancelled_path = msg.path_id
                 if self.path_state in (m.PATH_FOLLOWING, m.PATH_SENDING):
                     self._set_path_state(m.PATH_CANCELLED, m.REASON_CANCELLED, now_s)
-                self.assembler = m.PathAssembler(self.cfg.max_waypoints)
+                self.assembler = PathAssembler(self.cfg.max_waypoints)
             self._queue(m.Ack(m.CANCEL, msg.command_id, m.REASON_CANCELLED), now_s, msg.command_id)
         elif isinstance(msg, m.Stop):
             self.velocity = None
