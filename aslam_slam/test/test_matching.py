@@ -4,7 +4,8 @@ import math
 
 from aslam_slam.core import se2
 from aslam_slam.core.correlative import LikelihoodField, gaussian_dilation, match
-from aslam_slam.core.degeneracy import scan_constraint
+from aslam_slam.core.degeneracy import scan_constraint, scan_normals
+from aslam_slam.core.refine import MapIndex, point_to_line
 from aslam_slam.core.registration import RegistrationConfig, ScanRegistration
 import numpy as np
 import pytest
@@ -95,3 +96,19 @@ def test_registration_corrects_a_wrong_odometry_prior_in_a_room():
         reg.register(pts, biased)
     assert math.hypot(reg.pose[0] - true_pose[0], reg.pose[1] - true_pose[1]) < 0.05
     assert abs(se2.wrap_angle(reg.pose[2] - true_pose[2])) < 0.02
+
+
+def test_point_to_line_converges_and_stays_put_where_nothing_constrains():
+    room, _, _ = _box_scan((0.0, 0.0, 0.0), 4.013, 3.021, bumps=((1.0, 1.0, 0.3),))
+    truth = (0.3, 0.2, 0.1)
+    scan, _, _ = _box_scan(truth, 4.013, 3.021, bumps=((1.0, 1.0, 0.3),))
+    idx, normals = scan_normals(scan)
+    found = point_to_line(MapIndex(room), scan[idx], normals, (0.36, 0.15, 0.12), iterations=10)
+    assert math.hypot(found.pose[0] - truth[0], found.pose[1] - truth[1]) < 0.01
+    assert abs(found.pose[2] - truth[2]) < 0.003 and found.inlier_fraction > 0.9
+    corridor, _, _ = _box_scan((0.0, 0.0, 0.0), 300.0, 1.25)
+    near = corridor[np.hypot(*corridor.T) < 15.0]
+    idx, normals = scan_normals(near)
+    start = (0.4, 0.02, 0.0)                 # 0.4 m along the corridor: unobservable
+    held = point_to_line(MapIndex(near), near[idx], normals, start, iterations=10)
+    assert abs(held.pose[0] - 0.4) < 0.02 and abs(held.pose[1]) < 0.01

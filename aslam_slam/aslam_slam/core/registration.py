@@ -7,7 +7,9 @@ one. Scans are fed as z = 0 points with deskew off (identical beam stamps abort 
 
 Degeneracy: the scan's point-to-line information (core/degeneracy.py) says how well
 translation is fixed. Along a weak direction (a featureless corridor) the ICP correction is
-faded out and the prediction kept, because ICP there drifts back towards old points.
+faded out and the prediction kept, because ICP there drifts back towards old points. Scans
+that are only partly constrained (a corridor with doors) are polished by point-to-line ICP
+(core/refine.py), which does not share point-to-point ICP's pull back along walls.
 """
 
 from dataclasses import dataclass
@@ -17,7 +19,12 @@ from kiss_icp.pybind import kiss_icp_pybind as kiss
 import numpy as np
 
 from aslam_slam.core import se2
-from aslam_slam.core.degeneracy import scan_constraint
+from aslam_slam.core.degeneracy import (
+    point_to_line_information,
+    scan_normals,
+    translation_constraint,
+)
+from aslam_slam.core.refine import MapIndex, point_to_line
 from aslam_slam.core.scan_points import to_xyz
 
 
@@ -38,6 +45,10 @@ class RegistrationConfig:
     degenerate_ratio_low: float = 0.02   # at or below: the weak direction follows the prior
     degenerate_ratio_high: float = 0.08  # at or above: ICP is trusted fully
     line_sigma_m: float = 0.05
+    refine_iterations: int = 6        # point-to-line steps after KISS-ICP (0 = off)
+    refine_max_distance_m: float = 0.3
+    refine_every: int = 1             # rebuild the refinement's map index every n scans
+    refine_below_ratio: float = 0.25  # refine only scans constrained less than this
 
     def validate(self):
         checks = {
@@ -51,6 +62,8 @@ class RegistrationConfig:
             'initial_threshold_m': self.initial_threshold_m > 0.0,
             'min_motion_m': self.min_motion_m >= 0.0,
             'fixed_threshold_m': self.fixed_threshold_m >= 0.0,
+            'refine_iterations': self.refine_iterations >= 0,
+            'refine_every': self.refine_every >= 1,
             'degenerate_ratio_high': 0.0 <= self.degenerate_ratio_low
             <= self.degenerate_ratio_high <= 1.0,
         }
@@ -93,6 +106,8 @@ class ScanRegistration:
         self._threshold = kiss._AdaptiveThreshold(config.initial_threshold_m,
                                                   config.min_motion_m, config.max_range_m)
         self.frames = 0
+        self._index = None
+        self._index_age = 0
 
     def reset(self, pose=(0.0, 0.0, 0.0)):
         """Drop the local map and restart at pose."""
@@ -132,7 +147,23 @@ class ScanRegistration:
             result = self._icp._align_points_to_map(source, self._map, se2.to_matrix4(start),
                                                     3.0 * sigma, sigma)
             icp_pose = se2.from_matrix4(result)
-        constraint = scan_constraint(pts, sigma_m=cfg.line_sigma_m)
+        idx, normals = scan_normals(pts)
+        constraint = translation_constraint(
+            point_to_line_information(pts[idx], normals, cfg.line_sigma_m))
+        # Corridor-like scans with an independent prior: polish along the walls, where
+        # point-to-point ICP pulls back. (Without a prior, e.g. after a coarse search on
+        # scans alone, the polish was measured to do more harm than good on Intel.)
+        if (cfg.refine_iterations > 0 and prior_on_weak
+                and constraint.ratio < cfg.refine_below_ratio
+                and not self._map._empty() and len(idx) >= 20):
+            if self._index is None or self._index_age >= cfg.refine_every:
+                self._index = MapIndex(self.local_map_points())
+                self._index_age = 0
+            self._index_age += 1
+            refined = point_to_line(self._index, pts[idx], normals, icp_pose,
+                                    cfg.refine_iterations, cfg.refine_max_distance_m)
+            if refined.inlier_fraction >= 0.3:
+                icp_pose = refined.pose
         weight = _fade(constraint.ratio, cfg.degenerate_ratio_low, cfg.degenerate_ratio_high)
         delta = se2.relative(weak_anchor, icp_pose)
         v = constraint.weak_direction

@@ -66,3 +66,4 @@ def to_xyz(points_xy):
     """Lift (N, 2) planar points to (N, 3) with z = 0, the shape KISS-ICP consumes."""
     pts = np.asarray(points_xy, dtype=np.float64)
     return np.column_stack((pts, np.zeros(len(pts))))
+
