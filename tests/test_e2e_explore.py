@@ -14,7 +14,7 @@ from aslam_testing import executable
 import pytest
 
 WORLD = 'small_rooms'
-SPEED = 3.0
+SPEED = 2.0                     # 3 is too fast for SLAM on a loaded 2-core machine
 WALL_LIMIT_S = 240
 
 
