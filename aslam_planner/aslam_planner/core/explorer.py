@@ -10,12 +10,19 @@ blacklisted through SelectGoal.failed_goals and the next goal is chosen; a block
 progress blacklists the goal too; silent LiDAR / odometry / map pauses the loop (the base is
 stopped) and fails it with a clear message after ``silence_limit_s``; services that do not
 answer are retried, then the run fails naming the service; frontiers left only in blacklisted
-goals get the blacklist cleared (a bounded number of times) before giving up on them.
+goals get the blacklist cleared (a bounded number of times) before giving up on them; a goal
+reached before and selected again is refused (flip-flop on unobservable frontiers); long paths
+go to the base segment by segment, each planned from the fresh SLAM pose.
+
+The file is long (~500 lines) on purpose: it is one state machine, and every transition reads
+in one place. Its leaves live beside it: explorer_types (states, config, commands),
+explorer_monitors (silence, progress), explorer_requests (ids of what is awaited).
 """
 
 import math
 
 from aslam_planner.core.explorer_monitors import SENSOR_NAMES, GoalMonitor, SensorWatchdog
+from aslam_planner.core.explorer_requests import Requests
 from aslam_planner.core.explorer_types import (
     GOAL_FAULT_CODES,
     TERMINAL_STATES,
@@ -60,10 +67,7 @@ class Explorer:
                     'pose': c.pose_silence_s, 'map': c.map_silence_s}
         self.watchdog = SensorWatchdog({k: v for k, v in silences.items() if v > 0})
         self._last_odom_xy = None
-        self._next_id = 0
-        self._pending = None          # (kind, request_id, sent_at) of the service call in flight
-        self._follow_id = None        # FollowPath goal in flight
-        self._wake = None             # (time, callable) for delayed steps
+        self.req = Requests()
         self._final = None            # (state, message) while the map is being saved
         self._done = True
 
@@ -94,7 +98,8 @@ class Explorer:
         self._clears_used = 0
         self._home_reason = ''
         self._home_attempts = 0
-        self._pending = self._follow_id = self._wake = self._final = None
+        self.req = Requests()
+        self._final = None
         self._goal = None
         self._monitor = None
         self._segmented = False
@@ -145,7 +150,7 @@ class Explorer:
     def on_goal_selected(self, now, request_id, success, go_home, goal_xy, weight=0.0,
                          message=''):
         """Answer of SelectGoal."""
-        if not self._take('select', request_id):
+        if not self.req.take('select', request_id):
             return []
         self._service_failures = 0
         if not success:
@@ -174,8 +179,8 @@ class Explorer:
 
     def on_path_planned(self, now, request_id, success, path=None, length_m=0.0, message=''):
         """Answer of PlanPath; path is passed back to the node untouched."""
-        kind = self._pending[0] if self._pending else None
-        if kind not in ('plan', 'home_plan', 'replan') or not self._take(kind, request_id):
+        kind = self.req.kind
+        if kind not in ('plan', 'home_plan', 'replan') or not self.req.take(kind, request_id):
             return []
         self._service_failures = 0
         if kind == 'replan':
@@ -198,14 +203,14 @@ class Explorer:
 
     def on_follow_feedback(self, now, request_id, following):
         """FollowPath feedback; the progress clock starts when the base starts following."""
-        if request_id == self._follow_id and following and self._monitor is not None:
+        if request_id == self.req.follow_id and following and self._monitor is not None:
             self._monitor.started_following(now)
 
     def on_follow_result(self, now, request_id, code, message=''):
         """Take the FollowPath result (FollowCode), or REJECTED when the goal was not accepted."""
-        if request_id != self._follow_id or self._final is not None:
+        if request_id != self.req.follow_id or self._final is not None:
             return []
-        self._follow_id = None
+        self.req.follow_id = None
         code = FollowCode(code)
         if self._phase == 'home_move':
             if code == FollowCode.SUCCEEDED and self._near(self.home_xy,
@@ -234,7 +239,7 @@ class Explorer:
         return self._later(now, self._select_after_settle)
 
     def on_map_saved(self, now, request_id, success, yaml_path='', message=''):
-        if not self._take('save', request_id):
+        if not self.req.take('save', request_id):
             return []
         state, text = self._final
         if not success:
@@ -243,7 +248,7 @@ class Explorer:
 
     def on_request_failed(self, now, request_id, message):
         """Report that the node could not call a service (not available, exception)."""
-        if not self._pending or self._pending[1] != request_id:
+        if not self.req.awaits(request_id):
             return []
         return self._service_failed(now, message)
 
@@ -253,20 +258,18 @@ class Explorer:
         """Check timeouts, silences and arrival; call at a few Hz."""
         if not self.active:
             return []
-        if self._pending:
-            limit = (self.config.save_timeout_s if self._pending[0] == 'save'
-                     else self.config.request_timeout_s)
-            if now - self._pending[2] > limit:
-                return self._service_failed(now, f'no answer within {limit:g} s')
+        limit = (self.config.save_timeout_s if self.req.kind == 'save'
+                 else self.config.request_timeout_s)
+        if self.req.overdue(now, limit):
+            return self._service_failed(now, f'no answer within {limit:g} s')
         if self._final is not None:
             return []
         cmds = self._check_sensors(now)
         if cmds is not None:
             return cmds
-        if self._wake is not None and now >= self._wake[0]:
-            fn = self._wake[1]
-            self._wake = None
-            return fn(now)
+        step = self.req.due(now)
+        if step is not None:
+            return step(now)
         if self._phase == 'settle':
             last_map = self.watchdog.seen['map']
             settled = last_map is not None and (
@@ -308,7 +311,7 @@ class Explorer:
             return None
         cmds = self._cancel_follow()
         self._resume_home = self.state == State.RETURNING_HOME
-        self._pending = self._wake = None
+        self.req.drop()
         self._phase = 'paused'
         self._paused_since = now
         self.state = State.PAUSED
@@ -350,7 +353,7 @@ class Explorer:
     def _request_select(self, now, clear=False):
         self.state = State.SELECTING
         self._phase = 'select'
-        return SelectGoal(self._new_request('select', now), self.robot_xy, self.home_xy,
+        return SelectGoal(self.req.send('select', now), self.robot_xy, self.home_xy,
                           self.strategy, self.aoi, tuple(self._failed_unsent), clear)
 
     def _retry_select(self, now, why):
@@ -363,7 +366,7 @@ class Explorer:
     def _request_plan(self, now, kind, goal, tolerance_m=None):
         self._phase = kind
         tolerance_m = self.config.goal_tolerance_m if tolerance_m is None else tolerance_m
-        return PlanPath(self._new_request(kind, now), self.robot_xy, goal, tolerance_m)
+        return PlanPath(self.req.send(kind, now), self.robot_xy, goal, tolerance_m)
 
     def _dispatch(self, now, path, length_m, goal, weight, home):
         self._monitor = GoalMonitor(now, self.robot_xy, goal, length_m, self.config)
@@ -376,7 +379,7 @@ class Explorer:
     def _follow(self, path, length_m, goal, home):
         """Send (the first segment_m of) a path; long paths go out segment by segment."""
         self._phase = 'home_move' if home else 'move'
-        self._follow_id = rid = self._new_id()
+        self.req.follow_id = rid = self.req.new_id()
         segment_m = self.config.segment_m
         self._segmented = segment_m > 0 and length_m > segment_m + self.config.arrival_tolerance_m
         return FollowPath(rid, path, goal, segment_m if self._segmented else 0.0)
@@ -450,13 +453,13 @@ class Explorer:
 
     def _finish(self, now, state, message):
         cmds = self._cancel_follow()
-        self._pending = self._wake = None
+        self.req.drop()
         self.state = state
         self.message = message
         self._phase = 'finishing'
         self._final = (state, message)
         if self.save_map_path:
-            return cmds + [SaveMap(self._new_request('save', now), self.save_map_path)]
+            return cmds + [SaveMap(self.req.send('save', now), self.save_map_path)]
         return cmds + self._emit_finished(state, message, '')
 
     def _emit_finished(self, state, message, yaml_path):
@@ -467,8 +470,8 @@ class Explorer:
     # ---- helpers ------------------------------------------------------------------------------
 
     def _service_failed(self, now, message):
-        kind = self._pending[0]
-        self._pending = None
+        kind = self.req.kind
+        self.req.call = None
         if kind == 'save':
             state, text = self._final
             return self._emit_finished(state, f'{text}; map not saved: {message}', '')
@@ -491,13 +494,13 @@ class Explorer:
 
     def _later(self, now, fn):
         self._phase = 'wait'
-        self._wake = (now + self.config.retry_delay_s, fn)
+        self.req.later(now + self.config.retry_delay_s, fn)
         return []
 
     def _cancel_follow(self):
-        if self._follow_id is None:
+        if self.req.follow_id is None:
             return []
-        self._follow_id = None
+        self.req.follow_id = None
         return [CancelFollow()]
 
     def _near(self, xy, tolerance_m):
@@ -512,20 +515,6 @@ class Explorer:
                 return record
         return None
 
-    def _new_id(self):
-        self._next_id += 1
-        return self._next_id
-
-    def _new_request(self, kind, now):
-        rid = self._new_id()
-        self._pending = (kind, rid, now)
-        return rid
-
-    def _take(self, kind, request_id):
-        if not self._pending or self._pending[0] != kind or self._pending[1] != request_id:
-            return False
-        self._pending = None
-        return True
 
     @property
     def terminal(self):
