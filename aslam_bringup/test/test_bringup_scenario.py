@@ -1,5 +1,6 @@
 """Demo options: world, start pose and AOI defaults; CLI errors exit 2 before starting anything."""
 
+import pathlib
 import subprocess
 import sys
 
@@ -64,3 +65,32 @@ def test_the_demo_refuses_bad_options_with_exit_code_2(tmp_path):
         assert proc.returncode == 2, (argv, proc.stdout, proc.stderr)
         assert ('--world' in proc.stderr or '--speed' in proc.stderr
                 or '--start' in proc.stderr), proc.stderr
+
+
+@pytest.mark.timeout(150)
+def test_a_node_dying_at_startup_ends_the_demo_cleanly_with_a_report(tmp_path, ros_domain):
+    """Slam refuses its parameters: the demo names it, stops the rest, still writes a report."""
+    import json
+    import os
+    out = tmp_path / 'run'
+    exe = executable('aslam_bringup', 'demo')
+    proc = subprocess.run(
+        [sys.executable, str(exe), '--world', 'small_rooms', '--out', str(out), '--no-bridge',
+         '--no-bag', '--domain', str(ros_domain), '--key-file', str(tmp_path / 'k.key'),
+         '--set', 'slam.resolution=-1.0', '--startup-timeout', '60'],
+        capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 1, proc.stdout + proc.stderr
+    assert 'slam exited with code' in proc.stdout, proc.stdout
+    report = json.loads((out / 'report.json').read_text())
+    assert report['status'] == 'ERROR' and 'slam exited' in report['message']
+    assert (out / 'logs' / 'slam.log').is_file() and (out / 'report.png').is_file()
+    # nothing of the stack survives the demo (every child ran in its own process group)
+    leftovers = []
+    for pid in filter(str.isdigit, os.listdir('/proc')):
+        try:
+            cmdline = (pathlib.Path('/proc') / pid / 'cmdline').read_bytes()
+        except OSError:
+            continue
+        if str(out).encode() in cmdline:
+            leftovers.append(cmdline.replace(b'\0', b' ')[:120])
+    assert not leftovers, leftovers
