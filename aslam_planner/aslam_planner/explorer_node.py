@@ -285,7 +285,9 @@ class ExplorerNode(Node):
         def done(res):
             self.run(self.core.on_map_saved(self.now(), cmd.request_id, res.success,
                                             res.yaml_path, res.message))
-        self.call(self.save_client, SaveMapSrv.Request(path=cmd.path), cmd.request_id, done)
+        occ, free = self.p.save_thresholds
+        request = SaveMapSrv.Request(path=cmd.path, occupied_thresh=occ, free_thresh=free)
+        self.call(self.save_client, request, cmd.request_id, done)
 
     def call(self, client, request, request_id, on_response):
         """Call a service; failures are reported to the core (its timeout covers no answer)."""

@@ -52,6 +52,8 @@ NODE_PARAMS = {
             "map frame [m]; an empty extent (the default) = the frontier node's own default"),
     'autostart': (False, 'start exploring at startup without an Explore goal'),
     'save_map_path': ('', "map prefix saved at the end of an autostarted run ('' = none)"),
+    'save_occupied_thresh': (0.65, "SaveMap occupied threshold (keep equal to slam's)"),
+    'save_free_thresh': (0.25, "SaveMap free threshold (keep equal to slam's)"),
     'max_speed_mps': (0.0, 'FollowPath max_speed_mps sent to the base (0 = driver default)'),
     'tick_period_s': (0.1, "period of the loop's timeout checks and status publication "
                       '(wall clock) [s]'),
@@ -72,6 +74,7 @@ class ExplorerSettings:
     aoi: tuple | None
     autostart: bool
     save_map_path: str
+    save_thresholds: tuple
     max_speed_mps: float
     tick_period_s: float
     clock_stall_timeout_s: float
@@ -136,6 +139,8 @@ def settings_from_values(values):
         config=config, aoi=parse_aoi('aoi', node['aoi']),
         autostart=_as('autostart', node['autostart'], bool),
         save_map_path=_as('save_map_path', node['save_map_path'], str),
+        save_thresholds=(_as('save_occupied_thresh', node['save_occupied_thresh'], float),
+                         _as('save_free_thresh', node['save_free_thresh'], float)),
         max_speed_mps=_as('max_speed_mps', node['max_speed_mps'], float),
         tick_period_s=_as('tick_period_s', node['tick_period_s'], float),
         clock_stall_timeout_s=_as('clock_stall_timeout_s', node['clock_stall_timeout_s'], float),
@@ -145,6 +150,10 @@ def settings_from_values(values):
     for name in ('tick_period_s', 'clock_stall_timeout_s'):
         if not getattr(settings, name) > 0:
             raise ValueError(f'parameter {name} must be > 0, got {getattr(settings, name)}')
+    occ, free = settings.save_thresholds
+    if not 0.0 <= free < occ <= 1.0:
+        raise ValueError('parameters save_free_thresh and save_occupied_thresh need '
+                         f'0 <= free < occupied <= 1, got {free} and {occ}')
     if settings.path_frame not in ('odom', 'map'):
         raise ValueError(f'parameter path_frame must be odom or map, got {settings.path_frame!r}')
     if settings.max_speed_mps < 0 or not math.isfinite(settings.max_speed_mps):
