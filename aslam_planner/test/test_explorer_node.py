@@ -12,7 +12,7 @@ from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
 from nav_msgs.msg import OccupancyGrid, Odometry
 import numpy as np
 import pytest
-from rclpy.action import ActionClient, ActionServer
+from rclpy.action import ActionClient, ActionServer, CancelResponse
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
@@ -57,12 +57,15 @@ class FakeStack(Node):
         self.create_service(SelectGoal, 'frontier/select_goal', self.select)
         self.create_service(PlanPath, 'planner/plan_path', self.plan)
         self.create_service(SaveMap, 'slam/save_map', self.save)
-        ActionServer(self, FollowPath, 'follow_path', execute_callback=self.follow_path)
+        self.cancels = 0
+        ActionServer(self, FollowPath, 'follow_path', execute_callback=self.follow_path,
+                     cancel_callback=self.on_cancel)
         self.create_subscription(ExplorationStatus, 'exploration/status', self.status.append, 10)
         self.create_subscription(PoseStamped, 'goal_pose', self.goal_poses.append, 10)
         self.create_timer(0.1, self.publish_sensors)
         self.target = None
         self.arrived = None
+        self.speed_mps = 1.0
         self.publish_map()
 
     def publish_map(self):
@@ -79,7 +82,7 @@ class FakeStack(Node):
         if self.target is not None:          # the base drives at 1 m/s toward the path end
             dx, dy = self.target[0] - self.robot[0], self.target[1] - self.robot[1]
             d = math.hypot(dx, dy)
-            step = min(d, 0.1)
+            step = min(d, self.speed_mps * 0.1)
             if d > 0:
                 self.robot[0] += step * dx / d
                 self.robot[1] += step * dy / d
@@ -126,6 +129,13 @@ class FakeStack(Node):
         res.success, res.yaml_path = True, req.path + '.yaml'
         return res
 
+    def on_cancel(self, _request):
+        self.cancels += 1
+        self.target = None                   # the base stops
+        if self.arrived is not None and not self.arrived.done():
+            self.arrived.set_result(False)
+        return CancelResponse.ACCEPT
+
     async def follow_path(self, goal_handle):
         path = goal_handle.request.path
         end = path.poses[-1].pose.position
@@ -135,7 +145,9 @@ class FakeStack(Node):
             end = type(end)(x=x, y=y)
         self.follows.append((round(end.x, 3), round(end.y, 3)))
         self.target, self.arrived = (end.x, end.y), Future()
-        await self.arrived
+        if not await self.arrived:
+            goal_handle.canceled()
+            return FollowPath.Result(result_code=FollowPath.Result.CANCELLED)
         goal_handle.succeed()
         return FollowPath.Result(result_code=FollowPath.Result.SUCCEEDED)
 
@@ -208,3 +220,30 @@ def test_bad_parameter_stops_the_node_naming_it(explorer):
     assert wait_for(lambda: not node.alive(), 20)
     assert node.proc.returncode == 2
     assert 'progress_timeout_s' in node.output()
+
+
+@pytest.mark.timeout(60)
+def test_cancelling_the_explore_goal_stops_the_base_and_aborts(rclpy_context, explorer):
+    node = explorer({'tick_period_s': 0.05, 'map_settle_s': 0.0, 'map_wait_s': 0.3,
+                     'segment_m': 0.0})
+    stack = FakeStack(rclpy_context, goals=[(3.0, 0.0)])
+    stack.speed_mps = 0.05                           # slow enough to be cancelled on the way
+    executor = SingleThreadedExecutor(context=rclpy_context)
+    executor.add_node(stack)
+    client = ActionClient(stack, Explore, 'explore')
+    spin = lambda t: executor.spin_once(timeout_sec=t)  # noqa: E731
+    assert wait_for(client.server_is_ready, 30, spin=spin), node.output()
+    sent = client.send_goal_async(Explore.Goal())
+    assert wait_for(sent.done, 10, spin=spin) and sent.result().accepted
+    handle = sent.result()
+    assert wait_for(lambda: stack.follows, 20, spin=spin), node.output()
+    cancel = handle.cancel_goal_async()
+    assert wait_for(cancel.done, 10, spin=spin)
+    result_future = handle.get_result_async()
+    assert wait_for(result_future.done, 20, spin=spin), node.output()
+    result = result_future.result().result
+    assert result.status == ExplorationStatus.ABORTED and result.message == 'cancelled'
+    assert wait_for(lambda: stack.cancels == 1, 10, spin=spin)
+    assert stack.target is None and stack.robot[0] < 1.0
+    executor.shutdown()
+    stack.destroy_node()

@@ -14,7 +14,7 @@ _CONFIG_HELP = {
     'max_iterations': "goals dispatched before returning home (the paper's k)",
     'strategy': 'goal-selection strategy passed to the frontier node: paper | nearest | '
                 'explore_lite | info_gain',
-    'arrival_tolerance_m': 'odometry this close to the goal counts as arrived [m]',
+    'arrival_tolerance_m': 'robot pose (SLAM) this close to the goal counts as arrived [m]',
     'goal_tolerance_m': 'the planner may end the path this close to the goal [m]',
     'nominal_speed_mps': 'expected base speed, sets the per-goal arrival timeout [m/s]',
     'arrival_timeout_factor': 'arrival timeout = factor * path length / nominal speed',
