@@ -10,7 +10,7 @@ explorer:
     nominal_speed_mps: 0.25
     progress_timeout_s: 30.0
     scan_silence_s: 3.0
-    odom_silence_s: 6.0           # base telemetry over LoRa arrives at ~1-2 Hz
+    odom_silence_s: 10.0          # base telemetry over LoRa arrives at ~1 Hz, later under load
     pose_silence_s: 5.0           # SLAM pose (slam/pose per scan); /map is only sent on change
     silence_limit_s: 60.0
     return_home: true

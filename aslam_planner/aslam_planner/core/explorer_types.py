@@ -58,7 +58,7 @@ class ExplorerConfig:
     progress_timeout_s: float = 30.0      # no approach to the goal for this long = stuck
     progress_min_m: float = 0.1           # approach that counts as progress
     scan_silence_s: float = 3.0           # no /scan for this long: pause
-    odom_silence_s: float = 6.0           # no /odom for this long: pause (LoRa telemetry ~1 Hz)
+    odom_silence_s: float = 10.0          # no /odom for this long: pause (LoRa telemetry ~1 Hz)
     pose_silence_s: float = 5.0           # no robot pose (SLAM) for this long: pause
     map_silence_s: float = 0.0            # no /map for this long: pause (0 = off: SLAM
                                           # publishes /map only when it changed)
