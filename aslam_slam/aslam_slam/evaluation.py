@@ -97,12 +97,13 @@ def read_tum(path):
 
 
 def revisit_consistency(poses, scan_points, min_gap_scans=50, radius_m=1.0, max_pairs=200,
-                        inlier_m=0.2):
+                        inlier_m=0.2, max_heading_rad=0.5):
     """How well do scans from the same place, taken long apart, agree? (no ground truth).
 
     ``poses`` (N, 3) map-frame base poses; ``scan_points`` list of (M_i, 2) base-frame points.
-    For pairs of scans within radius_m of each other but ≥ min_gap_scans apart in time, the
-    later scan's points are put in the map and matched to the earlier scan's points.
+    For pairs of scans within radius_m and max_heading_rad of each other (so they see the
+    same walls) but ≥ min_gap_scans apart in time, the later scan's points are put in the
+    map and matched to the earlier scan's points.
     Returns a dict: pairs, median_m (median point-to-nearest distance over pairs) and
     inlier_fraction (share of points within inlier_m). A broken loop shows up as doubled
     walls at the revisit: medians of decimetres and a low inlier fraction.
@@ -111,8 +112,9 @@ def revisit_consistency(poses, scan_points, min_gap_scans=50, radius_m=1.0, max_
     tree = cKDTree(poses[:, :2])
     pairs = []
     for j in range(len(poses)):
-        for i in tree.query_ball_point(poses[j, :2], radius_m):
-            if j - i >= min_gap_scans:
+        for i in sorted(tree.query_ball_point(poses[j, :2], radius_m)):
+            if j - i >= min_gap_scans and abs(float(se2.wrap_angle(
+                    poses[j, 2] - poses[i, 2]))) <= max_heading_rad:
                 pairs.append((i, j))
                 break
     if len(pairs) > max_pairs:

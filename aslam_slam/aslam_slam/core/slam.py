@@ -49,6 +49,7 @@ class SlamConfig:
     seq_sigma_xy_per_m: float = 0.03          # ... this per metre travelled
     seq_sigma_yaw_rad: float = 0.01
     seq_sigma_yaw_per_rad: float = 0.03
+    seq_weak_sigma_m: float = 0.5             # along a direction neither scans nor odometry fix
     rebuild_shift_m: float = 0.03             # rebuild the grid when a keyframe moved more
     registration: RegistrationConfig = field(default_factory=RegistrationConfig)
     grid: GridConfig = field(default_factory=GridConfig)
@@ -116,9 +117,7 @@ class Slam:
         self._kf_integrated = np.zeros((0, 3))  # pose each keyframe was put in the grid with
         self._travel_m = 0.0
         self._scan_anchor = []                # (stamp, keyframe index, pose rel. to it)
-        self._field = None                    # cached coarse-search field and its centre
-        self._field_centre = None
-        self._field_age = 0
+        self._pending_blind = (0.0, (1.0, 0.0))   # (share unconstrained, direction)
         self._loop_cache = FieldCache()
         self._travel_at_closure = 0.0
         self.scans_processed = 0
@@ -159,9 +158,14 @@ class Slam:
         step = se2.relative(self.pose, pose) if self.scans_processed else (0.0, 0.0, 0.0)
         self._travel_m += math.hypot(step[0], step[1])
         keyframe = self._is_keyframe(result.pose)
+        # The weakest scan since the last keyframe decides how loose the next edge is.
+        blind = result.prior_weight * (0.0 if motion is not None else 1.0)
+        if blind >= self._pending_blind[0]:
+            self._pending_blind = (blind, result.weak_direction)
         closures = 0
         if keyframe:
             closures = self._add_keyframe(stamp_s, result.pose, rays)
+            self._pending_blind = (0.0, (1.0, 0.0))
             pose = se2.compose(self.correction, result.pose)
         t4 = time.perf_counter()
         if keyframe and self._grid_current():
@@ -206,6 +210,10 @@ class Slam:
         """Return the (K, 3) map poses of the keyframes (optimised)."""
         return self.graph.poses.copy()
 
+    def keyframe_stamps(self):
+        """Return the scan stamps (s) of the keyframes."""
+        return np.asarray(self._kf_stamps, dtype=float)
+
     def keyframe_points(self):
         """Return the base-frame hit points of every keyframe."""
         return list(self._kf_points)
@@ -229,26 +237,22 @@ class Slam:
         return self.odometry.pose_at(stamp_s)
 
     def _coarse_guess(self, points, motion):
-        """Correlative search of the scan against the local map around the prediction."""
+        """Correlative search of the scan against the local map around the prediction.
+
+        Without odometry the window is centred on "no motion" (the robot may have stopped
+        or turned on the spot; centring on constant velocity was measured worse on Intel).
+        """
         cfg = self.config
-        # Without odometry the window is centred on "no motion": the robot may have stopped,
-        # and the window is wide enough for a scan period's worth of motion.
         pred = self.registration.predict((0.0, 0.0, 0.0) if motion is None else motion)
-        reach = cfg.coarse_max_range_m + cfg.coarse_window_xy_m + 1.0
-        stale = (self._field is None or self._field_age >= 1
-                 or math.hypot(pred[0] - self._field_centre[0],
-                               pred[1] - self._field_centre[1]) > 2.0)
-        if stale:
-            local = self.registration.local_map_points()
-            self._field = LikelihoodField(
-                local, 0.05, 0.08, margin_m=cfg.coarse_window_xy_m + 0.5,
-                bounds=((pred[0] - reach, pred[1] - reach), (pred[0] + reach, pred[1] + reach)))
-            self._field_centre, self._field_age = pred, 0
-        self._field_age += 1
         near = points[np.hypot(points[:, 0], points[:, 1]) <= cfg.coarse_max_range_m]
         if len(near) < 10:
             return None
-        found = match(self._field, near, pred, cfg.coarse_window_xy_m, cfg.coarse_window_yaw_rad,
+        reach = cfg.coarse_max_range_m + cfg.coarse_window_xy_m + 1.0
+        field = LikelihoodField(
+            self.registration.local_map_points(), 0.05, 0.08,
+            margin_m=cfg.coarse_window_xy_m + 0.5,
+            bounds=((pred[0] - reach, pred[1] - reach), (pred[0] + reach, pred[1] + reach)))
+        found = match(field, near, pred, cfg.coarse_window_xy_m, cfg.coarse_window_yaw_rad,
                       max_points=120)
         return found.pose if found.score > 0.2 else None
 
@@ -268,7 +272,15 @@ class Slam:
             dist, turn = math.hypot(z[0], z[1]), abs(z[2])
             s_xy = cfg.seq_sigma_xy_m + cfg.seq_sigma_xy_per_m * dist
             s_th = cfg.seq_sigma_yaw_rad + cfg.seq_sigma_yaw_per_rad * turn
-            info = np.diag([1.0 / s_xy ** 2, 1.0 / s_xy ** 2, 1.0 / s_th ** 2])
+            # Without odometry, a corridor leaves the motion along it to guesswork: make
+            # the edge loose that way, so loop closures, not the guess, decide it.
+            blind, v = self._pending_blind
+            s_weak = s_xy + blind * cfg.seq_weak_sigma_m
+            v = np.asarray(v, dtype=float)
+            cov_xy = s_xy ** 2 * np.eye(2) + (s_weak ** 2 - s_xy ** 2) * np.outer(v, v)
+            info = np.zeros((3, 3))
+            info[:2, :2] = np.linalg.inv(cov_xy)
+            info[2, 2] = 1.0 / s_th ** 2
             self.graph.add_edge(j - 1, j, z, info)
         self._kf_reg_poses.append(reg_pose)
         self._kf_points.append(rays.hit_points.astype(np.float32))

@@ -84,8 +84,16 @@ def read(path, no_return_m=80.0, range_min_m=0.0, name=None):
         # The log's poses are laser poses: bring them to the base (laser ⊕ mount⁻¹).
         inv = se2.inverse(mount)
         ref[:, 1:] = [se2.compose(tuple(p), inv) for p in ref[:, 1:]]
+    # Lines are in recording order; a few stamps in real logs step back by ~0.1 s (Intel:
+    # 4). Sorting would swap scans, so stamps are nudged forward instead.
+    repaired = 0
+    for k in range(1, len(scans)):
+        if scans[k].stamp_s <= scans[k - 1].stamp_s:
+            scans[k].stamp_s = scans[k - 1].stamp_s + 1e-3
+            if len(ref) == len(scans):
+                ref[k, 0] = scans[k].stamp_s
+            repaired += 1
     odometry.sort(key=lambda o: o.stamp_s)
-    scans.sort(key=lambda s: s.stamp_s)
     return Recording(name or pathlib.Path(path).name, scans, odometry,
-                     ref[np.argsort(ref[:, 0], kind='stable')] if len(ref) else None,
-                     mount, {'bad_lines': bad, 'format': 'carmen'})
+                     ref if len(ref) else None, mount,
+                     {'bad_lines': bad, 'format': 'carmen', 'repaired_stamps': repaired})
