@@ -61,6 +61,8 @@ def run(recording, config, use_odometry=True, initial_pose=None):
             continue
         for stage, ms in result.timing_ms.items():
             timings.setdefault(stage, []).append(ms)
+        if result.keyframe:                      # grid updates happen on keyframes only
+            timings.setdefault('map_keyframes', []).append(result.timing_ms['map'])
     slam.grid()                      # a final rebuild after the last loop closures counts too
     wall = time.perf_counter() - start
     cpu = time.process_time() - cpu_start

@@ -105,3 +105,25 @@ def test_sim_corridor_with_wheel_slip():
     odo_err = np.hypot(*(odo[j, 1:3] - rec.reference[i, 1:3]).T)
     assert odo_err[-1] > 0.5                              # uncorrected: slip drift
     assert err[-1] < 0.10 and np.sqrt(np.mean(err ** 2)) < 0.06, (err[-1], err.max())
+
+
+def test_featureless_corridor_keeps_the_odometry_distance():
+    """KISS-ICP alone sees 30 m of a plain corridor as ~10 m; the odometry prior fixes it."""
+    from aslam_slam.datasets.simulated import STRAIGHT_ROUTE, featureless_corridor, simulate
+    rec = simulate(featureless_corridor(), STRAIGHT_ROUTE, range_max_m=12.0)
+    run = pipeline.run(rec, SlamConfig(range_max_m=12.0))
+    end = run.slam.trajectory()[-1]
+    truth = rec.reference[-1]
+    assert truth[1] > 29.5
+    assert abs(end[1] - truth[1]) < 0.3 and abs(end[2] - truth[2]) < 0.1, (end, truth)
+    from aslam_slam.core.scan_points import scan_to_points, to_xyz
+    from kiss_icp.config import KISSConfig
+    from kiss_icp.kiss_icp import KissICP
+    cfg = KISSConfig()
+    cfg.data.max_range, cfg.data.min_range, cfg.data.deskew = 12.0, 0.1, False
+    cfg.mapping.voxel_size = 0.15
+    kiss = KissICP(cfg)
+    for s in rec.scans:
+        kiss.register_frame(to_xyz(scan_to_points(s.ranges_m, s.angles_rad, 0.1, 12.0)),
+                            np.empty(0))
+    assert kiss.last_pose[0, 3] < 0.6 * truth[1]       # plain KISS-ICP: pulled back

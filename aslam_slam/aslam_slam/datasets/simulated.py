@@ -18,15 +18,40 @@ CORRIDOR_ROUTE = ((0.0, 0.0), (2.0, 0.4), (10.0, 0.4), (10.0, 1.2), (20.0, 1.2),
                   (29.0, 0.4))
 
 
+# 30 m down the middle of featureless_corridor().
+STRAIGHT_ROUTE = ((0.0, 0.0), (30.0, 0.0))
+
+
+def featureless_corridor(length_m=40.0, width_m=2.0):
+    """Return an aslam_sim World: a straight corridor with plain walls and closed ends.
+
+    The case the issue measured: with a 12 m range, KISS-ICP alone saw 30 m as 9–12 m.
+    """
+    from aslam_sim.world import World
+
+    res = 0.05
+    w = int(round((length_m + 2.0) / res))
+    h = int(round((width_m + 1.0) / res))
+    occupied = np.ones((h, w), bool)
+    y0 = int(round(0.5 / res))
+    occupied[y0:y0 + int(round(width_m / res)), int(round(1.0 / res)):w - int(round(1.0 / res))] \
+        = False
+    origin = (-5.0 - 1.0, -width_m / 2.0 - 0.5)
+    return World(occupied, res, origin, start_pose=(0.0, 0.0, 0.0), name='featureless_corridor')
+
+
 def simulate(world='paper_corridor', route=CORRIDOR_ROUTE, speed_mps=0.4, scan_hz=10.0,
              odom_hz=2.0, n_beams=720, range_max_m=30.0, noise_std_m=0.01, slip_noise=0.05,
              slip_bias=0.03, seed=0, physics_dt_s=0.01):
-    """Drive the route in the world and record it; return a Recording with ground truth."""
+    """Drive the route in the world (a name or an aslam_sim World) and record it.
+
+    Returns a Recording whose reference is the ground-truth pose at each scan.
+    """
     from aslam_sim.raycast import Scanner
     from aslam_sim.robot import RobotBody, SlipModel
     from aslam_sim.world import World
 
-    w = World.load(world)
+    w = world if isinstance(world, World) else World.load(world)
     robot = RobotBody(w, start_pose=(route[0][0], route[0][1], 0.0),
                       slip=SlipModel(noise_std=slip_noise, bias_std=slip_bias), seed=seed)
     scanner = Scanner(w, n_beams=n_beams, range_max_m=range_max_m, noise_std_m=noise_std_m,
@@ -62,7 +87,7 @@ def simulate(world='paper_corridor', route=CORRIDOR_ROUTE, speed_mps=0.4, scan_h
         robot.step(physics_dt_s)
         step += 1
         t = step * physics_dt_s
-    return Recording(world, scans, odometry, np.array(truth), (0.0, 0.0, 0.0),
+    return Recording(w.name, scans, odometry, np.array(truth), (0.0, 0.0, 0.0),
                      {'format': 'simulation', 'collisions': robot.collisions,
                       'distance_m': robot.distance_travelled_m,
                       'start_pose': robot.start_pose})

@@ -1,0 +1,260 @@
+"""SLAM benchmark: full real logs and the simulated corridor, one table with baselines.
+
+Rows (all measured in this run, two worker processes):
+- Intel (910 scans, GMapping-corrected poses as reference): ATE RMSE from scans alone with
+  loop closure; baseline the same without loop closure. Published for Intel (Kümmerle et al.
+  2009, mean relative error): scan matching 0.22 m, GMapping 0.070 m, graph mapping 0.031 m.
+- Intel with a drifted copy of its odometry (2 % scale, 0.01 rad/m yaw bias, noise); baseline:
+  that odometry alone.
+- MIT CSAIL (1988 scans, raw odometry): revisit consistency (median distance between scans of
+  the same place and heading taken ≥ 30 keyframes apart; a broken loop doubles walls) and path
+  length; baseline: the raw odometry. Peak RSS at half and at the end shows memory is bounded.
+- BreezySLAM exp1 with its wheel ticks: path length ratio and revisit consistency.
+- A featureless 40 m × 2 m corridor, 12 m range (the issue's KISS-ICP measurement: 30 m seen
+  as 9–12 m): distance travelled as estimated; baseline plain KISS-ICP.
+- aslam_sim paper_corridor, 30 m with wheel slip, LoRa-rate (2 Hz) odometry: final and RMS error
+  vs ground truth; baselines: wheel odometry alone, and plain KISS-ICP (its KissICP class,
+  constant-velocity prediction, deskew off) on the same scans.
+- Per-scan times: registration (720-beam sim scans), grid update per integrated scan, and the
+  offline real-time factor on Intel (wall and CPU).
+
+    python bench/bench_slam.py
+"""
+
+import argparse
+import concurrent.futures as cf
+import dataclasses
+import multiprocessing
+import pathlib
+import resource
+import sys
+import time
+
+import numpy as np
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+LOGS = ROOT.parent / 'shared' / 'data' / 'logs'
+
+
+def _rss_mb():
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+def job_intel(mode):
+    from aslam_slam.core.loop_closure import LoopClosureConfig
+    from aslam_slam.core.slam import SlamConfig
+    from aslam_slam.datasets import carmen
+    from aslam_slam.datasets.recording import OdometrySample
+
+    from aslam_slam import evaluation, pipeline
+    rec = carmen.read(LOGS / 'intel-corrected.log.gz')
+    ref = rec.reference
+    out = {}
+    if mode == 'odom':
+        drift = evaluation.drifted_odometry(ref[:, 1:], seed=1)
+        rec = dataclasses.replace(rec, odometry=[OdometrySample(t, tuple(p))
+                                                 for t, p in zip(ref[:, 0], drift)])
+        out['baseline'] = evaluation.ate(np.column_stack((ref[:, 0], drift)), ref)['rmse_m']
+    loop = mode != 'scans_noloop'
+    run = pipeline.run(rec, SlamConfig(loop=LoopClosureConfig(enabled=loop)),
+                       use_odometry=mode == 'odom')
+    out.update(ate=evaluation.ate(run.slam.trajectory(), ref)['rmse_m'],
+               loops=run.slam.loop_closures, rtf=run.real_time_factor,
+               rtf_cpu=run.real_time_factor_cpu, wall=run.wall_s)
+    return mode, out
+
+
+def _odometry_at(rec, stamps):
+    t = np.array([o.stamp_s for o in rec.odometry])
+    poses = np.array([o.pose for o in rec.odometry])
+    return poses[np.clip(np.searchsorted(t, stamps), 0, len(t) - 1)]
+
+
+def job_csail(_):
+    from aslam_slam.core.slam import Slam, SlamConfig
+    from aslam_slam.datasets import carmen
+
+    from aslam_slam import evaluation
+    rec = carmen.read(LOGS / 'mit-csail.clf')
+    slam = Slam(SlamConfig(initial_pose=tuple(rec.reference[0, 1:])))
+    rss_half = None
+    t0 = time.perf_counter()
+    for kind, item in rec.events():
+        if kind == 'odom':
+            slam.add_odometry(item.stamp_s, item.pose, item.twist)
+        else:
+            slam.process_scan(item.stamp_s, item.ranges_m, item.angles_rad, rec.laser_mount)
+            if slam.scans_processed == len(rec.scans) // 2:
+                slam.grid()
+                rss_half = _rss_mb()
+    slam.grid()
+    wall = time.perf_counter() - t0
+    points = slam.keyframe_points()
+    kw = {'min_gap_scans': 30, 'radius_m': 2.0}
+    mine = evaluation.revisit_consistency(slam.keyframe_poses(), points, **kw)
+    raw = evaluation.revisit_consistency(_odometry_at(rec, slam.keyframe_stamps()), points, **kw)
+    odo = np.array([o.pose for o in rec.odometry])
+    return 'csail', {
+        'revisit': mine['median_m'], 'revisit_inliers': mine['inlier_fraction'],
+        'pairs': mine['pairs'],
+        'baseline': raw['median_m'], 'baseline_inliers': raw['inlier_fraction'],
+        'length': evaluation.path_length(slam.trajectory()[:, 1:3]),
+        'odo_length': evaluation.path_length(odo[:, :2]), 'loops': slam.loop_closures,
+        'rss_half': rss_half, 'rss_end': _rss_mb(), 'wall': wall, 'rtf': rec.duration_s / wall,
+        'grid': slam.grid().shape}
+
+
+def job_breezy(_):
+    from aslam_slam.core.slam import SlamConfig
+    from aslam_slam.datasets import breezy
+
+    from aslam_slam import evaluation, pipeline
+    rec = breezy.read(LOGS / 'exp1.dat')
+    run = pipeline.run(rec, SlamConfig(range_max_m=6.0, no_return_clear_m=0.0))
+    odo = np.array([o.pose for o in rec.odometry])
+    own = evaluation.revisit_consistency(run.slam.keyframe_poses(), run.slam.keyframe_points(),
+                                         min_gap_scans=20)
+    raw = evaluation.revisit_consistency(_odometry_at(rec, run.slam.keyframe_stamps()),
+                                         run.slam.keyframe_points(), min_gap_scans=20)
+    return 'breezy', {'ratio': evaluation.path_length(run.slam.trajectory()[:, 1:3])
+                          / evaluation.path_length(odo[:, :2]),
+                          'revisit': own['median_m'], 'baseline': raw['median_m'],
+                          'loops': run.slam.loop_closures, 'rtf': run.real_time_factor}
+
+
+def job_sim(_):
+    from aslam_slam.core import se2
+    from aslam_slam.core.scan_points import scan_to_points, to_xyz
+    from aslam_slam.core.slam import SlamConfig
+    from aslam_slam.datasets.simulated import odometry_in_world, simulate
+
+    from aslam_slam import evaluation, pipeline
+    rec = simulate('paper_corridor')
+    truth = rec.reference
+    run = pipeline.run(rec, SlamConfig(initial_pose=rec.notes['start_pose']))
+    err = np.hypot(*(run.slam.trajectory()[:, 1:3] - truth[:, 1:3]).T)
+    odo = odometry_in_world(rec)
+    i, j = evaluation.associate(truth[:, 0], odo[:, 0], 0.005)
+    odo_err = np.hypot(*(odo[j, 1:3] - truth[i, 1:3]).T)
+    # Plain KISS-ICP on the same scans (what the issue measured in a corridor).
+    from kiss_icp.config import KISSConfig
+    from kiss_icp.kiss_icp import KissICP
+    cfg = KISSConfig()
+    cfg.data.max_range, cfg.data.min_range, cfg.data.deskew = 30.0, 0.1, False
+    cfg.mapping.voxel_size = 0.15
+    kiss = KissICP(cfg)
+    kiss_times, kiss_xy = [], []
+    for s in rec.scans:
+        pts = to_xyz(scan_to_points(s.ranges_m, s.angles_rad, 0.1, 30.0))
+        t0 = time.perf_counter()
+        kiss.register_frame(pts, np.empty(0))
+        kiss_times.append((time.perf_counter() - t0) * 1e3)
+        kiss_xy.append(se2.from_matrix4(kiss.last_pose)[:2])
+    kiss_err = np.hypot(*(np.asarray(kiss_xy) - truth[:, 1:3]).T)
+    return 'sim', {
+        'final': err[-1], 'rms': float(np.sqrt(np.mean(err ** 2))), 'odo_final': odo_err[-1],
+        'odo_rms': float(np.sqrt(np.mean(odo_err ** 2))), 'kiss_final': kiss_err[-1],
+        'kiss_rms': float(np.sqrt(np.mean(kiss_err ** 2))), 'distance': rec.notes['distance_m'],
+        'reg_ms': float(np.median(run.timing_ms['registration'])),
+        'reg_p90': float(np.percentile(run.timing_ms['registration'], 90)),
+        'kiss_ms': float(np.median(kiss_times)),
+        'map_ms': float(np.median(run.timing_ms['map_keyframes'])),
+        'map_p90': float(np.percentile(run.timing_ms['map_keyframes'], 90)),
+        'total_ms': float(np.median(run.timing_ms['total']))}
+
+
+def job_featureless(_):
+    from aslam_slam.core.scan_points import scan_to_points, to_xyz
+    from aslam_slam.core.slam import SlamConfig
+    from aslam_slam.datasets.simulated import (
+        STRAIGHT_ROUTE,
+        featureless_corridor,
+        odometry_in_world,
+        simulate,
+    )
+    from kiss_icp.config import KISSConfig
+    from kiss_icp.kiss_icp import KissICP
+
+    from aslam_slam import pipeline
+    rec = simulate(featureless_corridor(), STRAIGHT_ROUTE, range_max_m=12.0)
+    truth = rec.reference
+    run = pipeline.run(rec, SlamConfig(range_max_m=12.0))
+    final = float(np.hypot(*(run.slam.trajectory()[-1, 1:3] - truth[-1, 1:3])))
+    odo = odometry_in_world(rec)
+    cfg = KISSConfig()
+    cfg.data.max_range, cfg.data.min_range, cfg.data.deskew = 12.0, 0.1, False
+    cfg.mapping.voxel_size = 0.15
+    kiss = KissICP(cfg)
+    for s in rec.scans:
+        kiss.register_frame(to_xyz(scan_to_points(s.ranges_m, s.angles_rad, 0.1, 12.0)),
+                            np.empty(0))
+    return 'featureless', {'final': final, 'travel': truth[-1, 1] - truth[0, 1],
+                           'odo_final': float(np.hypot(*(odo[-1, 1:3] - truth[-1, 1:3]))),
+                           'kiss_x': float(kiss.last_pose[0, 3]),
+                           'ours_x': float(run.slam.trajectory()[-1, 1])}
+
+
+JOBS = ((job_intel, 'scans'), (job_csail, None), (job_intel, 'scans_noloop'),
+        (job_intel, 'odom'), (job_sim, None), (job_featureless, None), (job_breezy, None))
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument('--workers', type=int, default=2)
+    args, _ = p.parse_known_args(argv)
+    t0 = time.perf_counter()
+    ctx = multiprocessing.get_context('spawn')
+    with cf.ProcessPoolExecutor(args.workers, mp_context=ctx, max_tasks_per_child=1) as pool:
+        results = dict(f.result() for f in [pool.submit(fn, a) for fn, a in JOBS])
+    r = results
+    rows = [
+        ('Intel, scans alone', 'ATE RMSE m', r['scans']['ate'],
+         f'{r["scans_noloop"]["ate"]:.3f} (no loop closure)',
+         '≤ 0.10; published 0.22 / 0.070 / 0.031'),
+        ('Intel, drifted odometry', 'ATE RMSE m', r['odom']['ate'],
+         f'{r["odom"]["baseline"]:.3f} (odometry)', ''),
+        ('MIT CSAIL, raw odometry', 'revisit median m', r['csail']['revisit'],
+         f'{r["csail"]["baseline"]:.3f} (odometry)',
+         f'{r["csail"]["pairs"]} revisits, inliers {r["csail"]["revisit_inliers"]:.2f} vs '
+         f'{r["csail"]["baseline_inliers"]:.2f}'),
+        ('MIT CSAIL', 'path length m', r['csail']['length'],
+         f'{r["csail"]["odo_length"]:.1f} (odometry)', f'{r["csail"]["loops"]} loop closures'),
+        ('MIT CSAIL', 'peak RSS MB (half / end)', r['csail']['rss_end'],
+         f'{r["csail"]["rss_half"]:.0f} at 994 scans', f'grid {r["csail"]["grid"]}'),
+        ('BreezySLAM exp1, wheel ticks', 'revisit median m', r['breezy']['revisit'],
+         f'{r["breezy"]["baseline"]:.3f} (odometry)',
+         f'path / odometry path {r["breezy"]["ratio"]:.2f}'),
+        ('sim corridor, slip', f'final error m ({r["sim"]["distance"]:.1f} m)',
+         r['sim']['final'], f'{r["sim"]["odo_final"]:.3f} odometry, '
+         f'{r["sim"]["kiss_final"]:.2f} KISS-ICP alone', '≤ 0.10'),
+        ('sim corridor, slip', 'RMS error m', r['sim']['rms'],
+         f'{r["sim"]["odo_rms"]:.3f} odometry, {r["sim"]["kiss_rms"]:.2f} KISS-ICP alone', ''),
+        ('featureless corridor, 12 m', f'travel seen m (true {r["featureless"]["travel"]:.1f})',
+         r['featureless']['ours_x'], f'{r["featureless"]["kiss_x"]:.1f} KISS-ICP alone',
+         f'final error {r["featureless"]["final"]:.3f} m, odometry '
+         f'{r["featureless"]["odo_final"]:.3f} m'),
+        ('registration, 720 beams', 'median ms', r['sim']['reg_ms'],
+         f'{r["sim"]["kiss_ms"]:.2f} (KissICP.register_frame)',
+         f'≤ 5; p90 {r["sim"]["reg_p90"]:.2f}'),
+        ('grid update, 720 beams', 'median ms per scan', r['sim']['map_ms'], '',
+         f'≤ 10; p90 {r["sim"]["map_p90"]:.2f}'),
+        ('offline, Intel scans alone', 'real-time factor', r['scans']['rtf'],
+         f'CPU {r["scans"]["rtf_cpu"]:.0f}×', '≥ 100'),
+        ('offline, Intel with odometry', 'real-time factor', r['odom']['rtf'],
+         f'CPU {r["odom"]["rtf_cpu"]:.0f}×', '≥ 100'),
+    ]
+    head = ('case', 'metric', 'aslam_slam', 'baseline (same run)', 'target / note')
+    table = [head] + [(a, b, f'{c:.3f}' if isinstance(c, float) and c < 100 else f'{c:.0f}',
+                       d, e) for a, b, c, d, e in rows]
+    widths = [max(len(str(row[k])) for row in table) for k in range(len(head))]
+    for n, row in enumerate(table):
+        print(' | '.join(str(v).ljust(w) for v, w in zip(row, widths)))
+        if n == 0:
+            print('-+-'.join('-' * w for w in widths))
+    loops = {k: v.get('loops') for k, v in r.items() if 'loops' in v}
+    print(f'\nloop closures: {loops}; bench wall time {time.perf_counter() - t0:.0f} s')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
