@@ -1,11 +1,11 @@
 """SLAM benchmark: full real logs and the simulated corridor, one table with baselines.
 
 Rows (all measured in this run, two worker processes):
-- Intel (910 scans, GMapping-corrected poses as reference): ATE RMSE from scans alone with
-  loop closure; baseline the same without loop closure. Published for Intel (Kümmerle et al.
-  2009, mean relative error): scan matching 0.22 m, GMapping 0.070 m, graph mapping 0.031 m.
-- Intel with a drifted copy of its odometry (2 % scale, 0.01 rad/m yaw bias, noise); baseline:
-  that odometry alone.
+- Intel (910 scans, GMapping-corrected poses as reference): ATE RMSE from scans alone, with
+  loop closure; published for Intel (Kümmerle et al. 2009, mean relative error): scan
+  matching 0.22 m, GMapping 0.070 m, graph mapping 0.031 m.
+- Intel with a drifted copy of its odometry (2 % scale, 0.01 rad/m yaw bias, noise); baselines:
+  that odometry alone, and scans alone.
 - MIT CSAIL (1988 scans, raw odometry): revisit consistency (median distance between scans of
   the same place and heading taken ≥ 30 keyframes apart; a broken loop doubles walls) and path
   length; baseline: the raw odometry. Peak RSS at half and at the end shows memory is bounded.
@@ -41,7 +41,6 @@ def _rss_mb():
 
 
 def job_intel(mode):
-    from aslam_slam.core.loop_closure import LoopClosureConfig
     from aslam_slam.core.slam import SlamConfig
     from aslam_slam.datasets import carmen
     from aslam_slam.datasets.recording import OdometrySample
@@ -55,8 +54,7 @@ def job_intel(mode):
         rec = dataclasses.replace(rec, odometry=[OdometrySample(t, tuple(p))
                                                  for t, p in zip(ref[:, 0], drift)])
         out['baseline'] = evaluation.ate(np.column_stack((ref[:, 0], drift)), ref)['rmse_m']
-    loop = mode != 'scans_noloop'
-    run = pipeline.run(rec, SlamConfig(loop=LoopClosureConfig(enabled=loop)),
+    run = pipeline.run(rec, SlamConfig(),
                        use_odometry=mode == 'odom')
     out.update(ate=evaluation.ate(run.slam.trajectory(), ref)['rmse_m'],
                loops=run.slam.loop_closures, rtf=run.real_time_factor,
@@ -194,8 +192,7 @@ def job_featureless(_):
                            'ours_x': float(run.slam.trajectory()[-1, 1])}
 
 
-JOBS = ((job_intel, 'scans'), (job_csail, None), (job_intel, 'scans_noloop'),
-        (job_intel, 'odom'), (job_sim, None), (job_featureless, None), (job_breezy, None))
+JOBS = ((job_intel, 'scans'), (job_csail, None), (job_intel, 'odom'), (job_sim, None), (job_featureless, None), (job_breezy, None))
 
 
 def main(argv=None):
@@ -209,10 +206,9 @@ def main(argv=None):
     r = results
     rows = [
         ('Intel, scans alone', 'ATE RMSE m', r['scans']['ate'],
-         f'{r["scans_noloop"]["ate"]:.3f} (no loop closure)',
-         '≤ 0.10; published 0.22 / 0.070 / 0.031'),
+         'published: scan matching 0.22,', '≤ 0.10; GMapping 0.070, graph 0.031'),
         ('Intel, drifted odometry', 'ATE RMSE m', r['odom']['ate'],
-         f'{r["odom"]["baseline"]:.3f} (odometry)', ''),
+         f'{r["odom"]["baseline"]:.3f} odometry, {r["scans"]["ate"]:.3f} scans alone', ''),
         ('MIT CSAIL, raw odometry', 'revisit median m', r['csail']['revisit'],
          f'{r["csail"]["baseline"]:.3f} (odometry)',
          f'{r["csail"]["pairs"]} revisits, inliers {r["csail"]["revisit_inliers"]:.2f} vs '
