@@ -192,7 +192,8 @@ def job_featureless(_):
                            'ours_x': float(run.slam.trajectory()[-1, 1])}
 
 
-JOBS = ((job_intel, 'scans'), (job_csail, None), (job_intel, 'odom'), (job_sim, None), (job_featureless, None), (job_breezy, None))
+JOBS = ((job_intel, 'scans'), (job_csail, None), (job_intel, 'odom'), (job_sim, None),
+        (job_featureless, None), (job_breezy, None))
 
 
 def main(argv=None):
