@@ -188,7 +188,7 @@ class Explorer:
         if kind == 'home_plan':
             if not success:
                 self._home_last_error = f'no path home: {message}'
-                return self._later(now, self._plan_home)
+                return self._later(now, self._plan_home, self.config.home_retry_s)
             cmd = self._dispatch(now, path, length_m, self.home_xy, 0.0, home=True)
             self.message = f'{self._home_reason}: returning home ({length_m:.1f} m path)'
             return [GoalDispatched(self.progress.iteration, self.home_xy, 0.0, True), cmd]
@@ -219,7 +219,7 @@ class Explorer:
             if code == FollowCode.SUCCEEDED and self._segmented:
                 return [self._request_plan(now, 'replan', self.home_xy, self._home_tolerance())]
             self._home_last_error = f'base: {code.name} {message}'.strip()
-            return self._later(now, self._plan_home)
+            return self._later(now, self._plan_home, self.config.home_retry_s)
         if code == FollowCode.SUCCEEDED:
             if self._segmented and not self._near(self._goal[0],
                                                   self.config.arrival_tolerance_m):
@@ -390,7 +390,7 @@ class Explorer:
         if not success:
             if home:
                 self._home_last_error = f'no path home: {message}'
-                return self._later(now, self._plan_home)
+                return self._later(now, self._plan_home, self.config.home_retry_s)
             return self._goal_failed(now, f'no path for the next segment: {message}')
         target = self.home_xy if home else self._goal[0]
         return [self._follow(path, length_m, target, home)]
@@ -484,7 +484,7 @@ class Explorer:
             return self._later(now, lambda t: [self._request_select(t)])
         if kind == 'home_plan':
             self._home_attempts -= 1      # not the path's fault: do not spend an attempt
-            return self._later(now, self._plan_home)
+            return self._later(now, self._plan_home, self.config.home_retry_s)
         if kind == 'replan' and self.state == State.RETURNING_HOME:
             tolerance_m = self._home_tolerance()
             return self._later(now, lambda t: [self._request_plan(t, kind, self.home_xy,
@@ -492,9 +492,9 @@ class Explorer:
         goal = self._goal[0]
         return self._later(now, lambda t: [self._request_plan(t, kind, goal)])
 
-    def _later(self, now, fn):
+    def _later(self, now, fn, delay_s=None):
         self._phase = 'wait'
-        self.req.later(now + self.config.retry_delay_s, fn)
+        self.req.later(now + (self.config.retry_delay_s if delay_s is None else delay_s), fn)
         return []
 
     def _cancel_follow(self):

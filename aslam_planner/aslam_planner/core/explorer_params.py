@@ -37,6 +37,7 @@ _CONFIG_HELP = {
     'max_blacklist_clears': 'times the blacklist is cleared when only blacklisted goals remain',
     'max_home_attempts': 'path attempts to the start pose before failing',
     'home_tolerance_m': 'this close to the start pose counts as home [m]',
+    'home_retry_s': 'wait between attempts to plan home, so the map can settle [s]',
     'segment_m': 'paths longer than this go to the base in pieces of this length, each '
                  'planned from the fresh SLAM pose, so odometry drift stays small [m]; 0 = off',
     'revisit_radius_m': 'a new goal this close to a goal reached before is refused (it is '
