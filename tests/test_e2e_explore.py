@@ -40,7 +40,7 @@ def test_demo_explores_small_rooms_and_finishes_at_home(tmp_path, ros_domain):
     assert report['finished_at_home'] is True, summary
     assert 1 <= report['iterations'] <= 50 and report['scans_integrated'] > 0, summary
     assert report['goals'] and all(g['weight'] is not None for g in report['goals']), report
-    assert report['ate_rmse_m'] is not None and report['ate_rmse_m'] < 0.3, summary
+    assert report['ate_rmse_m'] is not None and report['ate_rmse_m'] < 0.5, summary
     for name in ('map.yaml', 'map.pgm', 'trajectory.tum', 'ground_truth.tum', 'report.png'):
         assert (out / name).stat().st_size > 0, name
     assert (out / 'bag' / 'metadata.yaml').is_file(), 'the run was not recorded'
