@@ -15,9 +15,10 @@ import sys
 import yaml
 
 from aslam_slam import pipeline
-from aslam_slam.settings import PARAMETERS, ConfigError, convert, slam_config
+from aslam_slam.settings import NODE_PARAMETERS, PARAMETERS, ConfigError, convert, slam_config
 
 KINDS = {name: kind for name, _, kind, _ in PARAMETERS}
+NODE_ONLY = {name for name, _, _, _ in NODE_PARAMETERS}
 
 
 def _parse_args(argv):
@@ -45,6 +46,8 @@ def _load_params(args):
             doc = yaml.safe_load(f) or {}
         node = next((v for k, v in doc.items() if k.strip('/').endswith('slam')), doc)
         values.update((node or {}).get('ros__parameters', node or {}))
+    for name in NODE_ONLY | {'use_sim_time'}:
+        values.pop(name, None)              # live-node settings: no meaning offline
     for item in args.set:
         name, _, text = item.partition('=')
         values[name.strip()] = yaml.safe_load(text)

@@ -52,6 +52,15 @@ PARAMETERS = (
     ('map_trinary', True, 'bool', 'publish 0/100/-1 only (else graded 0..100)'),
     ('max_map_side_m', 400.0, 'float', 'hard bound of the grid side (memory bound)'),
 )
+# Only the live node has these (publishing rates, TF timing); the offline tool ignores them.
+NODE_PARAMETERS = (
+    ('map_publish_period_s', 1.0, 'float', 'period of /map in s (published when changed)'),
+    ('transform_publish_period_s', 0.05, 'float', 'period of map→odom on /tf in s'),
+    ('transform_timeout_s', 0.1, 'float',
+     'map→odom is post-dated by this much (as slam_toolbox does) so lookups at now succeed'),
+    ('tf_wait_s', 2.0, 'float',
+     'wait this long (wall time) for base_frame→laser on /tf_static, then assume identity'),
+)
 DEFAULTS = {name: default for name, default, _, _ in PARAMETERS}
 
 

@@ -31,16 +31,7 @@ from tf2_msgs.msg import TFMessage
 from aslam_msgs.srv import SaveMap
 from aslam_slam import conversions, map_io
 from aslam_slam.core.slam import Slam
-from aslam_slam.settings import PARAMETERS, ConfigError, convert, slam_config
-
-NODE_PARAMETERS = (
-    ('map_publish_period_s', 1.0, 'float', 'period of /map in s (published when changed)'),
-    ('transform_publish_period_s', 0.05, 'float', 'period of map→odom on /tf in s'),
-    ('transform_timeout_s', 0.1, 'float',
-     'map→odom is post-dated by this much (as slam_toolbox does) so lookups at now succeed'),
-    ('tf_wait_s', 2.0, 'float',
-     'wait this long (wall time) for base_frame→laser on /tf_static, then assume identity'),
-)
+from aslam_slam.settings import NODE_PARAMETERS, PARAMETERS, ConfigError, convert, slam_config
 
 TF_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
                     durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
