@@ -34,6 +34,8 @@ class PoseGraph:
         self._poses = np.zeros((0, 3))
         self.edges = []
         self.robust_scale = robust_scale    # > 0: Cauchy weight on loop edges (χ units)
+        self._arrays = None                 # edge arrays, rebuilt when the edges change
+        self._arrays_key = None
 
     def __len__(self):
         return len(self._poses)
@@ -57,13 +59,21 @@ class PoseGraph:
     def loop_count(self):
         return sum(1 for e in self.edges if e.loop)
 
+    def _edge_arrays(self):
+        key = (len(self.edges), id(self.edges[-1]) if self.edges else None,
+               id(self.edges[0]) if self.edges else None)
+        if self._arrays_key != key:
+            self._arrays = (np.array([e.i for e in self.edges]),
+                            np.array([e.j for e in self.edges]),
+                            np.array([e.z for e in self.edges], dtype=float),
+                            np.array([e.information for e in self.edges], dtype=float),
+                            np.array([e.loop for e in self.edges]))
+            self._arrays_key = key
+        return self._arrays
+
     def _linearise(self, poses):
         """Return errors (E, 3), Jacobians A, B (E, 3, 3), information (E, 3, 3), loop mask."""
-        ei = np.array([e.i for e in self.edges])
-        ej = np.array([e.j for e in self.edges])
-        z = np.array([e.z for e in self.edges], dtype=float)
-        omega = np.array([e.information for e in self.edges], dtype=float)
-        loop = np.array([e.loop for e in self.edges])
+        ei, ej, z, omega, loop = self._edge_arrays()
         xi, xj = poses[ei], poses[ej]
         ci, si = np.cos(xi[:, 2]), np.sin(xi[:, 2])
         cz, sz = np.cos(z[:, 2]), np.sin(z[:, 2])
@@ -96,7 +106,7 @@ class PoseGraph:
         _, _, err, _, _, omega, _ = self._linearise(self._poses if poses is None else poses)
         return float(np.einsum('ei,eij,ej->', err, omega, err))
 
-    def optimize(self, iterations=10, tolerance=1e-6, fixed=0):
+    def optimize(self, iterations=10, tolerance=1e-4, fixed=0):
         """Run Gauss–Newton in place; return the number of iterations done."""
         n = len(self._poses)
         if n < 2 or not self.edges:
@@ -167,4 +177,5 @@ class PoseGraph:
             if chi2[worst] <= max_chi2:
                 return removed
             removed.append(self.edges.pop(worst))
+            self._arrays_key = None
             self.optimize(iterations)

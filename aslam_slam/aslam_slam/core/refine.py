@@ -10,10 +10,12 @@ the KISS-ICP pose remove that bias while keeping what the walls and features con
 from dataclasses import dataclass
 import math
 
+from kiss_icp.pybind import kiss_icp_pybind as kiss
 import numpy as np
 from scipy.spatial import cKDTree
 
 from aslam_slam.core import se2
+from aslam_slam.core.scan_points import to_xyz
 
 
 @dataclass(frozen=True)
@@ -30,9 +32,8 @@ class MapIndex:
     def __init__(self, points_xy, cell_m=0.05):
         pts = np.asarray(points_xy, dtype=float).reshape(-1, 2)
         if len(pts):
-            keys = np.floor(pts / cell_m).astype(np.int64)
-            _, first = np.unique(keys[:, 0] * 1_000_003 + keys[:, 1], return_index=True)
-            pts = pts[np.sort(first)]
+            thin = kiss._voxel_down_sample(kiss._Vector3dVector(to_xyz(pts)), cell_m)
+            pts = np.asarray(thin)[:, :2]
         self.points = pts
         self.tree = cKDTree(pts) if len(pts) else None
 
