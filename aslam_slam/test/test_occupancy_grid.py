@@ -50,14 +50,17 @@ def test_growth_keeps_cells_in_place(origins):
     end = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0]])
     g.integrate(origins[0], end + origins[0], np.ones(3, bool))
     first = g.to_ros_values()
-    probe = [(origins[0][0] + 1.0, origins[0][1]), (origins[0][0] + 0.5, origins[0][1])]
-    before = [_value_at(g, first, *p) for p in probe]
+    iy, ix = np.nonzero(first >= 0)
+    centres = np.column_stack((g.origin_xy[0] + (ix + 0.5) * g.resolution,
+                               g.origin_xy[1] + (iy + 0.5) * g.resolution))
+    before = first[iy, ix]
     for o in origins[1:]:
         g.integrate(o, end + o, np.ones(3, bool))
     after = g.to_ros_values()
-    for p, b in zip(probe, before):
-        if min(np.hypot(p[0] - o[0], p[1] - o[1]) for o in origins[1:]) > 1.6:
-            assert _value_at(g, after, *p) == b
+    far = np.array([min(np.hypot(c[0] - o[0], c[1] - o[1]) for o in origins[1:]) > 1.6
+                    for c in centres])
+    got = np.array([_value_at(g, after, *c) for c in centres])
+    assert np.array_equal(got[far], before[far])
     ox, oy = g.origin_xy
     for o in origins:        # every ray origin is inside the grid
         assert ox <= o[0] < ox + g.width * g.resolution
