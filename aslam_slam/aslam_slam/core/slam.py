@@ -143,7 +143,8 @@ class Slam:
             return None
         odom = self._odometry_at(stamp_s)
         motion = None
-        if odom is not None and self._last_odom is not None:
+        # Odometry always places the odom frame (map→odom); it is a prior only if wanted.
+        if cfg.use_odometry and odom is not None and self._last_odom is not None:
             motion = se2.relative(self._last_odom, odom)
         guess = None
         coarse = cfg.coarse_search == 'always' or (cfg.coarse_search == 'auto' and motion is None)
@@ -177,7 +178,8 @@ class Slam:
         if odom is not None:
             self._last_odom = odom
             self.map_to_odom = se2.compose(pose, se2.inverse(odom))
-        elif not cfg.use_odometry:
+        elif len(self.odometry) == 0:
+            # No odometry at all: the registration's own frame stands in for odom.
             self.map_to_odom = self.correction
         self.scans_processed += 1
         return ScanResult(
@@ -229,7 +231,7 @@ class Slam:
     # ---------------------------------------------------------------- helpers
     def _odometry_at(self, stamp_s):
         cfg = self.config
-        if not cfg.use_odometry or len(self.odometry) == 0:
+        if len(self.odometry) == 0:
             return None
         if stamp_s - self.odometry.latest_stamp > cfg.odom_timeout_s:
             self.stale_odometry += 1

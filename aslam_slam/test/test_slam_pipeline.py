@@ -1,0 +1,89 @@
+"""The Slam pipeline object: keyframes every 0.5 m, map→odom, LoRa-rate odometry, grid."""
+
+import math
+
+from aslam_slam.core import se2
+from aslam_slam.core.slam import Slam, SlamConfig
+import numpy as np
+import pytest
+
+
+def _room_scan(pose, n=360):
+    """Ray-cast a 10 m × 6 m room with a pillar from pose; return (ranges, angles)."""
+    x, y, yaw = pose
+    a = -math.pi + np.arange(n) * 2 * math.pi / n
+    dx, dy = np.cos(a + yaw), np.sin(a + yaw)
+    with np.errstate(divide='ignore'):
+        tx = np.where(dx > 0, (5.013 - x) / dx, (-5.013 - x) / dx)
+        ty = np.where(dy > 0, (3.021 - y) / dy, (-3.021 - y) / dy)
+    r = np.minimum(np.abs(tx), np.abs(ty))
+    ox, oy = x - 1.0, y - 1.5
+    b = ox * dx + oy * dy
+    disc = b * b - (ox * ox + oy * oy - 0.09)
+    t = -b - np.sqrt(np.maximum(disc, 0.0))
+    return np.where((disc > 0) & (t > 0) & (t < r), t, r).astype(np.float32), a
+
+
+def _drive(slam, start=(-3.0, 0.0, 0.0), speed=0.4, seconds=8.0, odom_hz=2.0, odom=True,
+           odom_scale=1.0):
+    """Drive along +x at speed; odometry (scaled by odom_scale) at odom_hz with twist."""
+    results = []
+    next_odom = 0.0
+    for k in range(int(seconds * 10) + 1):
+        t = 0.1 * k
+        while odom and next_odom <= t + 1e-9:
+            slam.add_odometry(next_odom, (odom_scale * speed * next_odom, 0.0, 0.0),
+                              (odom_scale * speed, 0.0, 0.0))
+            next_odom += 1.0 / odom_hz
+        pose = (start[0] + speed * t, start[1], start[2])
+        ranges, angles = _room_scan(pose)
+        results.append((pose, slam.process_scan(t + 0.05, ranges, angles)))
+    return results
+
+
+def test_keyframes_follow_the_map_update_distance_and_map_to_odom_is_consistent():
+    slam = Slam(SlamConfig(initial_pose=(-3.0, 0.0, 0.0)))
+    results = _drive(slam, odom_scale=1.05)           # odometry 5 % long
+    travelled = 0.4 * 8.0
+    assert slam.keyframes == pytest.approx(travelled / 0.5 + 1, abs=1)
+    assert sum(r.keyframe for _, r in results) == slam.keyframes
+    truth, last = results[-1]
+    assert math.hypot(last.pose[0] - truth[0], last.pose[1] - truth[1]) < 0.03
+    odom_now = slam.odometry.pose_at(last.stamp_s)    # extrapolated past the last sample
+    assert se2.compose(last.map_to_odom, odom_now) == pytest.approx(last.pose, abs=1e-9)
+    assert all(r.used_odometry for _, r in results[1:])
+    grid = slam.grid()
+    values = grid.to_ros_values()
+    ix, iy = grid.world_to_cell(0.0, 0.0)
+    assert values[int(iy), int(ix)] == 0               # the floor driven over is free
+    assert (values == 100).sum() > 100
+
+
+def test_odometry_not_used_as_prior_still_places_the_odom_frame():
+    slam = Slam(SlamConfig(initial_pose=(-3.0, 0.0, 0.0), use_odometry=False,
+                           coarse_search='never'))
+    results = _drive(slam, seconds=3.0)
+    _, last = results[-1]
+    assert not any(r.used_odometry for _, r in results)
+    odom_now = slam.odometry.pose_at(last.stamp_s)
+    assert se2.compose(last.map_to_odom, odom_now) == pytest.approx(last.pose, abs=1e-9)
+
+
+def test_without_any_odometry_the_registration_frame_is_the_odom_frame():
+    slam = Slam(SlamConfig(initial_pose=(-3.0, 0.0, 0.0)))
+    results = _drive(slam, seconds=2.0, odom=False)
+    truth, last = results[-1]
+    assert last.map_to_odom == (0.0, 0.0, 0.0)
+    assert math.hypot(last.pose[0] - truth[0], last.pose[1] - truth[1]) < 0.05
+
+
+def test_bad_scans_are_rejected_not_fatal():
+    slam = Slam(SlamConfig())
+    angles = np.linspace(-math.pi, math.pi, 360, endpoint=False)
+    assert slam.process_scan(0.0, np.full(360, np.nan, np.float32), angles) is None
+    assert slam.process_scan(0.1, np.full(360, np.inf, np.float32), angles) is None
+    assert slam.rejected_scans == 2 and slam.keyframes == 0
+    with pytest.raises(ValueError):
+        slam.process_scan(0.2, np.ones(10, np.float32), angles)      # counts disagree
+    with pytest.raises(ValueError):
+        Slam(SlamConfig(map_update_distance_m=-1.0))
