@@ -25,7 +25,8 @@ def test_carmen_reader_on_intel_and_csail(logs):
     assert intel.scans[0].angle_increment_rad == pytest.approx(math.radians(1.0))
     assert intel.scans[0].angle_min_rad == pytest.approx(-math.pi / 2)
     assert np.isinf(np.concatenate([s.ranges_m for s in intel.scans])).any()   # 81.83 m
-    assert len(intel.odometry) >= 14541 and intel.reference.shape == (910, 4)
+    assert len(intel.odometry) == 14541 - 841 and intel.notes['unstamped_odom'] == 841
+    assert intel.reference.shape == (910, 4) and intel.notes['repaired_stamps'] == 4
     assert intel.duration_s == pytest.approx(2651, abs=1.0)
     csail = carmen.read(logs / 'mit-csail.clf')
     assert len(csail.scans) == 1988 and len(csail.scans[0].ranges_m) == 361
@@ -50,7 +51,7 @@ def test_carmen_reader_robotlaser_lines_and_bad_lines(tmp_path):
     assert s.angle_min_rad == -1.0 and s.angle_increment_rad == 0.5 and s.stamp_s == 12.5
     assert rec.laser_mount == (0.2, 0.0, 0.0)
     assert rec.reference[0, 1] == pytest.approx(1.0)          # laser pose → base pose
-    assert [o.stamp_s for o in rec.odometry] == [12.0, 12.5]
+    assert [o.stamp_s for o in rec.odometry] == [12.0]       # ODOM lines win
 
 
 def test_breezy_reader_on_exp1(logs):

@@ -3,8 +3,11 @@
 ``FLASER n r1..rn x y theta odom_x odom_y odom_theta ipc_timestamp hostname logger_timestamp``
 gives the laser pose (the log's own, possibly corrected, estimate) and the raw odometry pose.
 ``ROBOTLASER1`` carries its own beam geometry; ``ODOM x y theta tv rv accel ipc_t host t``
-adds odometry between scans. FLASER beams span 180° from −90°: 1° for 180 beams, 0.5° for
-361 (an odd count includes both ends). Ranges at or above ``no_return_m`` mean no return.
+is odometry between scans. One source only: ODOM lines when the log has them (the laser
+lines' odometry fields otherwise), since the two need not agree (Intel: up to 0.08 rad);
+ODOM lines without a timestamp (Intel has 841 with 0) are skipped. FLASER beams span 180°
+from −90°: 1° for 180 beams, 0.5° for 361 (an odd count includes both ends). Ranges at or
+above ``no_return_m`` mean no return.
 """
 
 import gzip
@@ -40,7 +43,8 @@ def _ranges(tokens, no_return_m):
 
 def read(path, no_return_m=80.0, range_min_m=0.0, name=None):
     """Read a CARMEN log into a Recording (bad lines are counted in notes, not raised)."""
-    scans, odometry, reference = [], [], []
+    scans, odometry, reference, laser_odometry = [], [], [], []
+    unstamped = 0
     mount_x = 0.0
     bad = 0
     with _open(path) as f:
@@ -59,7 +63,7 @@ def read(path, no_return_m=80.0, range_min_m=0.0, name=None):
                     stamp = float(tok[8 + n])
                     a0, inc = flaser_geometry(n)
                     scans.append(Scan(stamp, ranges, a0, inc, range_min_m, no_return_m))
-                    odometry.append(OdometrySample(stamp, (ox, oy, oth)))
+                    laser_odometry.append(OdometrySample(stamp, (ox, oy, oth)))
                     reference.append((stamp, lx, ly, lth))
                 elif kind == 'ROBOTLASER1':
                     a0, fov, inc, rmax = (float(v) for v in tok[2:6])
@@ -70,12 +74,15 @@ def read(path, no_return_m=80.0, range_min_m=0.0, name=None):
                     lx, ly, lth, rx, ry, rth = (float(v) for v in tok[k:k + 6])
                     stamp = float(tok[k + 11])
                     scans.append(Scan(stamp, ranges, a0, inc, range_min_m, min(no_return_m, rmax)))
-                    odometry.append(OdometrySample(stamp, (rx, ry, rth)))
+                    laser_odometry.append(OdometrySample(stamp, (rx, ry, rth)))
                     reference.append((stamp, lx, ly, lth))
                 elif kind == 'ODOM':
                     x, y, th, tv, rv = (float(v) for v in tok[1:6])
                     stamp = float(tok[7])
-                    odometry.append(OdometrySample(stamp, (x, y, th), (tv, 0.0, rv)))
+                    if stamp <= 0.0:
+                        unstamped += 1
+                    else:
+                        odometry.append(OdometrySample(stamp, (x, y, th), (tv, 0.0, rv)))
             except (ValueError, IndexError):
                 bad += 1
     mount = (mount_x, 0.0, 0.0)
@@ -93,7 +100,9 @@ def read(path, no_return_m=80.0, range_min_m=0.0, name=None):
             if len(ref) == len(scans):
                 ref[k, 0] = scans[k].stamp_s
             repaired += 1
+    odometry = odometry or laser_odometry
     odometry.sort(key=lambda o: o.stamp_s)
     return Recording(name or pathlib.Path(path).name, scans, odometry,
                      ref if len(ref) else None, mount,
-                     {'bad_lines': bad, 'format': 'carmen', 'repaired_stamps': repaired})
+                     {'bad_lines': bad, 'format': 'carmen', 'repaired_stamps': repaired,
+                      'unstamped_odom': unstamped})
