@@ -303,8 +303,11 @@ class BaseDriverNode(Node):
         goal.future.set_result(result)
         if self.goal is goal:
             self.goal = None
-        level = self.get_logger().info if code == R.SUCCEEDED else self.get_logger().warning
-        level(f'path {goal.path.path_id}: {message}')
+        # rclpy binds one severity to each call site: two sites, not one site with two levels.
+        if code == R.SUCCEEDED:
+            self.get_logger().info(f'path {goal.path.path_id}: {message}')
+        else:
+            self.get_logger().warning(f'path {goal.path.path_id}: {message}')
 
     def _check_goal(self, now):
         goal = self.goal

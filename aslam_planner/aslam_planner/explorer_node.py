@@ -380,11 +380,15 @@ class ExplorerNode(Node):
             f'{self.core.progress.distance_m:.2f} m')
 
     def do_Finished(self, cmd: Finished):  # noqa: N802
-        log = self.get_logger().info if cmd.state == State.DONE else self.get_logger().warning
-        log(f'exploration {cmd.state.name}: {cmd.message}; coverage {self.coverage.pct:.2f} %, '
-            f'{self.core.progress.iteration} iterations, {self.core.progress.distance_m:.2f} m, '
-            f'{self.scans_integrated} scans' + (f', map {cmd.map_yaml_path}'
-                                                 if cmd.map_yaml_path else ''))
+        text = (f'exploration {cmd.state.name}: {cmd.message}; coverage '
+                f'{self.coverage.pct:.2f} %, {self.core.progress.iteration} iterations, '
+                f'{self.core.progress.distance_m:.2f} m, {self.scans_integrated} scans'
+                + (f', map {cmd.map_yaml_path}' if cmd.map_yaml_path else ''))
+        # rclpy binds one severity to each call site: two sites, not one site with two levels.
+        if cmd.state == State.DONE:
+            self.get_logger().info(text)
+        else:
+            self.get_logger().warning(text)
         self.last_result = cmd
         if self.finished_future is not None and not self.finished_future.done():
             self.finished_future.set_result(cmd)
