@@ -14,8 +14,6 @@ import pytest
 ROOT = pathlib.Path(__file__).resolve().parent
 sys.path.insert(0, str(ROOT / 'tests'))
 
-from aslam_testing import SHARED, NodeProcess  # noqa: E402
-
 # pytest's importlib mode would otherwise register the source folder /work/main/<pkg> (which
 # holds the package folder <pkg>/<pkg>) as the package itself; importing the installed
 # packages first makes `import aslam_sim.world` in <pkg>/test/ resolve to the real package.
@@ -26,6 +24,7 @@ import aslam_lidar_driver  # noqa: E402, F401
 import aslam_planner  # noqa: E402, F401
 import aslam_sim  # noqa: E402, F401
 import aslam_slam  # noqa: E402, F401
+from aslam_testing import SHARED, NodeProcess  # noqa: E402
 import aslam_tools  # noqa: E402, F401
 
 # Every pytest process gets its own block of DDS domains so parallel runs never cross-talk;

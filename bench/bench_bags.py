@@ -33,11 +33,6 @@ os.environ.setdefault('ASLAM_BENCH_DOMAIN', str(random.randint(200, 229)))
 os.environ['ROS_DOMAIN_ID'] = os.environ['ASLAM_BENCH_DOMAIN']
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 
-from aslam_tools.core.bag_reader import BagReader  # noqa: E402
-from aslam_tools.core.bag_writer import BagWriter  # noqa: E402
-from aslam_tools.core.foxglove_client import FoxgloveClient  # noqa: E402
-from aslam_tools.core.qos_yaml import QosProfile  # noqa: E402
-from aslam_tools.core.schemas import message_definition  # noqa: E402
 from geometry_msgs.msg import TransformStamped  # noqa: E402
 from nav_msgs.msg import OccupancyGrid, Odometry  # noqa: E402
 import numpy as np  # noqa: E402
@@ -46,6 +41,12 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor  #
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data  # noqa: E402
 from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
 from sensor_msgs.msg import LaserScan  # noqa: E402
+
+from aslam_tools.core.bag_reader import BagReader  # noqa: E402
+from aslam_tools.core.bag_writer import BagWriter  # noqa: E402
+from aslam_tools.core.foxglove_client import FoxgloveClient  # noqa: E402
+from aslam_tools.core.qos_yaml import QosProfile  # noqa: E402
+from aslam_tools.core.schemas import message_definition  # noqa: E402
 
 try:
     from tf2_msgs.msg import TFMessage

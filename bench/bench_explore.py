@@ -34,7 +34,7 @@ def parse_args(argv):
                    help='built-in names or map YAML paths (default: paper_corridor + shared maps)')
     p.add_argument('--strategies', nargs='+', default=list(STRATEGIES))
     p.add_argument('--seeds', nargs='+', type=int, default=[0, 1, 2])
-    p.add_argument('--speed', type=float, default=3.0, help='sim speed factor (default 3)')
+    p.add_argument('--speed', type=float, default=2.0, help='sim speed factor (default 2)')
     p.add_argument('--max-iterations', type=int, default=50)
     p.add_argument('--timeout', type=float, default=1500.0, help='wall seconds per run')
     p.add_argument('--out', help='folder for the runs (default runs/bench-<timestamp>)')

@@ -71,15 +71,16 @@ def astar_heapq(cost, start, goal):
 
 
 def main():
+    import pyastar2d
+    from scipy.sparse.csgraph import dijkstra
+    from skimage.graph import MCP_Geometric
+    import tcod.path
+
     from aslam_planner.core.astar import CARDINAL, DIAGONAL, GridAStar, path_cost
     from aslam_planner.core.costmap import CostmapConfig, build_costmap
     from aslam_planner.core.dijkstra import grid_graph
     from aslam_planner.core.grid import GridGeometry
     from aslam_planner.core.path_planner import PathPlanner
-    import pyastar2d
-    from scipy.sparse.csgraph import dijkstra
-    from skimage.graph import MCP_Geometric
-    import tcod.path
 
     began = time.perf_counter()
     grid, res, origin = bench_map()

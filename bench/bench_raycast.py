@@ -10,9 +10,10 @@ import math
 import pathlib
 import time
 
+import numpy as np
+
 from aslam_sim.raycast import Scanner, cast_rays, cast_rays_naive
 from aslam_sim.world import World
-import numpy as np
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 N_BEAMS = 720

@@ -41,11 +41,10 @@ def _rss_mb():
 
 
 def job_intel(mode):
+    from aslam_slam import evaluation, pipeline
     from aslam_slam.core.slam import SlamConfig
     from aslam_slam.datasets import carmen
     from aslam_slam.datasets.recording import OdometrySample
-
-    from aslam_slam import evaluation, pipeline
     rec = carmen.read(LOGS / 'intel-corrected.log.gz')
     ref = rec.reference
     out = {}
@@ -69,10 +68,9 @@ def _odometry_at(rec, stamps):
 
 
 def job_csail(_):
+    from aslam_slam import evaluation
     from aslam_slam.core.slam import Slam, SlamConfig
     from aslam_slam.datasets import carmen
-
-    from aslam_slam import evaluation
     rec = carmen.read(LOGS / 'mit-csail.clf')
     slam = Slam(SlamConfig(initial_pose=tuple(rec.reference[0, 1:])))
     rss_half = None
@@ -103,10 +101,9 @@ def job_csail(_):
 
 
 def job_breezy(_):
+    from aslam_slam import evaluation, pipeline
     from aslam_slam.core.slam import SlamConfig
     from aslam_slam.datasets import breezy
-
-    from aslam_slam import evaluation, pipeline
     rec = breezy.read(LOGS / 'exp1.dat')
     run = pipeline.run(rec, SlamConfig(range_max_m=6.0, no_return_clear_m=0.0))
     odo = np.array([o.pose for o in rec.odometry])
@@ -121,12 +118,11 @@ def job_breezy(_):
 
 
 def job_sim(_):
+    from aslam_sim.slam_recording import odometry_in_world, simulate
+    from aslam_slam import evaluation, pipeline
     from aslam_slam.core import se2
     from aslam_slam.core.scan_points import scan_to_points, to_xyz
     from aslam_slam.core.slam import SlamConfig
-    from aslam_slam.datasets.simulated import odometry_in_world, simulate
-
-    from aslam_slam import evaluation, pipeline
     rec = simulate('paper_corridor')
     truth = rec.reference
     run = pipeline.run(rec, SlamConfig(initial_pose=rec.notes['start_pose']))
@@ -162,18 +158,18 @@ def job_sim(_):
 
 
 def job_featureless(_):
-    from aslam_slam.core.scan_points import scan_to_points, to_xyz
-    from aslam_slam.core.slam import SlamConfig
-    from aslam_slam.datasets.simulated import (
+    from kiss_icp.config import KISSConfig
+    from kiss_icp.kiss_icp import KissICP
+
+    from aslam_sim.slam_recording import (
         STRAIGHT_ROUTE,
         featureless_corridor,
         odometry_in_world,
         simulate,
     )
-    from kiss_icp.config import KISSConfig
-    from kiss_icp.kiss_icp import KissICP
-
     from aslam_slam import pipeline
+    from aslam_slam.core.scan_points import scan_to_points, to_xyz
+    from aslam_slam.core.slam import SlamConfig
     rec = simulate(featureless_corridor(), STRAIGHT_ROUTE, range_max_m=12.0)
     truth = rec.reference
     run = pipeline.run(rec, SlamConfig(range_max_m=12.0))

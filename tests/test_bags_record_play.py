@@ -11,8 +11,6 @@ import signal
 import sys
 import time
 
-from aslam_testing import NodeProcess, wait_for
-from aslam_tools.core.bag_reader import BagReader
 from mcap.reader import make_reader
 from mcap.stream_reader import StreamReader
 from nav_msgs.msg import OccupancyGrid, Odometry
@@ -24,6 +22,9 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, qos_profile_sensor_data
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import LaserScan
 from std_msgs.msg import String
+
+from aslam_testing import NodeProcess, wait_for
+from aslam_tools.core.bag_reader import BagReader
 
 N_SCANS, N_ODOM = 40, 20
 TOPICS = ['/scan', '/odom', '/map']

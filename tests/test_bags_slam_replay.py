@@ -10,9 +10,6 @@ import pathlib
 import sys
 import time
 
-from aslam_sim.raycast import Scanner
-from aslam_sim.world import World
-from aslam_testing import NodeProcess, wait_for
 from nav_msgs.msg import OccupancyGrid, Odometry
 import numpy as np
 import pytest
@@ -20,6 +17,10 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, QoSProfile, qos_profile_sensor_data
 from sensor_msgs.msg import LaserScan
+
+from aslam_sim.raycast import Scanner
+from aslam_sim.world import World
+from aslam_testing import NodeProcess, wait_for
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 SLAM_NODE = ROOT / 'aslam_slam' / 'aslam_slam' / 'slam_node.py'

@@ -10,8 +10,9 @@ import json
 import subprocess
 import sys
 
-from aslam_testing import executable
 import pytest
+
+from aslam_testing import executable
 
 WORLD = 'small_rooms'
 SPEED = 2.0                     # 3 is too fast for SLAM on a loaded 2-core machine

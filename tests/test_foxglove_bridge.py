@@ -7,9 +7,6 @@ import sys
 import threading
 import time
 
-from aslam_testing import NodeProcess, wait_for
-from aslam_tools.core.foxglove_client import FoxgloveClient
-from aslam_tools.core.schemas import SEPARATOR
 from nav_msgs.msg import OccupancyGrid
 import pytest
 import rclpy
@@ -17,6 +14,10 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, qos_profile_sensor_data
 from rclpy.serialization import deserialize_message
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from sensor_msgs.msg import LaserScan
+
+from aslam_testing import NodeProcess, wait_for
+from aslam_tools.core.foxglove_client import FoxgloveClient
+from aslam_tools.core.schemas import SEPARATOR
 
 
 class _Node(NodeProcess):

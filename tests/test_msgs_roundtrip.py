@@ -4,7 +4,6 @@ import math
 import threading
 
 from action_msgs.msg import GoalStatus
-from aslam_testing import wait_for
 from geometry_msgs.msg import Point, PoseStamped
 from nav_msgs.msg import Path
 import pytest
@@ -16,6 +15,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from aslam_msgs.action import Explore, FollowPath
 from aslam_msgs.msg import BaseStatus, ExplorationStatus, Frontier, FrontierArray
 from aslam_msgs.srv import PlanPath, SaveMap, SelectGoal
+from aslam_testing import wait_for
 
 
 @pytest.fixture

@@ -5,8 +5,9 @@ import configparser
 import os
 import xml.etree.ElementTree as ET
 
-from aslam_testing import INSTALL, ROOT
 import pytest
+
+from aslam_testing import INSTALL, ROOT
 
 PYTHON_PACKAGES = ['aslam_lidar_driver', 'aslam_slam', 'aslam_frontier', 'aslam_planner',
                    'aslam_base_lora', 'aslam_sim', 'aslam_bringup', 'aslam_tools']

@@ -36,13 +36,14 @@ class SimBase:
     """Simulation + BaseFirmwareEmulator + /clock publisher, all in this process."""
 
     def __init__(self, ctx, link_path, key, speed=5.0, world='paper_corridor', **emu_options):
+        import rclpy
+        from rclpy.qos import QoSProfile
+        from rosgraph_msgs.msg import Clock
+
         from aslam_sim.base_emulator import BaseFirmwareEmulator
         from aslam_sim.clock import SimClock
         from aslam_sim.simulation import Simulation
         from aslam_sim.world import World
-        import rclpy
-        from rclpy.qos import QoSProfile
-        from rosgraph_msgs.msg import Clock
 
         self.sim = Simulation(World.builtin(world), clock=SimClock(speed=speed))
         self.emulator = BaseFirmwareEmulator(link_path, key, **emu_options)

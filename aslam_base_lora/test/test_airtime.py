@@ -1,7 +1,8 @@
 """LoRa time on air against the reference's worked figures (ecosystem notes 5.4)."""
 
-from aslam_base_lora.core.airtime import RadioConfig, payload_symbols, time_on_air
 import pytest
+
+from aslam_base_lora.core.airtime import RadioConfig, payload_symbols, time_on_air
 
 # (sf, bw_hz, payload bytes, ms) from the reference table (CR 4/5, 8 symbols, header, CRC).
 REFERENCE_MS = [

@@ -4,7 +4,6 @@ import math
 import time
 
 from action_msgs.msg import GoalStatus
-from aslam_testing import wait_for
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry, Path
 import pytest
@@ -14,6 +13,7 @@ from rclpy.executors import SingleThreadedExecutor
 
 from aslam_msgs.action import FollowPath
 from aslam_msgs.msg import BaseStatus
+from aslam_testing import wait_for
 
 R = FollowPath.Result
 

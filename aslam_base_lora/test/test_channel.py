@@ -1,9 +1,10 @@
 """LoRa channel model: time-on-air delay, loss, bit errors, half duplex; UART packetizer."""
 
+import pytest
+
 from aslam_base_lora.core.airtime import RadioConfig, time_on_air
 from aslam_base_lora.core.channel import LoraChannel, UartPacketizer
 from aslam_base_lora.core.frames import SYNC
-import pytest
 
 RADIO = RadioConfig()
 

@@ -1,12 +1,13 @@
 """base_driver parameter validation: every bad value names its parameter."""
 
+import pytest
+
 from aslam_base_lora.core.driver_config import (
     INSECURE_TEST_KEY,
     PARAMETERS,
     read_key,
     settings_from_values,
 )
-import pytest
 
 
 def values(tmp_path, **over):

@@ -1,10 +1,11 @@
 """Regional airtime budget: never exceeded over any window, and the reference's rates."""
 
-from aslam_base_lora.core.airtime import RadioConfig, time_on_air
-from aslam_base_lora.core.duty_cycle import SUB_BANDS, DutyCycleBudget, sub_band
 from hypothesis import given, settings
 from hypothesis import strategies as st
 import pytest
+
+from aslam_base_lora.core.airtime import RadioConfig, time_on_air
+from aslam_base_lora.core.duty_cycle import SUB_BANDS, DutyCycleBudget, sub_band
 
 
 def max_window_use(intervals, window_s):

@@ -1,7 +1,10 @@
 """Frame codec and MAC: round trips, and forged/replayed/truncated/bit-flipped frames rejected."""
 
-import os
 import random
+
+from hypothesis import given, settings
+from hypothesis import strategies as st
+import pytest
 
 from aslam_base_lora.core import messages as m
 from aslam_base_lora.core.frames import (
@@ -16,9 +19,6 @@ from aslam_base_lora.core.frames import (
     expand_counter,
 )
 from aslam_base_lora.core.session import SecureEndpoint
-from hypothesis import given, settings
-from hypothesis import strategies as st
-import pytest
 
 KEY = bytes(range(32))
 
@@ -96,7 +96,7 @@ def test_ten_thousand_forged_frames_all_rejected():
     """Random bytes, random MACs, a wrong key: 0 of 1e4 accepted, every one counted."""
     host, base = linked_pair()
     rng = random.Random(1)
-    forger = MacKey(os.urandom(32))
+    forger = MacKey(rng.randbytes(32))     # seeded: the resync path is the same every run
     forged = []
     for i in range(10_000):
         kind = i % 3

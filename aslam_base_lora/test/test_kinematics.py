@@ -1,5 +1,10 @@
 """Mecanum kinematics (paper eq. 1-2, ros2_controllers wheel order FL, FR, RR, RL)."""
 
+from hypothesis import given, settings
+from hypothesis import strategies as st
+import numpy as np
+import pytest
+
 from aslam_base_lora.core.kinematics import (
     FL,
     FR,
@@ -10,10 +15,6 @@ from aslam_base_lora.core.kinematics import (
     limit_twist,
     wheel_speeds,
 )
-from hypothesis import given, settings
-from hypothesis import strategies as st
-import numpy as np
-import pytest
 
 G = MecanumGeometry(wheel_radius_m=0.05, l_m=0.2, b_m=0.15)     # l + b = 0.35
 

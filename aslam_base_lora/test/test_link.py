@@ -7,10 +7,11 @@ exactly, and fast. The same code runs over a real pty in test_base_driver_node.p
 
 import math
 
+import pytest
+
 from aslam_base_lora.core import messages as m
 from aslam_sim.base_firmware.loopback import DT_S as DT
 from aslam_sim.base_firmware.loopback import LinkLoopback
-import pytest
 
 KEY = b'0123456789abcdef0123456789abcdef'
 

@@ -2,12 +2,13 @@
 
 import math
 
-from aslam_base_lora.core.kinematics import MecanumGeometry, wheel_speeds
-from aslam_base_lora.core.odometry import WheelOdometry, integrate_twist, interpolate_pose
 from hypothesis import given, settings
 from hypothesis import strategies as st
 import numpy as np
 import pytest
+
+from aslam_base_lora.core.kinematics import MecanumGeometry, wheel_speeds
+from aslam_base_lora.core.odometry import WheelOdometry, integrate_twist, interpolate_pose
 
 G = MecanumGeometry(0.05, 0.2, 0.2)
 

@@ -1,9 +1,10 @@
 """Douglas-Peucker path thinning before the radio."""
 
-from aslam_base_lora.core.path_simplify import _point_segment_distance, simplify_path
 from hypothesis import given, settings
 from hypothesis import strategies as st
 import numpy as np
+
+from aslam_base_lora.core.path_simplify import _point_segment_distance, simplify_path
 
 
 def test_grid_staircase_collapses_to_corners():

@@ -2,8 +2,9 @@
 
 import random
 
-from aslam_base_lora.core.timesync import BaseClockMapper
 import pytest
+
+from aslam_base_lora.core.timesync import BaseClockMapper
 
 
 def test_stamps_are_measurement_times():

@@ -7,12 +7,13 @@ DDS for its declared parameters; a key the node does not declare would be silent
 import os
 import pathlib
 
-from aslam_testing import NodeProcess, wait_for
 import pytest
 from rcl_interfaces.srv import ListParameters
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 import yaml
+
+from aslam_testing import NodeProcess, wait_for
 
 CONFIG = pathlib.Path(__file__).resolve().parent.parent / 'config'
 EXECUTABLES = {   # config stem: (package, executable, extra parameters needed to start)

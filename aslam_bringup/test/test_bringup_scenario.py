@@ -4,11 +4,11 @@ import pathlib
 import subprocess
 import sys
 
-from aslam_sim.world import World
-from aslam_testing import executable
 import pytest
 
 from aslam_bringup import demo, scenario
+from aslam_sim.world import World
+from aslam_testing import executable
 
 
 def test_a_builtin_world_brings_its_start_and_aoi():

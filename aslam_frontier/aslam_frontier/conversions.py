@@ -1,11 +1,11 @@
 """Conversions between goal-selection results and ROS messages (no algorithm here)."""
 
-from aslam_planner.conversions import grid_from_msg
 from geometry_msgs.msg import Point
 import numpy as np
 from visualization_msgs.msg import Marker, MarkerArray
 
 from aslam_msgs.msg import Frontier, FrontierArray
+from aslam_planner.conversions import grid_from_msg
 
 __all__ = ['grid_from_msg', 'point', 'selection_to_msg', 'selection_markers']
 

@@ -8,8 +8,6 @@ the reachability check uses aslam_planner's PathPlanner in-process with the same
 
 import sys
 
-from aslam_planner.core.costmap import CostmapConfig
-from aslam_planner.core.path_planner import PathPlanner, PlannerConfig
 from nav_msgs.msg import OccupancyGrid
 from rcl_interfaces.msg import ParameterDescriptor
 import rclpy
@@ -26,6 +24,8 @@ from aslam_frontier.core.reachability import FreeSpace
 from aslam_frontier.core.strategies import STRATEGIES
 from aslam_msgs.msg import FrontierArray
 from aslam_msgs.srv import SelectGoal
+from aslam_planner.core.costmap import CostmapConfig
+from aslam_planner.core.path_planner import PathPlanner, PlannerConfig
 
 MAP_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)

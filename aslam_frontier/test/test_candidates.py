@@ -1,15 +1,16 @@
 """Algorithm 1's candidate test on hand-made grids, and vectorised == per-cell reference."""
 
-from aslam_frontier.core.candidates import (
-    candidate_cells,
-    candidate_cells_loop,
-    relaxed_candidate_cells,
-)
 from hypothesis import given, settings
 from hypothesis import strategies as st
 import hypothesis.extra.numpy as hnp
 import numpy as np
 import pytest
+
+from aslam_frontier.core.candidates import (
+    candidate_cells,
+    candidate_cells_loop,
+    relaxed_candidate_cells,
+)
 
 # cells of the 5 x 5 window outside the centre's plus: where unknown cells may go
 OFF_PLUS = [(i, j) for i in range(5) for j in range(5)

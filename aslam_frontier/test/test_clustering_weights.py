@@ -1,8 +1,9 @@
 """k-means++ clustering (K, fewer candidates, seeding) and the paper's weight rule."""
 
+import numpy as np
+
 from aslam_frontier.core.clustering import cluster_candidates
 from aslam_frontier.core.weights import cluster_weights, in_aoi
-import numpy as np
 
 
 def blobs(seed=0):

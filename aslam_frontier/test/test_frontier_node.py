@@ -2,7 +2,6 @@
 
 import array
 
-from aslam_testing import NodeProcess, wait_for
 from geometry_msgs.msg import Point
 from nav_msgs.msg import OccupancyGrid
 import numpy as np
@@ -14,6 +13,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from aslam_msgs.msg import FrontierArray
 from aslam_msgs.srv import SelectGoal
+from aslam_testing import NodeProcess, wait_for
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)

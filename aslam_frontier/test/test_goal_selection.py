@@ -1,5 +1,9 @@
 """select_goal: exactly Algorithm 1 with the paper config, home fallback, and the removers."""
 
+import numpy as np
+import pytest
+from sklearn.cluster import KMeans
+
 from aslam_frontier.core.blacklist import Blacklist
 from aslam_frontier.core.candidates import candidate_cells
 from aslam_frontier.core.goal_selection import (
@@ -8,9 +12,6 @@ from aslam_frontier.core.goal_selection import (
     SelectionConfig,
     select_goal,
 )
-import numpy as np
-import pytest
-from sklearn.cluster import KMeans
 
 RES = 0.1
 PAPER = SelectionConfig.paper()

@@ -1,9 +1,10 @@
 """Baseline strategies score the same candidates: nearest, explore_lite, info_gain."""
 
-from aslam_frontier.core.goal_selection import SelectionConfig, select_goal
-from aslam_frontier.core.strategies import explore_lite_scores, unknown_within
 import numpy as np
 import pytest
+
+from aslam_frontier.core.goal_selection import SelectionConfig, select_goal
+from aslam_frontier.core.strategies import explore_lite_scores, unknown_within
 
 RES = 0.1
 

@@ -8,6 +8,8 @@ exceptions other than the codec's own UspError.
 
 import random
 
+import numpy as np
+
 from aslam_lidar_driver.core import services as svc
 from aslam_lidar_driver.core.profile import KNOWN_BITS, PROFILE_REPLY, parse_profile
 from aslam_lidar_driver.core.scan import profile_to_scan
@@ -21,7 +23,6 @@ from aslam_lidar_driver.core.usp_codec import (
     encode_telegram,
 )
 from aslam_sim.ld_oem.device import LdOemDevice
-import numpy as np
 
 BUFFER_BOUND = HEADER_LEN + MAX_PAYLOAD + 1
 

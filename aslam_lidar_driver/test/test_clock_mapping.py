@@ -1,10 +1,11 @@
 """Device clock mapping: 16-bit wrap, offset from receive times, stamps never backwards."""
 
-from aslam_lidar_driver.core.clock_mapping import DeviceClockMapping
 from hypothesis import given, settings
 from hypothesis import strategies as st
 import numpy as np
 import pytest
+
+from aslam_lidar_driver.core.clock_mapping import DeviceClockMapping
 
 
 def test_unwrap_crosses_the_16_bit_wrap():

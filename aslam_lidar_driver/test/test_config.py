@@ -1,8 +1,9 @@
 """Driver configuration: parameter checks, sector layout, pulse-rate limits."""
 
+import pytest
+
 from aslam_lidar_driver.core.config import ConfigError, DriverConfig
 from aslam_lidar_driver.core.services import SectorFunction
-import pytest
 
 MEASURE, BLANK = SectorFunction.NORMAL_MEASUREMENT, SectorFunction.NO_MEASUREMENT
 

@@ -2,8 +2,9 @@
 
 import random
 
-from aslam_lidar_driver.core.usp_codec import StreamDecoder
 from fuzz_streams import BUFFER_BOUND, fuzz, make_case, run_case
+
+from aslam_lidar_driver.core.usp_codec import StreamDecoder
 
 
 def test_random_and_mutated_streams_raise_only_codec_errors():

@@ -3,13 +3,14 @@
 import threading
 import time
 
+import numpy as np
+import pytest
+
 from aslam_lidar_driver.core.config import DriverConfig
 from aslam_lidar_driver.core.driver_loop import DriverLoop
 from aslam_lidar_driver.core.services import SensorMode, Service
 from aslam_sim.ld_oem_emulator import LdOemEmulator
 from aslam_testing import wait_for
-import numpy as np
-import pytest
 
 
 class Recorder:

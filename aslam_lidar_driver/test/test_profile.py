@@ -1,5 +1,10 @@
 """PROFILEFORMAT parser and builder: the reference example, any mask, several sectors."""
 
+from hypothesis import given, settings
+from hypothesis import strategies as st
+import numpy as np
+import pytest
+
 from aslam_lidar_driver.core.profile import (
     KNOWN_BITS,
     Field,
@@ -12,10 +17,6 @@ from aslam_lidar_driver.core.profile import (
 )
 from aslam_lidar_driver.core.services import MotorMode, SensorMode
 from aslam_lidar_driver.core.usp_codec import StreamDecoder, UspError
-from hypothesis import given, settings
-from hypothesis import strategies as st
-import numpy as np
-import pytest
 
 # reference/ld_oem_1000_protocol.md §4.4: format 0x39FF, 1 sector, 3 points, 90.0 -> 91.0 deg.
 REFERENCE_FRAME = bytes.fromhex(

@@ -2,13 +2,14 @@
 
 import math
 
-from aslam_lidar_driver.core.angles import device_to_laser_ticks, laser_to_device_ticks
-from aslam_lidar_driver.core.profile import Profile, Sector
-from aslam_lidar_driver.core.scan import profile_to_scan
 from hypothesis import given, settings
 from hypothesis import strategies as st
 import numpy as np
 import pytest
+
+from aslam_lidar_driver.core.angles import device_to_laser_ticks, laser_to_device_ticks
+from aslam_lidar_driver.core.profile import Profile, Sector
+from aslam_lidar_driver.core.scan import profile_to_scan
 
 STEP = 8  # 0.5 deg
 

@@ -1,5 +1,10 @@
 """USP framing and the stream decoder: worked examples, identity, corruption, resync, bounds."""
 
+from hypothesis import given, settings
+from hypothesis import strategies as st
+import numpy as np
+import pytest
+
 from aslam_lidar_driver.core import services as svc
 from aslam_lidar_driver.core.profile import Profile, Sector, build_profile, parse_profile
 from aslam_lidar_driver.core.session import plausible_reply
@@ -11,10 +16,6 @@ from aslam_lidar_driver.core.usp_codec import (
     encode_telegram,
     xor_checksum,
 )
-from hypothesis import given, settings
-from hypothesis import strategies as st
-import numpy as np
-import pytest
 
 # Full frames from reference/ld_oem_1000_protocol.md §2.5 (computed there from the framing).
 WORKED_REQUESTS = [

@@ -6,11 +6,12 @@ for _name in ('aslam_planner', 'aslam_frontier'):  # undo pytest importlib-mode 
     if _name in sys.modules and getattr(sys.modules[_name], '__file__', None) is None:
         del sys.modules[_name]
 
-from aslam_planner.core.astar import CARDINAL, DIAGONAL, GridAStar, path_cost, plan  # noqa: E402
-from aslam_planner.core.dijkstra import dijkstra_cost, grid_graph  # noqa: E402
 from hypothesis import given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 import numpy as np  # noqa: E402
+
+from aslam_planner.core.astar import CARDINAL, DIAGONAL, GridAStar, path_cost, plan  # noqa: E402
+from aslam_planner.core.dijkstra import dijkstra_cost, grid_graph  # noqa: E402
 
 
 def random_grid(seed, h, w, blocked):

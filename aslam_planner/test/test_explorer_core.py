@@ -12,9 +12,10 @@ sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 
 from test_explorer_harness import unshadow_workspace_packages  # noqa: E402, I001
 unshadow_workspace_packages()
+from test_explorer_harness import Harness  # noqa: E402
+
 from aslam_planner.core.explorer import Explorer  # noqa: E402
 from aslam_planner.core.explorer_types import ExplorerConfig, FollowCode, State  # noqa: E402
-from test_explorer_harness import Harness  # noqa: E402
 
 
 def test_normal_loop_visits_goals_then_returns_home_and_is_done():

@@ -7,7 +7,6 @@ node's wiring and message conversions; tests/test_e2e_explore.py runs it with th
 
 import math
 
-from aslam_testing import NodeProcess, wait_for
 from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
 from nav_msgs.msg import OccupancyGrid, Odometry
 import numpy as np
@@ -22,6 +21,7 @@ from sensor_msgs.msg import LaserScan
 from aslam_msgs.action import Explore, FollowPath
 from aslam_msgs.msg import ExplorationStatus
 from aslam_msgs.srv import PlanPath, SaveMap, SelectGoal
+from aslam_testing import NodeProcess, wait_for
 
 MAP_TO_ODOM = (0.5, -0.3, 0.2)       # the fake SLAM's correction: odom differs from map
 

@@ -6,11 +6,12 @@ for _name in ('aslam_planner', 'aslam_frontier'):  # undo pytest importlib-mode 
     if _name in sys.modules and getattr(sys.modules[_name], '__file__', None) is None:
         del sys.modules[_name]
 
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
 from aslam_planner.core.costmap import COST_SCALE, CostmapConfig, build_costmap  # noqa: E402
 from aslam_planner.core.grid import GridGeometry, ternary_grid  # noqa: E402
 from aslam_planner.core.inflate import clearance_m, inflate  # noqa: E402
-import numpy as np  # noqa: E402
-import pytest  # noqa: E402
 
 RES = 0.05
 

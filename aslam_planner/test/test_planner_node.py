@@ -7,7 +7,6 @@ for _name in ('aslam_planner', 'aslam_frontier'):  # undo pytest importlib-mode 
     if _name in sys.modules and getattr(sys.modules[_name], '__file__', None) is None:
         del sys.modules[_name]
 
-from aslam_testing import NodeProcess, wait_for  # noqa: E402
 from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped  # noqa: E402
 from nav_msgs.msg import OccupancyGrid, Path  # noqa: E402
 import numpy as np  # noqa: E402
@@ -17,6 +16,7 @@ from rclpy.node import Node  # noqa: E402
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 
 from aslam_msgs.srv import PlanPath  # noqa: E402
+from aslam_testing import NodeProcess, wait_for  # noqa: E402
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)

@@ -6,6 +6,10 @@ for _name in ('aslam_planner', 'aslam_frontier'):  # undo pytest importlib-mode 
     if _name in sys.modules and getattr(sys.modules[_name], '__file__', None) is None:
         del sys.modules[_name]
 
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+import numpy as np  # noqa: E402
+
 from aslam_planner.core.astar import plan  # noqa: E402
 from aslam_planner.core.costmap import CostmapConfig, build_costmap  # noqa: E402
 from aslam_planner.core.grid import GridGeometry  # noqa: E402
@@ -16,9 +20,6 @@ from aslam_planner.core.smoothing import (  # noqa: E402
     shortcut,
     space_waypoints,
 )
-from hypothesis import given, settings  # noqa: E402
-from hypothesis import strategies as st  # noqa: E402
-import numpy as np  # noqa: E402
 
 
 def test_open_grid_path_becomes_one_segment():

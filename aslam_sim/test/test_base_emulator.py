@@ -5,6 +5,9 @@ import os
 import threading
 import time
 
+import pytest
+import serial
+
 from aslam_base_lora.core import messages as m
 from aslam_base_lora.core.airtime import RadioConfig
 from aslam_base_lora.core.duty_cycle import DutyCycleBudget, sub_band
@@ -13,8 +16,6 @@ from aslam_sim.base_emulator import BaseFirmwareEmulator
 from aslam_sim.clock import SimClock
 from aslam_sim.simulation import Simulation
 from aslam_sim.world import World
-import pytest
-import serial
 
 KEY = b'emulator-test-key-0123456789abcd'
 

@@ -1,9 +1,10 @@
 """Tests for aslam_sim.coverage on hand-made grids."""
 
-from aslam_sim.coverage import coverage, sample_grid
-from aslam_sim.world import World
 import numpy as np
 import pytest
+
+from aslam_sim.coverage import coverage, sample_grid
+from aslam_sim.world import World
 
 
 def room_world():

@@ -11,6 +11,9 @@ if getattr(sys.modules.get('aslam_sim'), '__file__', 1) is None:
     del sys.modules['aslam_sim']
 importlib.import_module('aslam_sim')
 
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
 from aslam_lidar_driver.core import services as svc  # noqa: E402
 from aslam_lidar_driver.core.config import DriverConfig  # noqa: E402
 from aslam_lidar_driver.core.scan import profile_to_scan  # noqa: E402
@@ -22,8 +25,6 @@ from aslam_sim.raycast import Scanner, cast_rays  # noqa: E402
 from aslam_sim.robot import RobotBody  # noqa: E402
 from aslam_sim.simulation import Simulation  # noqa: E402
 from aslam_sim.world import World  # noqa: E402
-import numpy as np  # noqa: E402
-import pytest  # noqa: E402
 
 
 @pytest.fixture(scope='module')

@@ -2,12 +2,13 @@
 
 import math
 
-from aslam_sim.raycast import Scanner, cast_rays, cast_rays_naive
-from aslam_sim.world import World
 from hypothesis import given, settings
 from hypothesis import strategies as st
 import numpy as np
 import pytest
+
+from aslam_sim.raycast import Scanner, cast_rays, cast_rays_naive
+from aslam_sim.world import World
 
 
 def box_world(glass_wall=False):

@@ -2,6 +2,11 @@
 
 import math
 
+from hypothesis import given, settings
+from hypothesis import strategies as st
+import numpy as np
+import pytest
+
 from aslam_sim.robot import (
     RobotBody,
     RobotLimits,
@@ -11,10 +16,6 @@ from aslam_sim.robot import (
     wheel_speeds,
 )
 from aslam_sim.world import World
-from hypothesis import given, settings
-from hypothesis import strategies as st
-import numpy as np
-import pytest
 
 NO_SLIP = SlipModel(noise_std=0.0, bias_std=0.0)
 

@@ -3,13 +3,14 @@
 import threading
 import time
 
+import numpy as np
+import pytest
+
 from aslam_sim.clock import SimClock
 from aslam_sim.raycast import Scanner
 from aslam_sim.robot import RobotBody, SlipModel
 from aslam_sim.simulation import Simulation
 from aslam_sim.world import World
-import numpy as np
-import pytest
 
 
 def test_clock_advances_and_rejects_bad_values():

@@ -4,7 +4,6 @@ import math
 import socket
 import time
 
-from aslam_testing import NodeProcess, wait_for
 from nav_msgs.msg import Odometry
 import pytest
 from rclpy.executors import SingleThreadedExecutor
@@ -12,6 +11,8 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import UInt32
+
+from aslam_testing import NodeProcess, wait_for
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)

@@ -1,13 +1,13 @@
 """Tests for aslam_sim.world and the built-in worlds."""
 
 
-from aslam_sim.world import World, WorldError
 import numpy as np
 from PIL import Image
 import pytest
 import yaml
 
 from aslam_sim import worlds
+from aslam_sim.world import World, WorldError
 
 REAL_MAPS = ['turtlebot3_world', 'warehouse', 'three_rooms', 'lse_arena', 'cave', 'maze_small']
 

@@ -5,12 +5,12 @@ import math
 import subprocess
 import sys
 
-from aslam_slam.datasets import breezy, carmen, rosbag
-from aslam_testing import executable
 import numpy as np
 import pytest
 
 from aslam_slam import evaluation, map_io
+from aslam_slam.datasets import breezy, carmen, rosbag
+from aslam_testing import executable
 
 
 @pytest.fixture(scope='module')

@@ -2,13 +2,14 @@
 
 import math
 
-from aslam_slam.core import se2
-from aslam_slam.core.odometry import OdometryBuffer, integrate_twist
-from aslam_slam.core.scan_points import beam_angles, scan_to_points, scan_to_rays
 from hypothesis import given, settings
 from hypothesis import strategies as st
 import numpy as np
 import pytest
+
+from aslam_slam.core import se2
+from aslam_slam.core.odometry import OdometryBuffer, integrate_twist
+from aslam_slam.core.scan_points import beam_angles, scan_to_points, scan_to_rays
 
 coord = st.floats(-50.0, 50.0, allow_nan=False)
 angle = st.floats(-math.pi, math.pi, allow_nan=False)

@@ -2,7 +2,6 @@
 
 import pathlib
 
-from aslam_slam.map_io import MapFormatError, load_map, save_map
 from hypothesis import given, settings
 from hypothesis import strategies as st
 import hypothesis.extra.numpy as hnp
@@ -10,6 +9,8 @@ import numpy as np
 from PIL import Image
 import pytest
 import yaml
+
+from aslam_slam.map_io import MapFormatError, load_map, save_map
 
 REAL_MAPS = ['turtlebot3_world', 'warehouse', 'three_rooms', 'lse_arena', 'cave', 'maze_small']
 

@@ -2,13 +2,14 @@
 
 import math
 
+import numpy as np
+import pytest
+
 from aslam_slam.core import se2
 from aslam_slam.core.correlative import LikelihoodField, gaussian_dilation, match
 from aslam_slam.core.degeneracy import scan_constraint, scan_normals
 from aslam_slam.core.refine import MapIndex, point_to_line
 from aslam_slam.core.registration import RegistrationConfig, ScanRegistration
-import numpy as np
-import pytest
 
 
 def _box_scan(pose, half_x, half_y, n=720, bumps=()):

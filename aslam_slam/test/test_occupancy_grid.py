@@ -1,10 +1,11 @@
 """Occupancy grid: ray updates, growth keeping old cells aligned, ROS values, bounds."""
 
-from aslam_slam.core.occupancy_grid import GridConfig, OccupancyGrid
 from hypothesis import given, settings
 from hypothesis import strategies as st
 import numpy as np
 import pytest
+
+from aslam_slam.core.occupancy_grid import GridConfig, OccupancyGrid
 
 
 def _value_at(grid, values, x, y):

@@ -5,13 +5,13 @@ Subsets of the logs keep this quick; bench/bench_slam.py runs the full logs for 
 
 import dataclasses
 
-from aslam_slam.core.slam import SlamConfig
-from aslam_slam.datasets import breezy, carmen
-from aslam_slam.datasets.recording import OdometrySample
 import numpy as np
 import pytest
 
 from aslam_slam import evaluation, pipeline
+from aslam_slam.core.slam import SlamConfig
+from aslam_slam.datasets import breezy, carmen
+from aslam_slam.datasets.recording import OdometrySample
 
 
 @pytest.fixture(scope='module')
@@ -94,7 +94,7 @@ def test_breezyslam_exp1_with_its_wheel_ticks(logs):
 
 def test_sim_corridor_with_wheel_slip():
     """The paper's site in aslam_sim: 30 m down the corridor, LoRa-rate odometry, slip."""
-    from aslam_slam.datasets.simulated import odometry_in_world, simulate
+    from aslam_sim.slam_recording import odometry_in_world, simulate
     rec = simulate('paper_corridor')
     assert rec.notes['collisions'] == 0 and rec.notes['distance_m'] > 30.0
     run = pipeline.run(rec, SlamConfig(initial_pose=rec.notes['start_pose']))
@@ -109,16 +109,17 @@ def test_sim_corridor_with_wheel_slip():
 
 def test_featureless_corridor_keeps_the_odometry_distance():
     """KISS-ICP alone sees 30 m of a plain corridor as ~10 m; the odometry prior fixes it."""
-    from aslam_slam.datasets.simulated import STRAIGHT_ROUTE, featureless_corridor, simulate
+    from aslam_sim.slam_recording import STRAIGHT_ROUTE, featureless_corridor, simulate
     rec = simulate(featureless_corridor(), STRAIGHT_ROUTE, range_max_m=12.0)
     run = pipeline.run(rec, SlamConfig(range_max_m=12.0))
     end = run.slam.trajectory()[-1]
     truth = rec.reference[-1]
     assert truth[1] > 29.5
     assert abs(end[1] - truth[1]) < 0.3 and abs(end[2] - truth[2]) < 0.1, (end, truth)
-    from aslam_slam.core.scan_points import scan_to_points, to_xyz
     from kiss_icp.config import KISSConfig
     from kiss_icp.kiss_icp import KissICP
+
+    from aslam_slam.core.scan_points import scan_to_points, to_xyz
     cfg = KISSConfig()
     cfg.data.max_range, cfg.data.min_range, cfg.data.deskew = 12.0, 0.1, False
     cfg.mapping.voxel_size = 0.15

@@ -7,9 +7,6 @@ at the LoRa rate (2 Hz, with twist), the laser sits 0.1 m ahead of base_link on 
 import math
 import time
 
-from aslam_sim.raycast import Scanner
-from aslam_sim.world import World
-from aslam_testing import NodeProcess, wait_for
 from geometry_msgs.msg import PoseWithCovarianceStamped, TransformStamped
 from nav_msgs.msg import OccupancyGrid, Odometry
 import numpy as np
@@ -22,7 +19,10 @@ from std_msgs.msg import UInt32
 from tf2_msgs.msg import TFMessage
 
 from aslam_msgs.srv import SaveMap
+from aslam_sim.raycast import Scanner
+from aslam_sim.world import World
 from aslam_slam import conversions, map_io
+from aslam_testing import NodeProcess, wait_for
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)

@@ -2,10 +2,11 @@
 
 import math
 
-from aslam_slam.core import se2
-from aslam_slam.core.slam import Slam, SlamConfig
 import numpy as np
 import pytest
+
+from aslam_slam.core import se2
+from aslam_slam.core.slam import Slam, SlamConfig
 
 
 def _room_scan(pose, n=360):

@@ -3,18 +3,18 @@
 import json
 import math
 
-from aslam_sim.world import World
-from aslam_tools.core.bag_run import read_bag_run
-from aslam_tools.core.bag_writer import BagWriter
-from aslam_tools.core.qos_yaml import QosProfile
-from aslam_tools.core.schemas import message_definition
 from geometry_msgs.msg import PoseWithCovarianceStamped
 from nav_msgs.msg import OccupancyGrid, Odometry
 import numpy as np
 from rclpy.serialization import serialize_message
 
 from aslam_msgs.msg import ExplorationStatus
+from aslam_sim.world import World
 from aslam_tools import report
+from aslam_tools.core.bag_run import read_bag_run
+from aslam_tools.core.bag_writer import BagWriter
+from aslam_tools.core.qos_yaml import QosProfile
+from aslam_tools.core.schemas import message_definition
 
 TYPES = {'/map': 'nav_msgs/msg/OccupancyGrid',
          '/slam/pose': 'geometry_msgs/msg/PoseWithCovarianceStamped',

@@ -2,11 +2,6 @@
 
 import math
 
-from aslam_tools.core import qos_yaml
-from aslam_tools.core.bag_reader import BagReader, BagReaderError
-from aslam_tools.core.bag_writer import BagWriter, BagWriterError
-from aslam_tools.core.qos_yaml import QosProfile
-from aslam_tools.core.schemas import message_definition
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from mcap.reader import make_reader
@@ -31,6 +26,11 @@ from std_msgs.msg import String
 import yaml
 
 from aslam_msgs.msg import Frontier, FrontierArray
+from aslam_tools.core import qos_yaml
+from aslam_tools.core.bag_reader import BagReader, BagReaderError
+from aslam_tools.core.bag_writer import BagWriter, BagWriterError
+from aslam_tools.core.qos_yaml import QosProfile
+from aslam_tools.core.schemas import message_definition
 
 LATCHED = QosProfile(depth=1, durability='transient_local')
 SENSOR = QosProfile(depth=5, reliability='best_effort')

@@ -2,13 +2,13 @@
 
 import sys
 
-from aslam_testing import NodeProcess, wait_for
 from nav_msgs.msg import OccupancyGrid
 import numpy as np
 import rclpy
 from rclpy.qos import DurabilityPolicy, QoSProfile
 
 from aslam_slam import map_io
+from aslam_testing import NodeProcess, wait_for
 
 
 class _Node(NodeProcess):

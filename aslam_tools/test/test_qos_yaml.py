@@ -1,11 +1,12 @@
 """QoS profiles <-> rosbag2 metadata (v9 strings, v8 integers) and rosbag2's QoS adaptation."""
 
-from aslam_tools.core import qos_yaml
-from aslam_tools.core.qos_yaml import INFINITE_NS, QosProfile
 from hypothesis import given, settings
 from hypothesis import strategies as st
 import pytest
 import yaml
+
+from aslam_tools.core import qos_yaml
+from aslam_tools.core.qos_yaml import INFINITE_NS, QosProfile
 
 # What rosbag2 (Jazzy) wrote for a publisher seen in the graph, version 8 spelling (from a
 # rosbag2_tests resource bag): integers, history unknown with depth 0, Fast DDS "infinite".

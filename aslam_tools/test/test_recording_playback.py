@@ -1,13 +1,14 @@
 """Recording core (topic selection, writer thread) and playback timing / remaps."""
 
+from hypothesis import given, settings
+from hypothesis import strategies as st
+import pytest
+
 from aslam_tools.core.bag_reader import BagReader
 from aslam_tools.core.bag_writer import BagWriter
 from aslam_tools.core.playback import PlaybackClock, PlaybackStats, parse_remaps
 from aslam_tools.core.recording import ThreadedBagRecorder, TopicSelector, is_hidden
 from aslam_tools.core.schemas import message_definition
-from hypothesis import given, settings
-from hypothesis import strategies as st
-import pytest
 
 
 def test_hidden_topics():

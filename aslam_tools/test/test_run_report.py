@@ -2,7 +2,12 @@
 
 import json
 
+import numpy as np
+from PIL import Image
+import pytest
+
 from aslam_sim.world import World
+from aslam_slam import evaluation, map_io
 from aslam_tools.run_report import (
     REPORT_KEYS,
     build_report,
@@ -10,11 +15,6 @@ from aslam_tools.run_report import (
     report_run_dir,
     trajectory_error,
 )
-import numpy as np
-from PIL import Image
-import pytest
-
-from aslam_slam import evaluation, map_io
 
 
 def _run_dir(tmp_path, world, unknown_box=None, offset_m=0.0, **meta):

@@ -1,8 +1,9 @@
 """ros2msg schema text and type hashes built from the installed interface files."""
 
-from aslam_tools.core import schemas
 import pytest
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+from aslam_tools.core import schemas
 
 
 def sections(text):

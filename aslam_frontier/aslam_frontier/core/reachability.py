@@ -4,11 +4,12 @@ Built on aslam_planner's costmap with unknown cells lethal, so a goal snapped he
 free cell the planner (same radius) can reach. One FreeSpace per map; lookups are cached.
 """
 
-from aslam_planner.core.astar import CARDINAL, DIAGONAL
-from aslam_planner.core.costmap import CostmapConfig, build_costmap
 import numpy as np
 from scipy import ndimage
 import tcod.path
+
+from aslam_planner.core.astar import CARDINAL, DIAGONAL
+from aslam_planner.core.costmap import CostmapConfig, build_costmap
 
 
 class FreeSpace:

@@ -11,12 +11,13 @@ unchanged and say so in the reply's status block.
 import dataclasses
 import math
 
+import numpy as np
+
 from aslam_lidar_driver.core import services as svc
 from aslam_lidar_driver.core.angles import TICKS_PER_REV, device_to_laser_rad
 from aslam_lidar_driver.core.profile import KNOWN_BITS, Profile, Sector, build_profile
 from aslam_lidar_driver.core.services import MotorMode, SectorFunction, SensorMode, Service
 from aslam_lidar_driver.core.usp_codec import UspError
-import numpy as np
 
 MAX_PULSE_HZ = 14400.0
 MAX_MEAN_PULSE_HZ = 10800.0

@@ -1,9 +1,10 @@
-"""A recording made on the spot in aslam_sim: scans, LoRa-rate odometry and ground truth.
+"""A SLAM recording made on the spot in the simulator: scans, LoRa-rate odometry, ground truth.
 
 The robot (aslam_sim.robot.RobotBody, wheel slip on) follows waypoints holonomically;
 scans come from aslam_sim.raycast.Scanner at the true pose, odometry from the wheel
-encoders at the LoRa telemetry rate. ``reference`` is the ground-truth pose. Needs the
-aslam_sim package (imported only when a recording is made).
+encoders at the LoRa telemetry rate. ``reference`` is the ground-truth pose. It yields an
+aslam_slam Recording, so SLAM evaluation runs on simulated data exactly as on real logs
+(it lives here, not in aslam_slam, so that aslam_slam never depends on the simulator).
 """
 
 import math
