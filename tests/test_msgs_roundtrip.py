@@ -168,7 +168,7 @@ def test_actions_roundtrip(nodes):
 
     result, feedback = run_action(client, Explore, 'explore',
                                   Explore.Goal(max_iterations=13, strategy='paper'))
-    assert result.status.status == GoalStatus.STATUS_SUCCEEDED
+    assert result.status == GoalStatus.STATUS_SUCCEEDED
     assert result.result.iterations == 13 and result.result.message == 'paper'
     assert wait_for(lambda: len(feedback) == 3, 5)
     assert [f.iteration for f in feedback] == [0, 1, 2]
