@@ -369,3 +369,13 @@ def test_long_paths_go_to_the_base_segment_by_segment_in_one_iteration():
     starts = [p.start_xy[0] for p in h.plans if p.goal_xy == (20.0, 0.0)]
     assert starts == pytest.approx([0.0, 6.0, 12.0, 18.0], abs=0.11)  # from the fresh pose
     assert h.ex.progress.goals[0].reached
+
+
+def test_a_base_blocked_just_short_of_the_goal_counts_as_arrival():
+    h = Harness(goals=[(2.0, 0.0), (0.0, 2.0)])
+    h.start()
+    h.run(until=lambda h: h.follow is not None and math.dist(h.robot, (2.0, 0.0)) < 0.5)
+    rid, h.follow = h.follow[0], None
+    h.execute(h.ex.on_follow_result(h.t, rid, FollowCode.BLOCKED, 'no progress'))
+    assert h.ex.progress.goals[0].reached and h.ex.progress.goals_failed == 0
+    assert h.run().state == State.DONE

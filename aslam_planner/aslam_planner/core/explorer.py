@@ -226,6 +226,10 @@ class Explorer:
                 return [self._request_plan(now, 'replan', self._goal[0])]
             return self._arrived(now, True)
         if code in GOAL_FAULT_CODES:
+            near_m = self.config.arrival_tolerance_m + self.config.goal_tolerance_m
+            if self._near(self._goal[0], near_m):       # stopped just short: as good as there
+                self.message = f'base {code.name} {near_m:.2f} m from the goal: taken as reached'
+                return self._arrived(now, True)
             return self._goal_failed(now, f'base reported {code.name}: {message}')
         self._base_failures += 1
         self._consecutive_failures += 1
