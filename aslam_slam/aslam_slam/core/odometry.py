@@ -43,6 +43,10 @@ class OdometryBuffer:
     def latest_stamp(self):
         return self._t[-1] if self._t else None
 
+    @property
+    def earliest_stamp(self):
+        return self._t[0] if self._t else None
+
     def add(self, stamp_s, pose, twist=None):
         """Store one odometry sample; out-of-order samples are inserted in place."""
         if self._t and stamp_s < self._t[0]:

@@ -109,6 +109,7 @@ class Slam:
         self.pose = tuple(config.initial_pose)
         self.map_to_odom = None
         self._last_odom = None                # odom pose at the previous scan
+        self._last_stamp = None               # stamp of the previous scan
         self._kf_reg_poses = []               # registration-frame pose of each keyframe
         self._kf_points = []                  # hit points (base frame, float32)
         self._kf_rays = []                    # (end_xy float32, hit) for the grid
@@ -144,8 +145,16 @@ class Slam:
         odom = self._odometry_at(stamp_s)
         motion = None
         # Odometry always places the odom frame (map→odom); it is a prior only if wanted.
-        if cfg.use_odometry and odom is not None and self._last_odom is not None:
-            motion = se2.relative(self._last_odom, odom)
+        if cfg.use_odometry and odom is not None:
+            last = self._last_odom
+            if last is None and self._last_stamp is not None \
+                    and self._last_stamp >= self.odometry.earliest_stamp:
+                # Odometry is back after scans without it (stale, e.g. a late /odom burst):
+                # the prior is the motion since the previous scan, not since the last scan
+                # that had odometry, which the registration has already moved on from.
+                last = self.odometry.pose_at(self._last_stamp)
+            if last is not None:
+                motion = se2.relative(last, odom)
         guess = None
         coarse = cfg.coarse_search == 'always' or (cfg.coarse_search == 'auto' and motion is None)
         t1 = time.perf_counter()
@@ -175,8 +184,9 @@ class Slam:
         kf = len(self._kf_reg_poses) - 1
         self._scan_anchor.append((stamp_s, kf, se2.relative(self._kf_reg_poses[kf], result.pose)))
         self.pose = pose
+        self._last_odom = odom             # None: the next prior must not span this scan
+        self._last_stamp = stamp_s
         if odom is not None:
-            self._last_odom = odom
             self.map_to_odom = se2.compose(pose, se2.inverse(odom))
         elif len(self.odometry) == 0:
             # No odometry at all: the registration's own frame stands in for odom.
