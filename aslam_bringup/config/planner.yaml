@@ -2,7 +2,7 @@
 planner:
   ros__parameters:
     robot_radius_m: 0.25          # keep equal to the frontier node's
-    inflation_margin_m: 0.10      # slack for SLAM and tracking error; 0.7 m gaps still pass
+    inflation_margin_m: 0.18      # slack for SLAM and tracking error (0.86 m gaps pass)
     unknown_policy: lethal        # free | lethal | costly
     wall_cost_weight: 5.0
     wall_cost_distance_m: 0.5
