@@ -31,7 +31,7 @@ def test_budget_never_exceeded_over_any_window(key, requests):
             sent.append((now, now + toa))
     assert max_window_use(sent, 5.0) <= band.duty_limit * 5.0 + 1e-9
     if band.max_dwell_s is not None:
-        assert all(e - s <= band.max_dwell_s for s, e in sent)
+        assert all(e - s <= band.max_dwell_s + 1e-9 for s, e in sent)  # float end - start
 
 
 @settings(max_examples=40, deadline=None)

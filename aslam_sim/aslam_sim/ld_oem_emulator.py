@@ -227,7 +227,8 @@ class LdOemEmulator:
             pass
         if join:
             for thread in client.threads:
-                if thread is not threading.current_thread():
+                # the accept loop may publish the client a moment before starting its threads
+                if thread is not threading.current_thread() and thread.ident is not None:
                     thread.join(2.0)
         client.sock.close()
 
