@@ -4,24 +4,13 @@
 real BaseFirmwareEmulator on a real pty in the test process, and publishes /clock from the
 sim clock on the test's DDS domain, so an installed base_driver started with use_sim_time
 talks to it exactly as it would to the sim node.
-
-With --import-mode=importlib pytest registers the folder above test/ (named like the package,
-no __init__.py) as a namespace module, which hides the installed aslam_base_lora; such
-stand-ins are dropped so the normal import finds the real packages.
 """
 
-import importlib
 import os
-import sys
 import threading
 import time
 
 import pytest
-
-for _name in ('aslam_base_lora', 'aslam_sim'):
-    if _name in sys.modules and getattr(sys.modules[_name], '__file__', None) is None:
-        del sys.modules[_name]
-    importlib.import_module(_name)
 
 
 @pytest.fixture

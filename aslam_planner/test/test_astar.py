@@ -1,10 +1,6 @@
 """A* returns Dijkstra's optimal cost on random grids; blocked, unreachable and trivial cases."""
 
-import sys
 
-for _name in ('aslam_planner', 'aslam_frontier'):  # undo pytest importlib-mode shadowing
-    if _name in sys.modules and getattr(sys.modules[_name], '__file__', None) is None:
-        del sys.modules[_name]
 
 from hypothesis import given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402

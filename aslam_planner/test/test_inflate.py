@@ -1,10 +1,6 @@
 """Inflation by the robot radius and the wall-distance cost of the costmap."""
 
-import sys
 
-for _name in ('aslam_planner', 'aslam_frontier'):  # undo pytest importlib-mode shadowing
-    if _name in sys.modules and getattr(sys.modules[_name], '__file__', None) is None:
-        del sys.modules[_name]
 
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402

@@ -1,10 +1,6 @@
 """PathPlanner on maps: clearance along paths, tolerance, start escape, unknown policies."""
 
-import sys
 
-for _name in ('aslam_planner', 'aslam_frontier'):  # undo pytest importlib-mode shadowing
-    if _name in sys.modules and getattr(sys.modules[_name], '__file__', None) is None:
-        del sys.modules[_name]
 
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402

@@ -1,11 +1,6 @@
 """The `planner` node as a real process over DDS: plan_path service and the latched /plan."""
 
 import array
-import sys
-
-for _name in ('aslam_planner', 'aslam_frontier'):  # undo pytest importlib-mode shadowing
-    if _name in sys.modules and getattr(sys.modules[_name], '__file__', None) is None:
-        del sys.modules[_name]
 
 from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped  # noqa: E402
 from nav_msgs.msg import OccupancyGrid, Path  # noqa: E402

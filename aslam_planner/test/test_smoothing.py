@@ -1,10 +1,6 @@
 """Shortcutting keeps segments on traversable cells and no costlier; waypoint spacing."""
 
-import sys
 
-for _name in ('aslam_planner', 'aslam_frontier'):  # undo pytest importlib-mode shadowing
-    if _name in sys.modules and getattr(sys.modules[_name], '__file__', None) is None:
-        del sys.modules[_name]
 
 from hypothesis import given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
