@@ -13,7 +13,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from aslam_msgs.msg import FrontierArray
 from aslam_msgs.srv import SelectGoal
-from aslam_testing import NodeProcess, wait_for
+from aslam_testing import wait_for
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -43,18 +43,9 @@ def grid_msg(grid, origin=(-1.0, -2.0)):
 
 
 @pytest.fixture
-def processes(tmp_path, ros_domain):
-    started = []
-
-    def _start(package, name, params=None):
-        proc = NodeProcess(package, name, params, log_dir=tmp_path)
-        started.append(proc)
-        return proc
-
-    yield _start
-    for proc in started:
-        proc.stop()
-        print(f'----- {proc.name} -----\n{proc.log_path.read_text(errors="replace")[-4000:]}')
+def processes(launch):
+    """Start installed nodes with conftest's `launch` (stopped, logs shown at teardown)."""
+    return launch
 
 
 @pytest.fixture

@@ -21,7 +21,7 @@ from aslam_sim.raycast import Scanner, cast_rays
 from aslam_sim.robot import RobotBody
 from aslam_sim.simulation import Simulation
 from aslam_sim.world import World
-from aslam_testing import NodeProcess, wait_for
+from aslam_testing import wait_for
 
 NOISE_STD_M = 0.01
 
@@ -63,19 +63,9 @@ def listener(rclpy_context):
 
 
 @pytest.fixture
-def start_node(tmp_path, ros_domain):
-    """Start installed nodes; stop them at teardown and print their logs."""
-    started = []
-
-    def _start(package, name, params):
-        proc = NodeProcess(package, name, params, log_dir=tmp_path)
-        started.append(proc)
-        return proc
-
-    yield _start
-    for proc in started:
-        proc.stop()
-        print(f'----- {proc.name} -----\n{proc.log_path.read_text(errors="replace")[-4000:]}')
+def start_node(launch):
+    """Start installed nodes with conftest's `launch` (stopped, logs shown at teardown)."""
+    return launch
 
 
 @pytest.fixture(scope='module')

@@ -21,7 +21,7 @@ from sensor_msgs.msg import LaserScan
 from aslam_msgs.action import Explore, FollowPath
 from aslam_msgs.msg import ExplorationStatus
 from aslam_msgs.srv import PlanPath, SaveMap, SelectGoal
-from aslam_testing import NodeProcess, wait_for
+from aslam_testing import wait_for
 
 MAP_TO_ODOM = (0.5, -0.3, 0.2)       # the fake SLAM's correction: odom differs from map
 
@@ -153,19 +153,9 @@ class FakeStack(Node):
 
 
 @pytest.fixture
-def explorer(tmp_path, ros_domain):
-    """Start the installed explorer node; stop it and show its output at teardown."""
-    started = []
-
-    def start(params):
-        node = NodeProcess('aslam_planner', 'explorer', params, log_dir=tmp_path)
-        started.append(node)
-        return node
-    yield start
-    for node in started:
-        text = node.output()
-        node.stop()
-        print(f'----- explorer -----\n{text[-4000:]}')
+def explorer(launch):
+    """Start the installed explorer with conftest's `launch` (stopped, log shown at teardown)."""
+    return lambda params: launch('aslam_planner', 'explorer', params)
 
 
 @pytest.mark.timeout(90)

@@ -11,7 +11,7 @@ from rclpy.node import Node  # noqa: E402
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 
 from aslam_msgs.srv import PlanPath  # noqa: E402
-from aslam_testing import NodeProcess, wait_for  # noqa: E402
+from aslam_testing import wait_for  # noqa: E402
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -44,18 +44,9 @@ def pose(x, y, frame='map'):
 
 
 @pytest.fixture
-def processes(tmp_path, ros_domain):
-    started = []
-
-    def _start(package, name, params=None):
-        proc = NodeProcess(package, name, params, log_dir=tmp_path)
-        started.append(proc)
-        return proc
-
-    yield _start
-    for proc in started:
-        proc.stop()
-        print(f'----- {proc.name} -----\n{proc.log_path.read_text(errors="replace")[-4000:]}')
+def processes(launch):
+    """Start installed nodes with conftest's `launch` (stopped, logs shown at teardown)."""
+    return launch
 
 
 @pytest.fixture

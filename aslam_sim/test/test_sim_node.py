@@ -36,23 +36,9 @@ class Listener(Node):
 
 
 @pytest.fixture
-def start_sim(tmp_path, ros_domain):
-    """Start `sim` processes; stop them at teardown and show their logs.
-
-    (Like conftest's `launch`, whose teardown reads the log after NodeProcess.stop() closed
-    it, which raises; so this keeps its own list.)
-    """
-    started = []
-
-    def _start(params):
-        proc = NodeProcess('aslam_sim', 'sim', params, log_dir=tmp_path)
-        started.append(proc)
-        return proc
-
-    yield _start
-    for proc in started:
-        proc.stop()
-        print(f'----- sim log -----\n{proc.log_path.read_text(errors="replace")[-4000:]}')
+def start_sim(launch):
+    """Start `sim` processes with conftest's `launch` (stopped, logs shown at teardown)."""
+    return lambda params: launch('aslam_sim', 'sim', params)
 
 
 @pytest.fixture

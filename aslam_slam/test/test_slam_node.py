@@ -22,7 +22,7 @@ from aslam_msgs.srv import SaveMap
 from aslam_sim.raycast import Scanner
 from aslam_sim.world import World
 from aslam_slam import conversions, map_io
-from aslam_testing import NodeProcess, wait_for
+from aslam_testing import wait_for
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -31,26 +31,10 @@ SPEED_MPS, DRIVE_S, SCAN_HZ, ODOM_HZ = 0.5, 4.0, 10.0, 2.0
 MOUNT_X = 0.1
 
 
-class _Process(NodeProcess):
-    def output(self):
-        if not self._log.closed:
-            self._log.flush()
-        return self.log_path.read_text(errors='replace')
-
-
 @pytest.fixture
-def start_slam(tmp_path, ros_domain):
-    started = []
-
-    def _start(params):
-        proc = _Process('aslam_slam', 'slam', params, log_dir=tmp_path)
-        started.append(proc)
-        return proc
-
-    yield _start
-    for proc in started:
-        proc.stop()
-        print(f'----- slam log -----\n{proc.output()[-4000:]}')
+def start_slam(launch):
+    """Start `slam` with conftest's `launch` (stopped, log shown at teardown)."""
+    return lambda params: launch('aslam_slam', 'slam', params)
 
 
 class Rig(Node):
