@@ -21,7 +21,9 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import UInt32
 
 from . import conversions
+from .base_emulator import BaseFirmwareEmulator
 from .clock import SimClock
+from .ld_oem_emulator import LdOemEmulator
 from .raycast import Scanner
 from .robot import RobotBody, RobotLimits, SlipModel, WheelGeometry
 from .simulation import Simulation
@@ -200,22 +202,12 @@ class SimNode(Node):
         p = self.p
         if p['lidar_port'] > 0:
             try:
-                from .ld_oem_emulator import LdOemEmulator
-            except ImportError as exc:
-                raise PluginError(f'lidar_port is set but aslam_sim.ld_oem_emulator cannot be '
-                                  f'imported: {exc}') from exc
-            try:
                 self.sim.add_plugin(LdOemEmulator(host=p['lidar_host'], port=p['lidar_port']))
             except OSError as exc:
                 raise PluginError(f'LD-OEM emulator cannot serve {p["lidar_host"]}:'
                                   f'{p["lidar_port"]} (lidar_host/lidar_port): {exc}') from exc
             self.get_logger().info(f'LD-OEM emulator on {p["lidar_host"]}:{p["lidar_port"]}')
         if p['base_port']:
-            try:
-                from .base_emulator import BaseFirmwareEmulator
-            except ImportError as exc:
-                raise PluginError(f'base_port is set but aslam_sim.base_emulator cannot be '
-                                  f'imported: {exc}') from exc
             try:
                 self.sim.add_plugin(BaseFirmwareEmulator(link_path=p['base_port'], key=p['key']))
             except OSError as exc:
