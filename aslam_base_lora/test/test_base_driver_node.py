@@ -199,6 +199,8 @@ def test_cmd_vel_plan_topic_and_map_frame(launch, sim_base, client, key_file):
                     driver_params(sb.link_path, key_file, follow_plan_topic=True))
     assert wait_for(lambda: client.status and client.status[-1].link_up, 40, spin=client.spin)
     cmd = client.node.create_publisher(Twist, 'cmd_vel', 10)
+    # the 3 s of joystick below must not be spent on DDS discovery of the new publisher
+    assert wait_for(lambda: cmd.get_subscription_count() > 0, 10, spin=client.spin)
     twist = Twist()
     twist.linear.x = 0.2
     robot = sb.sim.robot
