@@ -1,13 +1,17 @@
 """ROS 2 node `slam`: /scan + /odom + /tf_static → /map, map→odom on /tf, /slam/pose.
 
-Thin wiring around core.slam.Slam. Scans, odometry, the map timer and the save service run
-in one mutually exclusive callback group (they share the SLAM state); the map→odom
-broadcaster has its own group on a MultiThreadedExecutor, so a long scan callback (a loop
-closure, a grid rebuild) never stalls /tf below its rate.
+Thin wiring around core.slam.Slam. Scans, the map timer and the save service run in one
+mutually exclusive callback group (they share the SLAM state). /odom has a group of its own:
+its callback only queues the sample, and each scan drains the queue into the SLAM before it
+is processed, so odometry keeps being taken off the wire while a long scan callback (a loop
+closure, a grid rebuild) runs, and the next scan finds it. The map→odom broadcaster has its
+own group too, on a MultiThreadedExecutor, so /tf never stalls below its rate.
 """
 
+from collections import deque
 import math
 import sys
+import threading
 import time
 
 from nav_msgs.msg import OccupancyGrid, Odometry
@@ -75,7 +79,10 @@ class SlamNode(Node):
         self.counters = {'scans': 0, 'dropped_no_tf': 0, 'out_of_order': 0, 'bad_scans': 0,
                          'bad_odom': 0, 'errors': 0}
 
+        self._odom_inbox = deque(maxlen=5000)   # (stamp, pose, twist) waiting for the SLAM
+        self._odom_lock = threading.Lock()
         work = MutuallyExclusiveCallbackGroup()
+        odom_group = MutuallyExclusiveCallbackGroup()
         tf_group = MutuallyExclusiveCallbackGroup()
         self._map_pub = self.create_publisher(OccupancyGrid, 'map', MAP_QOS)
         self._tf_pub = self.create_publisher(TFMessage, '/tf', TF_QOS)
@@ -84,7 +91,8 @@ class SlamNode(Node):
         self._count_pub = self.create_publisher(UInt32, 'slam/scans_integrated', MAP_QOS)
         self.create_subscription(LaserScan, 'scan', self._on_scan, qos_profile_sensor_data,
                                  callback_group=work)
-        self.create_subscription(Odometry, 'odom', self._on_odom, 50, callback_group=work)
+        self.create_subscription(Odometry, 'odom', self._on_odom, 50,
+                                 callback_group=odom_group)
         self.create_subscription(TFMessage, '/tf_static', self._on_tf_static, TF_STATIC_QOS,
                                  callback_group=work)
         self.create_service(SaveMap, 'slam/save_map', self._on_save_map, callback_group=work)
@@ -124,7 +132,16 @@ class SlamNode(Node):
         if child and child != self.base_frame:
             self._warn_once('odom_child', f'/odom child frame {child!r} is not base_frame '
                             f'{self.base_frame!r}; using it as the base pose anyway')
-        self.slam.add_odometry(stamp, pose, twist)
+        with self._odom_lock:
+            self._odom_inbox.append((stamp, pose, twist))
+
+    def _drain_odometry(self):
+        """Hand every queued odometry sample to the SLAM (called in the SLAM's group)."""
+        with self._odom_lock:
+            samples = list(self._odom_inbox)
+            self._odom_inbox.clear()
+        for stamp, pose, twist in samples:
+            self.slam.add_odometry(stamp, pose, twist)
 
     def _mount_for(self, frame):
         if frame in ('', self.base_frame):
@@ -152,6 +169,7 @@ class SlamNode(Node):
             self._warn_once('order', f'scan stamp {stamp:.3f} not after '
                             f'{self._last_scan_stamp:.3f} (time went backwards?): dropped')
             return
+        self._drain_odometry()
         try:
             ranges, angles = conversions.scan_arrays(msg)
             result = self.slam.process_scan(stamp, ranges, angles, mount)
@@ -233,7 +251,7 @@ def main(args=None):
         rclpy.logging.get_logger('slam').fatal(f'invalid configuration: {exc}')
         rclpy.try_shutdown()
         sys.exit(2)
-    executor = MultiThreadedExecutor(num_threads=2)
+    executor = MultiThreadedExecutor(num_threads=3)   # SLAM work, /odom, /tf
     executor.add_node(node)
     try:
         executor.spin()
