@@ -380,6 +380,12 @@ def main(args=None):
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RuntimeError:
+        # SIGINT shuts the context down while the executor takes a message from a
+        # subscription being destroyed (a known rclpy race, seen under load): a clean
+        # stop, not a failure. Anything else while the context is up is a real error.
+        if rclpy.ok():
+            raise
     finally:
         node.stop_base()
         node.destroy_node()

@@ -222,6 +222,8 @@ def main(args=None):
         node = FoxgloveBridge()
         rclpy.spin(node)
     except (ValueError, OSError, RuntimeError, ParameterException) as exc:
+        if isinstance(exc, RuntimeError) and node is not None and not rclpy.ok():
+            return 0    # the rclpy shutdown race (a take during SIGINT): a clean stop
         print(f'foxglove_bridge: {exc}', file=sys.stderr)
         rclpy.try_shutdown()
         return 2
