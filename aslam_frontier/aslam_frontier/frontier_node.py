@@ -45,6 +45,12 @@ PARAMETERS = {
     'hysteresis_margin': (0.25, 'relative score margin a new goal needs to replace one'),
     'hysteresis_radius_m': (0.5, 'candidates this close to the previous goal count as it [m]'),
     'reached_radius_m': (0.5, 'robot this close to the previous goal: it was reached [m]'),
+    'flip_guard': (True, 'finish the frontier near the robot before turning back to a region '
+                   'left earlier (no shuttling between distant clusters)'),
+    'flip_distance_m': (8.0, 'flip-flop guard: goals farther than this mean turning back; '
+                        'candidates within it count as local [m]'),
+    'flip_radius_m': (3.0, 'flip-flop guard: a goal this close to an earlier goal is in a '
+                      'region visited before [m]'),
     'blacklist_radius_m': (1.0, 'candidates this close to a failed goal are skipped [m]'),
     'blacklist_expiry_s': (120.0, 'a failed goal is forgiven after this long [s] (0 = never)'),
     'check_reachability': (True, 'plan a path to each goal before returning it'),
@@ -81,7 +87,9 @@ class FrontierNode(Node):
             frontier_fallback=p['frontier_fallback'], hysteresis=p['hysteresis'],
             hysteresis_margin=p['hysteresis_margin'],
             hysteresis_radius_m=p['hysteresis_radius_m'],
-            reached_radius_m=p['reached_radius_m'], blacklist_radius_m=p['blacklist_radius_m'],
+            reached_radius_m=p['reached_radius_m'], flip_guard=p['flip_guard'],
+            flip_distance_m=p['flip_distance_m'], flip_radius_m=p['flip_radius_m'],
+            blacklist_radius_m=p['blacklist_radius_m'],
             blacklist_expiry_s=p['blacklist_expiry_s'],
             max_reachability_checks=p['max_reachability_checks'],
             potential_scale=p['potential_scale'], gain_scale=p['gain_scale'],

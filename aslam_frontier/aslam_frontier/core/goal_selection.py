@@ -6,11 +6,16 @@ area of interest, goal = argmax w, home when no w > 0. The failure-removers (on 
 change the result only when something would fail:
 
 - snapping: a goal with no room for the robot (clearance < goal_clearance_m) or off the robot's
-  free space moves to the nearest cell of the robot's free space within snap_max_m; goals that
-  cannot move there are skipped;
+  free space moves to the nearest cell of the robot's free space within snap_max_m that has a
+  line of sight to it (not through a wall, so the frontier can be observed from there); goals
+  that cannot move there, or whose snapped goal lies in a blacklisted zone, are skipped;
 - planner check: ``reachable(goal_xy)`` (e.g. PathPlanner.reachable) before returning a goal;
 - blacklist: candidates near goals that failed are skipped (blacklist.Blacklist, with expiry);
 - hysteresis: a previous goal not yet reached is kept unless the best beats it by a margin;
+- flip-flop guard: when the best goal lies far away (> flip_distance_m) and back near a goal
+  handed out before (within flip_radius_m), the robot left frontier there once already; the
+  candidates within flip_distance_m of the robot go first, so each region is finished before
+  the robot turns back instead of shuttling between two distant clusters;
 - frontier fallback: when Algorithm 1 would go home but free/unknown edges remain, the
   relaxed candidates (no 4-neighbour test) are tried before giving up.
 """
@@ -26,9 +31,11 @@ from aslam_frontier.core.candidates import candidate_cells, relaxed_candidate_ce
 from aslam_frontier.core.clustering import cluster_candidates
 from aslam_frontier.core.grid import GridGeometry
 from aslam_frontier.core.reachability import FreeSpace
+from aslam_frontier.core.visibility import line_of_sight, visible_snap
 from aslam_frontier.core.weights import in_aoi
 
 _BULK_SNAP_AFTER = 16  # single-window snap failures before snapping all candidates at once
+MAX_VISITED = 64       # goals remembered for the flip-flop guard
 
 
 @dataclass(frozen=True)
@@ -47,6 +54,9 @@ class SelectionConfig:
     hysteresis_margin: float = 0.25
     hysteresis_radius_m: float = 0.5
     reached_radius_m: float = 0.5
+    flip_guard: bool = True
+    flip_distance_m: float = 8.0
+    flip_radius_m: float = 3.0
     blacklist_radius_m: float = 1.0
     blacklist_expiry_s: float = 120.0
     max_reachability_checks: int = 5
@@ -59,7 +69,7 @@ class SelectionConfig:
     def paper(cls, **overrides):
         """Return the configuration that is exactly the paper's Algorithm 1 (removers off)."""
         return cls(**{'snap_goals': False, 'frontier_fallback': False, 'hysteresis': False,
-                      'max_reachability_checks': 0, **overrides})
+                      'flip_guard': False, 'max_reachability_checks': 0, **overrides})
 
     def validate(self):
         """Raise ValueError naming the first parameter out of range."""
@@ -116,18 +126,20 @@ class GoalSelection:
     snapped: bool = False
     fallback: bool = False
     kept_previous: bool = False
+    flip_guarded: bool = False
     message: str = ''
     compute_time_s: float = 0.0
 
 
 def select_goal(grid, resolution, origin_xy, robot_xy, home_xy=(0.0, 0.0), aoi=None,
                 config=None, *, free_space=None, reachable=None, blacklist=None, now_s=0.0,
-                previous=None):
+                previous=None, visited=()):
     """Select the next exploration goal on a 0/1/-1 grid (H, W), row 0 at the lowest y.
 
     aoi: (x_min, x_max, y_min, y_max) [m] or None. free_space: a FreeSpace of this grid (built
     when snapping or path lengths need one and none is given). reachable: callable goal_xy ->
     bool. blacklist: a Blacklist, read at now_s [s]. previous: the PreviousGoal for hysteresis.
+    visited: goals handed out before (M, 2) [m], for the flip-flop guard.
     """
     began = time.perf_counter()
     config = (config or SelectionConfig()).validate()
@@ -136,8 +148,9 @@ def select_goal(grid, resolution, origin_xy, robot_xy, home_xy=(0.0, 0.0), aoi=N
     robot_xy = np.asarray(robot_xy, float)[:2]
     if free_space is None and (config.snap_goals or config.strategy in strategies.NEEDS_PATHS):
         free_space = FreeSpace(grid, geometry, config.goal_clearance_m)
+    visited = np.asarray(visited, float).reshape(-1, 2)
     args = (grid, geometry, robot_xy, home_xy, aoi, config, free_space, reachable, blacklist,
-            now_s, previous)
+            now_s, previous, visited)
     result = _select(candidate_cells(grid), *args)
     if result.go_home and config.frontier_fallback:
         relaxed = relaxed_candidate_cells(grid)
@@ -174,7 +187,7 @@ def _scores(strategy, grid, geometry, cells, xy, labels, centres, robot_xy, conf
 
 
 def _select(mask, grid, geometry, robot_xy, home_xy, aoi, config, free_space, reachable,
-            blacklist, now_s, previous):
+            blacklist, now_s, previous, visited):
     cells = np.stack(np.divmod(np.flatnonzero(mask), mask.shape[1]), axis=1)  # (iy, ix)
     xy = geometry.cell_to_world(cells)
     n = len(xy)
@@ -203,21 +216,48 @@ def _select(mask, grid, geometry, robot_xy, home_xy, aoi, config, free_space, re
                 order.remove(keep)
                 order.insert(0, keep)
                 kept = True
-    chosen, goal_xy, snapped, why = _first_usable(order, cells, xy, geometry, config,
-                                                  free_space, label, reachable)
+    guarded = False
+    if order and not kept and config.flip_guard:
+        order, guarded = _guard_flip_flop(order, xy, robot_xy, visited, config)
+
+    def banned_at(goal_xy):
+        return blacklist is not None and bool(blacklist.mask([goal_xy], now_s)[0])
+
+    chosen, goal_xy, snapped, why = _first_usable(order, cells, xy, grid, geometry, config,
+                                                  free_space, label, reachable, banned_at)
     clusters = _clusters(xy, labels, centres, scores, eligible, inside, banned, robot_xy)
     summary = {'candidate_count': n, 'candidate_xy': xy, 'clusters': clusters}
     if chosen < 0:
         return _home(home_xy, strategy, why, **summary)
     return GoalSelection(goal_xy, False, float(scores[chosen]), strategy,
                          selected=int(labels[chosen]), candidate=chosen, snapped=snapped,
-                         kept_previous=kept, message='ok', **summary)
+                         kept_previous=kept, flip_guarded=guarded, message='ok', **summary)
 
 
-def _first_usable(order, cells, xy, geometry, config, free_space, label, reachable):
-    """Return (candidate index, goal_xy, snapped, message) of the best usable candidate."""
+def _guard_flip_flop(order, xy, robot_xy, visited, config):
+    """Return (order, guarded): local candidates first when the best one means turning back."""
+    best = xy[order[0]]
+    if not len(visited) or np.hypot(*(best - robot_xy)) <= config.flip_distance_m:
+        return order, False
+    if not (np.hypot(*(visited - best).T) <= config.flip_radius_m).any():
+        return order, False
+    near = np.hypot(*(xy[order] - robot_xy).T) <= config.flip_distance_m
+    if not near.any():
+        return order, False
+    order = np.asarray(order)
+    return order[near].tolist() + order[~near].tolist(), True
+
+
+def _first_usable(order, cells, xy, grid, geometry, config, free_space, label, reachable,
+                  banned_at):
+    """Return (candidate index, goal_xy, snapped, message) of the best usable candidate.
+
+    A snapped goal sees its candidate (visibility.visible_snap); one that lands in a
+    blacklisted zone (banned_at(goal_xy)) is skipped like a blacklisted candidate.
+    """
     excluded = np.zeros(len(xy), bool)
     snap = config.snap_goals and free_space is not None and label > 0
+    max_cells = config.snap_max_m / geometry.resolution
     failures, bulk, checks = 0, None, 0
     for idx in order:
         if excluded[idx]:
@@ -227,16 +267,21 @@ def _first_usable(order, cells, xy, geometry, config, free_space, label, reachab
         if snap and free_space.labels[cell] != label:
             if bulk is not None:
                 goal_cell = tuple(int(v) for v in bulk[0][idx])
+                if not line_of_sight(grid, [goal_cell], cell)[0]:
+                    goal_cell = visible_snap(grid, free_space.labels, label, cell, max_cells)
             else:
-                goal_cell = free_space.snap_one(cell, label, config.snap_max_m)
+                goal_cell = visible_snap(grid, free_space.labels, label, cell, max_cells)
                 if goal_cell is None:
                     failures += 1
                     if failures >= _BULK_SNAP_AFTER:
                         bulk = free_space.snap(cells, label)
                         excluded |= bulk[1] > config.snap_max_m
-                    continue
+            if goal_cell is None:
+                continue
         goal_xy = tuple(float(v) for v in geometry.cell_to_world(goal_cell)) \
             if goal_cell != cell else (float(xy[idx, 0]), float(xy[idx, 1]))
+        if goal_cell != cell and banned_at(goal_xy):
+            continue
         if reachable is not None and config.max_reachability_checks > 0:
             if checks >= config.max_reachability_checks:
                 break
@@ -275,6 +320,7 @@ class GoalSelector:
         self.config = (config or SelectionConfig()).validate()
         self.blacklist = Blacklist(self.config.blacklist_radius_m, self.config.blacklist_expiry_s)
         self.previous = None
+        self.visited = []
 
     def report_failed(self, xy, now_s):
         """Blacklist a goal that failed (and the candidate it was snapped from)."""
@@ -296,7 +342,12 @@ class GoalSelector:
         config = replace(self.config, strategy=strategy) if strategy else self.config
         result = select_goal(grid, resolution, origin_xy, robot_xy, home_xy, aoi, config,
                              free_space=free_space, reachable=reachable,
-                             blacklist=self.blacklist, now_s=now_s, previous=self.previous)
+                             blacklist=self.blacklist, now_s=now_s, previous=self.previous,
+                             visited=self.visited)
         self.previous = None if result.go_home else PreviousGoal(
             tuple(result.candidate_xy[result.candidate]), result.goal_xy, result.strategy)
+        if result.go_home:
+            self.visited = []      # the exploration is over: the next one starts afresh
+        elif not self.visited or np.hypot(*np.subtract(self.visited[-1], result.goal_xy)) > 1e-6:
+            self.visited = (self.visited + [result.goal_xy])[-MAX_VISITED:]
         return result
