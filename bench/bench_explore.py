@@ -1,14 +1,22 @@
-"""Exploration benchmark: the demo on paper_corridor and every shared map, per strategy × seed.
+"""Exploration benchmark: the demo per world × strategy × seed, sequentially, one table.
 
 Runs ``aslam_bringup demo`` (the whole stack, one process per node, --no-bag --no-bridge) for
-each world × strategy × seed and prints one table: coverage of the AOI against ground truth
-(mean and worst), reachable coverage, iterations, true path length, path length until 95 %
-coverage, sim and wall time, collisions, clean finishes at home. The baseline is the
-``nearest`` strategy in the same run: ``path95 / nearest`` compares each strategy's path to
-95 % coverage with it. The paper's result on paper_corridor: 99.55 % in 13 iterations, 30.3 m.
+each world × strategy × seed and prints one table: status (DONE runs, finished at home),
+coverage of the AOI against ground truth (mean and worst), reachable coverage, iterations,
+true path length of the exploration (until the drive home starts) and in total, path length
+until 95 % coverage, sim and wall time, collisions. The baseline is the ``nearest`` strategy
+in the same run: ``/nearest`` is each strategy's path to 95 % over nearest's, and a line per
+world compares paper with nearest. The paper's result on paper_corridor: 99.55 % in 13
+iterations, ~30.3 m.
 
-    python bench/bench_explore.py                       # everything (long: ~80 runs)
-    python bench/bench_explore.py --worlds paper_corridor --strategies paper nearest --seeds 0
+The default covers what fits in ~15 minutes on this 2-core machine: paper_corridor × paper,
+nearest × seeds 0 1 2 (6 runs of ~2 min). ``--full`` is the issue's matrix: paper_corridor
+and every map in ../shared/data/maps × all four strategies × 3 seeds (84 runs, hours).
+
+    python bench/bench_explore.py                       # default (6 runs)
+    python bench/bench_explore.py --full                # the whole matrix
+    python bench/bench_explore.py --worlds warehouse --strategies paper --seeds 0 --speed 3
+    python bench/bench_explore.py --table runs/bench-XXXX/bench.json    # reprint a table
 """
 
 import argparse
@@ -27,19 +35,44 @@ STRATEGIES = ('paper', 'nearest', 'explore_lite', 'info_gain')
 BASELINE = 'nearest'
 
 
+DEFAULT_WORLDS = ['paper_corridor']
+DEFAULT_STRATEGIES = ['paper', BASELINE]
+
+
+def all_worlds():
+    return ['paper_corridor'] + sorted(str(p) for p in MAPS.glob('*.yaml'))
+
+
+def resolve_world(name):
+    """Return a built-in name or a map path; a bare shared map name becomes its YAML path."""
+    if name.endswith(('.yaml', '.yml')) or name in ('paper_corridor', 'small_rooms'):
+        return name
+    path = MAPS / f'{name}.yaml'
+    return str(path) if path.exists() else name
+
+
 def parse_args(argv):
-    worlds = ['paper_corridor'] + sorted(str(p) for p in MAPS.glob('*.yaml'))
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument('--worlds', nargs='+', default=worlds,
-                   help='built-in names or map YAML paths (default: paper_corridor + shared maps)')
-    p.add_argument('--strategies', nargs='+', default=list(STRATEGIES))
+    p.add_argument('--full', action='store_true',
+                   help='paper_corridor + every shared map × all strategies × 3 seeds')
+    p.add_argument('--worlds', nargs='+',
+                   help='built-in names, shared map names or map YAML paths '
+                        '(default: paper_corridor)')
+    p.add_argument('--strategies', nargs='+', help='default: paper nearest')
     p.add_argument('--seeds', nargs='+', type=int, default=[0, 1, 2])
+    p.add_argument('--table', help='print the table of an earlier bench.json and exit')
     p.add_argument('--speed', type=float, default=2.0, help='sim speed factor (default 2)')
     p.add_argument('--max-iterations', type=int, default=50)
     p.add_argument('--timeout', type=float, default=1500.0, help='wall seconds per run')
     p.add_argument('--out', help='folder for the runs (default runs/bench-<timestamp>)')
     p.add_argument('--set', action='append', default=[], help='passed on to the demo')
-    return p.parse_args(argv)
+    args = p.parse_args(argv)
+    if args.worlds is None:
+        args.worlds = all_worlds() if args.full else DEFAULT_WORLDS
+    args.worlds = [resolve_world(w) for w in args.worlds]
+    if args.strategies is None:
+        args.strategies = list(STRATEGIES) if args.full else DEFAULT_STRATEGIES
+    return args
 
 
 def world_label(world):
@@ -82,16 +115,16 @@ def table(rows):
     groups = {}
     for r in rows:
         groups.setdefault((r['world_label'], r['strategy']), []).append(r)
-    baseline = {w: _mean([r.get('path_length_to_95pct_m') for r in g])
-                for (w, s), g in groups.items() if s == BASELINE}
+    p95 = {key: _mean([r.get('path_length_to_95pct_m') for r in g]) for key, g in groups.items()}
     head = (f"{'world':<18} {'strategy':<12} {'runs':>4} {'done':>4} {'home':>4} "
-            f"{'cov %':>7} {'min %':>7} {'reach %':>7} {'iter':>5} {'path m':>7} "
-            f"{'path95':>7} {'/nearest':>8} {'sim s':>7} {'wall s':>7} {'coll':>4}")
+            f"{'cov %':>7} {'min %':>7} {'reach %':>7} {'iter':>5} {'expl m':>7} "
+            f"{'path m':>7} {'path95':>7} {'/nearest':>8} {'sim s':>7} {'wall s':>7} "
+            f"{'coll':>4}")
     lines = [head, '-' * len(head)]
     for (w, s), g in groups.items():
         cov = [r.get('coverage_pct') for r in g]
-        p95 = _mean([r.get('path_length_to_95pct_m') for r in g])
-        ratio = p95 / baseline[w] if p95 and baseline.get(w) else None
+        base = p95.get((w, BASELINE))
+        ratio = p95[(w, s)] / base if p95[(w, s)] and base else None
         lines.append(
             f"{w:<18} {s:<12} {len(g):>4} {sum(r.get('status') == 'DONE' for r in g):>4} "
             f"{sum(bool(r.get('finished_at_home')) for r in g):>4} "
@@ -99,16 +132,30 @@ def table(rows):
             f"{_fmt(min((c for c in cov if c is not None), default=None), '.2f'):>7} "
             f"{_fmt(_mean([r.get('reachable_coverage_pct') for r in g]), '.2f'):>7} "
             f"{_fmt(_mean([r.get('iterations') for r in g])):>5} "
-            f"{_fmt(_mean([r.get('path_length_m') for r in g])):>7} {_fmt(p95):>7} "
+            f"{_fmt(_mean([r.get('exploration_path_m') for r in g])):>7} "
+            f"{_fmt(_mean([r.get('path_length_m') for r in g])):>7} {_fmt(p95[(w, s)]):>7} "
             f"{_fmt(ratio, '.2f'):>8} "
             f"{_fmt(_mean([r.get('sim_duration_s') for r in g]), '.0f'):>7} "
             f"{_fmt(_mean([r.get('bench_wall_s') for r in g]), '.0f'):>7} "
             f"{sum(r.get('collisions') or 0 for r in g):>4}")
+    if any(w == 'paper_corridor' for w, _ in groups):
+        lines.append(f"{'(Mihalik 2022)':<18} {'paper':<12} {1:>4} {'':>4} {'':>4} "
+                     f"{99.55:>7.2f} {'':>7} {'':>7} {13:>5.1f} {30.3:>7.1f}")
+    lines.append('')
+    for w in dict.fromkeys(w for w, _ in groups):
+        paper, nearest = p95.get((w, 'paper')), p95.get((w, BASELINE))
+        if paper is not None and nearest is not None:
+            verdict = 'no worse' if paper <= nearest else 'WORSE'
+            lines.append(f'{w}: path to 95 % coverage, paper {paper:.1f} m vs nearest '
+                         f'{nearest:.1f} m ({paper / nearest:.2f}x): paper {verdict}')
     return '\n'.join(lines)
 
 
 def main(argv=None):
     args = parse_args(sys.argv[1:] if argv is None else argv)
+    if args.table:
+        print(table(json.loads(pathlib.Path(args.table).read_text())))
+        return 0
     if not DEMO.exists():
         sys.exit(f'{DEMO} is not installed: run `make setup` first')
     stamp = datetime.datetime.now().strftime('%Y%m%d-%H%M%S')
