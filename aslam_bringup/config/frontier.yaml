@@ -5,7 +5,7 @@ frontier:
     k: 7                          # the paper's K
     seed: 0
     robot_radius_m: 0.25          # keep equal to the planner's
-    inflation_margin_m: 0.18      # slack for SLAM and tracking error (0.86 m gaps pass)
+    inflation_margin_m: 0.04      # keep equal to the planner's (same lethal radius, 0.29 m)
     snap_goals: true
     hysteresis: true
     blacklist_radius_m: 1.0

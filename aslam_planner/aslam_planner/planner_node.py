@@ -33,12 +33,14 @@ TF_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 
 PARAMETERS = {
     'robot_radius_m': (0.25, 'robot radius [m]: cells closer to an obstacle are lethal'),
-    'inflation_margin_m': (0.05, 'extra clearance [m] added to robot_radius_m'),
+    'inflation_margin_m': (0.04, 'safety [m] added to robot_radius_m for the lethal radius '
+                           '(keep small: the wall cost keeps paths off walls)'),
     'unknown_policy': ('lethal', 'unknown cells: free | lethal | costly'),
     'unknown_cost': (10.0, 'extra cost of an unknown cell under costly (free cell = 1)'),
-    'wall_cost_weight': (5.0, 'extra cost next to the inflation, decaying to 0 (0 = off)'),
-    'wall_cost_distance_m': (0.5, 'distance [m] beyond the inflation where wall cost ends'),
-    'smoothing': (True, 'shortcut the A* path by line of sight on the inflated grid'),
+    'wall_cost_weight': (5.0, 'extra cost next to the lethal radius, decaying to 0 (0 = off)'),
+    'wall_cost_distance_m': (0.5, 'distance [m] beyond the lethal radius where wall cost ends'),
+    'smoothing': (True, 'shortcut the A* path by line of sight, never closer to walls than '
+                  'the A* path'),
     'shortcut_tolerance': (0.02, 'a shortcut may cost this fraction more than the A* path'),
     'waypoint_spacing_m': (0.0, 'max distance [m] between waypoints (0 = corners only)'),
     'start_escape_m': (0.5, 'a start in the inflation moves to a free cell this close [m]'),

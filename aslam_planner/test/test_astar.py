@@ -7,7 +7,9 @@ from hypothesis import strategies as st  # noqa: E402
 import numpy as np  # noqa: E402
 
 from aslam_planner.core.astar import CARDINAL, DIAGONAL, GridAStar, path_cost, plan  # noqa: E402
+from aslam_planner.core.costmap import CostmapConfig, build_costmap  # noqa: E402
 from aslam_planner.core.dijkstra import dijkstra_cost, grid_graph  # noqa: E402
+from aslam_planner.core.grid import GridGeometry  # noqa: E402
 
 
 def random_grid(seed, h, w, blocked):
@@ -63,3 +65,25 @@ def test_start_on_blocked_cell_leaves_it():
     cost[2, 2] = 0
     result = plan(cost, (2, 2), (2, 4))
     assert result is not None and result.cost == 2 * CARDINAL * 10
+
+
+@settings(max_examples=15, deadline=None)
+@given(st.integers(0, 10_000))
+def test_astar_cost_equals_dijkstra_on_wall_cost_grids(seed):
+    """The costmap's steep wall cost (up to 1 + weight near walls) keeps A* optimal."""
+    rng = np.random.default_rng(seed)
+    grid = np.zeros((30, 40), np.int8)
+    grid[rng.random(grid.shape) < 0.04] = 1
+    cost = build_costmap(grid, GridGeometry(0.05, (0.0, 0.0), grid.shape),
+                         CostmapConfig(robot_radius_m=0.05, inflation_margin_m=0.02)).cost
+    assert len(np.unique(cost[cost > 0])) > 5          # many distinct wall-cost levels
+    search, graph = GridAStar(cost), grid_graph(cost)
+    free = np.argwhere(cost > 0)
+    for _ in range(3):
+        start, goal = (tuple(int(v) for v in free[rng.integers(len(free))]) for _ in range(2))
+        result = search.plan(start, goal)
+        best = dijkstra_cost(cost, start, goal, graph)
+        if not np.isfinite(best):
+            assert result is None
+        else:
+            assert result is not None and result.cost == best

@@ -1,9 +1,14 @@
-"""Cost grid for A*: lethal inflated obstacles, a wall-distance cost, a policy for unknown cells.
+"""Cost grid for A*: lethal cells near obstacles, a wall-distance cost, a policy for unknown cells.
+
+As nav2's inflation layer: only cells where the robot would touch an obstacle are lethal (the
+robot radius plus a small ``inflation_margin_m`` safety), so a 0.6 m gap stays open for a 0.5 m
+robot; beyond that a steep cost decaying with distance keeps paths as far from walls as the
+room allows, which centres them in narrow gaps and keeps them off walls in open space.
 
 Costs are integers (what the compiled A* takes): ``COST_SCALE`` units per unit of traversal
 cost, 0 = lethal. A free cell far from walls costs ``COST_SCALE``; closer than
-``wall_cost_distance_m`` beyond the inflation radius it costs up to ``1 + wall_cost_weight``
-times that, which keeps paths in the middle of corridors.
+``wall_cost_distance_m`` beyond the lethal radius it costs up to ``1 + wall_cost_weight``
+times that.
 """
 
 from dataclasses import dataclass
@@ -24,7 +29,7 @@ class CostmapConfig:
     """Costmap parameters; ``validate()`` raises ValueError naming the bad one."""
 
     robot_radius_m: float = 0.25
-    inflation_margin_m: float = 0.05
+    inflation_margin_m: float = 0.04
     unknown_policy: str = 'lethal'
     unknown_cost: float = 10.0
     wall_cost_weight: float = 5.0
@@ -34,6 +39,11 @@ class CostmapConfig:
     def lethal_radius_m(self):
         """Distance to an obstacle below which a cell is lethal for the robot centre."""
         return self.robot_radius_m + self.inflation_margin_m
+
+    @property
+    def preferred_clearance_m(self):
+        """Clearance [m] beyond which the wall cost ends: more room is of no further use."""
+        return self.lethal_radius_m + self.wall_cost_distance_m
 
     def validate(self):
         """Raise ValueError naming the first parameter out of range."""

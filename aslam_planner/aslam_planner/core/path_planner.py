@@ -25,6 +25,7 @@ class PlannerConfig:
     shortcut_tolerance: float = 0.02
     waypoint_spacing_m: float = 0.0
     start_escape_m: float = 0.5
+    centre_goals: bool = True
 
     def validate(self):
         """Raise ValueError naming the first parameter out of range."""
@@ -48,11 +49,37 @@ class PlanResult:
     cells: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), np.int64))
 
 
-def nearest_cell(mask, cell, radius_cells):
-    """Return the mask cell nearest to cell (may lie outside) within radius_cells, or None."""
+def _window(shape, cell, radius_cells):
     r = int(np.ceil(radius_cells))
     y0, x0 = max(0, cell[0] - r), max(0, cell[1] - r)
-    y1, x1 = min(mask.shape[0], cell[0] + r + 1), min(mask.shape[1], cell[1] + r + 1)
+    y1, x1 = min(shape[0], cell[0] + r + 1), min(shape[1], cell[1] + r + 1)
+    return y0, x0, y1, x1
+
+
+def cheapest_cell(cost, labels, label, cell, radius_cells):
+    """Return the cell of component label of least cost within radius_cells of cell, or None.
+
+    Ties go to the cell nearest to cell (which may lie outside the grid).
+    On a wall-cost grid this is the cell with the most room (up to the preferred clearance):
+    a goal next to a wall moves to the middle of its doorway or corridor.
+    """
+    y0, x0, y1, x1 = _window(labels.shape, cell, radius_cells)
+    if y0 >= y1 or x0 >= x1:
+        return None
+    iy, ix = np.mgrid[y0:y1, x0:x1]
+    d2 = (iy - cell[0]) ** 2 + (ix - cell[1]) ** 2
+    inside = (labels[y0:y1, x0:x1] == label) & (d2 <= radius_cells * radius_cells)
+    if not inside.any():
+        return None
+    window_cost = np.where(inside, cost[y0:y1, x0:x1], np.iinfo(np.int32).max)
+    best = np.flatnonzero((window_cost == window_cost.min()).ravel())
+    k = best[np.argmin(d2.ravel()[best])]
+    return (int(iy.ravel()[k]), int(ix.ravel()[k]))
+
+
+def nearest_cell(mask, cell, radius_cells):
+    """Return the mask cell nearest to cell (may lie outside) within radius_cells, or None."""
+    y0, x0, y1, x1 = _window(mask.shape, cell, radius_cells)
     if y0 >= y1 or x0 >= x1:
         return None
     found = np.argwhere(mask[y0:y1, x0:x1])
@@ -99,8 +126,10 @@ class PathPlanner:
         """Return a PlanResult from start_xy to goal_xy (map frame, metres).
 
         A goal on a lethal or unreachable cell is replaced by the nearest reachable cell within
-        goal_tolerance_m; a start on a lethal cell (the robot grazing the inflation) escapes to
-        the nearest free cell within start_escape_m.
+        goal_tolerance_m; with centre_goals, any goal moves to the cell with the most room
+        (least wall cost) within goal_tolerance_m, so the robot does not stop against a wall.
+        A start on a lethal cell (the robot grazing the inflation) escapes to the nearest
+        free cell within start_escape_m.
         """
         began = time.perf_counter()
         result = self._plan(np.asarray(start_xy, float), np.asarray(goal_xy, float),
@@ -148,13 +177,22 @@ class PathPlanner:
                 return PlanResult(False, f'goal {goal_xy.tolist()} is {why} '
                                   f'(goal_tolerance_m={tolerance_m})')
             goal = near
+        if self.config.centre_goals and tolerance_m > 0.0:
+            original = tuple(int(v) for v in geo.world_to_cell(goal_xy))
+            # a cell centre may lie half a diagonal farther from goal_xy than its cell
+            centred = cheapest_cell(costmap.cost, costmap.labels, label, original,
+                                    tolerance_m / resolution - 0.71)
+            if centred is not None and costmap.cost[centred] < costmap.cost[goal]:
+                goal, goal_exact = centred, False
         found = search.plan(start, goal)
         if found is None:
             return PlanResult(False, 'no path found')
         cells = found.cells
         corners = cells
         if self.config.smoothing:
-            corners = cells[shortcut(costmap.cost, cells, self.config.shortcut_tolerance)]
+            corners = cells[shortcut(costmap.cost, cells, self.config.shortcut_tolerance,
+                                     costmap.clearance,
+                                     costmap.config.preferred_clearance_m)]
         xy = geo.cell_to_world(corners).astype(float)
         if len(xy) == 1:
             xy = np.vstack([xy, xy])

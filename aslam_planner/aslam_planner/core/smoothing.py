@@ -3,7 +3,10 @@
 A shortcut between two cells of an A* path replaces the cells in between when the straight
 segment crosses only traversable cells and costs no more than the grid path it replaces (within
 ``tolerance``), so shortcuts keep the wall-distance preference and stay out of unknown space
-that the cost grid makes expensive.
+that the cost grid makes expensive. Given the clearance map, a shortcut also never passes
+closer to a wall than the cells it replaces did (up to ``preferred_clearance_m``, beyond which
+more room is of no use): a cheap straight line must not cut the inside of a corner that the
+A* path rounded at a distance.
 """
 
 import numpy as np
@@ -25,6 +28,18 @@ def segment_cells(a_cell, b_cell):
     return np.rint(a + t * (b - a)).astype(np.int64)
 
 
+def line_cells(a_cell, b_cell):
+    """Return the cells (M, 2) entered along a straight segment, one per major-axis step.
+
+    The start cell is excluded (it is not entered); a Bresenham line.
+    """
+    a = np.asarray(a_cell, np.int64)
+    b = np.asarray(b_cell, np.int64)
+    steps = int(np.abs(b - a).max())
+    t = (np.arange(1, steps + 1) / max(steps, 1))[:, None]
+    return np.floor(a + t * (b - a) + 0.5).astype(np.int64)
+
+
 def segment_cost(cost_grid, a_cell, b_cell):
     """Return the model cost of driving straight from a to b, or np.inf if a cell is blocked.
 
@@ -41,8 +56,7 @@ def segment_cost(cost_grid, a_cell, b_cell):
     swept = segment_cells(a, b)
     if (cost_grid[swept[:, 0], swept[:, 1]] <= 0).any() and steps > 1:
         return np.inf
-    t = (np.arange(1, steps + 1) / steps)[:, None]
-    cells = np.floor(a + t * (b - a) + 0.5).astype(np.int64)
+    cells = line_cells(a, b)
     costs = cost_grid[cells[:, 0], cells[:, 1]]
     if (costs <= 0).any():
         return np.inf
@@ -50,12 +64,14 @@ def segment_cost(cost_grid, a_cell, b_cell):
     return float(costs.sum()) * length / steps * CARDINAL
 
 
-def shortcut(cost_grid, cells, tolerance=0.02):
+def shortcut(cost_grid, cells, tolerance=0.02, clearance=None, preferred_clearance_m=np.inf):
     """Return indices into cells (N, 2) of the corners of a shortcut path (first and last kept).
 
     From each corner, jumps ahead by doubling steps while the segment is clear and no more
     expensive than (1 + tolerance) x the grid path, then bisects back to the farthest such cell;
-    so the whole shortcut path costs at most (1 + tolerance) x the A* path.
+    so the whole shortcut path costs at most (1 + tolerance) x the A* path. With ``clearance``
+    (H, W) [m], a segment is also refused when a cell it enters has less clearance than
+    min(the least clearance of the path cells it replaces, preferred_clearance_m).
     """
     cells = np.asarray(cells)
     n = len(cells)
@@ -64,10 +80,18 @@ def shortcut(cost_grid, cells, tolerance=0.02):
     steps = np.abs(np.diff(cells, axis=0)).sum(axis=1)
     step_cost = cost_grid[cells[1:, 0], cells[1:, 1]] * np.where(steps == 2, DIAGONAL, CARDINAL)
     prefix = np.concatenate([[0.0], np.cumsum(step_cost, dtype=float)])
+    path_clearance = None
+    if clearance is not None:
+        path_clearance = np.minimum(clearance[cells[:, 0], cells[:, 1]], preferred_clearance_m)
 
     def ok(i, j):
         limit = (prefix[j] - prefix[i]) * (1.0 + tolerance)
-        return segment_cost(cost_grid, cells[i], cells[j]) <= limit
+        if not segment_cost(cost_grid, cells[i], cells[j]) <= limit:
+            return False
+        if path_clearance is None or j <= i + 1:
+            return True
+        line = line_cells(cells[i], cells[j])
+        return bool(clearance[line[:, 0], line[:, 1]].min() >= path_clearance[i:j + 1].min())
 
     kept = [0]
     i = 0
