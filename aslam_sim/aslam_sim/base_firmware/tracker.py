@@ -2,7 +2,10 @@
 
 The base chases a look-ahead point on the path, translating towards it in its body frame
 (mecanum: no need to turn first) while holding the heading it had when the path started.
-Speed ramps down near the last waypoint so the robot stops on it.
+Speed ramps down near the last waypoint so the robot stops on it. The look-ahead point never
+passes a sharp corner (turn > corner_angle_rad) before the robot is within corner_radius_m of
+it, and the robot slows down for it: pure pursuit would otherwise cut the corner by up to
+half the look-ahead, which is where planned paths pass closest to walls (doors, wall ends).
 """
 
 from dataclasses import dataclass
@@ -24,6 +27,9 @@ class TrackerConfig:
     max_wz_radps: float = 1.0
     decel_mps2: float = 0.5
     heading_gain: float = 1.5
+    corner_angle_rad: float = 0.35
+    corner_radius_m: float = 0.05
+    corner_speed_mps: float = 0.08
 
 
 class PathTracker:
@@ -36,6 +42,13 @@ class PathTracker:
         self.heading_rad = start_pose[2]
         self.index = 0              # next waypoint to reach
         self.done = False
+        self.corner = np.zeros(len(self.points), bool)    # sharp turn at this waypoint
+        if len(self.points) > 2:
+            d_in = self.points[1:-1] - self.points[:-2]
+            d_out = self.points[2:] - self.points[1:-1]
+            turn = np.arctan2(d_in[:, 0] * d_out[:, 1] - d_in[:, 1] * d_out[:, 0],
+                              (d_in * d_out).sum(axis=1))
+            self.corner[1:-1] = np.abs(turn) > config.corner_angle_rad
 
     def remaining_m(self, pose):
         """Distance left along the path from pose [m] (to the next waypoint, then the rest)."""
@@ -50,7 +63,9 @@ class PathTracker:
         last = len(self.points) - 1
         while self.index < last:
             a = self.points[self.index]
-            near = np.hypot(*(p - a)) < self.cfg.waypoint_radius_m
+            radius = self.cfg.corner_radius_m if self.corner[self.index] else \
+                self.cfg.waypoint_radius_m
+            near = np.hypot(*(p - a)) < radius
             # beyond the waypoint along the segment that leads to it (corner already cut)
             passed = self.index > 0 and np.dot(p - a, a - self.points[self.index - 1]) > 0.0
             if not (near or passed):
@@ -60,8 +75,8 @@ class PathTracker:
     def _lookahead(self, p):
         """Point at lookahead distance along the path from the next waypoint onwards."""
         for j in range(self.index, len(self.points)):
-            if np.hypot(*(self.points[j] - p)) >= self.cfg.lookahead_m:
-                if j == self.index:
+            if np.hypot(*(self.points[j] - p)) >= self.cfg.lookahead_m or self.corner[j]:
+                if j == self.index or self.corner[j]:
                     return self.points[j]
                 a, b = self.points[j - 1], self.points[j]
                 return self._circle_hit(p, a, b)
@@ -95,6 +110,10 @@ class PathTracker:
             return 0.0, 0.0, 0.0
         to_goal = self.remaining_m(pose)
         speed = min(self.speed_mps, math.sqrt(2.0 * self.cfg.decel_mps2 * to_goal) + 0.02)
+        if self.corner[self.index]:
+            to_corner = float(np.hypot(*(self.points[self.index] - p)))
+            speed = min(speed, math.sqrt(2.0 * self.cfg.decel_mps2 * to_corner)
+                        + self.cfg.corner_speed_mps)
         c, s = math.cos(yaw), math.sin(yaw)
         wx, wy = delta / dist * speed
         wz = self.cfg.heading_gain * _wrap(self.heading_rad - yaw)

@@ -1,0 +1,41 @@
+"""The on-board path tracker does not cut sharp corners (pure pursuit cut them by ~0.12 m)."""
+
+import math
+
+import numpy as np
+
+from aslam_sim.base_firmware.tracker import PathTracker, TrackerConfig
+from aslam_sim.robot import RobotLimits, integrate_pose
+
+
+def drive(points, config, dt=0.01, limit_s=60.0):
+    """Return (max distance [m] of the robot from the polyline, time [s] to finish)."""
+    acc = RobotLimits().max_lin_acc_mps2 * dt
+    pose, v = (0.0, 0.0, 0.0), np.zeros(3)
+    tracker = PathTracker(points, 0.25, config, pose)
+    pts = np.asarray(points, float)
+    worst, t = 0.0, 0.0
+    while not tracker.done and t < limit_s:
+        v = v + np.clip(np.array(tracker.command(pose)) - v, -acc, acc)
+        pose = integrate_pose(pose, *v, dt)
+        t += dt
+        p = np.array(pose[:2])
+        ab = pts[1:] - pts[:-1]
+        s = np.clip(((p - pts[:-1]) * ab).sum(axis=1) / (ab * ab).sum(axis=1), 0.0, 1.0)
+        worst = max(worst, float(np.hypot(*(pts[:-1] + s[:, None] * ab - p).T).min()))
+    return worst, t if tracker.done else math.inf
+
+
+def test_l_shaped_path_is_tracked_within_a_few_cm():
+    path = [(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (2.0, 1.5)]
+    worst, t = drive(path, TrackerConfig())
+    assert worst < 0.04 and t < 15.0
+    cutting, _ = drive(path, TrackerConfig(corner_angle_rad=math.pi))   # no corner handling
+    assert cutting > 0.08
+
+
+def test_gentle_bends_and_straight_lines_unchanged():
+    straight = drive([(0.0, 0.0), (2.0, 0.0)], TrackerConfig())
+    assert straight[0] < 1e-6 and straight[1] < 10.0
+    gentle = [(0.0, 0.0), (1.0, 0.0), (1.5, 0.1), (2.5, 0.2)]       # 11 deg and 6 deg turns
+    assert drive(gentle, TrackerConfig()) == drive(gentle, TrackerConfig(corner_angle_rad=3.0))
