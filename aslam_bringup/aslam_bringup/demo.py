@@ -362,6 +362,14 @@ def main(argv=None):
         extra_params(args.set)
     except ValueError as exc:
         print(f'demo: {exc}', file=sys.stderr)
+        if args.out:        # a report saying why nothing ran (exit code 2: bad input)
+            fit = isinstance(exc, scenarios.RobotDoesNotFitError)
+            report = {'world': args.world, 'status': 'ROBOT_DOES_NOT_FIT' if fit else 'BAD_INPUT',
+                      'message': str(exc), 'exit_code': 2}
+            if fit:
+                report.update(max_clearance_m=exc.found_m, needed_clearance_m=exc.needed_m)
+            pathlib.Path(args.out).mkdir(parents=True, exist_ok=True)
+            (pathlib.Path(args.out) / 'report.json').write_text(json.dumps(report, indent=2))
         return 2
     stamp = datetime.datetime.now().strftime('%Y%m%d-%H%M%S')
     out = pathlib.Path(args.out or pathlib.Path('runs') / stamp).resolve()

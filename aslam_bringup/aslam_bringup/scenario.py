@@ -33,13 +33,24 @@ def _has_own_start(world_arg):
     return 'aslam_start_pose' in text
 
 
+class RobotDoesNotFitError(ValueError):
+    """No cell of the world has room for the robot: nothing to explore (demo exit code 2)."""
+
+    def __init__(self, world_name, found_m, needed_m):
+        super().__init__(f'world {world_name}: the robot does not fit anywhere: the most '
+                         f'clearance of any free cell is {found_m:.3f} m, the robot needs '
+                         f'{needed_m:.3f} m (its radius plus a margin)')
+        self.found_m, self.needed_m = found_m, needed_m
+
+
 def central_start(world, robot_radius_m, margin_m=0.05):
     """Return (x, y, 0) of the passable cell nearest the map centre, in the largest region."""
-    passable = world.clearance_m() >= robot_radius_m + margin_m
+    clearance = world.clearance_m()
+    passable = clearance >= robot_radius_m + margin_m
     labels, count = ndimage.label(passable, structure=np.ones((3, 3), bool))
     if count == 0:
-        raise ValueError(f'world {world.name}: no cell has {robot_radius_m + margin_m:.2f} m '
-                         'clearance for the robot')
+        raise RobotDoesNotFitError(world.name, float(clearance.max(initial=0.0)),
+                              robot_radius_m + margin_m)
     sizes = np.bincount(labels.ravel())
     sizes[0] = 0
     iys, ixs = np.nonzero(labels == int(np.argmax(sizes)))
