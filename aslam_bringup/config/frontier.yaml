@@ -9,5 +9,5 @@ frontier:
     snap_goals: true
     hysteresis: true
     blacklist_radius_m: 1.0
-    blacklist_expiry_s: 120.0
+    blacklist_expiry_s: 600.0     # sim s; shorter than a trip across the map: goals ping-pong
     check_reachability: true

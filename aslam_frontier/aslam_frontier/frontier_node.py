@@ -52,7 +52,8 @@ PARAMETERS = {
     'flip_radius_m': (3.0, 'flip-flop guard: a goal this close to an earlier goal is in a '
                       'region visited before [m]'),
     'blacklist_radius_m': (1.0, 'candidates this close to a failed goal are skipped [m]'),
-    'blacklist_expiry_s': (120.0, 'a failed goal is forgiven after this long [s] (0 = never)'),
+    'blacklist_expiry_s': (600.0, 'a failed goal is forgiven after this long [s] (0 = never); '
+                           'longer than a trip across the map, or goals ping-pong'),
     'check_reachability': (True, 'plan a path to each goal before returning it'),
     'max_reachability_checks': (5, 'planner checks per selection before giving up'),
     'unknown_policy': ('lethal', 'unknown cells for the reachability check'),

@@ -124,3 +124,15 @@ def test_snapped_goal_in_a_blacklisted_zone_is_skipped():
 def test_bad_flip_parameters_are_named(name):
     with pytest.raises(ValueError, match=name):
         SelectionConfig(**{name: -1.0}).validate()
+
+
+def test_failed_goal_stays_blacklisted_for_a_trip_across_the_map():
+    # two frontiers 6.5 m apart; a goal that failed must not come back while the robot makes
+    # a long trip to the other one and back (~300 s at 0.25 m/s on a big map): no ping-pong
+    grid = patch(patch(room(), 20, 5, 1), 20, 70, 3)
+    selector = GoalSelector(SelectionConfig(max_reachability_checks=0, blacklist_radius_m=2.0))
+    first = selector.select(grid, RES, (0.0, 0.0), (6.0, 1.0), now_s=0.0)
+    assert first.goal_xy[0] > 6.5
+    selector.report_failed(first.goal_xy, 0.0)
+    later = selector.select(grid, RES, (0.0, 0.0), (6.0, 1.0), now_s=300.0)
+    assert later.goal_xy[0] < 2.5

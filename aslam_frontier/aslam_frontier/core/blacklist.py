@@ -20,7 +20,7 @@ class Blacklist:
     the blacklist still empties when the map changes enough.
     """
 
-    def __init__(self, radius_m=1.0, expiry_s=120.0):
+    def __init__(self, radius_m=1.0, expiry_s=600.0):
         self.radius_m = float(radius_m)
         self.expiry_s = float(expiry_s)
         self._entries = []

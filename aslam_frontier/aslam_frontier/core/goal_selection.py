@@ -58,7 +58,7 @@ class SelectionConfig:
     flip_distance_m: float = 8.0
     flip_radius_m: float = 3.0
     blacklist_radius_m: float = 1.0
-    blacklist_expiry_s: float = 120.0
+    blacklist_expiry_s: float = 600.0  # longer than a trip across the map: no ping-pong
     max_reachability_checks: int = 5
     potential_scale: float = 3.0
     gain_scale: float = 1.0
