@@ -142,3 +142,14 @@ def test_shortcut_never_cuts_closer_to_walls_than_the_astar_path(seed):
         if j > i + 1:
             line = line_cells(cells[i], cells[j])
             assert cm.clearance[line[:, 0], line[:, 1]].min() >= along[i:j + 1].min()
+
+
+def test_frontier_goal_steps_back_from_the_unknown():
+    grid, _ = door_world(0.6)
+    grid[:, 60:79] = -1                                  # the right room's far half unseen
+    p = shipped_planner()
+    p.set_map(grid, GridGeometry(RES, (0.0, 0.0), grid.shape))
+    goal = (2.95, 1.5)                                   # 0.05 m from the unknown at x = 3 m
+    result = p.plan((1.0, 1.5), goal, goal_tolerance_m=0.25)
+    assert result.success and np.hypot(*(result.xy[-1] - goal)) <= 0.25
+    assert result.xy[-1][0] <= 3.0 - 0.19                # backed off by ~the tolerance

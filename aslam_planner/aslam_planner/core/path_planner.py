@@ -8,10 +8,11 @@ from dataclasses import dataclass, field, replace
 import time
 
 import numpy as np
+from scipy import ndimage
 
 from aslam_planner.core.astar import GridAStar
 from aslam_planner.core.costmap import CostmapConfig, build_costmap
-from aslam_planner.core.grid import GridGeometry
+from aslam_planner.core.grid import UNKNOWN, GridGeometry
 from aslam_planner.core.inflate import clearance_m
 from aslam_planner.core.smoothing import path_length_m, shortcut, space_waypoints
 
@@ -56,13 +57,15 @@ def _window(shape, cell, radius_cells):
     return y0, x0, y1, x1
 
 
-def cheapest_cell(cost, labels, label, cell, radius_cells):
-    """Return the cell of component label of least cost within radius_cells of cell, or None.
+def roomiest_cell(grid, clearance, labels, label, cell, radius_cells, preferred_m, resolution):
+    """Return the cell of component label within radius_cells of cell with the most room.
 
-    Ties go to the cell nearest to cell (which may lie outside the grid).
-    On a wall-cost grid this is the cell with the most room (up to the preferred clearance):
-    a goal next to a wall moves to the middle of its doorway or corridor.
+    Room = distance [m] to the nearest occupied or unknown cell, up to preferred_m (more is
+    of no use); ties go to the cell nearest to cell (which may lie outside the grid). A goal
+    next to a wall moves to the middle of its doorway or corridor, and a frontier goal steps
+    back from the unknown, where a wall not yet mapped may stand.
     """
+    pad = int(np.ceil(radius_cells + preferred_m / resolution))
     y0, x0, y1, x1 = _window(labels.shape, cell, radius_cells)
     if y0 >= y1 or x0 >= x1:
         return None
@@ -71,10 +74,17 @@ def cheapest_cell(cost, labels, label, cell, radius_cells):
     inside = (labels[y0:y1, x0:x1] == label) & (d2 <= radius_cells * radius_cells)
     if not inside.any():
         return None
-    window_cost = np.where(inside, cost[y0:y1, x0:x1], np.iinfo(np.int32).max)
-    best = np.flatnonzero((window_cost == window_cost.min()).ravel())
+    py0, px0, py1, px1 = _window(labels.shape, cell, pad)
+    unknown = grid[py0:py1, px0:px1] == UNKNOWN
+    to_unknown = np.full(unknown.shape, np.inf)
+    if unknown.any():
+        to_unknown = ndimage.distance_transform_edt(~unknown) * resolution
+    room = np.minimum(clearance[y0:y1, x0:x1],
+                      to_unknown[y0 - py0:y1 - py0, x0 - px0:x1 - px0])
+    room = np.where(inside, np.minimum(room, preferred_m), -1.0)
+    best = np.flatnonzero((room >= room.max() - 1e-6).ravel())
     k = best[np.argmin(d2.ravel()[best])]
-    return (int(iy.ravel()[k]), int(ix.ravel()[k]))
+    return (int(iy.ravel()[k]), int(ix.ravel()[k])), float(room.max())
 
 
 def nearest_cell(mask, cell, radius_cells):
@@ -127,7 +137,8 @@ class PathPlanner:
 
         A goal on a lethal or unreachable cell is replaced by the nearest reachable cell within
         goal_tolerance_m; with centre_goals, any goal moves to the cell with the most room
-        (least wall cost) within goal_tolerance_m, so the robot does not stop against a wall.
+        (from walls and unknown cells) within goal_tolerance_m, so the robot does not stop
+        against a wall, nor right at a frontier where walls may not be mapped yet.
         A start on a lethal cell (the robot grazing the inflation) escapes to the nearest
         free cell within start_escape_m.
         """
@@ -180,10 +191,11 @@ class PathPlanner:
         if self.config.centre_goals and tolerance_m > 0.0:
             original = tuple(int(v) for v in geo.world_to_cell(goal_xy))
             # a cell centre may lie half a diagonal farther from goal_xy than its cell
-            centred = cheapest_cell(costmap.cost, costmap.labels, label, original,
-                                    tolerance_m / resolution - 0.71)
-            if centred is not None and costmap.cost[centred] < costmap.cost[goal]:
-                goal, goal_exact = centred, False
+            centred = roomiest_cell(self.grid, costmap.clearance, costmap.labels, label,
+                                    original, tolerance_m / resolution - 0.71,
+                                    costmap.config.preferred_clearance_m, resolution)
+            if centred is not None and centred[0] != goal:
+                goal, goal_exact = centred[0], False
         found = search.plan(start, goal)
         if found is None:
             return PlanResult(False, 'no path found')
