@@ -136,3 +136,14 @@ def test_failed_goal_stays_blacklisted_for_a_trip_across_the_map():
     selector.report_failed(first.goal_xy, 0.0)
     later = selector.select(grid, RES, (0.0, 0.0), (6.0, 1.0), now_s=300.0)
     assert later.goal_xy[0] < 2.5
+
+
+def test_frontier_fallback_counts_only_unknown_cells_inside_the_aoi():
+    # the AOI (y <= 2.45 m) is fully known; the straight frontier beyond its border looks
+    # into space outside it (a room behind a doorway on the border): nothing to explore there
+    grid = room()
+    grid[25:39, 1:99] = -1
+    outside = select_goal(grid, RES, (0.0, 0.0), (1.0, 1.0), aoi=(0.0, 10.0, 0.0, 2.45))
+    assert outside.go_home, outside.goal_xy
+    inside = select_goal(grid, RES, (0.0, 0.0), (1.0, 1.0), aoi=(0.0, 10.0, 0.0, 2.7))
+    assert not inside.go_home and inside.fallback and 2.0 <= inside.goal_xy[1] <= 2.5

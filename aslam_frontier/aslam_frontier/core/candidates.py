@@ -44,20 +44,25 @@ def candidate_cells(grid):
     return mask
 
 
-def relaxed_candidate_cells(grid):
+def relaxed_candidate_cells(grid, unknown=None):
     """Return candidates without the 4-neighbour test: straight frontier edges qualify too.
 
     Used only by the frontier fallback of goal selection, when Algorithm 1 finds nothing left
     but the map still has free/unknown edges (a clean straight edge has no Algorithm 1
     candidate: the cells beside it see at most 5 unknown cells, or an unknown neighbour).
+    unknown: the bool mask (H, W) of the unknown cells that count (default: all of them); the
+    fallback passes those inside the area of interest, so a doorway on the AOI border looking
+    into a room outside it is no frontier.
     """
     grid = np.asarray(grid)
     mask = np.zeros(grid.shape, bool)
     if grid.shape[0] < WINDOW or grid.shape[1] < WINDOW:
         return mask
+    if unknown is None:
+        unknown = grid == UNKNOWN
     inner = grid[2:-2, 2:-2] == FREE
     inner &= window_sums(grid == OCCUPIED) == 0
-    inner &= window_sums(grid == UNKNOWN) >= MIN_UNKNOWN
+    inner &= window_sums(np.asarray(unknown, bool)) >= MIN_UNKNOWN
     mask[2:-2, 2:-2] = inner
     return mask
 

@@ -17,7 +17,9 @@ change the result only when something would fail:
   candidates within flip_distance_m of the robot go first, so each region is finished before
   the robot turns back instead of shuttling between two distant clusters;
 - frontier fallback: when Algorithm 1 would go home but free/unknown edges remain, the
-  relaxed candidates (no 4-neighbour test) are tried before giving up.
+  relaxed candidates (no 4-neighbour test) are tried before giving up; only unknown cells
+  inside the area of interest count for them (a doorway on the AOI border looking into a
+  room outside it is not worth a trip).
 """
 
 from dataclasses import dataclass, field, fields, replace
@@ -29,7 +31,7 @@ from aslam_frontier.core import strategies
 from aslam_frontier.core.blacklist import Blacklist
 from aslam_frontier.core.candidates import candidate_cells, relaxed_candidate_cells
 from aslam_frontier.core.clustering import cluster_candidates
-from aslam_frontier.core.grid import GridGeometry
+from aslam_frontier.core.grid import UNKNOWN, GridGeometry
 from aslam_frontier.core.reachability import FreeSpace
 from aslam_frontier.core.visibility import line_of_sight, visible_snap
 from aslam_frontier.core.weights import in_aoi
@@ -153,7 +155,7 @@ def select_goal(grid, resolution, origin_xy, robot_xy, home_xy=(0.0, 0.0), aoi=N
             now_s, previous, visited)
     result = _select(candidate_cells(grid), *args)
     if result.go_home and config.frontier_fallback:
-        relaxed = relaxed_candidate_cells(grid)
+        relaxed = relaxed_candidate_cells(grid, _unknown_in_aoi(grid, geometry, aoi))
         if relaxed.sum() > result.candidate_count:
             alternative = _select(relaxed, *args)
             if not alternative.go_home:
@@ -162,6 +164,20 @@ def select_goal(grid, resolution, origin_xy, robot_xy, home_xy=(0.0, 0.0), aoi=N
                 result = alternative
     result.compute_time_s = time.perf_counter() - began
     return result
+
+
+def _unknown_in_aoi(grid, geometry, aoi):
+    """Return the bool mask of unknown cells whose centres lie in the area of interest."""
+    unknown = grid == UNKNOWN
+    if aoi is None:
+        return unknown
+    h, w = grid.shape
+    ox, oy = geometry.origin_xy
+    xs = ox + (np.arange(w) + 0.5) * geometry.resolution
+    ys = oy + (np.arange(h) + 0.5) * geometry.resolution
+    inside_x = (xs >= aoi[0]) & (xs <= aoi[1])
+    inside_y = (ys >= aoi[2]) & (ys <= aoi[3])
+    return unknown & inside_y[:, None] & inside_x[None, :]
 
 
 def _home(home_xy, strategy, message, **extra):
