@@ -8,3 +8,4 @@ planner:
     wall_cost_weight: 5.0
     wall_cost_distance_m: 0.5
     smoothing: true
+    centre_goals: true            # goals step (within tolerance) to the most room
