@@ -25,6 +25,8 @@ class MatchResult:
     pose: tuple
     score: float
     evaluated: int
+    alternative: tuple = None    # best pose at least alternative_m from pose (if asked)
+    alternative_score: float = 0.0
 
 
 def gaussian_dilation(image, sigma_cells, truncate=3.0):
@@ -62,6 +64,7 @@ class LikelihoodField:
         self.resolution = resolution_m
         self.block = int(block)
         self.n_points = len(pts)
+        self.outside_value = 0.0         # what a point outside the field scores
         if len(pts) == 0:
             self.origin = np.zeros(2)
             self.fine = np.zeros((1, 1), np.float32)
@@ -75,6 +78,20 @@ class LikelihoodField:
         ij = ((pts - lo) / resolution_m).astype(int)
         hits[ij[:, 1], ij[:, 0]] = 1.0
         self.fine = gaussian_dilation(hits, sigma_m / resolution_m)
+        self._build_coarse()
+
+    def set_unknown(self, unknown_mask, value):
+        """Score at least value in cells never observed ([iy, ix] mask of the fine shape).
+
+        A point that lands where the map knows nothing is no evidence against the pose: a
+        plain field scores it 0, which pulls scans back into the mapped part of a corridor.
+        """
+        np.maximum(self.fine, np.float32(value) * unknown_mask, out=self.fine)
+        self.outside_value = float(value)
+        self._build_coarse()
+
+    def _build_coarse(self):
+        """Rebuild the block-max level from the fine field."""
         # coarse[i, j] = max(fine[i:i+k, j:j+k]) bounds every offset 0..k-1 in both axes.
         k = self.block
         h, w = self.fine.shape
@@ -97,25 +114,27 @@ class LikelihoodField:
         ij = np.floor((pts - self.origin) / self.resolution).astype(np.int64)
         h, w = field.shape
         ok = (ij[..., 0] >= 0) & (ij[..., 0] < w) & (ij[..., 1] >= 0) & (ij[..., 1] < h)
-        vals = np.zeros(ij.shape[:-1], np.float32)
+        vals = np.full(ij.shape[:-1], self.outside_value, np.float32)
         vals[ok] = field[ij[..., 1][ok], ij[..., 0][ok]]
         return vals
 
 
-def _padded(grid, pad):
-    """Return grid with pad zero cells added on every side."""
-    out = np.zeros((grid.shape[0] + 2 * pad, grid.shape[1] + 2 * pad), grid.dtype)
+def _padded(grid, pad, fill=0.0):
+    """Return grid with pad cells of value fill added on every side."""
+    out = np.full((grid.shape[0] + 2 * pad, grid.shape[1] + 2 * pad), fill, grid.dtype)
     out[pad:pad + grid.shape[0], pad:pad + grid.shape[1]] = grid
     return out
 
 
 def match(field, points_xy, guess, window_xy_m=1.0, window_yaw_rad=0.35, yaw_step_rad=None,
-          max_points=120, batch=16, max_batches=8):
+          max_points=120, batch=16, max_batches=8, alternative_m=0.0):
     """Search poses around guess for the best fit of body-frame points to the field.
 
     Returns MatchResult with the best pose (field frame) and its mean fine score. Blocks
     are refined best-first in batches; the search ends when the best fine score reaches
     the bound of the next unrefined block (exact) or after max_batches batches.
+    With alternative_m > 0 the best-bounded blocks at least that far from the winner are
+    refined too: a close runner-up means the scan fits two places (a repetitive corridor).
     """
     pts = np.asarray(points_xy, dtype=float).reshape(-1, 2)
     if field.n_points == 0 or len(pts) == 0:
@@ -142,12 +161,12 @@ def match(field, points_xy, guess, window_xy_m=1.0, window_yaw_rad=0.35, yaw_ste
     n_t = len(ox)
     h, w = field.fine.shape
     # Keep every gathered cell inside the arrays: clamp the points' cells by the search
-    # reach. A clamped point lands in the field's empty margin and scores ~0, as it should.
+    # reach. A clamped point lands in the field's empty margin and scores as "outside".
     reach = n_blk * k + k
     base_ix = np.clip(base_ix, reach, max(w - 1 - reach, reach))
     base_iy = np.clip(base_iy, reach, max(h - 1 - reach, reach))
-    coarse = _padded(field.coarse, reach).ravel()
-    fine = _padded(field.fine, reach).ravel()
+    coarse = _padded(field.coarse, reach, field.outside_value).ravel()
+    fine = _padded(field.fine, reach, field.outside_value).ravel()
     wp = w + 2 * reach
     base = (base_iy + reach) * wp + (base_ix + reach)       # (Y, N) flat index, padded
     toff = oy * wp + ox                                      # (T,)
@@ -180,4 +199,18 @@ def match(field, points_xy, guess, window_xy_m=1.0, window_yaw_rad=0.35, yaw_ste
         nxt = (b + 1) * batch
         if nxt >= len(flat_scores) or flat_scores[nxt] <= best_score:
             break
-    return MatchResult(best, max(best_score, 0.0), evaluated)
+    alt, alt_score = None, 0.0
+    if alternative_m > 0.0 and best_score > 0.0:
+        bx, by = (best[0] - guess[0]) / res, (best[1] - guess[1]) / res     # cells
+        far = np.hypot(ox + k / 2 - bx, oy + k / 2 - by) >= alternative_m / res + k / 2
+        flat = order[far[order % n_t]][:batch]
+        if len(flat):
+            a, t = np.divmod(flat, n_t)
+            off = (oy[t][:, None] + fy[None, :]) * wp + (ox[t][:, None] + fx[None, :])
+            sc = fine[base[a][:, None, :] + off[:, :, None]].sum(axis=2) / n
+            evaluated += sc.size
+            bi, fi = np.unravel_index(int(np.argmax(sc)), sc.shape)
+            alt_score = float(sc[bi, fi])
+            alt = (guess[0] + float(ox[t[bi]] + fx[fi]) * res,
+                   guess[1] + float(oy[t[bi]] + fy[fi]) * res, float(se2.wrap_angle(yaws[a[bi]])))
+    return MatchResult(best, max(best_score, 0.0), evaluated, alt, alt_score)

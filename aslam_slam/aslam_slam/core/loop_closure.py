@@ -63,10 +63,15 @@ class LoopClosureConfig:
         if bad:
             raise ValueError(f'invalid loop closure setting(s): {", ".join(bad)}')
 
-    def windows(self, travel_since_closure_m):
-        """Return the (xy, yaw) search half-widths after travelling that far unclosed."""
+    def windows(self, travel_since_closure_m, extra_xy_m=0.0):
+        """Return the (xy, yaw) search half-widths after travelling that far unclosed.
+
+        extra_xy_m widens the translation window by what registration could not decide
+        since the last closure (e.g. the spread of ambiguous corridor matches).
+        """
         d = max(travel_since_closure_m, 0.0)
-        return (min(self.window_xy_m + self.window_xy_per_m * d, self.max_window_xy_m),
+        return (min(self.window_xy_m + self.window_xy_per_m * d + max(extra_xy_m, 0.0),
+                    self.max_window_xy_m),
                 min(self.window_yaw_rad + self.window_yaw_per_m * d, self.max_window_yaw_rad))
 
     @property
@@ -165,10 +170,10 @@ def verify(submap, field, scan_points, guess, window_xy_m, window_yaw_rad, confi
 
 
 def detect(poses, points, travel_m, j, config, travel_since_closure_m=float('inf'),
-           cache=None):
+           cache=None, extra_window_m=0.0):
     """Return the LoopClosure list verified for keyframe j (possibly empty)."""
     found = []
-    win_xy, win_yaw = config.windows(travel_since_closure_m)
+    win_xy, win_yaw = config.windows(travel_since_closure_m, extra_window_m)
     for i in candidates(poses, travel_m, j, config):
         def build(i=i):
             submap = submap_points(poses, points, i, travel_m, j, config)

@@ -118,6 +118,20 @@ class ScanRegistration:
         pts = np.asarray(self._map._point_cloud())
         return pts[:, :2] if pts.size else np.zeros((0, 2))
 
+    def rebuild_map(self, points_xy):
+        """Replace the local map by these points (registration frame), e.g. after loop closures.
+
+        The voxels keep the first points they get, so pass the most trusted (recent) first.
+        """
+        self._map._clear()
+        pts = np.asarray(points_xy, dtype=float).reshape(-1, 2)
+        if len(pts):
+            cloud = kiss._voxel_down_sample(kiss._Vector3dVector(to_xyz(pts)),
+                                            self.config.voxel_size_m * 0.5)
+            self._map._add_points(cloud)
+            self._map._remove_far_away_points(np.array([self.pose[0], self.pose[1], 0.0]))
+        self._index = None
+
     def predict(self, motion=None):
         """Return the prior pose: previous pose ⊕ motion (default: constant velocity)."""
         return se2.compose(self.pose, self.last_delta if motion is None else motion)

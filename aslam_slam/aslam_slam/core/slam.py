@@ -45,12 +45,16 @@ class SlamConfig:
     coarse_window_xy_m: float = 1.3
     coarse_window_yaw_rad: float = 0.7
     coarse_max_range_m: float = 10.0
+    coarse_ambiguity_gap: float = 0.04        # runner-up this close in score: ambiguous match
+    coarse_alternative_m: float = 0.4         # ... if at least this far from the winner
     seq_sigma_xy_m: float = 0.02              # keyframe-to-keyframe edge noise, plus ...
     seq_sigma_xy_per_m: float = 0.03          # ... this per metre travelled
     seq_sigma_yaw_rad: float = 0.01
     seq_sigma_yaw_per_rad: float = 0.03
     seq_weak_sigma_m: float = 0.5             # along a direction neither scans nor odometry fix
     rebuild_shift_m: float = 0.03             # rebuild the grid when a keyframe moved more
+    local_map_radius_m: float = 15.0          # after a closure the local map is rebuilt from ...
+    local_map_keyframes: int = 60             # ... at most this many keyframes this close (0: off)
     registration: RegistrationConfig = field(default_factory=RegistrationConfig)
     grid: GridConfig = field(default_factory=GridConfig)
     loop: LoopClosureConfig = field(default_factory=LoopClosureConfig)
@@ -119,6 +123,9 @@ class Slam:
         self._travel_m = 0.0
         self._scan_anchor = []                # (stamp, keyframe index, pose rel. to it)
         self._pending_blind = (0.0, (1.0, 0.0))   # (share unconstrained, direction)
+        self._pending_ambiguity = []          # (m, base-frame unit direction) since keyframe
+        self._ambiguity_since_closure_m = 0.0
+        self._ambiguity = None                # of the current scan's coarse match
         self._loop_cache = FieldCache()
         self._travel_at_closure = 0.0
         self.scans_processed = 0
@@ -158,6 +165,7 @@ class Slam:
         guess = None
         coarse = cfg.coarse_search == 'always' or (cfg.coarse_search == 'auto' and motion is None)
         t1 = time.perf_counter()
+        self._ambiguity = None
         if coarse and self.scans_processed > 0:
             guess = self._coarse_guess(points, motion)
         t2 = time.perf_counter()
@@ -172,10 +180,14 @@ class Slam:
         blind = result.prior_weight * (0.0 if motion is not None else 1.0)
         if blind >= self._pending_blind[0]:
             self._pending_blind = (blind, result.weak_direction)
+        if self._ambiguity is not None and guess is not None:
+            self._pending_ambiguity.append(self._ambiguity)
+            self._ambiguity_since_closure_m += self._ambiguity[0]
         closures = 0
         if keyframe:
             closures = self._add_keyframe(stamp_s, result.pose, rays)
             self._pending_blind = (0.0, (1.0, 0.0))
+            self._pending_ambiguity = []
             pose = se2.compose(self.correction, result.pose)
         t4 = time.perf_counter()
         if keyframe and self._grid_current():
@@ -265,8 +277,17 @@ class Slam:
             margin_m=cfg.coarse_window_xy_m + 0.5,
             bounds=((pred[0] - reach, pred[1] - reach), (pred[0] + reach, pred[1] + reach)))
         found = match(field, near, pred, cfg.coarse_window_xy_m, cfg.coarse_window_yaw_rad,
-                      max_points=120)
-        return found.pose if found.score > 0.2 else None
+                      max_points=120, alternative_m=cfg.coarse_alternative_m)
+        if found.score <= 0.2:
+            return None
+        if found.alternative is not None \
+                and found.score - found.alternative_score < cfg.coarse_ambiguity_gap:
+            # The scan fits two places about equally (repetitive corridor walls): remember
+            # how far apart, so the pose graph and the loop search leave room for the other.
+            d = se2.relative(found.pose, found.alternative)
+            dist = math.hypot(d[0], d[1])
+            self._ambiguity = (dist, (d[0] / dist, d[1] / dist))
+        return found.pose
 
     def _is_keyframe(self, reg_pose):
         if not self._kf_reg_poses:
@@ -290,6 +311,10 @@ class Slam:
             s_weak = s_xy + blind * cfg.seq_weak_sigma_m
             v = np.asarray(v, dtype=float)
             cov_xy = s_xy ** 2 * np.eye(2) + (s_weak ** 2 - s_xy ** 2) * np.outer(v, v)
+            # An ambiguous match (two places fit about as well) may have picked the wrong
+            # one: loose by the gap between them, so a loop closure can move it there.
+            for dist_m, u in self._pending_ambiguity:
+                cov_xy += dist_m ** 2 * np.outer(u, u)
             info = np.zeros((3, 3))
             info[:2, :2] = np.linalg.inv(cov_xy)
             info[2, 2] = 1.0 / s_th ** 2
@@ -302,7 +327,8 @@ class Slam:
         if not cfg.loop.enabled or j % cfg.loop.attempt_every:
             return 0
         found = detect(self.graph.poses, self._kf_points, self._kf_travel, j, cfg.loop,
-                       self._travel_m - self._travel_at_closure, self._loop_cache)
+                       self._travel_m - self._travel_at_closure, self._loop_cache,
+                       self._ambiguity_since_closure_m)
         for lc in found:
             self.graph.add_edge(lc.i, lc.j, lc.z, cfg.loop.information, loop=True)
         if found:
@@ -311,9 +337,27 @@ class Slam:
             self.loop_closures += len(found) - len(removed)
             if len(found) > len(removed):
                 self._travel_at_closure = self._travel_m
+                self._ambiguity_since_closure_m = 0.0
             last = tuple(self.graph.poses[-1])
             self.correction = se2.compose(last, se2.inverse(reg_pose))
+            if len(found) > len(removed) and cfg.local_map_keyframes > 0:
+                self._rebuild_local_map()
         return len(found)
+
+    def _rebuild_local_map(self):
+        """Rebuild the registration's local map from nearby keyframes at their graph poses.
+
+        Without this the local map keeps the drifted points of earlier passes; matching a
+        revisit against them is what spoils registrations after a loop.
+        """
+        cfg = self.config
+        poses = self.graph.poses
+        d = np.hypot(*(poses[:, :2] - poses[-1, :2]).T)
+        near = np.nonzero(d <= cfg.local_map_radius_m)[0][::-1][:cfg.local_map_keyframes]
+        inv = se2.inverse(self.correction)
+        clouds = [se2.transform_points(se2.compose(inv, tuple(poses[k])), self._kf_points[k])
+                  for k in near]
+        self.registration.rebuild_map(np.concatenate(clouds))
 
     def _grid_current(self):
         """Return True when no keyframe moved more than rebuild_shift_m since integration."""
