@@ -189,6 +189,10 @@ class Explorer:
             if not success:
                 self._home_last_error = f'no path home: {message}'
                 return self._later(now, self._plan_home, self.config.home_retry_s)
+            if self._as_close_as_planned(length_m):
+                d = _dist(self.robot_xy, self.home_xy)
+                return self._finish(now, State.DONE, f'{self._home_reason}; back home ({d:.2f} m '
+                                    'from the start pose: as close as the map allows)')
             cmd = self._dispatch(now, path, length_m, self.home_xy, 0.0, home=True)
             self.message = f'{self._home_reason}: returning home ({length_m:.1f} m path)'
             return [GoalDispatched(self.progress.iteration, self.home_xy, 0.0, True), cmd]
@@ -454,6 +458,17 @@ class Explorer:
 
     def _home_tolerance(self):
         return max(self.config.goal_tolerance_m, self.config.home_tolerance_m)
+
+    def _as_close_as_planned(self, length_m):
+        """Return True when the path home is shorter than the arrival tolerance, robot near.
+
+        The start pose may have become lethal in the map (inflation of a wall seen later), so
+        the planner ends the path up to the tolerance away; a robot already there cannot get
+        closer, and planning the same empty path again would only fail the run.
+        """
+        c = self.config
+        return length_m <= c.arrival_tolerance_m and self._near(
+            self.home_xy, self._home_tolerance() + c.arrival_tolerance_m)
 
     def _finish(self, now, state, message):
         cmds = self._cancel_follow()
