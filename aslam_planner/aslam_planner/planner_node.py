@@ -45,7 +45,9 @@ PARAMETERS = {
     'waypoint_spacing_m': (0.0, 'max distance [m] between waypoints (0 = corners only)'),
     'start_escape_m': (0.5, 'a start in the inflation moves to a free cell this close [m]'),
     'centre_goals': (True, 'move a goal within its tolerance to the cell with the most room '
-                     'from walls and unknown cells'),
+                     'from walls (and unknown cells, with goals_avoid_unknown)'),
+    'goals_avoid_unknown': (True, 'centre_goals also keeps goals off unknown cells, where walls '
+                            'may not be mapped yet (safer; sees less through doors)'),
     'occupied_thresh': (65, 'OccupancyGrid value from which a cell is occupied'),
     'free_thresh': (25, 'OccupancyGrid value up to which a cell is free'),
     'map_frame': ('map', 'frame of /map, paths and poses'),
@@ -75,7 +77,8 @@ class PlannerNode(Node):
         self.planner = PathPlanner(PlannerConfig(costmap, p['smoothing'],
                                                  p['shortcut_tolerance'],
                                                  p['waypoint_spacing_m'], p['start_escape_m'],
-                                                 p['centre_goals']))
+                                                 p['centre_goals'],
+                                                 p['goals_avoid_unknown']))
         if not 0 <= p['free_thresh'] < p['occupied_thresh'] <= 100:
             raise ValueError('invalid free_thresh/occupied_thresh: need '
                              '0 <= free_thresh < occupied_thresh <= 100')

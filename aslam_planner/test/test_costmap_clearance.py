@@ -153,3 +153,7 @@ def test_frontier_goal_steps_back_from_the_unknown():
     result = p.plan((1.0, 1.5), goal, goal_tolerance_m=0.25)
     assert result.success and np.hypot(*(result.xy[-1] - goal)) <= 0.25
     assert result.xy[-1][0] <= 3.0 - 0.19                # backed off by ~the tolerance
+    keep = PathPlanner(PlannerConfig(p.config.costmap, goals_avoid_unknown=False))
+    keep.set_map(grid, GridGeometry(RES, (0.0, 0.0), grid.shape))
+    near = keep.plan((1.0, 1.5), goal, goal_tolerance_m=0.25)
+    assert near.success and np.hypot(*(near.xy[-1] - goal)) <= RES     # room enough: stays

@@ -27,6 +27,7 @@ class PlannerConfig:
     waypoint_spacing_m: float = 0.0
     start_escape_m: float = 0.5
     centre_goals: bool = True
+    goals_avoid_unknown: bool = True
 
     def validate(self):
         """Raise ValueError naming the first parameter out of range."""
@@ -57,13 +58,14 @@ def _window(shape, cell, radius_cells):
     return y0, x0, y1, x1
 
 
-def roomiest_cell(grid, clearance, labels, label, cell, radius_cells, preferred_m, resolution):
+def roomiest_cell(grid, clearance, labels, label, cell, radius_cells, preferred_m, resolution,
+                  avoid_unknown=True):
     """Return the cell of component label within radius_cells of cell with the most room.
 
-    Room = distance [m] to the nearest occupied or unknown cell, up to preferred_m (more is
-    of no use); ties go to the cell nearest to cell (which may lie outside the grid). A goal
-    next to a wall moves to the middle of its doorway or corridor, and a frontier goal steps
-    back from the unknown, where a wall not yet mapped may stand.
+    Room = distance [m] to the nearest occupied (or, with avoid_unknown, unknown) cell, up to
+    preferred_m (more is of no use); ties go to the cell nearest to cell (which may lie
+    outside the grid). A goal next to a wall moves to the middle of its doorway or corridor,
+    and a frontier goal steps back from the unknown, where a wall not yet mapped may stand.
     """
     pad = int(np.ceil(radius_cells + preferred_m / resolution))
     y0, x0, y1, x1 = _window(labels.shape, cell, radius_cells)
@@ -75,7 +77,7 @@ def roomiest_cell(grid, clearance, labels, label, cell, radius_cells, preferred_
     if not inside.any():
         return None
     py0, px0, py1, px1 = _window(labels.shape, cell, pad)
-    unknown = grid[py0:py1, px0:px1] == UNKNOWN
+    unknown = (grid[py0:py1, px0:px1] == UNKNOWN) & avoid_unknown
     to_unknown = np.full(unknown.shape, np.inf)
     if unknown.any():
         to_unknown = ndimage.distance_transform_edt(~unknown) * resolution
@@ -193,7 +195,8 @@ class PathPlanner:
             # a cell centre may lie half a diagonal farther from goal_xy than its cell
             centred = roomiest_cell(self.grid, costmap.clearance, costmap.labels, label,
                                     original, tolerance_m / resolution - 0.71,
-                                    costmap.config.preferred_clearance_m, resolution)
+                                    costmap.config.preferred_clearance_m, resolution,
+                                    self.config.goals_avoid_unknown)
             if centred is not None and centred[0] != goal:
                 goal, goal_exact = centred[0], False
         found = search.plan(start, goal)
