@@ -1,9 +1,11 @@
 """SLAM benchmark: full real logs and the simulated corridor, one table with baselines.
 
-Rows (all measured in this run, two worker processes):
+Rows (all measured in this run; the accuracy jobs share two worker processes, then the two
+Intel runs that give the real-time factor run one at a time, alone, in this process):
 - Intel (910 scans, GMapping-corrected poses as reference): ATE RMSE from scans alone, with
-  loop closure; published for Intel (Kümmerle et al. 2009, mean relative error): scan
-  matching 0.22 m, GMapping 0.070 m, graph mapping 0.031 m.
+  loop closure; baseline: the previous design (no ambiguity handling, local map never
+  rebuilt: coarse_ambiguity_gap 0, local_map_keyframes 0); published for Intel (Kümmerle et
+  al. 2009, mean relative error): scan matching 0.22 m, GMapping 0.070 m, graph mapping 0.031 m.
 - Intel with a drifted copy of its odometry (2 % scale, 0.01 rad/m yaw bias, noise); baselines:
   that odometry alone, and scans alone.
 - MIT CSAIL (1988 scans, raw odometry): revisit consistency (median distance between scans of
@@ -25,6 +27,7 @@ import argparse
 import concurrent.futures as cf
 import dataclasses
 import multiprocessing
+import os
 import pathlib
 import resource
 import sys
@@ -53,8 +56,9 @@ def job_intel(mode):
         rec = dataclasses.replace(rec, odometry=[OdometrySample(t, tuple(p))
                                                  for t, p in zip(ref[:, 0], drift)])
         out['baseline'] = evaluation.ate(np.column_stack((ref[:, 0], drift)), ref)['rmse_m']
-    run = pipeline.run(rec, SlamConfig(),
-                       use_odometry=mode == 'odom')
+    config = SlamConfig(coarse_ambiguity_gap=0.0, local_map_keyframes=0) \
+        if mode == 'scans_old' else SlamConfig()
+    run = pipeline.run(rec, config, use_odometry=mode == 'odom')
     out.update(ate=evaluation.ate(run.slam.trajectory(), ref)['rmse_m'],
                loops=run.slam.loop_closures, rtf=run.real_time_factor,
                rtf_cpu=run.real_time_factor_cpu, wall=run.wall_s)
@@ -188,8 +192,9 @@ def job_featureless(_):
                            'ours_x': float(run.slam.trajectory()[-1, 1])}
 
 
-JOBS = ((job_intel, 'scans'), (job_csail, None), (job_intel, 'odom'), (job_sim, None),
-        (job_featureless, None), (job_breezy, None))
+JOBS = ((job_csail, None), (job_intel, 'scans_old'), (job_sim, None), (job_featureless, None),
+        (job_breezy, None))
+ALONE = ((job_intel, 'scans'), (job_intel, 'odom'))     # timed with nothing else of ours running
 
 
 def main(argv=None):
@@ -197,13 +202,18 @@ def main(argv=None):
     p.add_argument('--workers', type=int, default=2)
     args, _ = p.parse_known_args(argv)
     t0 = time.perf_counter()
+    load0 = os.getloadavg()
     ctx = multiprocessing.get_context('spawn')
     with cf.ProcessPoolExecutor(args.workers, mp_context=ctx, max_tasks_per_child=1) as pool:
         results = dict(f.result() for f in [pool.submit(fn, a) for fn, a in JOBS])
+    with cf.ProcessPoolExecutor(1, mp_context=ctx, max_tasks_per_child=1) as alone:
+        for fn, a in ALONE:                 # one at a time: the RTF without contention
+            results.update([alone.submit(fn, a).result()])
     r = results
     rows = [
         ('Intel, scans alone', 'ATE RMSE m', r['scans']['ate'],
-         'published: scan matching 0.22,', '≤ 0.10; GMapping 0.070, graph 0.031'),
+         f'{r["scans_old"]["ate"]:.3f} previous design; published: scan matching 0.22,',
+         '≤ 0.10; GMapping 0.070, graph 0.031'),
         ('Intel, drifted odometry', 'ATE RMSE m', r['odom']['ate'],
          f'{r["odom"]["baseline"]:.3f} odometry, {r["scans"]["ate"]:.3f} scans alone', ''),
         ('MIT CSAIL, raw odometry', 'revisit median m', r['csail']['revisit'],
@@ -232,9 +242,10 @@ def main(argv=None):
         ('grid update, 720 beams', 'median ms per scan', r['sim']['map_ms'], '',
          f'≤ 10; p90 {r["sim"]["map_p90"]:.2f}'),
         ('offline, Intel scans alone', 'real-time factor', r['scans']['rtf'],
-         f'CPU {r["scans"]["rtf_cpu"]:.0f}×', '≥ 100'),
+         f'CPU {r["scans"]["rtf_cpu"]:.0f}×; previous design {r["scans_old"]["rtf_cpu"]:.0f}× '
+         'CPU (in the pool)', '≥ 100, run alone'),
         ('offline, Intel with odometry', 'real-time factor', r['odom']['rtf'],
-         f'CPU {r["odom"]["rtf_cpu"]:.0f}×', '≥ 100'),
+         f'CPU {r["odom"]["rtf_cpu"]:.0f}×', '≥ 100, run alone'),
     ]
     head = ('case', 'metric', 'aslam_slam', 'baseline (same run)', 'target / note')
     table = [head] + [(a, b, f'{c:.3f}' if isinstance(c, float) and c < 100 else f'{c:.0f}',
@@ -245,7 +256,8 @@ def main(argv=None):
         if n == 0:
             print('-+-'.join('-' * w for w in widths))
     loops = {k: v.get('loops') for k, v in r.items() if 'loops' in v}
-    print(f'\nloop closures: {loops}; bench wall time {time.perf_counter() - t0:.0f} s')
+    print(f'\nloop closures: {loops}; bench wall time {time.perf_counter() - t0:.0f} s; '
+          f'load average {load0[0]:.1f} at start, {os.getloadavg()[0]:.1f} at the end')
     return 0
 
 

@@ -63,6 +63,35 @@ def test_correlative_match_recovers_a_large_offset():
     assert abs(found.pose[2] - truth[2]) < 0.03
 
 
+def test_correlative_match_reports_a_close_runner_up_only_where_the_scan_fits_twice():
+    """Pillars every 1.5 m along a corridor: the scan fits 1.5 m on as well as here."""
+    pillars = tuple((1.5 * i, 0.9, 0.15) for i in range(-12, 13))
+    # The map: scans along the corridor, so no wall behind a pillar is left unseen.
+    ref = np.concatenate([_box_scan((x, 0.0, 0.0), 300.0, 1.25, bumps=pillars)[0] + (x, 0.0)
+                          for x in np.arange(-4.0, 4.1, 0.25)])
+    ref = ref[np.abs(ref[:, 0]) < 12.0]
+    truth = (0.2, 0.05, 0.02)
+    scan, _, _ = _box_scan(truth, 300.0, 1.25, bumps=pillars)
+    scan = scan[np.hypot(*scan.T) < 8.0]
+    field = LikelihoodField(ref, 0.05, 0.08, margin_m=2.5)
+    found = match(field, scan, (0.0, 0.0, 0.0), window_xy_m=2.0, window_yaw_rad=0.1,
+                  alternative_m=0.4)
+    assert found.alternative is not None
+    gap = found.score - found.alternative_score
+    apart = (found.alternative[0] - found.pose[0], found.alternative[1] - found.pose[1])
+    assert 0.0 <= gap < 0.04, gap                          # slam.py flags it as ambiguous
+    assert abs(abs(apart[0]) - 1.5) < 0.2 and abs(apart[1]) < 0.1, apart
+    # The same search in a room with one pillar: the runner-up is far behind.
+    room, _, _ = _box_scan((0.0, 0.0, 0.0), 4.013, 3.021, bumps=((1.0, 1.0, 0.3),))
+    seen, _, _ = _box_scan((0.4, -0.3, 0.2), 4.013, 3.021, bumps=((1.0, 1.0, 0.3),))
+    alone = match(LikelihoodField(room, 0.05, 0.08), seen, (0.0, 0.0, 0.0), window_xy_m=1.0,
+                  window_yaw_rad=0.4, alternative_m=0.4)
+    assert math.hypot(alone.pose[0] - 0.4, alone.pose[1] + 0.3) < 0.06
+    assert alone.score - alone.alternative_score > 0.2, (alone.score, alone.alternative_score)
+    # Without the request nothing extra is computed.
+    assert match(field, scan, (0.0, 0.0, 0.0), window_xy_m=0.5).alternative is None
+
+
 def _drive(use_prior, fade=True, steps=60, step_m=0.25):
     """Drive along a long featureless corridor; return (estimated, true) final x."""
     cfg = RegistrationConfig(degenerate_ratio_low=0.02 if fade else 0.0,

@@ -33,12 +33,18 @@ def _odometry_at(recording, stamps):
 
 
 def test_intel_from_scans_alone(intel):
-    """Intel's poses are GMapping-corrected: a reference for a run without odometry."""
-    sub = intel.subset(0, 250)
+    """Intel's poses are GMapping-corrected: a reference for a run without odometry.
+
+    The first half of the log has ambiguous corridor matches (a close runner-up ~0.5–1 m
+    away); one kept as a stiff edge would cost decimetres here.
+    """
+    sub = intel.subset(0, 450)
     run = pipeline.run(sub, SlamConfig(), use_odometry=False)
-    assert not run.slam.config.use_odometry and run.slam.loop_closures > 20
-    ate = evaluation.ate(run.slam.trajectory(), sub.reference)
-    assert ate['rmse_m'] < 0.2, ate          # measured 0.12 on this subset (full log: bench)
+    slam = run.slam
+    assert not slam.config.use_odometry and slam.loop_closures > 100
+    assert slam.ambiguous_matches >= 5 and slam.local_map_rebuilds > 50
+    ate = evaluation.ate(slam.trajectory(), sub.reference)
+    assert ate['rmse_m'] < 0.15, ate         # measured 0.099 on this subset (full log: bench)
 
 
 def test_intel_with_drifted_odometry(intel):

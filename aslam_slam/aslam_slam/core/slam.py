@@ -53,8 +53,9 @@ class SlamConfig:
     seq_sigma_yaw_per_rad: float = 0.03
     seq_weak_sigma_m: float = 0.5             # along a direction neither scans nor odometry fix
     rebuild_shift_m: float = 0.03             # rebuild the grid when a keyframe moved more
-    local_map_radius_m: float = 15.0          # after a closure the local map is rebuilt from ...
-    local_map_keyframes: int = 60             # ... at most this many keyframes this close (0: off)
+    local_map_radius_m: float = 15.0          # after a closure (scans alone) the local map is ...
+    local_map_keyframes: int = 60             # ... rebuilt from this many keyframes this close
+    local_map_shift_m: float = 0.0            # ... when one of them moved more than this
     registration: RegistrationConfig = field(default_factory=RegistrationConfig)
     grid: GridConfig = field(default_factory=GridConfig)
     loop: LoopClosureConfig = field(default_factory=LoopClosureConfig)
@@ -74,6 +75,11 @@ class SlamConfig:
             'coarse_window_xy_m': self.coarse_window_xy_m > 0.0,
             'coarse_window_yaw_rad': self.coarse_window_yaw_rad > 0.0,
             'coarse_max_range_m': self.coarse_max_range_m > 0.0,
+            'coarse_ambiguity_gap': self.coarse_ambiguity_gap >= 0.0,
+            'coarse_alternative_m': self.coarse_alternative_m >= 0.0,
+            'local_map_radius_m': self.local_map_radius_m > 0.0,
+            'local_map_keyframes': self.local_map_keyframes >= 0,
+            'local_map_shift_m': self.local_map_shift_m >= 0.0,
         }
         bad = [k for k, ok in checks.items() if not ok]
         if bad:
@@ -120,15 +126,19 @@ class Slam:
         self._kf_stamps = []
         self._kf_travel = []                  # path length at each keyframe
         self._kf_integrated = np.zeros((0, 3))  # pose each keyframe was put in the grid with
+        self._kf_map_poses = np.zeros((0, 3))   # pose its points have in the local map
         self._travel_m = 0.0
         self._scan_anchor = []                # (stamp, keyframe index, pose rel. to it)
         self._pending_blind = (0.0, (1.0, 0.0))   # (share unconstrained, direction)
         self._pending_ambiguity = []          # (m, base-frame unit direction) since keyframe
         self._ambiguity_since_closure_m = 0.0
         self._ambiguity = None                # of the current scan's coarse match
+        self._scan_without_prior = True       # the current scan has no odometry prior
         self._loop_cache = FieldCache()
         self._travel_at_closure = 0.0
         self.scans_processed = 0
+        self.ambiguous_matches = 0            # scans-alone matches with a close runner-up
+        self.local_map_rebuilds = 0
         self.loop_closures = 0
         self.rejected_scans = 0
         self.stale_odometry = 0
@@ -182,8 +192,10 @@ class Slam:
             self._pending_blind = (blind, result.weak_direction)
         if self._ambiguity is not None and guess is not None:
             self._pending_ambiguity.append(self._ambiguity)
+            self.ambiguous_matches += 1
             self._ambiguity_since_closure_m += self._ambiguity[0]
         closures = 0
+        self._scan_without_prior = motion is None
         if keyframe:
             closures = self._add_keyframe(stamp_s, result.pose, rays)
             self._pending_blind = (0.0, (1.0, 0.0))
@@ -320,6 +332,7 @@ class Slam:
             info[2, 2] = 1.0 / s_th ** 2
             self.graph.add_edge(j - 1, j, z, info)
         self._kf_reg_poses.append(reg_pose)
+        self._kf_map_poses = np.vstack((self._kf_map_poses, np.asarray(reg_pose)[None]))
         self._kf_points.append(rays.hit_points.astype(np.float32))
         self._kf_rays.append((rays.origin_xy, rays.end_xy.astype(np.float32), rays.hit.copy()))
         self._kf_stamps.append(stamp_s)
@@ -340,7 +353,8 @@ class Slam:
                 self._ambiguity_since_closure_m = 0.0
             last = tuple(self.graph.poses[-1])
             self.correction = se2.compose(last, se2.inverse(reg_pose))
-            if len(found) > len(removed) and cfg.local_map_keyframes > 0:
+            if len(found) > len(removed) and cfg.local_map_keyframes > 0 \
+                    and self._scan_without_prior:
                 self._rebuild_local_map()
         return len(found)
 
@@ -348,15 +362,28 @@ class Slam:
         """Rebuild the registration's local map from nearby keyframes at their graph poses.
 
         Without this the local map keeps the drifted points of earlier passes; matching a
-        revisit against them is what spoils registrations after a loop.
+        revisit against them is what spoils registrations after a loop. Only for scans
+        without an odometry prior: with odometry (MIT CSAIL) the rebuilt, smaller map was
+        measured worse (revisit median 0.16 → 0.78 m), and the odometry keeps the old map
+        usable.
         """
         cfg = self.config
         poses = self.graph.poses
         d = np.hypot(*(poses[:, :2] - poses[-1, :2]).T)
         near = np.nonzero(d <= cfg.local_map_radius_m)[0][::-1][:cfg.local_map_keyframes]
-        inv = se2.inverse(self.correction)
-        clouds = [se2.transform_points(se2.compose(inv, tuple(poses[k])), self._kf_points[k])
-                  for k in near]
+        # Registration-frame poses the graph now gives these keyframes.
+        cx, cy, cth = se2.inverse(self.correction)
+        c, s = math.cos(cth), math.sin(cth)
+        p = poses[near]
+        reg = np.column_stack((cx + c * p[:, 0] - s * p[:, 1], cy + s * p[:, 0] + c * p[:, 1],
+                               se2.wrap_angle(p[:, 2] + cth)))
+        moved = reg - self._kf_map_poses[near]
+        if (np.hypot(moved[:, 0], moved[:, 1]).max() <= cfg.local_map_shift_m
+                and np.abs(se2.wrap_angle(moved[:, 2])).max() <= 0.01):
+            return                          # the local map still agrees with the graph
+        self._kf_map_poses[near] = reg
+        self.local_map_rebuilds += 1
+        clouds = [se2.transform_points(tuple(r), self._kf_points[k]) for r, k in zip(reg, near)]
         self.registration.rebuild_map(np.concatenate(clouds))
 
     def _grid_current(self):
