@@ -11,5 +11,5 @@ slam:
     use_odometry: true
     loop_closure: true
     map_publish_period_s: 1.0
-    occupied_thresh: 0.65
+    occupied_thresh: 0.25          # = free_thresh: mixed evidence is occupied, never unknown
     free_thresh: 0.25

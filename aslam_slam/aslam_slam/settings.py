@@ -47,7 +47,9 @@ PARAMETERS = (
     ('loop_search_radius_m', 4.0, 'float', 'look for loop candidates this close'),
     ('loop_min_travel_m', 10.0, 'float', 'candidates were passed at least this path ago'),
     ('loop_min_inlier_fraction', 0.65, 'float', 'share of scan points a closure must fit'),
-    ('occupied_thresh', 0.65, 'float', 'published /map: p at or above → 100'),
+    ('occupied_thresh', 0.25, 'float',
+     'published /map: p above free_thresh and at or above this → 100, between the two → -1 '
+     '(equal, the default, as GMapping: every observed cell is 0 or 100)'),
     ('free_thresh', 0.25, 'float', 'published /map: p at or below → 0'),
     ('map_trinary', True, 'bool', 'publish 0/100/-1 only (else graded 0..100)'),
     ('max_map_side_m', 400.0, 'float', 'hard bound of the grid side (memory bound)'),
@@ -129,8 +131,8 @@ def slam_config(values):
                           'need 0 <= degenerate_ratio_low <= degenerate_ratio_high <= 1')
     if not 0.0 < v['loop_min_inlier_fraction'] <= 1.0:
         raise ConfigError('loop_min_inlier_fraction', 'must be in (0, 1]')
-    if not 0.0 <= v['free_thresh'] < v['occupied_thresh'] <= 1.0:
-        raise ConfigError('free_thresh', 'need 0 <= free_thresh < occupied_thresh <= 1')
+    if not 0.0 <= v['free_thresh'] <= v['occupied_thresh'] <= 1.0:
+        raise ConfigError('free_thresh', 'need 0 <= free_thresh <= occupied_thresh <= 1')
     for name in ('map_frame', 'odom_frame', 'base_frame'):
         if not v[name].strip('/'):
             raise ConfigError(name, 'must not be empty')

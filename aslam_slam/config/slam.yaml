@@ -58,8 +58,8 @@ slam:
     loop_min_travel_m: 10.0
     # share of scan points a closure must fit
     loop_min_inlier_fraction: 0.65
-    # published /map: p at or above → 100
-    occupied_thresh: 0.65
+    # published /map: p above free_thresh and at or above this → 100 (equal: no observed -1)
+    occupied_thresh: 0.25
     # published /map: p at or below → 0
     free_thresh: 0.25
     # publish 0/100/-1 only (else graded 0..100)

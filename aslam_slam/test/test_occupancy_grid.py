@@ -89,3 +89,17 @@ def test_far_rays_are_clipped_so_memory_stays_bounded():
     g.integrate((0.0, 0.0), np.array([[np.nan, 1.0]]), np.array([True]))   # ignored
     with pytest.raises(ValueError):
         OccupancyGrid(GridConfig(resolution_m=0.0))
+
+
+def test_mixed_evidence_is_occupied_on_the_default_map_and_unknown_in_a_trinary_band():
+    from aslam_slam.settings import PARAMETERS
+    defaults = {name: default for name, default, _, _ in PARAMETERS}
+    g = OccupancyGrid(GridConfig(resolution_m=0.1, hit_free_margin_m=0.0))
+    g.integrate((0.05, 0.05), np.array([[1.05, 0.05]]), np.array([True]))   # one hit ...
+    for _ in range(2):                                                       # ... two passes
+        g.integrate((0.05, 0.05), np.array([[2.05, 0.05]]), np.array([True]))
+    assert 0.25 < _value_at(g, g.probabilities(), 1.05, 0.05) < 0.65
+    published = g.to_ros_values(defaults['occupied_thresh'], defaults['free_thresh'])
+    assert _value_at(g, published, 1.05, 0.05) == 100      # never a false frontier at a wall
+    assert _value_at(g, published, 0.55, 0.05) == 0
+    assert _value_at(g, g.to_ros_values(0.65, 0.25), 1.05, 0.05) == -1

@@ -212,8 +212,10 @@ class OccupancyGrid:
     def to_ros_values(self, occupied_thresh=0.65, free_thresh=0.25, trinary=True):
         """Return int8 (H, W) OccupancyGrid values, row 0 = lowest y.
 
-        Unobserved → −1. Trinary (slam_toolbox style): p ≥ occupied_thresh → 100,
-        p ≤ free_thresh → 0, anything between → −1. Graded: round(100·p) for observed cells.
+        Unobserved → −1. Trinary: p ≤ free_thresh → 0, else p ≥ occupied_thresh → 100, else
+        (mixed evidence) −1. With equal thresholds (GMapping's occ_thresh 0.25) every observed
+        cell is 0 or 100: mixed evidence next to a wall counts as occupied, so it neither looks
+        like a frontier nor like free space. Graded: round(100·p) for observed cells.
         """
         p = self.probabilities()
         if trinary:
