@@ -145,6 +145,13 @@ class Demo:
         }
         env = dict(os.environ, ROS_DOMAIN_ID=str(domain), RCUTILS_COLORIZED_OUTPUT='0',
                    ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', PYTHONUNBUFFERED='1')
+        # Fast DDS defaults lose best-effort /scan samples while a large /map goes out; the
+        # large-message profile fixes that (a profile the user set already wins).
+        profile = (pathlib.Path(self.prefix('aslam_tools')) / 'share' / 'aslam_tools' / 'config'
+                   / 'fastdds_large_messages.xml')
+        if profile.is_file():
+            env.setdefault('FASTRTPS_DEFAULT_PROFILES_FILE', str(profile))
+            os.environ.setdefault('FASTRTPS_DEFAULT_PROFILES_FILE', str(profile))  # the monitor
         self.group = processes.ProcessGroup(self.out / 'logs', env)
         for name, package, exe in STACK:
             yaml_path, params = self.node_params(name, specific.get(name, {}))
