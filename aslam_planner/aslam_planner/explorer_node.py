@@ -37,6 +37,7 @@ from aslam_msgs.srv import SaveMap as SaveMapSrv
 from aslam_msgs.srv import SelectGoal as SelectGoalSrv
 from aslam_planner.conversions import path_to_msg, yaw_of
 from aslam_planner.core.explorer import Explorer
+from aslam_planner.core.explorer_blocked import first_blocked_point
 from aslam_planner.core.explorer_coverage import map_coverage
 from aslam_planner.core.explorer_frames import MapOdomEstimator, truncate_polyline
 from aslam_planner.core.explorer_params import parameter_table, settings_from_values
@@ -82,6 +83,8 @@ class ExplorerNode(Node):
         self.goal_handle = None
         self.finished_future = None
         self.follow = None                              # [request_id, ClientGoalHandle | None]
+        self.follow_xy = None                           # map-frame points sent to the base
+        self.last_path_check = -math.inf
         self.clock_watch = (None, time.monotonic())
         self.last_result = None
 
@@ -129,6 +132,24 @@ class ExplorerNode(Node):
         self.grid = (data, info.resolution, (info.origin.position.x, info.origin.position.y))
         self.update_coverage()
         self.core.on_map(self.now())
+        self.check_path(self.now())
+
+    def check_path(self, now):
+        """Re-plan (through the core) when the new map puts a lethal cell on the path ahead."""
+        c = self.p.config
+        if (not c.replan_on_blocked or self.follow is None or self.follow_xy is None
+                or self.grid is None or now - self.last_path_check < c.replan_check_period_s):
+            return
+        self.last_path_check = now
+        data, resolution, origin = self.grid
+        where = first_blocked_point(self.follow_xy, self.core.robot_xy, data, resolution,
+                                    origin, c.robot_radius_m + c.inflation_margin_m)
+        if where is None:
+            return
+        cmds = self.core.on_path_blocked(now, where)
+        if cmds:
+            self.get_logger().info(self.core.message)
+        self.run(cmds)
 
     def update_coverage(self):
         if self.grid is not None:
@@ -312,6 +333,11 @@ class ExplorerNode(Node):
                                                 'follow_path action server not available'))
             return
         self.follow = [rid, None]
+        self.follow_xy = None
+        if cmd.path.poses and cmd.path.header.frame_id == self.p.map_frame:
+            self.follow_xy = truncate_polyline(
+                [(ps.pose.position.x, ps.pose.position.y) for ps in cmd.path.poses],
+                cmd.max_length_m)
         goal = FollowPathAction.Goal(path=self.path_for_base(cmd.path, cmd.max_length_m),
                                      max_speed_mps=self.p.max_speed_mps)
 

@@ -416,3 +416,62 @@ def test_home_as_close_as_the_planner_gets_is_home():
     far.plan_policy = h.plan_policy
     far.start()
     assert far.run().state == State.FAILED
+
+
+def _moving(h):
+    return h.ex.state == State.MOVING and h.follow is not None
+
+
+def test_a_path_blocked_by_the_new_map_is_re_planned_to_the_same_goal_and_sent():
+    h = Harness(goals=[(4.0, 0.0)])
+    h.start()
+    h.run(until=lambda h: _moving(h) and h.robot[0] > 1.0)
+    follows, plans = len(h.follows), len(h.plans)
+    cmds = h.ex.on_path_blocked(h.t, (2.0, 0.1))
+    assert [type(c).__name__ for c in cmds] == ['CancelFollow', 'PlanPath']
+    assert cmds[1].goal_xy == (4.0, 0.0) and cmds[1].start_xy[0] > 1.0   # from the fresh pose
+    assert 'blocked at (2.00, 0.10)' in h.ex.message and 're-plan 1/5' in h.ex.message
+    h.execute(cmds)
+    assert h.run().state == State.DONE
+    assert len(h.plans) == plans + 2                 # the re-plan, then the path home
+    assert len(h.follows) == follows + 2 and h.follows[follows].goal_xy == (4.0, 0.0)
+    assert h.ex.progress.iteration == 1 and h.ex.progress.goals[0].reached
+    assert h.ex.progress.replans == 1 and h.ex.progress.goals_failed == 0
+
+
+def test_re_plans_are_capped_per_goal_and_the_cap_resets_for_the_next_goal():
+    h = Harness(goals=[(6.0, 0.0), (6.0, 3.0)], speed_mps=0.2, max_replans_per_goal=2)
+    h.start()
+    sent = 0
+    for _ in range(5):
+        h.run(until=_moving)
+        cmds = h.ex.on_path_blocked(h.t, (5.0, 0.0))
+        sent += bool(cmds)
+        h.execute(cmds)
+    assert sent == 2 and h.ex.progress.replans == 2
+    h.run(until=lambda h: _moving(h) and h.ex.progress.iteration == 2)
+    assert h.ex.on_path_blocked(h.t, (6.0, 2.0))     # a new goal: a fresh budget
+    assert h.ex.progress.replans == 3
+
+
+def test_a_goal_that_became_unreachable_on_re_planning_is_blacklisted():
+    h = Harness(goals=[(4.0, 0.0), (0.0, 2.0)])
+    h.start()
+    h.run(until=lambda h: _moving(h) and h.robot[0] > 1.0)
+    h.plan_policy = lambda cmd: ((False, 0.0, 'goal lethal') if cmd.goal_xy == (4.0, 0.0)
+                                 else (True, 3.0, ''))
+    h.execute(h.ex.on_path_blocked(h.t, (3.9, 0.0)))
+    h.run(until=lambda h: len(h.selects) == 2)
+    assert h.selects[1].failed_goals == ((4.0, 0.0),)
+    assert h.ex.progress.goals_failed == 1
+    assert h.run().state == State.DONE
+
+
+def test_no_re_plan_when_disabled_or_not_moving():
+    h = Harness(goals=[(4.0, 0.0)], replan_on_blocked=False)
+    h.start()
+    h.run(until=_moving)
+    assert h.ex.on_path_blocked(h.t, (2.0, 0.0)) == []
+    h = Harness(goals=[(4.0, 0.0)])
+    h.start()
+    assert h.ex.state != State.MOVING and h.ex.on_path_blocked(h.t, (2.0, 0.0)) == []

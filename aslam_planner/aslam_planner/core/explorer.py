@@ -103,6 +103,7 @@ class Explorer:
         self._goal = None
         self._monitor = None
         self._segmented = False
+        self._replans = 0
         self._phase = 'startup'
         self.state = State.PAUSED
         self.message = 'waiting for the first scan, odometry, map and pose'
@@ -204,6 +205,29 @@ class Explorer:
         self.state = State.MOVING
         self.message = f'moving to goal {self.progress.iteration} ({length_m:.1f} m path)'
         return [GoalDispatched(self.progress.iteration, goal, weight, False), cmd]
+
+    def on_path_blocked(self, now, where_xy):
+        """Re-plan: the latest map puts a lethal cell at where_xy on the rest of the path.
+
+        Only while the base follows a path, at most max_replans_per_goal times per goal; the
+        base is stopped and the same goal planned again from the fresh pose ('replan', as for
+        the next segment): no path means the goal failed (blacklisted, select again).
+        """
+        c = self.config
+        if (not c.replan_on_blocked or self._final is not None or self.req.follow_id is None
+                or self._phase not in ('move', 'home_move')
+                or self._replans >= c.max_replans_per_goal):
+            return []
+        self._replans += 1
+        self.progress.replans += 1
+        home = self._phase == 'home_move'
+        target = self.home_xy if home else self._goal[0]
+        self.message = (f'path blocked at ({where_xy[0]:.2f}, {where_xy[1]:.2f}) in the new '
+                        f'map: re-plan {self._replans}/{c.max_replans_per_goal} to '
+                        f'{"home" if home else "the goal"} ({target[0]:.2f}, {target[1]:.2f}) '
+                        f'from ({self.robot_xy[0]:.2f}, {self.robot_xy[1]:.2f})')
+        tolerance_m = self._home_tolerance() if home else None
+        return self._cancel_follow() + [self._request_plan(now, 'replan', target, tolerance_m)]
 
     def on_follow_feedback(self, now, request_id, following):
         """FollowPath feedback; the progress clock starts when the base starts following."""
@@ -378,6 +402,7 @@ class Explorer:
 
     def _dispatch(self, now, path, length_m, goal, weight, home):
         self._monitor = GoalMonitor(now, self.robot_xy, goal, length_m, self.config)
+        self._replans = 0
         self.progress.goal_xy = goal
         if not home:
             self.progress.goals.append(GoalRecord(self.progress.iteration, goal[0], goal[1],
@@ -533,7 +558,6 @@ class Explorer:
             if record.reached and _dist((record.x, record.y), goal) <= radius_m:
                 return record
         return None
-
 
     @property
     def terminal(self):

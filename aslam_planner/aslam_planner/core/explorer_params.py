@@ -46,6 +46,12 @@ _CONFIG_HELP = {
     'map_settle_s': 'after arrival, wait for a map this much newer before selecting [s]',
     'map_wait_s': 'never wait longer than this for that map [s]',
     'save_timeout_s': 'answer time allowed to slam/save_map [s]',
+    'replan_on_blocked': 'while moving, re-plan to the same goal when the latest /map puts a '
+                         'lethal cell on the rest of the path',
+    'max_replans_per_goal': 'cap of those re-plans per goal (each new path costs LoRa airtime)',
+    'replan_check_period_s': 'check the rest of the path against /map at most this often [s]',
+    'robot_radius_m': "robot radius for that check (keep equal to the planner's) [m]",
+    'inflation_margin_m': "inflation margin for that check (keep equal to the planner's) [m]",
 }
 
 NODE_PARAMS = {

@@ -79,6 +79,11 @@ class ExplorerConfig:
     map_settle_s: float = 0.5             # after arrival, wait for a map this much newer ...
     map_wait_s: float = 4.0               # ... but never longer than this
     save_timeout_s: float = 30.0
+    replan_on_blocked: bool = True        # re-plan while moving when the map blocks the path
+    max_replans_per_goal: int = 5         # cap of those re-plans per goal (LoRa airtime)
+    replan_check_period_s: float = 1.0    # check the path against /map at most this often
+    robot_radius_m: float = 0.25          # as the planner's: lethal = radius + margin
+    inflation_margin_m: float = 0.04
 
     def validate(self):
         """Raise ValueError naming the first parameter that is out of range."""
@@ -193,4 +198,5 @@ class Progress:
     goal_xy: tuple = (math.nan, math.nan)
     goals_blacklisted: int = 0            # goals sent to the frontier blacklist since a clear
     goals_failed: int = 0                 # goals abandoned so far
+    replans: int = 0                      # re-plans because the map blocked the path
     goals: list = field(default_factory=list)

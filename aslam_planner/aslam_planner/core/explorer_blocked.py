@@ -1,0 +1,63 @@
+"""Check whether the rest of the followed path crosses a lethal cell of the latest map.
+
+A path planned on an older map may run next to a wall that was not mapped yet; once it is, the
+remaining path is checked against the map inflated exactly as the planner inflates it (robot
+radius + inflation margin, occupied cells only: unknown cells are not new evidence of a wall).
+No ROS here: the node passes plain arrays.
+"""
+
+import numpy as np
+
+from aslam_planner.core.grid import GridGeometry, ternary_grid
+from aslam_planner.core.inflate import inflate
+
+
+def remaining_path(path_xy, robot_xy):
+    """Return the path from the waypoint nearest the robot onward, as an (N, 2) float array."""
+    path = np.asarray(path_xy, float).reshape(-1, 2)
+    if len(path) == 0 or robot_xy is None:
+        return path
+    nearest = int(np.argmin(np.hypot(*(path - np.asarray(robot_xy, float)).T)))
+    return path[nearest:]
+
+
+def sample_polyline(path, step_m):
+    """Return points along an (N, 2) polyline no farther apart than step_m (both ends kept)."""
+    if len(path) < 2:
+        return path
+    pieces = [path[:1]]
+    for a, b in zip(path[:-1], path[1:]):
+        n = max(1, int(np.ceil(np.hypot(*(b - a)) / step_m)))
+        t = np.arange(1, n + 1)[:, None] / n
+        pieces.append(a + t * (b - a))
+    return np.concatenate(pieces)
+
+
+def first_blocked_point(path_xy, robot_xy, data, resolution, origin_xy, lethal_radius_m,
+                        occupied_thresh=65, free_thresh=25):
+    """Return the first (x, y) of the remaining path on a lethal cell, or None when clear.
+
+    ``data`` is an OccupancyGrid array (H, W) of -1 / 0..100. The remaining path (from the
+    waypoint nearest the robot) is sampled every half cell. Samples outside the grid are not
+    lethal; lethal samples at the start of the remaining path are skipped (the robot is already
+    there: a new plan would start in them too), so only a wall ahead of the robot counts.
+    """
+    path = remaining_path(path_xy, robot_xy)
+    if len(path) == 0:
+        return None
+    grid = ternary_grid(data, occupied_thresh, free_thresh)
+    geometry = GridGeometry(float(resolution), tuple(origin_xy), grid.shape)
+    lethal = inflate(grid, geometry.resolution, lethal_radius_m)
+    points = sample_polyline(path, 0.5 * geometry.resolution)
+    cells = geometry.world_to_cell(points)
+    inside = geometry.contains(cells)
+    hit = np.zeros(len(points), bool)
+    hit[inside] = lethal[cells[inside, 0], cells[inside, 1]]
+    clear = np.flatnonzero(~hit)
+    if len(clear) == 0:
+        return None                     # the whole remaining path is where the robot is
+    ahead = np.flatnonzero(hit[clear[0]:])
+    if len(ahead) == 0:
+        return None
+    x, y = points[clear[0] + ahead[0]]
+    return float(x), float(y)

@@ -1,0 +1,90 @@
+"""The check that the rest of the followed path crosses a lethal cell of the latest map."""
+
+import pathlib
+import sys
+
+from hypothesis import given, settings
+from hypothesis import strategies as st
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+
+from test_explorer_harness import unshadow_workspace_packages  # noqa: E402, I001
+unshadow_workspace_packages()
+
+from aslam_planner.core.explorer_blocked import (  # noqa: E402
+    first_blocked_point,
+    remaining_path,
+    sample_polyline,
+)
+
+RES = 0.05
+LETHAL_M = 0.25 + 0.04          # the planner's defaults: robot radius + inflation margin
+PATH = [(0.5, 1.5), (1.5, 1.5), (2.5, 1.5)]
+
+
+def free_map(size_m=3.0):
+    n = int(round(size_m / RES))
+    return np.zeros((n, n), np.int8)
+
+
+def wall_at_y(data, y_m, x0_m, x1_m):
+    """Mark occupied (100) the row of cells at y_m between x0_m and x1_m."""
+    iy = int(y_m / RES)
+    data[iy, int(x0_m / RES):int(x1_m / RES)] = 100
+    return data
+
+
+def check(data, robot_xy=(0.5, 1.5), path=PATH):
+    return first_blocked_point(path, robot_xy, data, RES, (0.0, 0.0), LETHAL_M)
+
+
+def test_a_path_clear_on_the_old_map_is_blocked_by_a_newly_mapped_wall():
+    old = free_map()
+    assert check(old) is None                                   # planned on this: clear
+    new = wall_at_y(old.copy(), 1.5 + 0.15, 1.2, 1.8)           # wall 0.15 m beside the path
+    where = check(new)
+    assert where is not None
+    assert where[1] == pytest.approx(1.5) and 0.85 < where[0] < 1.2  # where it enters
+
+
+def test_a_wall_beyond_the_lethal_radius_leaves_the_path_clear():
+    new = wall_at_y(free_map(), 1.5 + 0.45, 0.0, 3.0)           # 0.45 m away > 0.29 m + cells
+    assert check(new) is None
+
+
+def test_unknown_cells_and_points_outside_the_map_are_not_lethal():
+    data = free_map()
+    data[:, 40:] = -1                                           # the end of the path unknown
+    assert check(data) is None
+    assert check(free_map(), path=[(0.5, 1.5), (5.0, 1.5)]) is None
+
+
+def test_the_part_behind_the_robot_is_not_checked():
+    data = wall_at_y(free_map(), 1.5 + 0.1, 1.0, 1.2)           # wall on the first leg
+    assert check(data, robot_xy=(0.5, 1.5)) is not None
+    assert check(data, robot_xy=(1.5, 1.5)) is None             # the robot has passed it
+
+
+def test_lethal_cells_where_the_robot_already_is_do_not_count_only_a_wall_ahead():
+    data = wall_at_y(free_map(), 1.5 + 0.2, 0.3, 0.7)           # the robot grazes this wall
+    assert check(data) is None
+    wall_at_y(data, 1.5 - 0.2, 2.0, 2.2)                        # and one ahead
+    where = check(data)
+    assert where is not None and where[0] > 1.6
+
+
+def test_remaining_path_starts_at_the_waypoint_nearest_the_robot():
+    assert remaining_path(PATH, (1.4, 1.6)).tolist() == [[1.5, 1.5], [2.5, 1.5]]
+    assert remaining_path([], (0.0, 0.0)).shape == (0, 2)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.tuples(st.floats(-5, 5), st.floats(-5, 5)), min_size=2, max_size=6),
+       st.floats(0.01, 0.5))
+def test_samples_keep_the_ends_and_are_never_farther_apart_than_the_step(points, step):
+    path = np.asarray(points, float)
+    samples = sample_polyline(path, step)
+    assert np.allclose(samples[0], path[0]) and np.allclose(samples[-1], path[-1])
+    assert np.all(np.hypot(*np.diff(samples, axis=0).T) <= step + 1e-9)
