@@ -37,7 +37,7 @@ PARAMETERS = {
     'occupied_thresh': (65, 'OccupancyGrid value from which a cell is occupied'),
     'free_thresh': (25, 'OccupancyGrid value up to which a cell is free'),
     'robot_radius_m': (0.25, "robot radius [m] (keep equal to the planner's)"),
-    'inflation_margin_m': (0.05, "clearance margin [m] (keep equal to the planner's)"),
+    'inflation_margin_m': (0.04, "clearance margin [m] (keep equal to the planner's)"),
     'snap_goals': (True, 'move goals without room for the robot to its nearest free space'),
     'snap_max_m': (1.0, 'farthest a goal may move when snapped [m]'),
     'frontier_fallback': (True, 'try straight frontier edges before going home'),
