@@ -72,10 +72,26 @@ def test_odometry_not_used_as_prior_still_places_the_odom_frame():
 
 def test_without_any_odometry_the_registration_frame_is_the_odom_frame():
     slam = Slam(SlamConfig(initial_pose=(-3.0, 0.0, 0.0)))
-    results = _drive(slam, seconds=2.0, odom=False)
+    results = _drive(slam, seconds=3.0, odom=False)
     truth, last = results[-1]
     assert last.map_to_odom == (0.0, 0.0, 0.0)
     assert math.hypot(last.pose[0] - truth[0], last.pose[1] - truth[1]) < 0.05
+    # ... but only once odometry has been missing for odom_timeout_s, not from the first scan
+    early = [r for _, r in results if r.stamp_s - results[0][1].stamp_s < 1.5]
+    assert early and all(r.map_to_odom is None for r in early)
+
+
+def test_map_to_odom_waits_for_late_odometry_instead_of_assuming_identity():
+    # Over LoRa the first /odom may come after the first scans: map→odom must then place the
+    # robot at the initial pose, not at the odom origin (the explorer took that as home).
+    slam = Slam(SlamConfig(initial_pose=(1.875, 1.275, 0.0)))
+    ranges, angles = _room_scan((1.875, 1.275, 0.0))
+    first = slam.process_scan(0.0, ranges, angles)
+    assert first.map_to_odom is None
+    slam.add_odometry(0.3, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    later = slam.process_scan(0.4, ranges, angles)
+    assert se2.compose(later.map_to_odom, (0.0, 0.0, 0.0)) == pytest.approx(
+        (1.875, 1.275, 0.0), abs=0.02)
 
 
 def test_bad_scans_are_rejected_not_fatal():

@@ -120,6 +120,7 @@ class Slam:
         self.map_to_odom = None
         self._last_odom = None                # odom pose at the previous scan
         self._last_stamp = None               # stamp of the previous scan
+        self._first_stamp = None              # stamp of the first scan
         self._kf_reg_poses = []               # registration-frame pose of each keyframe
         self._kf_points = []                  # hit points (base frame, float32)
         self._kf_rays = []                    # (end_xy float32, hit) for the grid
@@ -159,6 +160,8 @@ class Slam:
         if len(points) < 5:
             self.rejected_scans += 1
             return None
+        if self._first_stamp is None:
+            self._first_stamp = stamp_s
         odom = self._odometry_at(stamp_s)
         motion = None
         # Odometry always places the odom frame (map→odom); it is a prior only if wanted.
@@ -212,8 +215,10 @@ class Slam:
         self._last_stamp = stamp_s
         if odom is not None:
             self.map_to_odom = se2.compose(pose, se2.inverse(odom))
-        elif len(self.odometry) == 0:
-            # No odometry at all: the registration's own frame stands in for odom.
+        elif len(self.odometry) == 0 and stamp_s - self._first_stamp >= cfg.odom_timeout_s:
+            # No odometry at all: the registration's own frame stands in for odom. Not before
+            # odom_timeout_s: over LoRa the first /odom often comes after the first scans, and
+            # an identity map→odom meanwhile puts the robot at the odom origin in the map.
             self.map_to_odom = self.correction
         self.scans_processed += 1
         return ScanResult(
