@@ -381,10 +381,8 @@ def test_a_base_blocked_just_short_of_the_goal_counts_as_arrival():
     assert h.run().state == State.DONE
 
 
-def test_home_as_close_as_the_planner_gets_is_home():
-    # the start pose became lethal: the planner ends the path ~0.5 m from it, the base stops
-    # there (SUCCEEDED), and the next plan home is empty. That is home, not a failure.
-    h = Harness(goals=[(0.0, 0.8)], home_tolerance_m=0.35)
+def _stop_short_of_home(h):
+    """Make the base end every path home SUCCEEDED where it is (the planner ended it early)."""
     drive = h._drive
 
     def short_of_home():
@@ -398,24 +396,19 @@ def test_home_as_close_as_the_planner_gets_is_home():
     h._drive = short_of_home
     h.plan_policy = lambda cmd: (True, 0.0 if cmd.goal_xy == (0.0, 0.0)
                                  else math.dist(cmd.start_xy, cmd.goal_xy), '')
+    return h
+
+
+def test_home_as_close_as_the_planner_gets_is_home():
+    # the start pose became lethal: the planner ends the path ~0.5 m from it, the base stops
+    # there (SUCCEEDED), and the next plan home is empty. That is home, not a failure.
+    h = _stop_short_of_home(Harness(goals=[(0.0, 0.8)], home_tolerance_m=0.35))
     h.start()
     result = h.run()
     assert result.state == State.DONE and 'as close as the map allows' in result.message
-    far = Harness(goals=[(0.0, 1.5)], home_tolerance_m=0.35)   # far from home: still fails
-    far_drive = far._drive
-
-    def stuck_far():
-        if far.follow is not None and far.follow[1] == (0.0, 0.0):
-            rid, _ = far.follow
-            far.follow = None
-            far.execute(far.ex.on_follow_result(far.t, rid, FollowCode.SUCCEEDED, 'path done'))
-            return
-        far_drive()
-
-    far._drive = stuck_far
-    far.plan_policy = h.plan_policy
+    far = _stop_short_of_home(Harness(goals=[(0.0, 1.5)], home_tolerance_m=0.35))
     far.start()
-    assert far.run().state == State.FAILED
+    assert far.run().state == State.FAILED      # far from home: still fails
 
 
 def _moving(h):
