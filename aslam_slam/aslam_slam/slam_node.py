@@ -257,10 +257,7 @@ def main(args=None):
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except RuntimeError:
-        # SIGINT shuts the context down while the executor takes a message from a
-        # subscription being destroyed (a known rclpy race, seen under load): a clean
-        # stop, not a failure. Anything else while the context is up is a real error.
+    except RuntimeError:  # a take racing SIGINT's shutdown (rclpy): a clean stop
         if rclpy.ok():
             raise
     finally:
