@@ -124,8 +124,6 @@ def job_breezy(_):
 def job_sim(_):
     from aslam_sim.slam_recording import odometry_in_world, simulate
     from aslam_slam import evaluation, pipeline
-    from aslam_slam.core import se2
-    from aslam_slam.core.scan_points import scan_to_points, to_xyz
     from aslam_slam.core.slam import SlamConfig
     rec = simulate('paper_corridor')
     truth = rec.reference
@@ -135,20 +133,8 @@ def job_sim(_):
     i, j = evaluation.associate(truth[:, 0], odo[:, 0], 0.005)
     odo_err = np.hypot(*(odo[j, 1:3] - truth[i, 1:3]).T)
     # Plain KISS-ICP on the same scans (what the issue measured in a corridor).
-    from kiss_icp.config import KISSConfig
-    from kiss_icp.kiss_icp import KissICP
-    cfg = KISSConfig()
-    cfg.data.max_range, cfg.data.min_range, cfg.data.deskew = 30.0, 0.1, False
-    cfg.mapping.voxel_size = 0.15
-    kiss = KissICP(cfg)
-    kiss_times, kiss_xy = [], []
-    for s in rec.scans:
-        pts = to_xyz(scan_to_points(s.ranges_m, s.angles_rad, 0.1, 30.0))
-        t0 = time.perf_counter()
-        kiss.register_frame(pts, np.empty(0))
-        kiss_times.append((time.perf_counter() - t0) * 1e3)
-        kiss_xy.append(se2.from_matrix4(kiss.last_pose)[:2])
-    kiss_err = np.hypot(*(np.asarray(kiss_xy) - truth[:, 1:3]).T)
+    kiss, kiss_times = evaluation.plain_kiss_icp(rec, 30.0)
+    kiss_err = np.hypot(*(kiss[:, :2] - truth[:, 1:3]).T)
     return 'sim', {
         'final': err[-1], 'rms': float(np.sqrt(np.mean(err ** 2))), 'odo_final': odo_err[-1],
         'odo_rms': float(np.sqrt(np.mean(odo_err ** 2))), 'kiss_final': kiss_err[-1],
@@ -162,8 +148,6 @@ def job_sim(_):
 
 
 def job_featureless(_):
-    from kiss_icp.config import KISSConfig
-    from kiss_icp.kiss_icp import KissICP
 
     from aslam_sim.slam_recording import (
         STRAIGHT_ROUTE,
@@ -171,24 +155,17 @@ def job_featureless(_):
         odometry_in_world,
         simulate,
     )
-    from aslam_slam import pipeline
-    from aslam_slam.core.scan_points import scan_to_points, to_xyz
+    from aslam_slam import evaluation, pipeline
     from aslam_slam.core.slam import SlamConfig
     rec = simulate(featureless_corridor(), STRAIGHT_ROUTE, range_max_m=12.0)
     truth = rec.reference
     run = pipeline.run(rec, SlamConfig(range_max_m=12.0))
     final = float(np.hypot(*(run.slam.trajectory()[-1, 1:3] - truth[-1, 1:3])))
     odo = odometry_in_world(rec)
-    cfg = KISSConfig()
-    cfg.data.max_range, cfg.data.min_range, cfg.data.deskew = 12.0, 0.1, False
-    cfg.mapping.voxel_size = 0.15
-    kiss = KissICP(cfg)
-    for s in rec.scans:
-        kiss.register_frame(to_xyz(scan_to_points(s.ranges_m, s.angles_rad, 0.1, 12.0)),
-                            np.empty(0))
+    kiss, _ = evaluation.plain_kiss_icp(rec, 12.0)
     return 'featureless', {'final': final, 'travel': truth[-1, 1] - truth[0, 1],
                            'odo_final': float(np.hypot(*(odo[-1, 1:3] - truth[-1, 1:3]))),
-                           'kiss_x': float(kiss.last_pose[0, 3]),
+                           'kiss_x': float(kiss[-1, 0]),
                            'ours_x': float(run.slam.trajectory()[-1, 1])}
 
 

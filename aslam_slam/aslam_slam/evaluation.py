@@ -155,3 +155,29 @@ def drifted_odometry(poses, scale_error=0.02, yaw_bias_rad_per_m=0.01, noise_xy_
         dth = dth + yaw_bias_rad_per_m * dist + rng.normal(0.0, noise_yaw_rad)
         out.append(se2.compose(out[-1], (dx, dy, dth)))
     return np.array(out)
+
+
+def plain_kiss_icp(recording, range_max_m, range_min_m=0.1, voxel_size_m=0.15):
+    """Run plain KISS-ICP (its KissICP class, deskew off) over a recording's scans.
+
+    The baseline the issue measured: constant-velocity prediction, no odometry, no loop
+    closure. Returns (poses (N, 3) x, y, yaw in its own frame, per-scan register times ms).
+    """
+    import time
+
+    from kiss_icp.config import KISSConfig
+    from kiss_icp.kiss_icp import KissICP
+
+    from aslam_slam.core.scan_points import scan_to_points, to_xyz
+    cfg = KISSConfig()
+    cfg.data.max_range, cfg.data.min_range, cfg.data.deskew = range_max_m, range_min_m, False
+    cfg.mapping.voxel_size = voxel_size_m
+    kiss = KissICP(cfg)
+    poses, times_ms = [], []
+    for s in recording.scans:
+        points = to_xyz(scan_to_points(s.ranges_m, s.angles_rad, range_min_m, range_max_m))
+        t0 = time.perf_counter()
+        kiss.register_frame(points, np.empty(0))
+        times_ms.append((time.perf_counter() - t0) * 1e3)
+        poses.append(se2.from_matrix4(kiss.last_pose))
+    return np.asarray(poses, dtype=float).reshape(-1, 3), np.asarray(times_ms)

@@ -122,15 +122,5 @@ def test_featureless_corridor_keeps_the_odometry_distance():
     truth = rec.reference[-1]
     assert truth[1] > 29.5
     assert abs(end[1] - truth[1]) < 0.3 and abs(end[2] - truth[2]) < 0.1, (end, truth)
-    from kiss_icp.config import KISSConfig
-    from kiss_icp.kiss_icp import KissICP
-
-    from aslam_slam.core.scan_points import scan_to_points, to_xyz
-    cfg = KISSConfig()
-    cfg.data.max_range, cfg.data.min_range, cfg.data.deskew = 12.0, 0.1, False
-    cfg.mapping.voxel_size = 0.15
-    kiss = KissICP(cfg)
-    for s in rec.scans:
-        kiss.register_frame(to_xyz(scan_to_points(s.ranges_m, s.angles_rad, 0.1, 12.0)),
-                            np.empty(0))
-    assert kiss.last_pose[0, 3] < 0.6 * truth[1]       # plain KISS-ICP: pulled back
+    kiss, _ = evaluation.plain_kiss_icp(rec, 12.0)
+    assert kiss[-1, 0] < 0.6 * truth[1]                # plain KISS-ICP: pulled back
