@@ -133,8 +133,6 @@ class Slam:
         self._pending_blind = (0.0, (1.0, 0.0))   # (share unconstrained, direction)
         self._pending_ambiguity = []          # (m, base-frame unit direction) since keyframe
         self._ambiguity_since_closure_m = 0.0
-        self._ambiguity = None                # of the current scan's coarse match
-        self._scan_without_prior = True       # the current scan has no odometry prior
         self._loop_cache = FieldCache()
         self._travel_at_closure = 0.0
         self.scans_processed = 0
@@ -175,12 +173,11 @@ class Slam:
                 last = self.odometry.pose_at(self._last_stamp)
             if last is not None:
                 motion = se2.relative(last, odom)
-        guess = None
+        guess = ambiguity = None
         coarse = cfg.coarse_search == 'always' or (cfg.coarse_search == 'auto' and motion is None)
         t1 = time.perf_counter()
-        self._ambiguity = None
         if coarse and self.scans_processed > 0:
-            guess = self._coarse_guess(points, motion)
+            guess, ambiguity = self._coarse_guess(points, motion)
         t2 = time.perf_counter()
         result = self.registration.register(points, motion, guess=guess,
                                             prior_on_weak=guess is None)
@@ -193,14 +190,14 @@ class Slam:
         blind = result.prior_weight * (0.0 if motion is not None else 1.0)
         if blind >= self._pending_blind[0]:
             self._pending_blind = (blind, result.weak_direction)
-        if self._ambiguity is not None and guess is not None:
-            self._pending_ambiguity.append(self._ambiguity)
+        if ambiguity is not None:
+            self._pending_ambiguity.append(ambiguity)
             self.ambiguous_matches += 1
-            self._ambiguity_since_closure_m += self._ambiguity[0]
+            self._ambiguity_since_closure_m += ambiguity[0]
         closures = 0
-        self._scan_without_prior = motion is None
         if keyframe:
-            closures = self._add_keyframe(stamp_s, result.pose, rays)
+            closures = self._add_keyframe(stamp_s, result.pose, rays,
+                                          without_prior=motion is None)
             self._pending_blind = (0.0, (1.0, 0.0))
             self._pending_ambiguity = []
             pose = se2.compose(self.correction, result.pose)
@@ -280,14 +277,16 @@ class Slam:
     def _coarse_guess(self, points, motion):
         """Correlative search of the scan against the local map around the prediction.
 
-        Without odometry the window is centred on "no motion" (the robot may have stopped
-        or turned on the spot; centring on constant velocity was measured worse on Intel).
+        Returns (pose or None, ambiguity or None); ambiguity = (m, unit direction) to a
+        runner-up pose that fits about as well (repetitive corridor walls). Without odometry
+        the window is centred on "no motion" (the robot may have stopped or turned on the
+        spot; centring on constant velocity was measured worse on Intel).
         """
         cfg = self.config
         pred = self.registration.predict((0.0, 0.0, 0.0) if motion is None else motion)
         near = points[np.hypot(points[:, 0], points[:, 1]) <= cfg.coarse_max_range_m]
         if len(near) < 10:
-            return None
+            return None, None
         reach = cfg.coarse_max_range_m + cfg.coarse_window_xy_m + 1.0
         field = LikelihoodField(
             self.registration.local_map_points(), 0.05, 0.08,
@@ -296,15 +295,15 @@ class Slam:
         found = match(field, near, pred, cfg.coarse_window_xy_m, cfg.coarse_window_yaw_rad,
                       max_points=120, alternative_m=cfg.coarse_alternative_m)
         if found.score <= 0.2:
-            return None
-        if found.alternative is not None \
-                and found.score - found.alternative_score < cfg.coarse_ambiguity_gap:
-            # The scan fits two places about equally (repetitive corridor walls): remember
-            # how far apart, so the pose graph and the loop search leave room for the other.
-            d = se2.relative(found.pose, found.alternative)
-            dist = math.hypot(d[0], d[1])
-            self._ambiguity = (dist, (d[0] / dist, d[1] / dist))
-        return found.pose
+            return None, None
+        if found.alternative is None \
+                or found.score - found.alternative_score >= cfg.coarse_ambiguity_gap:
+            return found.pose, None
+        # The scan fits two places about equally: remember how far apart, so the pose graph
+        # and the loop search leave room for the other.
+        d = se2.relative(found.pose, found.alternative)
+        dist = math.hypot(d[0], d[1])
+        return found.pose, (dist, (d[0] / dist, d[1] / dist))
 
     def _is_keyframe(self, reg_pose):
         if not self._kf_reg_poses:
@@ -313,7 +312,7 @@ class Slam:
         return (math.hypot(d[0], d[1]) >= self.config.map_update_distance_m
                 or abs(d[2]) >= self.config.map_update_angle_rad)
 
-    def _add_keyframe(self, stamp_s, reg_pose, rays):
+    def _add_keyframe(self, stamp_s, reg_pose, rays, without_prior):
         cfg = self.config
         map_pose = se2.compose(self.correction, reg_pose)
         j = self.graph.add_node(map_pose)
@@ -359,7 +358,7 @@ class Slam:
             last = tuple(self.graph.poses[-1])
             self.correction = se2.compose(last, se2.inverse(reg_pose))
             if len(found) > len(removed) and cfg.local_map_keyframes > 0 \
-                    and self._scan_without_prior:
+                    and without_prior:
                 self._rebuild_local_map()
         return len(found)
 
