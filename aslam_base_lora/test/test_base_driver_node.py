@@ -83,6 +83,7 @@ def test_path_delivered_and_followed_under_loss(launch, sim_base, client, key_fi
     driver = launch('aslam_base_lora', 'base_driver',
                     driver_params(sb.link_path, key_file, path_simplify_tolerance_m=0.0))
     assert wait_for(lambda: client.status and client.status[-1].link_up, 40, spin=client.spin)
+    first_up = len(client.status) - 1
     handle = client.send(zigzag_path())
     result_future = handle.get_result_async()
     assert wait_for(result_future.done, 90, spin=client.spin), driver.output()[-3000:]
@@ -106,7 +107,11 @@ def test_path_delivered_and_followed_under_loss(launch, sim_base, client, key_fi
     assert st.duty_cycle_limit == pytest.approx(0.1)
     assert 0 < st.airtime_used_s <= st.duty_cycle_limit * st.airtime_window_s
     assert st.frames_sent > 0 and st.frames_received > 0
-    assert st.frames_lost > 0      # 30 % loss must show up as counter gaps
+    # 30 % loss must show up: as counter gaps, or (when every loss fell in a silence that
+    # ended the session, so no later frame of that session revealed the gap) as a link drop.
+    assert sb.emulator.channel.stats['base'].lost > 0
+    link_dropped = any(not s.link_up for s in client.status[first_up:])
+    assert st.frames_lost > 0 or link_dropped
 
 
 @pytest.mark.timeout(90)

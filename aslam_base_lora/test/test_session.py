@@ -73,3 +73,21 @@ def test_frames_before_a_session_are_rejected():
     handshake(other_host, other_base)
     assert base.feed(other_host.seal(m.Keepalive())) == []
     assert base.stats.rejected['no_session'] == 1
+
+
+def test_lost_frames_are_counted_across_sessions():
+    """A link drop ends in a new HELLO; the losses before it must stay in the count."""
+    host, base = SecureEndpoint('host', KEY), SecureEndpoint('base', KEY)
+    handshake(host, base)
+    frames = [base.seal(m.Progress(1, i, 0, 5)) for i in range(4)]
+    host.feed(frames[0])
+    host.feed(frames[3])                  # frames 1 and 2 never arrive
+    assert host.lost == 2
+    epoch = host.session_epoch
+    handshake(host, base)                 # the link went down and came back
+    base.feed(host.seal(m.Keepalive()))   # the base switches on the host's first new frame
+    assert host.session_epoch == epoch + 1 and host.lost == 2
+    frames = [base.seal(m.Progress(1, i, 0, 5)) for i in range(3)]
+    host.feed(frames[0])
+    host.feed(frames[2])
+    assert host.lost == 3

@@ -21,7 +21,7 @@ float64 airtime_used_s            # transmitted in the current window [s]
 float64 airtime_left_s            # still allowed in the current window [s]
 uint32 frames_sent
 uint32 frames_received
-uint32 frames_lost                # gaps in the received sequence numbers
+uint32 frames_lost                # gaps in the received sequence numbers, over all sessions
 uint32 frames_rejected            # bad MAC, replayed counter, malformed
 uint32 frames_retried
 uint32 frames_deferred            # held back by the duty-cycle budget

@@ -63,6 +63,7 @@ class SecureEndpoint:
         self.tx_counter = 0
         self.session_epoch = 0          # incremented whenever a new session starts
         self.rx = ReplayWindow()
+        self._lost_in_past_sessions = 0
         self.stats = LinkStats()
         self._last_reason = 'mac'
         self._reader = FrameReader(self._check, on_reject=self._count_reject)
@@ -74,8 +75,12 @@ class SecureEndpoint:
 
     @property
     def lost(self):
-        """Frames missing from the peer's counter sequence in this session."""
-        return self.rx.lost
+        """Frames missing from the peer's counter sequences, over every session so far.
+
+        Like the other LinkStats counters this never goes down when a new session starts
+        (a link drop and re-HELLO must not hide the losses that caused it).
+        """
+        return self._lost_in_past_sessions + self.rx.lost
 
     # -- handshake -----------------------------------------------------------------------------
     def new_hello(self, **limits):
@@ -97,6 +102,7 @@ class SecureEndpoint:
         self._session, self._pending = key, None
         self.session_epoch += 1
         self.tx_counter = 0
+        self._lost_in_past_sessions += self.rx.lost
         self.rx.reset()
 
     # -- sending -------------------------------------------------------------------------------
