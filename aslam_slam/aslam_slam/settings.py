@@ -26,6 +26,9 @@ PARAMETERS = (
     ('range_max_m', 30.0, 'float', 'ignore returns farther than this (treated as no return)'),
     ('no_return_clear_m', 4.0, 'float',
      'no-return beams mark free space up to this range (0 = never)'),
+    ('hit_free_margin_m', 0.05, 'float',
+     'a beam that hits clears cells only up to this far short of the hit (pose noise along '
+     'the beam must not erode walls)'),
     ('use_odometry', True, 'bool', 'use /odom as the registration motion prior'),
     ('odom_timeout_s', 2.0, 'float', 'odometry older than this (vs the scan) is not used'),
     ('odom_max_extrapolation_s', 1.5, 'float',
@@ -113,6 +116,7 @@ def slam_config(values):
               'kiss_max_range_m', 'kiss_initial_threshold_m', 'loop_search_radius_m',
               'max_map_side_m')
     for name in ('map_update_distance', 'map_update_angle', 'range_min_m', 'no_return_clear_m',
+                 'hit_free_margin_m',
                  'odom_max_extrapolation_s', 'kiss_min_motion_m', 'kiss_fixed_threshold_m',
                  'loop_min_travel_m'):
         if v[name] < 0.0:
@@ -144,7 +148,8 @@ def slam_config(values):
         fixed_threshold_m=v['kiss_fixed_threshold_m'],
         degenerate_ratio_low=v['degenerate_ratio_low'],
         degenerate_ratio_high=v['degenerate_ratio_high'])
-    grid = GridConfig(resolution_m=v['resolution'], max_side_m=v['max_map_side_m'])
+    grid = GridConfig(resolution_m=v['resolution'], max_side_m=v['max_map_side_m'],
+                      hit_free_margin_m=v['hit_free_margin_m'])
     loop = LoopClosureConfig(enabled=v['loop_closure'],
                              search_radius_m=v['loop_search_radius_m'],
                              min_travel_m=v['loop_min_travel_m'],

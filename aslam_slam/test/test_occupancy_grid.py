@@ -103,3 +103,24 @@ def test_mixed_evidence_is_occupied_on_the_default_map_and_unknown_in_a_trinary_
     assert _value_at(g, published, 1.05, 0.05) == 100      # never a false frontier at a wall
     assert _value_at(g, published, 0.55, 0.05) == 0
     assert _value_at(g, g.to_ros_values(0.65, 0.25), 1.05, 0.05) == -1
+
+
+def test_the_margin_before_a_hit_is_observed_but_keeps_its_evidence():
+    """The stretch just before a hit is observed, with its evidence unchanged.
+
+    The last hit_free_margin_m of a hit beam is not cleared (pose noise must not erode the
+    wall), but the beam did cross it: neither unknown nor free.
+    """
+    g = OccupancyGrid(GridConfig(resolution_m=0.05, hit_free_margin_m=0.1))
+    g.integrate((0.025, 0.025), np.array([[1.025, 0.025]]), np.array([True]))
+    v = g.to_ros_values(occupied_thresh=0.25, free_thresh=0.25)
+    assert _value_at(g, v, 1.025, 0.025) == 100                 # the hit
+    assert _value_at(g, v, 0.975, 0.025) == 100                 # undecided: p = 0.5
+    assert _value_at(g, v, 0.825, 0.025) == 0                   # cleared
+    assert _value_at(g, v, 1.075, 0.025) == -1                  # behind the hit
+    assert g.logodds[g.world_to_cell(0.975, 0.025)[::-1]] == 0.0
+    assert _value_at(g, g.to_ros_values(), 0.975, 0.025) == -1  # mixed at 0.65 / 0.25
+    # a later beam through that cell clears it as usual
+    g.integrate((0.025, 0.025), np.array([[0.975, 0.525]]), np.array([False]))
+    g.integrate((0.025, 0.025), np.array([[2.025, 0.025]]), np.array([True]))
+    assert _value_at(g, g.to_ros_values(), 0.975, 0.025) == 0

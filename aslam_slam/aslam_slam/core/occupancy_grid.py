@@ -149,11 +149,17 @@ class OccupancyGrid:
 
         d = end - (ox, oy)
         margin = self.config.hit_free_margin_m
+        seen = None
         if margin > 0.0 and hit.any():
             # Stop hit rays' free part short of the hit: pose noise along the beam must not
-            # erode the wall cell behind it.
+            # erode the wall cell behind it. The cells of that last stretch were still seen
+            # (the beam crossed them): they become observed with their evidence unchanged,
+            # so a floor cell just in front of a wall is "undecided" rather than unknown (a
+            # false frontier along every wall, and floor never counted as mapped).
             length = np.hypot(d[:, 0], d[:, 1])
             scale = np.where(hit, np.maximum(length - margin, 0.0) / np.maximum(length, 1e-9), 1.0)
+            seen = self._margin_cells(end[hit] - (wox, woy), d[hit] / np.maximum(
+                length[hit], 1e-9)[:, None], np.minimum(length[hit], margin), win_w, win_h)
             d = d * scale[:, None]
         free = self._free_cells(ox - wox, oy - woy, d, win_w, win_h)
         # Free-only rays also clear their end cell.
@@ -171,7 +177,10 @@ class OccupancyGrid:
         win = self.logodds[wy0:wy1 + 1, wx0:wx1 + 1]
         win[free] = np.maximum(win[free] + cfg.miss_logodds, cfg.min_logodds)
         win[occ] = np.minimum(win[occ] + cfg.hit_logodds, cfg.max_logodds)
-        self.observed[wy0:wy1 + 1, wx0:wx1 + 1] |= free | occ
+        obs = self.observed[wy0:wy1 + 1, wx0:wx1 + 1]
+        obs |= free | occ
+        if seen is not None:
+            obs |= seen
         self.scans_integrated += 1
         return int(free.sum() + occ.sum())
 
@@ -204,6 +213,23 @@ class OccupancyGrid:
             np.clip(fy, 0, win_h - 1, out=fy)
             free[(fy * win_w + fx)[inside]] = True
         return free.reshape(win_h, win_w)
+
+    def _margin_cells(self, end_win, unit, margin, win_w, win_h):
+        """Return the (win_h, win_w) mask of cells within ``margin`` before each hit.
+
+        end_win: hit points in window metres; unit: beam directions; margin: per-ray length.
+        """
+        res = self.resolution
+        step = res * self.config.ray_step_fraction
+        n = int(math.ceil(float(margin.max()) / step)) + 1
+        back = np.minimum(np.arange(n) * step, margin[:, None])          # (rays, n)
+        fx = ((end_win[:, :1] - unit[:, :1] * back) / res).astype(np.int64)
+        fy = ((end_win[:, 1:] - unit[:, 1:] * back) / res).astype(np.int64)
+        np.clip(fx, 0, win_w - 1, out=fx)
+        np.clip(fy, 0, win_h - 1, out=fy)
+        seen = np.zeros((win_h, win_w), bool)
+        seen[fy, fx] = True
+        return seen
 
     def probabilities(self):
         """Return occupancy probabilities (H, W); unobserved cells are 0.5."""
