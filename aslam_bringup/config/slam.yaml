@@ -9,6 +9,7 @@ slam:
     range_min_m: 0.15
     range_max_m: 30.0
     use_odometry: true
+    refine_warmup_m: 3.0           # 360° LD-OEM: polish the first 3 m (start-up yaw bias)
     loop_closure: true
     map_publish_period_s: 1.0
     occupied_thresh: 0.25          # = free_thresh: mixed evidence is occupied, never unknown

@@ -43,6 +43,9 @@ PARAMETERS = (
     ('kiss_min_motion_m', 0.05, 'float', 'KISS-ICP motion below which the threshold holds'),
     ('kiss_fixed_threshold_m', 0.0, 'float', '> 0: fixed correspondence threshold'),
     ('kiss_threads', 1, 'int', 'KISS-ICP threads (0 = all cores)'),
+    ('refine_warmup_m', 0.0, 'float',
+     'polish every scan of the first metres of travel with point-to-line ICP (removes a '
+     'start-up yaw bias with 360° scans; 0 = off)'),
     ('degenerate_ratio_low', 0.02, 'float',
      'constraint ratio at or below which the weak direction follows odometry'),
     ('degenerate_ratio_high', 0.08, 'float', 'ratio at or above which ICP is trusted fully'),
@@ -116,7 +119,7 @@ def slam_config(values):
               'kiss_max_range_m', 'kiss_initial_threshold_m', 'loop_search_radius_m',
               'max_map_side_m')
     for name in ('map_update_distance', 'map_update_angle', 'range_min_m', 'no_return_clear_m',
-                 'hit_free_margin_m',
+                 'hit_free_margin_m', 'refine_warmup_m',
                  'odom_max_extrapolation_s', 'kiss_min_motion_m', 'kiss_fixed_threshold_m',
                  'loop_min_travel_m'):
         if v[name] < 0.0:
@@ -146,6 +149,7 @@ def slam_config(values):
         max_iterations=v['kiss_max_iterations'], threads=v['kiss_threads'],
         initial_threshold_m=v['kiss_initial_threshold_m'], min_motion_m=v['kiss_min_motion_m'],
         fixed_threshold_m=v['kiss_fixed_threshold_m'],
+        refine_warmup_m=v['refine_warmup_m'],
         degenerate_ratio_low=v['degenerate_ratio_low'],
         degenerate_ratio_high=v['degenerate_ratio_high'])
     grid = GridConfig(resolution_m=v['resolution'], max_side_m=v['max_map_side_m'],

@@ -22,6 +22,9 @@ slam:
     range_max_m: 30.0
     # no-return beams mark free space up to this range (0 = never)
     no_return_clear_m: 4.0
+    # a beam that hits clears cells only up to this far short of the hit (pose noise along the
+    # beam must not erode walls); that last stretch is observed with its evidence unchanged
+    hit_free_margin_m: 0.05
     # use /odom as the registration motion prior
     use_odometry: true
     # odometry older than this (vs the scan) is not used
@@ -46,6 +49,9 @@ slam:
     kiss_fixed_threshold_m: 0.0
     # KISS-ICP threads (0 = all cores)
     kiss_threads: 1
+    # polish every scan of the first metres of travel with point-to-line ICP (removes a
+    # start-up yaw bias with 360° scans; 0 = off)
+    refine_warmup_m: 0.0
     # constraint ratio at or below which the weak direction follows odometry
     degenerate_ratio_low: 0.02
     # ratio at or above which ICP is trusted fully

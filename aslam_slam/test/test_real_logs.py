@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from aslam_slam import evaluation, pipeline
+from aslam_slam.core.registration import RegistrationConfig
 from aslam_slam.core.slam import SlamConfig
 from aslam_slam.datasets import breezy, carmen
 from aslam_slam.datasets.recording import OdometrySample
@@ -111,6 +112,25 @@ def test_sim_corridor_with_wheel_slip():
     odo_err = np.hypot(*(odo[j, 1:3] - rec.reference[i, 1:3]).T)
     assert odo_err[-1] > 0.5                              # uncorrected: slip drift
     assert err[-1] < 0.10 and np.sqrt(np.mean(err ** 2)) < 0.06, (err[-1], err.max())
+
+
+def test_noise_free_corridor_drive_has_no_heading_bias():
+    """Exact scans and exact odometry must give the exact path, not a steady yaw offset.
+
+    Point-to-point ICP against the sparse map of the first scans used to turn the pose by
+    0.009 rad in the first 2 m and keep it (0.22 m off after 30 m): the warm-up polish the
+    robot's config turns on for its 360° scanner.
+    """
+    from aslam_sim.slam_recording import simulate
+    rec = simulate('paper_corridor', noise_std_m=0.0, slip_noise=0.0, slip_bias=0.0)
+    config = SlamConfig(initial_pose=rec.notes['start_pose'],
+                        registration=RegistrationConfig(refine_warmup_m=3.0))
+    run = pipeline.run(rec, config)
+    traj = run.slam.trajectory()
+    dyaw = np.angle(np.exp(1j * (traj[:, 3] - rec.reference[:, 3])))
+    err = np.hypot(*(traj[:, 1:3] - rec.reference[:, 1:3]).T)
+    assert np.median(np.abs(dyaw)) < 0.001, np.median(dyaw)
+    assert err[-1] < 0.02 and err.max() < 0.03, (err[-1], err.max())
 
 
 def test_featureless_corridor_keeps_the_odometry_distance():

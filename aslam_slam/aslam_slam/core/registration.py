@@ -9,7 +9,15 @@ Degeneracy: the scan's point-to-line information (core/degeneracy.py) says how w
 translation is fixed. Along a weak direction (a featureless corridor) the ICP correction is
 faded out and the prediction kept, because ICP there drifts back towards old points. Scans
 that are only partly constrained (a corridor with doors) are polished by point-to-line ICP
-(core/refine.py), which does not share point-to-point ICP's pull back along walls.
+(core/refine.py), which does not share point-to-point ICP's pull back along walls. So is
+every scan of the first ``refine_warmup_m`` of travel, if set: while the local map still
+holds only the first scans' sparse points, the pull is strongest on the far, grazing parts
+of walls, unequal on the two walls of a corridor, and turns the pose. With the simulator's
+360° scans that left a steady 0.007–0.009 rad yaw error from the first metres on (0.2 m off
+after 30 m, walls a cell off in the map); a 3 m warm-up polish takes it to 0.0000 rad /
+0.001 m. It is off by default because on the real 180° and 240° logs it made things worse
+(MIT CSAIL revisit 0.16 → 1.1 m, exp1 0.04 → 0.12 m); the robot's config (360° LD-OEM)
+turns it on.
 """
 
 from dataclasses import dataclass
@@ -48,7 +56,8 @@ class RegistrationConfig:
     refine_iterations: int = 6        # point-to-line steps after KISS-ICP (0 = off)
     refine_max_distance_m: float = 0.3
     refine_every: int = 1             # rebuild the refinement's map index every n scans
-    refine_below_ratio: float = 0.25  # refine only scans constrained less than this
+    refine_below_ratio: float = 0.25  # refine only scans constrained less than this ...
+    refine_warmup_m: float = 0.0      # ... or taken within this much travel of the start
 
     def validate(self):
         checks = {
@@ -64,6 +73,7 @@ class RegistrationConfig:
             'fixed_threshold_m': self.fixed_threshold_m >= 0.0,
             'refine_iterations': self.refine_iterations >= 0,
             'refine_every': self.refine_every >= 1,
+            'refine_warmup_m': self.refine_warmup_m >= 0.0,
             'degenerate_ratio_high': 0.0 <= self.degenerate_ratio_low
             <= self.degenerate_ratio_high <= 1.0,
         }
@@ -106,6 +116,7 @@ class ScanRegistration:
         self._threshold = kiss._AdaptiveThreshold(config.initial_threshold_m,
                                                   config.min_motion_m, config.max_range_m)
         self.frames = 0
+        self.travelled_m = 0.0
         self._index = None
         self._index_age = 0
 
@@ -164,11 +175,13 @@ class ScanRegistration:
         idx, normals = scan_normals(pts)
         constraint = translation_constraint(
             point_to_line_information(pts[idx], normals, cfg.line_sigma_m))
-        # Corridor-like scans with an independent prior: polish along the walls, where
-        # point-to-point ICP pulls back. (Without a prior, e.g. after a coarse search on
-        # scans alone, the polish was measured to do more harm than good on Intel.)
+        # Corridor-like scans, and the first metres, with an independent prior: polish along
+        # the walls, where point-to-point ICP pulls back. (Without a prior, e.g. after a
+        # coarse search on scans alone, the polish was measured to do more harm than good
+        # on Intel.)
         if (cfg.refine_iterations > 0 and prior_on_weak
-                and constraint.ratio < cfg.refine_below_ratio
+                and (constraint.ratio < cfg.refine_below_ratio
+                     or self.travelled_m < cfg.refine_warmup_m)
                 and not self._map._empty() and len(idx) >= 20):
             if self._index is None or self._index_age >= cfg.refine_every:
                 self._index = MapIndex(self.local_map_points())
@@ -190,6 +203,7 @@ class ScanRegistration:
             np.linalg.inv(se2.to_matrix4(start)) @ se2.to_matrix4(pose))
         self._map._update(downsampled, se2.to_matrix4(pose))
         self.last_delta = se2.relative(self.pose, pose)
+        self.travelled_m += math.hypot(self.last_delta[0], self.last_delta[1])
         self.pose = pose
         self.frames += 1
         return RegistrationResult(pose=pose, prediction=weak_anchor, icp_pose=icp_pose,
