@@ -3,9 +3,11 @@
 Rows (all measured in this run; the accuracy jobs share two worker processes, then the two
 Intel runs that give the real-time factor run one at a time, alone, in this process):
 - Intel (910 scans, GMapping-corrected poses as reference): ATE RMSE from scans alone, with
-  loop closure; baseline: the previous design (no ambiguity handling, local map never
-  rebuilt: coarse_ambiguity_gap 0, local_map_keyframes 0); published for Intel (Kümmerle et
-  al. 2009, mean relative error): scan matching 0.22 m, GMapping 0.070 m, graph mapping 0.031 m.
+  loop closure, and over the first 760 scans (before the robot enters the unmapped centre,
+  where single scans cannot fix the pose); baseline: the previous design (no ambiguity
+  handling, local map never rebuilt: coarse_ambiguity_gap 0, local_map_keyframes 0);
+  published for Intel (Kümmerle et al. 2009, mean relative error): scan matching 0.22 m,
+  GMapping 0.070 m, graph mapping 0.031 m.
 - Intel with a drifted copy of its odometry (2 % scale, 0.01 rad/m yaw bias, noise); baselines:
   that odometry alone, and scans alone.
 - MIT CSAIL (1988 scans, raw odometry): revisit consistency (median distance between scans of
@@ -39,6 +41,9 @@ ROOT = pathlib.Path(__file__).resolve().parent.parent
 LOGS = ROOT.parent / 'shared' / 'data' / 'logs'
 
 
+INTEL_HEAD = 760     # Intel scans before the first single-scan-unresolvable place
+
+
 def _rss_mb():
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
@@ -59,7 +64,11 @@ def job_intel(mode):
     config = SlamConfig(coarse_ambiguity_gap=0.0, local_map_keyframes=0) \
         if mode == 'scans_old' else SlamConfig()
     run = pipeline.run(rec, config, use_odometry=mode == 'odom')
-    out.update(ate=evaluation.ate(run.slam.trajectory(), ref)['rmse_m'],
+    traj = run.slam.trajectory()
+    # Scans alone break down where the robot enters the unmapped centre (scan ~761, little
+    # overlap) and goes down its 1 m corridor (~823): the figure before that, separately.
+    out['ate_head'] = evaluation.ate(traj[:INTEL_HEAD], ref[:INTEL_HEAD])['rmse_m']
+    out.update(ate=evaluation.ate(traj, ref)['rmse_m'],
                loops=run.slam.loop_closures, rtf=run.real_time_factor,
                rtf_cpu=run.real_time_factor_cpu, wall=run.wall_s)
     return mode, out
@@ -190,7 +199,8 @@ def main(argv=None):
     rows = [
         ('Intel, scans alone', 'ATE RMSE m', r['scans']['ate'],
          f'{r["scans_old"]["ate"]:.3f} previous design; published: scan matching 0.22,',
-         '≤ 0.10; GMapping 0.070, graph 0.031'),
+         f'≤ 0.10; GMapping 0.070, graph 0.031; first {INTEL_HEAD} scans '
+         f'{r["scans"]["ate_head"]:.3f} (previous design {r["scans_old"]["ate_head"]:.3f})'),
         ('Intel, drifted odometry', 'ATE RMSE m', r['odom']['ate'],
          f'{r["odom"]["baseline"]:.3f} odometry, {r["scans"]["ate"]:.3f} scans alone', ''),
         ('MIT CSAIL, raw odometry', 'revisit median m', r['csail']['revisit'],
