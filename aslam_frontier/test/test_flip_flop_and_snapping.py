@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from aslam_frontier.core.blacklist import Blacklist
+from aslam_frontier.core.candidates import candidate_cells
 from aslam_frontier.core.goal_selection import GoalSelector, SelectionConfig, select_goal
 from aslam_frontier.core.grid import OCCUPIED
 from aslam_frontier.core.visibility import line_of_sight, visible_snap
@@ -147,3 +148,16 @@ def test_frontier_fallback_counts_only_unknown_cells_inside_the_aoi():
     assert outside.go_home, outside.goal_xy
     inside = select_goal(grid, RES, (0.0, 0.0), (1.0, 1.0), aoi=(0.0, 10.0, 0.0, 2.7))
     assert not inside.go_home and inside.fallback and 2.0 <= inside.goal_xy[1] <= 2.5
+
+
+def test_frontier_fallback_even_when_algorithm_1_has_more_candidates_outside_the_aoi():
+    # Algorithm 1 finds many candidates, all beyond the AOI; inside it only a patch of floor
+    # with straight edges is left (a shadow behind a plant pot), fewer relaxed candidates than
+    # that: the fallback must still go there instead of ending the exploration.
+    grid = patch(room(), 25, 5, 6)
+    grid[9:12, 50:56] = -1
+    aoi = (0.0, 10.0, 0.0, 2.0)
+    assert candidate_cells(grid).sum() > 20
+    result = select_goal(grid, RES, (0.0, 0.0), (1.0, 1.0), aoi=aoi)
+    assert not result.go_home and result.fallback, result.message
+    assert abs(result.goal_xy[0] - 5.3) < 1.0 and result.goal_xy[1] <= 2.0

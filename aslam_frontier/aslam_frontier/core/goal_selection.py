@@ -153,10 +153,14 @@ def select_goal(grid, resolution, origin_xy, robot_xy, home_xy=(0.0, 0.0), aoi=N
     visited = np.asarray(visited, float).reshape(-1, 2)
     args = (grid, geometry, robot_xy, home_xy, aoi, config, free_space, reachable, blacklist,
             now_s, previous, visited)
-    result = _select(candidate_cells(grid), *args)
+    strict = candidate_cells(grid)
+    result = _select(strict, *args)
     if result.go_home and config.frontier_fallback:
         relaxed = relaxed_candidate_cells(grid, _unknown_in_aoi(grid, geometry, aoi))
-        if relaxed.sum() > result.candidate_count:
+        # Not a count comparison: relaxed counts only unknown cells inside the area of
+        # interest, so it can have fewer cells than Algorithm 1 (whose candidates may all
+        # look out of the area) and still hold the only ones inside it.
+        if (relaxed & ~strict).any():
             alternative = _select(relaxed, *args)
             if not alternative.go_home:
                 alternative.fallback = True
