@@ -35,6 +35,7 @@ from .core.duty_cycle import DutyCycleBudget
 from .core.kinematics import limit_twist
 from .core.link import TERMINAL_STATES, HostLink
 from .core.odometry import interpolate_pose
+from .core.path_refresh import drift_m, to_odom
 from .core.path_simplify import simplify_path
 
 TF_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
@@ -62,14 +63,25 @@ def result_code(path):
 
 
 class _Goal:
-    """The follow_path goal (or /plan path) being executed."""
+    """The follow_path goal (or /plan path) being executed.
 
-    def __init__(self, handle, path, timeout_s):
+    path is the PathTransfer on its way or being followed. A map-frame path keeps its
+    waypoints in map (map_points) and the map->odom they were sent with, so that the rest of
+    it can be sent again when SLAM moves map->odom (path_refresh); offset is the index in
+    map_points of the current transfer's first waypoint.
+    """
+
+    def __init__(self, handle, path, timeout_s, map_points=None, sent_map_odom=None):
         self.handle, self.path, self.timeout_s = handle, path, timeout_s
         self.future = Future()
         self.cancel_sent = False
         self.silent_since = None
         self.last_feedback = None
+        self.map_points, self.sent_map_odom = map_points, sent_map_odom
+        self.offset = 0
+        self.refreshes = 0
+        self.refreshed_s = -math.inf
+        self.started_s = None           # when the first transfer was delivered
 
 
 class BaseDriverNode(Node):
@@ -267,7 +279,12 @@ class BaseDriverNode(Node):
         transfer = self.link.send_path([tuple(p) for p in pts], speed_mps, now)
         length = float(sum(math.dist(a, b) for a, b in zip(pts, pts[1:])))
         timeout = self.s.path_timeout_s or 3.0 * length / transfer.speed_mps + 30.0
-        self.goal = _Goal(handle, transfer, timeout)
+        map_points = sent = None
+        frame = path_msg.header.frame_id.lstrip('/') or self.s.odom_frame
+        if frame == self.s.map_frame and self.map_odom is not None:
+            sent = self.map_odom[0]
+            map_points = conv.transform_points([tuple(p) for p in pts], sent)
+        self.goal = _Goal(handle, transfer, timeout, map_points, sent)
         self.get_logger().info(f'path {transfer.path_id}: {len(pts)} waypoints '
                                f'({len(path_msg.poses)} given), {length:.1f} m, '
                                f'{len(transfer.chunks)} chunk(s)')
@@ -322,24 +339,53 @@ class BaseDriverNode(Node):
         if p.state in TERMINAL_STATES:
             self._finish(goal, *result_code(p))
             return
+        self._refresh_path(goal, now)
+        p = goal.path
         goal.silent_since = None if self.link.link_up else (goal.silent_since or now)
         lost_after = max(10.0, 3.0 * self.s.link.link_timeout_s)
         if goal.silent_since is not None and now - goal.silent_since > lost_after:
             self.link.cancel_path(now)
             self._finish(goal, R.LINK_LOST, f'no telemetry for {lost_after:.0f} s')
             return
-        started = p.delivered_s if p.delivered_s is not None else p.started_s
+        if goal.started_s is None and p.delivered_s is not None:
+            goal.started_s = p.delivered_s
+        started = goal.started_s if goal.started_s is not None else p.started_s
         if now - started > goal.timeout_s:
             self.link.cancel_path(now)
             self._finish(goal, R.TIMEOUT, f'not done after {goal.timeout_s:.0f} s')
             return
-        fb = (p.state, p.waypoint_index, len(p.acked))
+        fb = (p.path_id, p.state, p.waypoint_index, len(p.acked))
         if goal.handle is not None and fb != goal.last_feedback:
             goal.last_feedback = fb
+            # waypoints count over the whole path, also after a refresh sent its rest again
             goal.handle.publish_feedback(FollowPath.Feedback(
-                path_id=p.path_id, path_state=p.state, waypoint_index=p.waypoint_index,
-                waypoint_count=p.waypoint_count, chunks_acked=len(p.acked),
+                path_id=p.path_id, path_state=p.state,
+                waypoint_index=goal.offset + p.waypoint_index,
+                waypoint_count=goal.offset + p.waypoint_count, chunks_acked=len(p.acked),
                 chunks_total=len(p.chunks)))
+
+    def _refresh_path(self, goal, now):
+        """Send the rest of a map-frame path again when map->odom has moved it (slip drift)."""
+        p = goal.path
+        if (goal.map_points is None or self.s.path_refresh_m <= 0.0 or self.map_odom is None
+                or p.state != m.PATH_FOLLOWING or goal.cancel_sent
+                or now - goal.refreshed_s < self.s.path_refresh_period_s):
+            return
+        start = goal.offset + p.waypoint_index
+        rest = goal.map_points[start:]
+        if not rest:
+            return
+        current = self.map_odom[0]
+        moved = drift_m(rest, goal.sent_map_odom, current)
+        if moved <= self.s.path_refresh_m:
+            return
+        pts = [tuple(q) for q in to_odom(rest, current)]
+        transfer = self.link.send_path(pts, p.speed_mps, now)
+        goal.path, goal.offset, goal.sent_map_odom = transfer, start, current
+        goal.refreshed_s, goal.refreshes = now, goal.refreshes + 1
+        self.get_logger().info(
+            f'path {p.path_id}: map->odom moved its {len(rest)} waypoint(s) ahead by '
+            f'{moved:.2f} m: sent again as path {transfer.path_id} (refresh {goal.refreshes})')
 
     # -- manual driving ------------------------------------------------------------------------
     def on_cmd_vel(self, msg):

@@ -29,6 +29,8 @@ base_driver:
     keepalive_period: 0.45
     link_timeout: 3.0
     path_simplify_tolerance_m: 0.02
+    path_refresh_m: 0.05            # map->odom moved the rest of a map-frame path this far: resend
+    path_refresh_period_s: 2.0      # ... at most this often (air time)
     follow_plan_topic: false        # the explorer drives through the follow_path action
     assume_identity_map_odom: true
     map_frame: map

@@ -241,3 +241,42 @@ def test_cmd_vel_plan_topic_and_map_frame(launch, sim_base, client, key_file):
         driver.output()[-2000:]
     x, y, _ = sb.sim.true_pose                  # world = odom here (start pose at the origin)
     assert math.hypot(x - 2.0, y - 0.75) < 0.15
+
+
+def test_map_frame_path_follows_map_to_odom_corrections(launch, sim_base, client, key_file):
+    """SLAM moves map->odom mid-path (slip drift corrected): the rest is sent again, moved."""
+    from geometry_msgs.msg import TransformStamped
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from tf2_msgs.msg import TFMessage
+    sb = sim_base(key_file.read_bytes(), speed=3.0)
+    driver = launch('aslam_base_lora', 'base_driver',
+                    driver_params(sb.link_path, key_file, path_refresh_period_s=1.0))
+    tf_pub = client.node.create_publisher(
+        TFMessage, '/tf', QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+
+    def publish_map_odom(dy):
+        t = TransformStamped()
+        t.header.frame_id, t.child_frame_id = 'map', 'odom'
+        t.transform.translation.y = dy
+        t.transform.rotation.w = 1.0
+        tf_pub.publish(TFMessage(transforms=[t]))
+
+    assert wait_for(lambda: client.status and client.status[-1].link_up, 40, spin=client.spin)
+    assert wait_for(lambda: tf_pub.get_subscription_count() > 0, 10, spin=client.spin)
+    publish_map_odom(0.0)
+    client.spin(0.3)
+    path = zigzag_path(16, frame='map')
+    for p in path.poses:                                 # straight down the corridor
+        p.pose.position.y = 0.75
+    handle = client.send(path)
+    result_future = handle.get_result_async()
+    robot = sb.sim.robot
+    assert wait_for(lambda: robot.true_pose[0] > 1.0, 60, spin=client.spin)
+    publish_map_odom(0.2)            # the odom origin sits 0.2 m further along map y
+    assert wait_for(result_future.done, 60, spin=client.spin), driver.output()[-3000:]
+    assert result_future.result().result.result_code == R.SUCCEEDED
+    assert 'sent again as path' in driver.output()
+    x, y, _ = sb.sim.true_pose                         # world = odom here
+    assert abs(x - 3.2) < 0.2 and abs(y - 0.55) < 0.1, (x, y)
+    fb = client.feedback[-1].feedback       # counted over the whole (thinned: 2 ends) path
+    assert fb.waypoint_count == 2 and fb.path_id != client.feedback[0].feedback.path_id

@@ -50,6 +50,9 @@ PARAMETERS = (
     ('cmd_vel_timeout', 0.5, 'a VELOCITY stays valid this long past the next send slot [s]'),
     ('path_simplify_tolerance_m', 0.02, 'Douglas-Peucker tolerance before sending [m]; 0 = off'),
     ('path_timeout_s', 0.0, 'follow_path gives up after this long [s]; 0 = from length/speed'),
+    ('path_refresh_m', 0.05, 'send the rest of a map-frame path again when map->odom moved its '
+     'waypoints by more than this in odom [m] (slip drift corrected by SLAM); 0 = off'),
+    ('path_refresh_period_s', 2.0, 'at most one such refresh per this many seconds (air time)'),
     ('follow_plan_topic', False, 'also follow paths published on /plan'),
     ('assume_identity_map_odom', True, 'map-frame paths with no map->odom seen: assume identity'),
     ('map_frame', 'map', 'map frame id'),
@@ -84,6 +87,8 @@ class DriverSettings:
     max_wheel_radps: float | None
     path_simplify_tolerance_m: float
     path_timeout_s: float
+    path_refresh_m: float
+    path_refresh_period_s: float
     follow_plan_topic: bool
     assume_identity_map_odom: bool
     map_frame: str
@@ -209,6 +214,8 @@ def settings_from_values(values):
         max_wheel_radps=wheel or None,
         path_simplify_tolerance_m=_non_negative(values, 'path_simplify_tolerance_m'),
         path_timeout_s=_non_negative(values, 'path_timeout_s'),
+        path_refresh_m=_non_negative(values, 'path_refresh_m'),
+        path_refresh_period_s=_non_negative(values, 'path_refresh_period_s'),
         follow_plan_topic=bool(values['follow_plan_topic']),
         assume_identity_map_odom=bool(values['assume_identity_map_odom']),
         publish_tf=bool(values['publish_tf']),

@@ -1,0 +1,32 @@
+"""Keep a map-frame path where the planner put it while SLAM corrects the odometry drift.
+
+The base follows its path in its own odometry frame; the host moved the path from map to
+odom with the map->odom of the moment it was sent. While the robot drives, wheel slip makes
+the odometry drift and SLAM corrects map->odom, so the path the base follows slides away
+from the planned one: in the simulator, with mecanum slip, 0.1–0.15 m within a few metres,
+enough to touch a wall past the planner's 0.04 m margin. ``drift_m`` says how far the
+waypoints still ahead have moved in odom since the path was sent; past a threshold the
+driver sends them again, moved with the current map->odom.
+"""
+
+import math
+
+import numpy as np
+
+
+def to_odom(points_map, map_odom):
+    """Return (N, 2) odom-frame points of map-frame points, map_odom = odom's pose in map."""
+    pts = np.asarray(points_map, dtype=float).reshape(-1, 2)
+    x, y, th = map_odom
+    c, s = math.cos(th), math.sin(th)
+    d = pts - (x, y)
+    return np.column_stack((c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]))
+
+
+def drift_m(points_map, sent_map_odom, now_map_odom):
+    """Return how far (max, m) the points moved in odom between the two map->odom poses."""
+    pts = np.asarray(points_map, dtype=float).reshape(-1, 2)
+    if not len(pts):
+        return 0.0
+    moved = to_odom(pts, now_map_odom) - to_odom(pts, sent_map_odom)
+    return float(np.hypot(moved[:, 0], moved[:, 1]).max())
