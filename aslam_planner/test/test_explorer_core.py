@@ -167,7 +167,7 @@ def test_unreachable_home_fails_after_the_attempts():
     assert result.state == State.FAILED
     assert 'home unreachable after 3 attempts' in result.message
     assert 'start cell blocked' in result.message
-    assert sum(p.goal_xy == (0.0, 0.0) for p in h.plans) == 3
+    assert sum(p.goal_xy == (0.0, 0.0) for p in h.plans) == 6    # exact, then tolerant
 
 
 def test_cancel_stops_the_base_and_aborts():
@@ -344,8 +344,19 @@ def test_home_within_the_home_tolerance_counts_as_home():
     h.start()
     h.run(until=lambda h: h.ex.state.name == 'RETURNING_HOME')
     home_plan = h.plans[-1]
-    assert home_plan.goal_xy == (0.0, 0.0) and home_plan.tolerance_m == 0.5
+    # the start pose itself: a tolerance would let the planner's goal centring move it
+    assert home_plan.goal_xy == (0.0, 0.0) and home_plan.tolerance_m == 0.0
     assert h.run().state == State.DONE
+
+
+def test_a_lethal_start_pose_is_planned_again_at_once_within_the_home_tolerance():
+    h = Harness(goals=[(2.0, 0.0)], home_tolerance_m=0.5)
+    h.plan_policy = lambda cmd: ((False, 0.0, 'goal is lethal') if cmd.tolerance_m == 0.0
+                                 else (True, math.dist(cmd.start_xy, cmd.goal_xy), ''))
+    h.start()
+    assert h.run().state == State.DONE
+    home = [p for p in h.plans if p.goal_xy == (0.0, 0.0)]
+    assert [p.tolerance_m for p in home] == [0.0, 0.5]
 
 
 def test_a_map_published_only_on_change_is_not_silence_by_default():

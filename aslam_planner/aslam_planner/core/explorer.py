@@ -98,6 +98,7 @@ class Explorer:
         self._clears_used = 0
         self._home_reason = ''
         self._home_attempts = 0
+        self._home_exact = False
         self.req = Requests()
         self._final = None
         self._goal = None
@@ -184,6 +185,12 @@ class Explorer:
         if kind not in ('plan', 'home_plan', 'replan') or not self.req.take(kind, request_id):
             return []
         self._service_failures = 0
+        if not success and self._home_exact and (kind == 'home_plan' or (
+                kind == 'replan' and self.state == State.RETURNING_HOME)):
+            # the start pose itself is not reachable (a wall seen later inflates over it):
+            # ask again at once, now letting the planner end the path within the tolerance
+            self._home_exact = False
+            return [self._request_plan(now, kind, self.home_xy, self._home_tolerance())]
         if kind == 'replan':
             return self._continued(now, success, path, length_m, message)
         if kind == 'home_plan':
@@ -226,8 +233,9 @@ class Explorer:
                         f'map: re-plan {self._replans}/{c.max_replans_per_goal} to '
                         f'{"home" if home else "the goal"} ({target[0]:.2f}, {target[1]:.2f}) '
                         f'from ({self.robot_xy[0]:.2f}, {self.robot_xy[1]:.2f})')
-        tolerance_m = self._home_tolerance() if home else None
-        return self._cancel_follow() + [self._request_plan(now, 'replan', target, tolerance_m)]
+        if home:
+            return self._cancel_follow() + [self._home_plan_request(now, 'replan')]
+        return self._cancel_follow() + [self._request_plan(now, 'replan', target)]
 
     def on_follow_feedback(self, now, request_id, following):
         """FollowPath feedback; the progress clock starts when the base starts following."""
@@ -245,7 +253,7 @@ class Explorer:
                                                            self.config.home_tolerance_m):
                 return self._finish(now, State.DONE, f'{self._home_reason}; back home')
             if code == FollowCode.SUCCEEDED and self._segmented:
-                return [self._request_plan(now, 'replan', self.home_xy, self._home_tolerance())]
+                return [self._home_plan_request(now, 'replan')]
             self._home_last_error = f'base: {code.name} {message}'.strip()
             return self._later(now, self._plan_home, self.config.home_retry_s)
         if code == FollowCode.SUCCEEDED:
@@ -463,6 +471,7 @@ class Explorer:
             return self._finish(now, State.DONE, f'{why}; home return disabled')
         self._home_attempts = 0
         self._home_last_error = ''
+        self._home_exact = False
         return self._resume_going_home(now)
 
     def _resume_going_home(self, now):
@@ -479,7 +488,17 @@ class Explorer:
             return self._finish(now, State.FAILED,
                                 f'home unreachable after {self.config.max_home_attempts} '
                                 f'attempts: {self._home_last_error}')
-        return [self._request_plan(now, 'home_plan', self.home_xy, self._home_tolerance())]
+        return [self._home_plan_request(now, 'home_plan')]
+
+    def _home_plan_request(self, now, kind):
+        """Plan to the start pose itself (tolerance 0), so goal centring does not move it.
+
+        Only when that fails (the start pose became lethal) is the plan asked again with the
+        home tolerance; otherwise the robot would stop up to tolerance + arrival tolerance
+        from its start.
+        """
+        self._home_exact = True
+        return self._request_plan(now, kind, self.home_xy, 0.0)
 
     def _home_tolerance(self):
         return max(self.config.goal_tolerance_m, self.config.home_tolerance_m)
