@@ -35,7 +35,7 @@ from .core.duty_cycle import DutyCycleBudget
 from .core.kinematics import limit_twist
 from .core.link import TERMINAL_STATES, HostLink
 from .core.odometry import interpolate_pose
-from .core.path_refresh import drift_m, to_odom
+from .core.path_refresh import drift_m, points_ahead, to_odom
 from .core.path_simplify import simplify_path
 
 TF_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
@@ -376,7 +376,11 @@ class BaseDriverNode(Node):
         if not rest:
             return
         current = self.map_odom[0]
-        moved = drift_m(rest, goal.sent_map_odom, current)
+        if not self.odom_history:
+            return
+        robot = conv.compose(current, self.odom_history[-1][1])[:2]
+        ahead = points_ahead(robot, rest, self.s.path_refresh_horizon_m)
+        moved = drift_m(ahead, goal.sent_map_odom, current)
         if moved <= self.s.path_refresh_m:
             return
         pts = [tuple(q) for q in to_odom(rest, current)]
@@ -384,8 +388,9 @@ class BaseDriverNode(Node):
         goal.path, goal.offset, goal.sent_map_odom = transfer, start, current
         goal.refreshed_s, goal.refreshes = now, goal.refreshes + 1
         self.get_logger().info(
-            f'path {p.path_id}: map->odom moved its {len(rest)} waypoint(s) ahead by '
-            f'{moved:.2f} m: sent again as path {transfer.path_id} (refresh {goal.refreshes})')
+            f'path {p.path_id}: map->odom moved the next {self.s.path_refresh_horizon_m:.1f} m '
+            f'of it by {moved:.2f} m: its {len(rest)} waypoint(s) left sent again as path '
+            f'{transfer.path_id} (refresh {goal.refreshes})')
 
     # -- manual driving ------------------------------------------------------------------------
     def on_cmd_vel(self, msg):

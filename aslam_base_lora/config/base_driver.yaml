@@ -31,6 +31,7 @@ base_driver:
     path_simplify_tolerance_m: 0.02
     path_refresh_m: 0.05            # map->odom moved the rest of a map-frame path this far: resend
     path_refresh_period_s: 2.0      # ... at most this often (air time)
+    path_refresh_horizon_m: 2.0     # drift measured over this much path ahead of the robot
     follow_plan_topic: false        # the explorer drives through the follow_path action
     assume_identity_map_odom: true
     map_frame: map

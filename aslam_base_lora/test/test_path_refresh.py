@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from aslam_base_lora.core.path_refresh import drift_m, to_odom
+from aslam_base_lora.core.path_refresh import drift_m, points_ahead, to_odom
 
 
 def test_to_odom_inverts_the_map_odom_pose():
@@ -21,3 +21,17 @@ def test_drift_is_the_largest_displacement_of_the_points():
     # a yaw correction moves far waypoints most: 10 m × 0.01 rad
     assert drift_m(pts, (0.0, 0.0, 0.0), (0.0, 0.0, 0.01)) == pytest.approx(0.1, rel=1e-3)
     assert drift_m([], (0.0, 0.0, 0.0), (1.0, 1.0, 1.0)) == 0.0
+
+
+def test_points_ahead_follow_the_path_up_to_the_horizon():
+    pts = points_ahead((0.0, 0.0), [(1.0, 0.0), (1.0, 1.0)], 1.6, 0.5)
+    assert pts == pytest.approx(np.array([[0, 0], [0.5, 0], [1, 0], [1, 0.5], [1, 0.6]]))
+    assert points_ahead((0.0, 0.0), [(0.1, 0.0)], 3.0) == pytest.approx(
+        np.array([[0.0, 0.0], [0.1, 0.0]]))          # a path shorter than the horizon
+
+
+def test_a_heading_correction_matters_near_the_robot_only():
+    # 0.0025 rad about the robot: a waypoint 20 m ahead moves 5 cm, the next 2 m only 5 mm
+    ahead = points_ahead((0.0, 0.0), [(20.0, 0.0)], 2.0)
+    assert drift_m(ahead, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0025)) == pytest.approx(0.005, rel=1e-2)
+    assert drift_m([(20.0, 0.0)], (0.0, 0.0, 0.0), (0.0, 0.0, 0.0025)) > 0.049

@@ -5,8 +5,11 @@ odom with the map->odom of the moment it was sent. While the robot drives, wheel
 the odometry drift and SLAM corrects map->odom, so the path the base follows slides away
 from the planned one: in the simulator, with mecanum slip, 0.1–0.15 m within a few metres,
 enough to touch a wall past the planner's 0.04 m margin. ``drift_m`` says how far the
-waypoints still ahead have moved in odom since the path was sent; past a threshold the
-driver sends them again, moved with the current map->odom.
+path just ahead of the robot (``points_ahead``: the next few metres, where an error makes
+it touch something before the next refresh could fix it) has moved in odom since the path
+was sent; past a threshold the driver sends the rest again, moved with the current
+map->odom. Far waypoints are left out of the measure: a heading correction of 0.0025 rad
+moves a waypoint 20 m ahead by 5 cm, and re-sending for that each time wastes air time.
 """
 
 import math
@@ -30,3 +33,16 @@ def drift_m(points_map, sent_map_odom, now_map_odom):
         return 0.0
     moved = to_odom(pts, now_map_odom) - to_odom(pts, sent_map_odom)
     return float(np.hypot(moved[:, 0], moved[:, 1]).max())
+
+
+def points_ahead(robot_xy, waypoints, horizon_m, step_m=0.25):
+    """Return (N, 2) points every step_m along robot -> waypoints..., up to horizon_m.
+
+    The last point is where the horizon (or the path) ends.
+    """
+    pts = np.vstack((np.asarray(robot_xy, float).reshape(1, 2),
+                     np.asarray(waypoints, float).reshape(-1, 2)))
+    cum = np.concatenate(([0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))))
+    end = min(float(horizon_m), float(cum[-1]))
+    along = np.append(np.arange(0.0, end, step_m), end)
+    return np.column_stack((np.interp(along, cum, pts[:, 0]), np.interp(along, cum, pts[:, 1])))
