@@ -35,7 +35,7 @@ from .core.duty_cycle import DutyCycleBudget
 from .core.kinematics import limit_twist
 from .core.link import TERMINAL_STATES, HostLink
 from .core.odometry import interpolate_pose
-from .core.path_refresh import drift_m, points_ahead, to_odom
+from .core.path_refresh import drift_m, mean_pose, points_ahead, to_odom
 from .core.path_simplify import simplify_path
 
 TF_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
@@ -102,6 +102,7 @@ class BaseDriverNode(Node):
         self._next_open_wall = 0.0
         self.goal = None
         self.map_odom = None                # (x, y, yaw), source, host time
+        self.map_odom_recent = deque()      # (host time, (x, y, yaw)) of the last few seconds
         self._identity_warned = False
         self._throttle_warned_s = -math.inf
         self.odom_history = deque(maxlen=64)
@@ -233,7 +234,7 @@ class BaseDriverNode(Node):
     def on_tf(self, msg):
         pose = conv.find_transform(msg, self.s.map_frame, self.s.odom_frame)
         if pose is not None:
-            self.map_odom = (pose, 'tf', self.now_s())
+            self._set_map_odom(pose, 'tf')
 
     def on_slam_pose(self, msg):
         """Derive map->odom from the SLAM pose and the odometry at its stamp (no /tf here)."""
@@ -246,8 +247,16 @@ class BaseDriverNode(Node):
             return
         p = msg.pose.pose
         map_base = (p.position.x, p.position.y, conv.yaw_of(p.orientation))
-        self.map_odom = (conv.compose(map_base, conv.invert(odom_pose)), 'slam/pose',
-                         self.now_s())
+        self._set_map_odom(conv.compose(map_base, conv.invert(odom_pose)), 'slam/pose')
+
+    def _set_map_odom(self, pose, source):
+        now = self.now_s()
+        self.map_odom = (pose, source, now)
+        recent = self.map_odom_recent
+        recent.append((now, pose))
+        while recent and (now - recent[0][0] > self.s.path_refresh_smoothing_s
+                          or now < recent[0][0]):    # sim time restarted
+            recent.popleft()
 
     def path_in_odom(self, path_msg):
         """Return the path's points in the odom frame, or raise ValueError why not."""
@@ -375,9 +384,9 @@ class BaseDriverNode(Node):
         rest = goal.map_points[start:]
         if not rest:
             return
-        current = self.map_odom[0]
-        if not self.odom_history:
+        if not self.odom_history or not self.map_odom_recent:
             return
+        current = mean_pose(self.map_odom_recent)
         robot = conv.compose(current, self.odom_history[-1][1])[:2]
         ahead = points_ahead(robot, rest, self.s.path_refresh_horizon_m)
         moved = drift_m(ahead, goal.sent_map_odom, current)

@@ -32,6 +32,7 @@ base_driver:
     path_refresh_m: 0.05            # map->odom moved the rest of a map-frame path this far: resend
     path_refresh_period_s: 2.0      # ... at most this often (air time)
     path_refresh_horizon_m: 2.0     # drift measured over this much path ahead of the robot
+    path_refresh_smoothing_s: 3.0   # ... with the mean map->odom of this many seconds
     follow_plan_topic: false        # the explorer drives through the follow_path action
     assume_identity_map_odom: true
     map_frame: map

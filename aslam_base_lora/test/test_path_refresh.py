@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from aslam_base_lora.core.path_refresh import drift_m, points_ahead, to_odom
+from aslam_base_lora.core.path_refresh import drift_m, mean_pose, points_ahead, to_odom
 
 
 def test_to_odom_inverts_the_map_odom_pose():
@@ -35,3 +35,9 @@ def test_a_heading_correction_matters_near_the_robot_only():
     ahead = points_ahead((0.0, 0.0), [(20.0, 0.0)], 2.0)
     assert drift_m(ahead, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0025)) == pytest.approx(0.005, rel=1e-2)
     assert drift_m([(20.0, 0.0)], (0.0, 0.0, 0.0), (0.0, 0.0, 0.0025)) > 0.049
+
+
+def test_mean_pose_averages_jitter_and_wraps_yaw():
+    samples = [(0.0, (1.0, 0.0, math.pi - 0.1)), (0.1, (1.2, 0.2, -math.pi + 0.1))]
+    x, y, yaw = mean_pose(samples)
+    assert (x, y) == pytest.approx((1.1, 0.1)) and abs(abs(yaw) - math.pi) < 1e-9

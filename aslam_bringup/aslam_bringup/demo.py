@@ -236,9 +236,7 @@ class Demo:
                             aoi_y_min=s.aoi[2], aoi_y_max=s.aoi[3],
                             max_iterations=a.max_iterations, strategy=a.strategy,
                             save_map_path=str(self.out / 'map'))
-        sent = m.explore.send_goal_async(goal)
-        self.wait(sent.done, 30.0, 'answer to the Explore goal')
-        handle = sent.result()
+        handle = self.send_explore_goal(goal)
         if not handle.accepted:
             return 'REJECTED', 'the explorer rejected the Explore goal', None
         self.meta['sim_start_s'] = m.sim_time
@@ -272,6 +270,45 @@ class Demo:
         names = {v: k for k, v in vars(ExplorationStatus).items()
                  if k.isupper() and isinstance(v, int)}
         return names.get(r.status, str(r.status)), r.message, r
+
+    def send_explore_goal(self, goal, attempts=3, answer_timeout_s=15.0):
+        """Send the Explore goal; return its handle once the explorer has answered.
+
+        Fast DDS can drop a service response when the server has not yet matched the
+        client's reader ("failed to send response (timeout)" in the explorer's log): the
+        goal is then running but its answer never comes. After answer_timeout_s the goal is
+        cancelled by its id, the explorer is given time to go idle, and it is sent again.
+        """
+        import uuid
+
+        from rclpy.action.client import ClientGoalHandle
+        from unique_identifier_msgs.msg import UUID
+
+        from aslam_msgs.action import Explore
+        m = self.monitor
+        for attempt in range(1, attempts + 1):
+            goal_id = UUID(uuid=list(uuid.uuid4().bytes))
+            sent = m.explore.send_goal_async(goal, goal_uuid=goal_id)
+            try:
+                self.wait(sent.done, answer_timeout_s, 'answer to the Explore goal')
+                return sent.result()
+            except TimeoutError:
+                if attempt == attempts:
+                    raise
+            self.say(f'no answer to the Explore goal after {answer_timeout_s:g} s (a lost '
+                     f'DDS response?): cancelling it and sending it again ({attempt + 1}/'
+                     f'{attempts})')
+            accepted = Explore.Impl.SendGoalService.Response(accepted=True)
+            ClientGoalHandle(m.explore, goal_id, accepted).cancel_goal_async()
+            deadline = time.monotonic() + 30.0
+            while time.monotonic() < deadline:
+                self.executor.spin_once(timeout_sec=0.1)
+                self.check_processes()
+                st = m.status
+                if st is None or st.state in (0, 6, 7, 8):   # IDLE, DONE, ABORTED, FAILED
+                    break
+            self.wait(lambda: m.explore.server_is_ready(), 10.0, 'explore action server')
+        raise TimeoutError('no answer to the Explore goal')
 
     def save_map_fallback(self):
         from aslam_msgs.srv import SaveMap

@@ -55,6 +55,8 @@ PARAMETERS = (
     ('path_refresh_period_s', 2.0, 'at most one such refresh per this many seconds (air time)'),
     ('path_refresh_horizon_m', 2.0, 'path_refresh measures the drift over this much path ahead '
      'of the robot [m]'),
+    ('path_refresh_smoothing_s', 3.0, 'path_refresh uses the mean map->odom of this many '
+     'seconds (SLAM jitters from scan to scan) [s]'),
     ('follow_plan_topic', False, 'also follow paths published on /plan'),
     ('assume_identity_map_odom', True, 'map-frame paths with no map->odom seen: assume identity'),
     ('map_frame', 'map', 'map frame id'),
@@ -92,6 +94,7 @@ class DriverSettings:
     path_refresh_m: float
     path_refresh_period_s: float
     path_refresh_horizon_m: float
+    path_refresh_smoothing_s: float
     follow_plan_topic: bool
     assume_identity_map_odom: bool
     map_frame: str
@@ -220,6 +223,7 @@ def settings_from_values(values):
         path_refresh_m=_non_negative(values, 'path_refresh_m'),
         path_refresh_period_s=_non_negative(values, 'path_refresh_period_s'),
         path_refresh_horizon_m=_positive(values, 'path_refresh_horizon_m'),
+        path_refresh_smoothing_s=_non_negative(values, 'path_refresh_smoothing_s'),
         follow_plan_topic=bool(values['follow_plan_topic']),
         assume_identity_map_odom=bool(values['assume_identity_map_odom']),
         publish_tf=bool(values['publish_tf']),

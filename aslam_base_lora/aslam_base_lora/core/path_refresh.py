@@ -46,3 +46,15 @@ def points_ahead(robot_xy, waypoints, horizon_m, step_m=0.25):
     end = min(float(horizon_m), float(cum[-1]))
     along = np.append(np.arange(0.0, end, step_m), end)
     return np.column_stack((np.interp(along, cum, pts[:, 0]), np.interp(along, cum, pts[:, 1])))
+
+
+def mean_pose(samples):
+    """Return the mean (x, y, yaw) of [(t, (x, y, yaw)), ...] (circular mean for yaw).
+
+    map->odom from SLAM jitters by a few centimetres from scan to scan (the odometry at the
+    scan stamp is interpolated or extrapolated from ~1 Hz telemetry), while the drift it
+    corrects grows slowly: the refresh acts on the mean of the last seconds, not on jitter.
+    """
+    poses = np.array([p for _, p in samples], dtype=float).reshape(-1, 3)
+    yaw = math.atan2(float(np.sin(poses[:, 2]).mean()), float(np.cos(poses[:, 2]).mean()))
+    return float(poses[:, 0].mean()), float(poses[:, 1].mean()), yaw
