@@ -29,7 +29,8 @@ base_driver:
     keepalive_period: 0.45
     link_timeout: 3.0
     path_simplify_tolerance_m: 0.02
-    path_refresh_m: 0.05            # map->odom moved the rest of a map-frame path this far: resend
+    path_refresh_m: 0.0             # > 0: map->odom moved the rest of a map-frame path this far:
+                                    # resend it (trusts SLAM over odometry; see the README)
     path_refresh_period_s: 2.0      # ... at most this often (air time)
     path_refresh_horizon_m: 2.0     # drift measured over this much path ahead of the robot
     path_refresh_smoothing_s: 3.0   # ... with the mean map->odom of this many seconds

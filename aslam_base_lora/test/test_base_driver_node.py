@@ -250,7 +250,8 @@ def test_map_frame_path_follows_map_to_odom_corrections(launch, sim_base, client
     from tf2_msgs.msg import TFMessage
     sb = sim_base(key_file.read_bytes(), speed=3.0)
     driver = launch('aslam_base_lora', 'base_driver',
-                    driver_params(sb.link_path, key_file, path_refresh_period_s=1.0))
+                    driver_params(sb.link_path, key_file, path_refresh_m=0.05,
+                                  path_refresh_period_s=1.0))
     tf_pub = client.node.create_publisher(
         TFMessage, '/tf', QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
 

@@ -20,5 +20,3 @@ explorer:
     replan_check_period_s: 1.0    # check the path against /map at most this often
     robot_radius_m: 0.25          # keep equal to the planner's (lethal = radius + margin)
     inflation_margin_m: 0.04
-    path_frame: map               # base_driver moves it to odom and re-sends it as SLAM corrects
-                                  # map->odom (path_refresh_m); odom = moved once, here

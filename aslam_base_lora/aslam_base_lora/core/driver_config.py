@@ -50,7 +50,7 @@ PARAMETERS = (
     ('cmd_vel_timeout', 0.5, 'a VELOCITY stays valid this long past the next send slot [s]'),
     ('path_simplify_tolerance_m', 0.02, 'Douglas-Peucker tolerance before sending [m]; 0 = off'),
     ('path_timeout_s', 0.0, 'follow_path gives up after this long [s]; 0 = from length/speed'),
-    ('path_refresh_m', 0.05, 'send the rest of a map-frame path again when map->odom moved its '
+    ('path_refresh_m', 0.0, 'send the rest of a map-frame path again when map->odom moved its '
      'waypoints by more than this in odom [m] (slip drift corrected by SLAM); 0 = off'),
     ('path_refresh_period_s', 2.0, 'at most one such refresh per this many seconds (air time)'),
     ('path_refresh_horizon_m', 2.0, 'path_refresh measures the drift over this much path ahead '
