@@ -214,3 +214,30 @@ def match(field, points_xy, guess, window_xy_m=1.0, window_yaw_rad=0.35, yaw_ste
             alt = (guess[0] + float(ox[t[bi]] + fx[fi]) * res,
                    guess[1] + float(oy[t[bi]] + fy[fi]) * res, float(se2.wrap_angle(yaws[a[bi]])))
     return MatchResult(best, max(best_score, 0.0), evaluated, alt, alt_score)
+
+
+def icp_inliers(tree, ref, points, pose, inlier_m, iterations=8, max_distance_m=0.3):
+    """Return (share of points within inlier_m of ref, pose) after point-to-point ICP.
+
+    tree is a cKDTree over ref (map-frame points); points are body-frame, pose the start.
+    """
+    x, y, th = pose
+    for _ in range(iterations):
+        world = se2.transform_points((x, y, th), points)
+        dist, idx = tree.query(world, distance_upper_bound=max_distance_m)
+        ok = np.isfinite(dist)
+        if ok.sum() < 10:
+            break
+        p, q = world[ok], ref[idx[ok]]
+        pm, qm = p.mean(axis=0), q.mean(axis=0)
+        h = (p - pm).T @ (q - qm)
+        dth = math.atan2(h[0, 1] - h[1, 0], h[0, 0] + h[1, 1])
+        c, s = math.cos(dth), math.sin(dth)
+        t = qm - np.array([c * pm[0] - s * pm[1], s * pm[0] + c * pm[1]])
+        x, y = c * x - s * y + t[0], s * x + c * y + t[1]
+        th = float(se2.wrap_angle(th + dth))
+        if abs(dth) < 1e-5 and math.hypot(t[0], t[1]) < 1e-4:
+            break
+    dist, _ = tree.query(se2.transform_points((x, y, th), points),
+                         distance_upper_bound=inlier_m)
+    return float(np.mean(np.isfinite(dist))), (float(x), float(y), th)

@@ -15,9 +15,10 @@ import math
 import time
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from aslam_slam.core import se2
-from aslam_slam.core.correlative import LikelihoodField, match
+from aslam_slam.core.correlative import LikelihoodField, icp_inliers, match
 from aslam_slam.core.loop_closure import FieldCache, LoopClosureConfig, detect
 from aslam_slam.core.occupancy_grid import GridConfig, OccupancyGrid
 from aslam_slam.core.odometry import OdometryBuffer
@@ -47,6 +48,12 @@ class SlamConfig:
     coarse_max_range_m: float = 10.0
     coarse_ambiguity_gap: float = 0.04        # runner-up this close in score: ambiguous match
     coarse_alternative_m: float = 0.4         # ... if at least this far from the winner
+    s2s_keyframes: int = 1                    # scans alone, close or weak local-map match: ...
+    s2s_gate_gap: float = 0.04                # ... (runner-up this close, or a winner ...
+    s2s_gate_score: float = 0.6               # ... scoring below this) also search the last
+    s2s_weight_map: float = 2.0               # ... keyframes; pick by ICP fit to them + this·map
+    s2s_inlier_m: float = 0.1                 # ... fit: share of points this close after ICP
+    s2s_margin: float = 0.05                  # ... overturn the local map's pick only by this
     seq_sigma_xy_m: float = 0.02              # keyframe-to-keyframe edge noise, plus ...
     seq_sigma_xy_per_m: float = 0.03          # ... this per metre travelled
     seq_sigma_yaw_rad: float = 0.01
@@ -77,6 +84,12 @@ class SlamConfig:
             'coarse_max_range_m': self.coarse_max_range_m > 0.0,
             'coarse_ambiguity_gap': self.coarse_ambiguity_gap >= 0.0,
             'coarse_alternative_m': self.coarse_alternative_m >= 0.0,
+            's2s_keyframes': self.s2s_keyframes >= 0,
+            's2s_gate_gap': self.s2s_gate_gap >= 0.0,
+            's2s_gate_score': self.s2s_gate_score >= 0.0,
+            's2s_weight_map': self.s2s_weight_map >= 0.0,
+            's2s_inlier_m': self.s2s_inlier_m > 0.0,
+            's2s_margin': self.s2s_margin >= 0.0,
             'local_map_radius_m': self.local_map_radius_m > 0.0,
             'local_map_keyframes': self.local_map_keyframes >= 0,
             'local_map_shift_m': self.local_map_shift_m >= 0.0,
@@ -137,6 +150,8 @@ class Slam:
         self._travel_at_closure = 0.0
         self.scans_processed = 0
         self.ambiguous_matches = 0            # scans-alone matches with a close runner-up
+        self.s2s_searches = 0                 # ... also searched against the last keyframes
+        self.s2s_swaps = 0                    # ... where that changed the guess
         self.local_map_rebuilds = 0
         self.loop_closures = 0
         self.rejected_scans = 0
@@ -296,14 +311,68 @@ class Slam:
                       max_points=120, alternative_m=cfg.coarse_alternative_m)
         if found.score <= 0.2:
             return None, None
-        if found.alternative is None \
-                or found.score - found.alternative_score >= cfg.coarse_ambiguity_gap:
-            return found.pose, None
+        best, best_score = found.pose, found.score
+        alt, alt_score = found.alternative, found.alternative_score
+        close = alt is not None and best_score - alt_score < cfg.s2s_gate_gap
+        if motion is None and cfg.s2s_keyframes > 0 and self._kf_points \
+                and (close or best_score < cfg.s2s_gate_score):
+            ranked = self._rank_by_keyframes(near, pred, field, found)
+            if ranked is not None:
+                (best, best_score), (alt, alt_score) = ranked
+        if alt is None or best_score - alt_score >= cfg.coarse_ambiguity_gap:
+            return best, None
         # The scan fits two places about equally: remember how far apart, so the pose graph
         # and the loop search leave room for the other.
-        d = se2.relative(found.pose, found.alternative)
+        d = se2.relative(best, alt)
         dist = math.hypot(d[0], d[1])
-        return found.pose, (dist, (d[0] / dist, d[1] / dist))
+        return best, (dist, (d[0] / dist, d[1] / dist))
+
+    def _rank_by_keyframes(self, near, pred, field, found):
+        """Search the scan against the last keyframes too; rank all candidates by both fits.
+
+        A close call against the local map (a corridor's repeated walls, a first look into
+        an unmapped room) is often clear against the previous scans alone, which saw the
+        same walls from nearby: their own correlative search adds candidates the local
+        map's missed, and every candidate is scored by the share of the scan ICP from it fits
+        to those keyframes + s2s_weight_map · its local-map score. The local map's winner is
+        overturned only by more than s2s_margin (smaller margins were measured chaotic on
+        Intel: one early wrong swap and the run diverges). Returns ((best, score),
+        (runner-up at least coarse_alternative_m away or None, score)) on a 0..1 scale,
+        or None without keyframe points.
+        """
+        cfg = self.config
+        n = len(self._kf_points)
+        ref = np.concatenate([se2.transform_points(tuple(self._kf_map_poses[k]),
+                                                   self._kf_points[k])
+                              for k in range(max(0, n - cfg.s2s_keyframes), n)])
+        if len(ref) < 10:
+            return None
+        self.s2s_searches += 1
+        kf_field = LikelihoodField(ref, 0.05, 0.08, margin_m=cfg.coarse_window_xy_m + 0.5)
+        kf = match(kf_field, near, pred, cfg.coarse_window_xy_m, cfg.coarse_window_yaw_rad,
+                   max_points=120, alternative_m=cfg.coarse_alternative_m)
+        cands = [p for p in (found.pose, found.alternative, kf.pose, kf.alternative)
+                 if p is not None]
+        tree = cKDTree(ref)
+        fit = [icp_inliers(tree, ref, near, pose, cfg.s2s_inlier_m)[0] for pose in cands]
+        if cfg.s2s_weight_map > 0.0:
+            sub = near[np.linspace(0, len(near) - 1, min(len(near), 240)).round().astype(int)]
+            fit = [f + cfg.s2s_weight_map * field.score(se2.transform_points(p, sub))
+                   for f, p in zip(fit, cands)]
+        order = np.argsort(fit)[::-1]
+        if fit[order[0]] - fit[0] <= cfg.s2s_margin:
+            order = np.concatenate(([0], order[order != 0]))
+        best = cands[order[0]]
+        if order[0] != 0:
+            self.s2s_swaps += 1
+        runner, runner_fit = None, 0.0
+        for i in order[1:]:
+            d = se2.relative(best, cands[i])
+            if math.hypot(d[0], d[1]) >= cfg.coarse_alternative_m:
+                runner, runner_fit = cands[i], fit[i]
+                break
+        scale = 1.0 + cfg.s2s_weight_map   # back on a 0..1 scale for the gap
+        return (best, fit[order[0]] / scale), (runner, runner_fit / scale)
 
     def _is_keyframe(self, reg_pose):
         if not self._kf_reg_poses:
