@@ -5,7 +5,8 @@ Intel runs that give the real-time factor run one at a time, alone, in this proc
 - Intel (910 scans, GMapping-corrected poses as reference): ATE RMSE from scans alone, with
   loop closure, and over the first 760 scans (before the robot enters the unmapped centre,
   where single scans cannot fix the pose); baseline: the previous design (no ambiguity
-  handling, local map never rebuilt: coarse_ambiguity_gap 0, local_map_keyframes 0);
+  handling, local map never rebuilt, no keyframe search: coarse_ambiguity_gap 0,
+  local_map_keyframes 0, s2s_keyframes 0);
   published for Intel (Kümmerle et al. 2009, mean relative error): scan matching 0.22 m,
   GMapping 0.070 m, graph mapping 0.031 m.
 - Intel with a drifted copy of its odometry (2 % scale, 0.01 rad/m yaw bias, noise); baselines:
@@ -61,7 +62,7 @@ def job_intel(mode):
         rec = dataclasses.replace(rec, odometry=[OdometrySample(t, tuple(p))
                                                  for t, p in zip(ref[:, 0], drift)])
         out['baseline'] = evaluation.ate(np.column_stack((ref[:, 0], drift)), ref)['rmse_m']
-    config = SlamConfig(coarse_ambiguity_gap=0.0, local_map_keyframes=0) \
+    config = SlamConfig(coarse_ambiguity_gap=0.0, local_map_keyframes=0, s2s_keyframes=0) \
         if mode == 'scans_old' else SlamConfig()
     run = pipeline.run(rec, config, use_odometry=mode == 'odom')
     traj = run.slam.trajectory()
