@@ -130,7 +130,13 @@ def test_ten_thousand_replayed_frames_all_rejected():
     for _ in range(10_000):
         accepted += base.feed(rng.choice(frames))
     assert accepted == []
-    assert base.stats.rejected['replay'] == 10_000
+    # Every frame the reader takes whole is rejected as a replay, and for nothing else. A few
+    # (at most 13 of 10,000 in 400 runs: session keys are random) start a false candidate at
+    # a SYNC byte inside their MAC whose LEN reaches into the next frames; with no frame left
+    # that authenticates, those bytes are dropped as garbage, not counted.
+    counts = base.stats.rejected
+    assert counts['replay'] >= 9_950 and sum(counts.values()) == counts['replay'], counts
+    assert len(base.feed(host.seal(m.Keepalive()))) == 1      # a fresh frame still gets in
 
 
 def test_reflected_frame_rejected():
