@@ -252,6 +252,8 @@ class BaseDriverNode(Node):
     def _set_map_odom(self, pose, source):
         now = self.now_s()
         self.map_odom = (pose, source, now)
+        if self.s.path_refresh_m <= 0.0:
+            return                          # the mean is only for path_refresh
         recent = self.map_odom_recent
         recent.append((now, pose))
         while recent and (now - recent[0][0] > self.s.path_refresh_smoothing_s
@@ -376,7 +378,7 @@ class BaseDriverNode(Node):
     def _refresh_path(self, goal, now):
         """Send the rest of a map-frame path again when map->odom has moved it (slip drift)."""
         p = goal.path
-        if (goal.map_points is None or self.s.path_refresh_m <= 0.0 or self.map_odom is None
+        if (goal.map_points is None or self.s.path_refresh_m <= 0.0
                 or p.state != m.PATH_FOLLOWING or goal.cancel_sent
                 or now - goal.refreshed_s < self.s.path_refresh_period_s):
             return

@@ -285,6 +285,9 @@ class Demo:
         from unique_identifier_msgs.msg import UUID
 
         from aslam_msgs.action import Explore
+        from aslam_msgs.msg import ExplorationStatus
+        idle = tuple(getattr(ExplorationStatus, name)
+                     for name in ('IDLE', 'DONE', 'ABORTED', 'FAILED'))
         m = self.monitor
         for attempt in range(1, attempts + 1):
             goal_id = UUID(uuid=list(uuid.uuid4().bytes))
@@ -305,7 +308,7 @@ class Demo:
                 self.executor.spin_once(timeout_sec=0.1)
                 self.check_processes()
                 st = m.status
-                if st is None or st.state in (0, 6, 7, 8):   # IDLE, DONE, ABORTED, FAILED
+                if st is None or st.state in idle:
                     break
             self.wait(lambda: m.explore.server_is_ready(), 10.0, 'explore action server')
         raise TimeoutError('no answer to the Explore goal')
