@@ -6,6 +6,8 @@ slam:
     resolution: 0.05
     map_update_distance: 0.5      # the paper's: a scan into the grid every 0.5 m
     map_update_angle: 0.5
+    map_update_rest_distance: 0.1 # and the scan where the robot stops (the view from a goal)
+    map_update_rest_angle: 0.2
     range_min_m: 0.15
     range_max_m: 30.0
     use_odometry: true

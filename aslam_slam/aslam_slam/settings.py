@@ -9,6 +9,7 @@ import math
 from aslam_slam.core.loop_closure import LoopClosureConfig
 from aslam_slam.core.occupancy_grid import GridConfig
 from aslam_slam.core.registration import RegistrationConfig
+from aslam_slam.core.rest import RestConfig
 from aslam_slam.core.slam import COARSE_MODES, SlamConfig
 
 # name, default, kind, description. Kinds: str, int, float, bool, floats.
@@ -22,6 +23,10 @@ PARAMETERS = (
     ('map_update_distance', 0.5, 'float',
      'integrate a scan into the grid after this travel in m (paper: 0.5)'),
     ('map_update_angle', 0.5, 'float', '... or after this rotation in rad'),
+    ('map_update_rest_distance', 0.0, 'float',
+     'also integrate the scan where the robot comes to rest (still for 2 scans) at least this '
+     'far in m from the last integrated one: the view from each goal (0 = off)'),
+    ('map_update_rest_angle', 0.2, 'float', '... or turned at least this far in rad'),
     ('range_min_m', 0.1, 'float', 'ignore returns closer than this (chassis hits)'),
     ('range_max_m', 30.0, 'float', 'ignore returns farther than this (treated as no return)'),
     ('no_return_clear_m', 4.0, 'float',
@@ -118,7 +123,8 @@ def slam_config(values):
     _positive(v, 'resolution', 'range_max_m', 'odom_timeout_s', 'kiss_voxel_size_m',
               'kiss_max_range_m', 'kiss_initial_threshold_m', 'loop_search_radius_m',
               'max_map_side_m')
-    for name in ('map_update_distance', 'map_update_angle', 'range_min_m', 'no_return_clear_m',
+    for name in ('map_update_distance', 'map_update_angle', 'map_update_rest_distance',
+                 'map_update_rest_angle', 'range_min_m', 'no_return_clear_m',
                  'hit_free_margin_m', 'refine_warmup_m',
                  'odom_max_extrapolation_s', 'kiss_min_motion_m', 'kiss_fixed_threshold_m',
                  'loop_min_travel_m'):
@@ -164,7 +170,9 @@ def slam_config(values):
         map_update_distance_m=v['map_update_distance'],
         map_update_angle_rad=v['map_update_angle'], use_odometry=v['use_odometry'],
         odom_timeout_s=v['odom_timeout_s'], max_extrapolation_s=v['odom_max_extrapolation_s'],
-        coarse_search=v['coarse_search'], registration=registration, grid=grid, loop=loop)
+        coarse_search=v['coarse_search'], registration=registration, grid=grid, loop=loop,
+        rest=RestConfig(distance_m=v['map_update_rest_distance'],
+                        angle_rad=v['map_update_rest_angle']))
     try:
         config.validate()
     except ValueError as exc:

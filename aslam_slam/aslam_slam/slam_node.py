@@ -104,6 +104,7 @@ class SlamNode(Node):
         self.get_logger().info(
             f'slam: initial pose {cfg.initial_pose}, resolution {cfg.grid.resolution_m} m, '
             f'map update {cfg.map_update_distance_m} m / {cfg.map_update_angle_rad} rad, '
+            f'at rest {cfg.rest.distance_m} m / {cfg.rest.angle_rad} rad, '
             f'odometry {"on" if cfg.use_odometry else "off"}, '
             f'loop closure {"on" if cfg.loop.enabled else "off"}')
 
@@ -194,8 +195,8 @@ class SlamNode(Node):
             self._map_version += 1
         if result.loop_closures:
             self._map_version += 1
-        if self._published_version is None and result.keyframe:
-            self._publish_map()
+        if result.keyframe and (self._published_version is None or result.rest_keyframe):
+            self._publish_map()     # the first map, and the view from a stop, go out at once
 
     def _publish_tf(self):
         state = self._map_to_odom

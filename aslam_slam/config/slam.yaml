@@ -16,6 +16,11 @@ slam:
     map_update_distance: 0.5
     # ... or after this rotation in rad
     map_update_angle: 0.5
+    # also integrate the scan where the robot comes to rest (still for 2 scans) at least this
+    # far in m from the last integrated one: the view from each goal (0 = off)
+    map_update_rest_distance: 0.0
+    # ... or turned at least this far in rad
+    map_update_rest_angle: 0.2
     # ignore returns closer than this (chassis hits)
     range_min_m: 0.1
     # ignore returns farther than this (treated as no return)
@@ -24,6 +29,7 @@ slam:
     no_return_clear_m: 4.0
     # a beam that hits clears cells only up to this far short of the hit (pose noise along the
     # beam must not erode walls); that last stretch is observed with its evidence unchanged
+    # (published free while nothing else is known of it)
     hit_free_margin_m: 0.05
     # use /odom as the registration motion prior
     use_odometry: true

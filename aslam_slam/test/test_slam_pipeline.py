@@ -1,4 +1,4 @@
-"""The Slam pipeline object: keyframes every 0.5 m, map→odom, LoRa-rate odometry, grid."""
+"""The Slam pipeline object: keyframes every 0.5 m and at rest, map→odom, LoRa-rate odometry."""
 
 import math
 
@@ -6,7 +6,9 @@ import numpy as np
 import pytest
 
 from aslam_slam.core import se2
+from aslam_slam.core.rest import RestConfig, RestDetector
 from aslam_slam.core.slam import Slam, SlamConfig
+from aslam_slam.settings import ConfigError, slam_config
 
 
 def _room_scan(pose, n=360):
@@ -104,3 +106,70 @@ def test_bad_scans_are_rejected_not_fatal():
         slam.process_scan(0.2, np.ones(10, np.float32), angles)      # counts disagree
     with pytest.raises(ValueError):
         Slam(SlamConfig(map_update_distance_m=-1.0))
+
+
+# ---- rest keyframes: the scan where the robot stops goes into the map (view from a goal)
+
+STILL = (0.0, 0.001, 0.0)
+MOVING = (0.05, 0.0, 0.0)
+
+
+def test_detector_fires_once_per_stop_after_the_still_scans():
+    d = RestDetector(RestConfig(distance_m=0.1, scans=2))
+    far = (0.3, 0.0, 0.0)
+    assert [d.update(s, far) for s in (MOVING, STILL, STILL, STILL, STILL)] == \
+        [False, False, True, False, False]
+    assert not d.update(MOVING, far)
+    assert [d.update(STILL, far) for _ in range(3)] == [False, True, False]   # a new stop
+
+
+def test_detector_needs_distance_or_turn_from_the_last_keyframe_and_is_off_at_zero():
+    near, turned = (0.05, 0.0, 0.0), (0.0, 0.0, 0.3)
+    for since, expected in ((near, False), (turned, True)):
+        d = RestDetector(RestConfig(distance_m=0.1, angle_rad=0.2, scans=1))
+        assert d.update(STILL, since) is expected
+    off = RestDetector(RestConfig())
+    assert not off.enabled and not off.update(STILL, (5.0, 0.0, 0.0))
+    with pytest.raises(ValueError, match='scans'):
+        RestConfig(scans=0).validate()
+    with pytest.raises(ValueError, match='distance_m'):
+        RestConfig(distance_m=-1.0).validate()
+
+
+def _drive_and_stop(config, speed=0.4, drive_s=2.0, stop_s=1.5):
+    """Drive +x for drive_s (0.8 m: keyframes at 0, 0.5 m), then stand still for stop_s.
+
+    Odometry at 1 Hz, as over LoRa: the buffer extrapolates the last velocity for 0.5 s
+    after the stop, so only the registered motion can tell that the robot stands still.
+    """
+    slam = Slam(config)
+    results = []
+    for k in range(int((drive_s + stop_s) * 10) + 1):
+        t = 0.1 * k
+        x = -3.0 + speed * min(t, drive_s)
+        if k % 10 == 5:                               # samples at 0.5, 1.5, 2.5 ... s
+            moving = t < drive_s
+            slam.add_odometry(t, (x + 3.0, 0.0, 0.0), (speed if moving else 0.0, 0.0, 0.0))
+        ranges, angles = _room_scan((x, 0.0, 0.0))
+        results.append((t, slam.process_scan(t + 0.05, ranges, angles)))
+    return slam, results
+
+
+def test_the_view_where_the_robot_stops_becomes_a_keyframe():
+    base = {'initial_pose': (-3.0, 0.0, 0.0)}
+    plain, _ = _drive_and_stop(SlamConfig(**base))
+    slam, results = _drive_and_stop(SlamConfig(**base, rest=RestConfig(distance_m=0.1)))
+    assert plain.keyframes == 2                       # at 0 and 0.5 m: the stop at 0.8 m is lost
+    assert slam.keyframes == 3 and slam.rest_keyframes == 1
+    (t, rest), = [(t, r) for t, r in results if r.rest_keyframe]
+    assert rest.keyframe and t > 2.0                   # after the stop, once
+    assert slam.keyframe_poses()[-1][0] == pytest.approx(-3.0 + 0.8, abs=0.03)
+
+
+def test_rest_parameters_reach_the_core_and_bad_values_name_the_parameter():
+    config = slam_config({'map_update_rest_distance': 0.1, 'map_update_rest_angle': 0.3})
+    assert (config.rest.distance_m, config.rest.angle_rad) == (0.1, 0.3)
+    assert slam_config({}).rest.distance_m == 0.0      # off unless asked for
+    with pytest.raises(ConfigError, match='map_update_rest_distance'):
+        slam_config({'map_update_rest_distance': -0.1})
+    assert np.isfinite(config.rest.step_m)

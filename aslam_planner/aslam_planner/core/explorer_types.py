@@ -76,12 +76,17 @@ class ExplorerConfig:
     segment_m: float = 6.0                # longer paths go to the base in pieces this long,
                                           # re-planned with a fresh pose (odometry drift)
     return_home: bool = True
-    map_settle_s: float = 0.5             # after arrival, wait for a map this much newer ...
-    map_wait_s: float = 4.0               # ... but never longer than this
+    map_settle_s: float = 1.0             # after arrival, wait for a map this much newer (>= the
+                                          # slam map period: not one of the drive's keyframes,
+                                          # but the view from the stop) ...
+    map_wait_s: float = 3.0               # ... but never longer than this
     save_timeout_s: float = 30.0
     replan_on_blocked: bool = True        # re-plan while moving when the map blocks the path
     max_replans_per_goal: int = 5         # cap of those re-plans per goal (LoRa airtime)
     replan_check_period_s: float = 1.0    # check the path against /map at most this often
+    reselect_when_seen: bool = True       # the goal's frontier mapped on the way: stop there
+                                          # and select the next goal (no detour to look at
+                                          # what is already seen)
     robot_radius_m: float = 0.25          # as the planner's: lethal = radius + margin
     inflation_margin_m: float = 0.04
 
@@ -199,4 +204,5 @@ class Progress:
     goals_blacklisted: int = 0            # goals sent to the frontier blacklist since a clear
     goals_failed: int = 0                 # goals abandoned so far
     replans: int = 0                      # re-plans because the map blocked the path
+    goals_seen_early: int = 0             # goals left once their frontier was mapped
     goals: list = field(default_factory=list)

@@ -3,7 +3,8 @@
 Per scan: odometry at the scan stamp (interpolated or extrapolated) gives the motion prior;
 KISS-ICP registration against the local map corrects it (keeping the prior along directions
 the scan cannot see); every ``map_update_distance_m`` / ``map_update_angle_rad`` the scan
-becomes a keyframe: a pose-graph node, a loop-closure attempt, and an occupancy update.
+becomes a keyframe: a pose-graph node, a loop-closure attempt, and an occupancy update; so
+does the scan where the robot comes to rest (``rest``, off by default), the view from a goal.
 
 Frames: the registration runs in its own continuous frame; the pose graph's loop closures
 give a correction (map ← registration frame) updated at each closure, so the local map the
@@ -24,6 +25,7 @@ from aslam_slam.core.occupancy_grid import GridConfig, OccupancyGrid
 from aslam_slam.core.odometry import OdometryBuffer
 from aslam_slam.core.pose_graph import PoseGraph
 from aslam_slam.core.registration import RegistrationConfig, ScanRegistration
+from aslam_slam.core.rest import RestConfig, RestDetector
 from aslam_slam.core.scan_points import scan_to_rays
 
 COARSE_MODES = ('auto', 'always', 'never')
@@ -66,6 +68,7 @@ class SlamConfig:
     registration: RegistrationConfig = field(default_factory=RegistrationConfig)
     grid: GridConfig = field(default_factory=GridConfig)
     loop: LoopClosureConfig = field(default_factory=LoopClosureConfig)
+    rest: RestConfig = field(default_factory=RestConfig)   # a keyframe where the robot stops
 
     def validate(self):
         checks = {
@@ -100,6 +103,7 @@ class SlamConfig:
         self.registration.validate()
         self.grid.validate()
         self.loop.validate()
+        self.rest.validate()
 
 
 @dataclass(frozen=True)
@@ -116,6 +120,7 @@ class ScanResult:
     used_odometry: bool
     covariance: np.ndarray    # 3 × 3 (x, y, yaw), map frame
     timing_ms: dict
+    rest_keyframe: bool = False   # the keyframe is the view where the robot came to rest
 
 
 class Slam:
@@ -133,6 +138,8 @@ class Slam:
         self.map_to_odom = None
         self._last_odom = None                # odom pose at the previous scan
         self._last_stamp = None               # stamp of the previous scan
+        self._last_reg_pose = None            # registration pose of the previous scan
+        self._rest = RestDetector(config.rest)
         self._first_stamp = None              # stamp of the first scan
         self._kf_reg_poses = []               # registration-frame pose of each keyframe
         self._kf_points = []                  # hit points (base frame, float32)
@@ -153,6 +160,7 @@ class Slam:
         self.s2s_searches = 0                 # ... also searched against the last keyframes
         self.s2s_swaps = 0                    # ... where that changed the guess
         self.local_map_rebuilds = 0
+        self.rest_keyframes = 0               # keyframes taken where the robot came to rest
         self.loop_closures = 0
         self.rejected_scans = 0
         self.stale_odometry = 0
@@ -201,6 +209,15 @@ class Slam:
         step = se2.relative(self.pose, pose) if self.scans_processed else (0.0, 0.0, 0.0)
         self._travel_m += math.hypot(step[0], step[1])
         keyframe = self._is_keyframe(result.pose)
+        rest = False
+        if self._kf_reg_poses:
+            # the registered step, not odometry: over LoRa /odom comes at ~1 Hz, and its
+            # extrapolation keeps a stopped robot moving until the next sample
+            step = se2.relative(self._last_reg_pose or result.pose, result.pose)
+            rest = self._rest.update(step, se2.relative(self._kf_reg_poses[-1], result.pose))
+            rest = rest and not keyframe
+            keyframe = keyframe or rest
+            self.rest_keyframes += rest
         # The weakest scan since the last keyframe decides how loose the next edge is.
         blind = result.prior_weight * (0.0 if motion is not None else 1.0)
         if blind >= self._pending_blind[0]:
@@ -225,6 +242,7 @@ class Slam:
         self.pose = pose
         self._last_odom = odom             # None: the next prior must not span this scan
         self._last_stamp = stamp_s
+        self._last_reg_pose = result.pose
         if odom is not None:
             self.map_to_odom = se2.compose(pose, se2.inverse(odom))
         elif len(self.odometry) == 0 and stamp_s - self._first_stamp >= cfg.odom_timeout_s:
@@ -240,7 +258,8 @@ class Slam:
             covariance=self._covariance(pose, result),
             timing_ms={'preprocess': (t1 - t0) * 1e3, 'coarse': (t2 - t1) * 1e3,
                        'registration': (t3 - t2) * 1e3, 'loop': (t4 - t3) * 1e3,
-                       'map': (t5 - t4) * 1e3, 'total': (t5 - t0) * 1e3})
+                       'map': (t5 - t4) * 1e3, 'total': (t5 - t0) * 1e3},
+            rest_keyframe=rest)
 
     # ---------------------------------------------------------------- outputs
     @property
