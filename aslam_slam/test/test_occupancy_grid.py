@@ -109,18 +109,19 @@ def test_the_margin_before_a_hit_is_observed_but_keeps_its_evidence():
     """The stretch just before a hit is observed, with its evidence unchanged.
 
     The last hit_free_margin_m of a hit beam is not cleared (pose noise must not erode the
-    wall), but the beam did cross it: neither unknown nor free.
+    wall), but the beam did cross it: published free, not unknown, and not occupied (that
+    would make every wall a cell thicker and close narrow passages).
     """
     g = OccupancyGrid(GridConfig(resolution_m=0.05, hit_free_margin_m=0.1))
     g.integrate((0.025, 0.025), np.array([[1.025, 0.025]]), np.array([True]))
     v = g.to_ros_values(occupied_thresh=0.25, free_thresh=0.25)
     assert _value_at(g, v, 1.025, 0.025) == 100                 # the hit
-    assert _value_at(g, v, 0.975, 0.025) == 100                 # undecided: p = 0.5
+    assert _value_at(g, v, 0.975, 0.025) == 0                   # crossed: p = 0.5, free
     assert _value_at(g, v, 0.825, 0.025) == 0                   # cleared
     assert _value_at(g, v, 1.075, 0.025) == -1                  # behind the hit
     assert g.logodds[g.world_to_cell(0.975, 0.025)[::-1]] == 0.0
-    assert _value_at(g, g.to_ros_values(), 0.975, 0.025) == -1  # mixed at 0.65 / 0.25
-    # a later beam through that cell clears it as usual
-    g.integrate((0.025, 0.025), np.array([[0.975, 0.525]]), np.array([False]))
-    g.integrate((0.025, 0.025), np.array([[2.025, 0.025]]), np.array([True]))
-    assert _value_at(g, g.to_ros_values(), 0.975, 0.025) == 0
+    assert _value_at(g, g.to_ros_values(), 0.975, 0.025) == 0   # at 0.65 / 0.25 too
+    assert g.to_ros_values(trinary=False)[g.world_to_cell(0.975, 0.025)[::-1]] == 50
+    # a later hit there makes it occupied as usual: the margin never hides a wall
+    g.integrate((0.025, 0.025), np.array([[0.975, 0.025]]), np.array([True]))
+    assert _value_at(g, g.to_ros_values(0.25, 0.25), 0.975, 0.025) == 100

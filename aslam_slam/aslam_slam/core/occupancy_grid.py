@@ -154,8 +154,8 @@ class OccupancyGrid:
             # Stop hit rays' free part short of the hit: pose noise along the beam must not
             # erode the wall cell behind it. The cells of that last stretch were still seen
             # (the beam crossed them): they become observed with their evidence unchanged,
-            # so a floor cell just in front of a wall is "undecided" rather than unknown (a
-            # false frontier along every wall, and floor never counted as mapped).
+            # and are published free while nothing else is known of them (unknown, they were
+            # a false frontier along every wall; occupied, every wall a cell thicker).
             length = np.hypot(d[:, 0], d[:, 1])
             scale = np.where(hit, np.maximum(length - margin, 0.0) / np.maximum(length, 1e-9), 1.0)
             seen = self._margin_cells(end[hit] - (wox, woy), d[hit] / np.maximum(
@@ -241,13 +241,17 @@ class OccupancyGrid:
         Unobserved → −1. Trinary: p ≤ free_thresh → 0, else p ≥ occupied_thresh → 100, else
         (mixed evidence) −1. With equal thresholds (GMapping's occ_thresh 0.25) every observed
         cell is 0 or 100: mixed evidence next to a wall counts as occupied, so it neither looks
-        like a frontier nor like free space. Graded: round(100·p) for observed cells.
+        like a frontier nor like free space. A cell only crossed by the last stretch of hit
+        beams (hit_free_margin_m: observed, no evidence either way) is 0: the beams went
+        through it, only their depth was too uncertain to clear it. Graded: round(100·p) for
+        observed cells.
         """
         p = self.probabilities()
         if trinary:
             out = np.full(p.shape, -1, np.int8)
             out[p >= occupied_thresh] = 100
             out[p <= free_thresh] = 0
+            out[self.logodds == 0.0] = 0        # crossed only (unobserved: -1 just below)
         else:
             out = np.rint(p * 100.0).astype(np.int8)
         out[~self.observed] = -1
