@@ -34,6 +34,7 @@ STACK = (   # name (= config file stem), package, executable
 DEFAULT_SPEED = 2.0
 REACH_TOLERANCE_M = 0.45        # explorer arrival tolerance (0.3 m) + localisation slack
 COVERAGE_PERIOD_S = 2.0         # sim seconds between ground-truth coverage samples
+DISCOVERY_SETTLE_S = 1.5        # after the stack looks ready, before the Explore goal
 
 
 def parse_args(argv):
@@ -222,10 +223,17 @@ class Demo:
             gone = [n for n, c in clients.items() if not c.service_is_ready()]
             return gone + ([] if m.explore.server_is_ready() else ['explore (action)'])
         try:
-            self.wait(lambda: not missing(), self.args.startup_timeout, 'ready stack')
+            self.wait(lambda: not missing() and m.status is not None,
+                      self.args.startup_timeout, 'ready stack')
         except TimeoutError:
+            gone = missing() + ([] if m.status is not None else ['exploration/status'])
             raise TimeoutError(f'stack not ready after {self.args.startup_timeout:g} s; '
-                               f'missing: {", ".join(missing())}') from None
+                               f'missing: {", ".join(gone)}') from None
+        # Ready on our side is not ready on theirs: Fast DDS drops a service response the
+        # server sends before it has matched the client's reader. Let discovery settle.
+        settle = time.monotonic() + DISCOVERY_SETTLE_S
+        while time.monotonic() < settle:
+            self.executor.spin_once(timeout_sec=0.1)
 
     def explore(self):
         """Send the goal, print progress, return (status name, message, result or None)."""
@@ -289,27 +297,42 @@ class Demo:
         idle = tuple(getattr(ExplorationStatus, name)
                      for name in ('IDLE', 'DONE', 'ABORTED', 'FAILED'))
         m = self.monitor
+
+        def wait_idle(since):
+            # a status sent after `since` that shows the explorer idle (bounded: 30 s)
+            deadline = time.monotonic() + 30.0
+            while time.monotonic() < deadline:
+                self.executor.spin_once(timeout_sec=0.1)
+                self.check_processes()
+                if m.status_wall > since and m.status.state in idle:
+                    return
         for attempt in range(1, attempts + 1):
             goal_id = UUID(uuid=list(uuid.uuid4().bytes))
             sent = m.explore.send_goal_async(goal, goal_uuid=goal_id)
             try:
                 self.wait(sent.done, answer_timeout_s, 'answer to the Explore goal')
-                return sent.result()
             except TimeoutError:
                 if attempt == attempts:
                     raise
+            else:
+                handle = sent.result()
+                if handle.accepted or attempt == 1 or attempt == attempts:
+                    return handle
+                # a retry refused: the cancelled goal is still winding down
+                self.say('the explorer refused the resent goal (still busy): waiting for it')
+                wait_idle(time.monotonic())
+                continue
             self.say(f'no answer to the Explore goal after {answer_timeout_s:g} s (a lost '
                      f'DDS response?): cancelling it and sending it again ({attempt + 1}/'
                      f'{attempts})')
             accepted = Explore.Impl.SendGoalService.Response(accepted=True)
-            ClientGoalHandle(m.explore, goal_id, accepted).cancel_goal_async()
-            deadline = time.monotonic() + 30.0
-            while time.monotonic() < deadline:
-                self.executor.spin_once(timeout_sec=0.1)
-                self.check_processes()
-                st = m.status
-                if st is None or st.state in idle:
-                    break
+            cancelled_at = time.monotonic()
+            cancel = ClientGoalHandle(m.explore, goal_id, accepted).cancel_goal_async()
+            try:
+                self.wait(cancel.done, 10.0, 'answer to the cancel request')
+            except TimeoutError:
+                pass                # that answer can be lost too: the status tells
+            wait_idle(cancelled_at)
             self.wait(lambda: m.explore.server_is_ready(), 10.0, 'explore action server')
         raise TimeoutError('no answer to the Explore goal')
 

@@ -6,6 +6,7 @@ lands in plain Python lists; the demo turns them into files when the run is over
 """
 
 import math
+import time
 
 from geometry_msgs.msg import PoseWithCovarianceStamped
 from nav_msgs.msg import OccupancyGrid, Odometry
@@ -47,6 +48,7 @@ class RunMonitor(Node):
         self.exploration_path_m = None                   # true path until the return home
         self.sim_time = None
         self.status = None
+        self.status_wall = -math.inf       # time.monotonic() the last status came
         self.feedback = None
         self.explore = ActionClient(self, Explore, 'explore')
         self.create_subscription(Odometry, 'sim/ground_truth', self.on_ground_truth, 50)
@@ -99,6 +101,7 @@ class RunMonitor(Node):
 
     def on_status(self, msg):
         self.status = msg
+        self.status_wall = time.monotonic()
         t = _t(msg.header.stamp)
         if not self.coverage_timeline or t - self.coverage_timeline[-1][0] >= 1.0:
             self.coverage_timeline.append((t, float(msg.coverage_pct)))
