@@ -84,9 +84,6 @@ class ExplorerConfig:
     replan_on_blocked: bool = True        # re-plan while moving when the map blocks the path
     max_replans_per_goal: int = 5         # cap of those re-plans per goal (LoRa airtime)
     replan_check_period_s: float = 1.0    # check the path against /map at most this often
-    reselect_when_seen: bool = True       # the goal's frontier mapped on the way: stop there
-                                          # and select the next goal (no detour to look at
-                                          # what is already seen)
     robot_radius_m: float = 0.25          # as the planner's: lethal = radius + margin
     inflation_margin_m: float = 0.04
 
@@ -204,5 +201,4 @@ class Progress:
     goals_blacklisted: int = 0            # goals sent to the frontier blacklist since a clear
     goals_failed: int = 0                 # goals abandoned so far
     replans: int = 0                      # re-plans because the map blocked the path
-    goals_seen_early: int = 0             # goals left once their frontier was mapped
     goals: list = field(default_factory=list)
