@@ -284,6 +284,8 @@ class ExplorerNode(Node):
             req.use_aoi = True
             req.aoi_x_min, req.aoi_x_max, req.aoi_y_min, req.aoi_y_max = map(float, cmd.aoi)
         req.failed_goals = [Point(x=float(x), y=float(y)) for x, y in cmd.failed_goals]
+        if cmd.failed_goals:        # why a goal was given up: one line, like each iteration
+            self.get_logger().info(self.core.message)
 
         def done(res):
             self.run(self.core.on_goal_selected(self.now(), cmd.request_id, res.success,

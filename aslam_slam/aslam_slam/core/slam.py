@@ -213,8 +213,8 @@ class Slam:
         if self._kf_reg_poses:
             # the registered step, not odometry: over LoRa /odom comes at ~1 Hz, and its
             # extrapolation keeps a stopped robot moving until the next sample
-            step = se2.relative(self._last_reg_pose or result.pose, result.pose)
-            rest = self._rest.update(step, se2.relative(self._kf_reg_poses[-1], result.pose))
+            moved = se2.relative(self._last_reg_pose or result.pose, result.pose)
+            rest = self._rest.update(moved, se2.relative(self._kf_reg_poses[-1], result.pose))
             rest = rest and not keyframe
             keyframe = keyframe or rest
             self.rest_keyframes += rest
