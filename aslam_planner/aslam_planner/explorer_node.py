@@ -297,7 +297,10 @@ class ExplorerNode(Node):
         stamp = self.get_clock().now().to_msg()
         req = PlanPathSrv.Request(start=pose_stamped(cmd.start_xy, self.p.map_frame, stamp),
                                   goal=pose_stamped(cmd.goal_xy, self.p.map_frame, stamp),
-                                  goal_tolerance_m=float(cmd.tolerance_m))
+                                  goal_tolerance_m=float(cmd.tolerance_m),
+                                  escape=bool(cmd.escape))
+        if cmd.escape:
+            self.get_logger().info(self.core.message)
 
         def done(res):
             self.run(self.core.on_path_planned(self.now(), cmd.request_id, res.success,

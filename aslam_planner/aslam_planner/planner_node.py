@@ -151,7 +151,7 @@ class PlannerNode(Node):
             response.success, response.message = False, str(exc)
             return response
         result = self.planner.plan(start[:2], goal[:2], request.goal_tolerance_m,
-                                   request.unknown_policy or None)
+                                   request.unknown_policy or None, request.escape)
         response.success, response.message = result.success, result.message
         response.compute_time_s = result.compute_time_s
         if result.success:

@@ -166,8 +166,10 @@ def test_unreachable_home_fails_after_the_attempts():
     result = h.run()
     assert result.state == State.FAILED
     assert 'home unreachable after 3 attempts' in result.message
-    assert 'start cell blocked' in result.message
-    assert sum(p.goal_xy == (0.0, 0.0) for p in h.plans) == 6    # exact, then tolerant
+    assert 'start cell blocked' in result.message and 'robot radius only' in result.message
+    home = [p for p in h.plans if p.goal_xy == (0.0, 0.0)]
+    assert len(home) == 8                       # exact, then tolerant; 3 times, then escape
+    assert [p.escape for p in home] == [False] * 6 + [True] * 2
 
 
 def test_cancel_stops_the_base_and_aborts():
@@ -479,3 +481,19 @@ def test_no_re_plan_when_disabled_or_not_moving():
     h = Harness(goals=[(4.0, 0.0)])
     h.start()
     assert h.ex.state != State.MOVING and h.ex.on_path_blocked(h.t, (2.0, 0.0)) == []
+
+
+def test_home_closed_by_the_margin_is_planned_once_more_with_the_robot_radius_alone():
+    """A room whose entrance closes as its walls are mapped better: the way out is escape."""
+    h = Harness(goals=[(2.0, 0.0)], home_retry_s=0.5)
+    h.plan_policy = lambda cmd: ((True, math.dist(cmd.start_xy, cmd.goal_xy), '')
+                                 if cmd.goal_xy != h.ex.home_xy or cmd.escape
+                                 else (False, 0.0, 'unreachable'))
+    h.start()
+    result = h.run()
+    assert result.state == State.DONE, result.message
+    home_plans = [c for c in h.plans if c.goal_xy == h.ex.home_xy]
+    assert [c.escape for c in home_plans][-1] is True and not home_plans[0].escape
+    assert sum(c.escape for c in home_plans) == 1
+    assert all(not c.escape for c in h.plans if c.goal_xy != h.ex.home_xy)
+

@@ -55,6 +55,15 @@ def test_too_narrow_door_fails_clearly():
     assert not result.success and 'unreachable' in result.message
 
 
+def test_escape_plans_with_the_robot_radius_alone_where_the_margin_closes_the_door():
+    p, grid = planner(robot_radius_m=0.38, inflation_margin_m=0.06)
+    assert not p.plan((0.0, -1.0), (4.0, 0.5)).success
+    result = p.plan((0.0, -1.0), (4.0, 0.5), escape=True)
+    assert result.success, result.message
+    assert min_clearance_m(grid, result.xy) >= 0.38 - 1e-6   # the robot still fits
+    assert not p.plan((0.0, -1.0), (4.0, 0.5)).success      # the default is unchanged
+
+
 def test_goal_tolerance_and_lethal_goal():
     p, _ = planner()
     wall_goal = (2.0 + 0.5 * RES, 1.0)                 # on the wall cell

@@ -99,6 +99,7 @@ class Explorer:
         self._home_reason = ''
         self._home_attempts = 0
         self._home_exact = False
+        self._escape = False          # planning home with the robot radius only (last resort)
         self.req = Requests()
         self._final = None
         self._goal = None
@@ -406,7 +407,8 @@ class Explorer:
     def _request_plan(self, now, kind, goal, tolerance_m=None):
         self._phase = kind
         tolerance_m = self.config.goal_tolerance_m if tolerance_m is None else tolerance_m
-        return PlanPath(self.req.send(kind, now), self.robot_xy, goal, tolerance_m)
+        return PlanPath(self.req.send(kind, now), self.robot_xy, goal, tolerance_m,
+                        self._escape)
 
     def _dispatch(self, now, path, length_m, goal, weight, home):
         self._monitor = GoalMonitor(now, self.robot_xy, goal, length_m, self.config)
@@ -472,6 +474,7 @@ class Explorer:
         self._home_attempts = 0
         self._home_last_error = ''
         self._home_exact = False
+        self._escape = False
         return self._resume_going_home(now)
 
     def _resume_going_home(self, now):
@@ -484,10 +487,18 @@ class Explorer:
         if self._near(self.home_xy, self.config.home_tolerance_m):
             return self._finish(now, State.DONE, f'{self._home_reason}; back home')
         self._home_attempts += 1
-        if self._home_attempts > self.config.max_home_attempts:
+        if self._home_attempts > self.config.max_home_attempts and not self._escape:
+            # The robot got here, so there is a way out: an entrance the safety margin closes
+            # once its walls are mapped a cell longer. Try it with the robot radius alone.
+            self._escape = True
+            self._home_attempts = self.config.max_home_attempts
+            self.message = (f'{self._home_reason}: no path home with the inflation margin '
+                            f'({self._home_last_error}): planning with the robot radius only')
+        elif self._home_attempts > self.config.max_home_attempts:
             return self._finish(now, State.FAILED,
                                 f'home unreachable after {self.config.max_home_attempts} '
-                                f'attempts: {self._home_last_error}')
+                                'attempts and one with the robot radius only: '
+                                f'{self._home_last_error}')
         return [self._home_plan_request(now, 'home_plan')]
 
     def _home_plan_request(self, now, kind):

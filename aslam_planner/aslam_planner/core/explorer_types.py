@@ -133,6 +133,7 @@ class PlanPath:
     start_xy: tuple
     goal_xy: tuple
     tolerance_m: float
+    escape: bool = False          # lethal = robot radius only: the last way home
 
 
 @dataclass(frozen=True)

@@ -123,18 +123,24 @@ class PathPlanner:
         self._clearance = None
         self._searches = {}
 
-    def costmap(self, unknown_policy=None):
-        """Return (Costmap, GridAStar) for a policy (None = configured one), built once per map."""
+    def costmap(self, unknown_policy=None, escape=False):
+        """Return (Costmap, GridAStar) for a policy (None = configured one), built once per map.
+
+        escape: lethal is the robot radius alone (no inflation margin), for a way out only.
+        """
         policy = unknown_policy or self.config.costmap.unknown_policy
-        if policy not in self._searches:
+        key = (policy, bool(escape))
+        if key not in self._searches:
             if self._clearance is None:
                 self._clearance = clearance_m(self.grid, self.geometry.resolution)
             config = replace(self.config.costmap, unknown_policy=policy)
+            if escape:
+                config = replace(config, inflation_margin_m=0.0)
             costmap = build_costmap(self.grid, self.geometry, config, self._clearance)
-            self._searches[policy] = (costmap, GridAStar(costmap.cost))
-        return self._searches[policy]
+            self._searches[key] = (costmap, GridAStar(costmap.cost))
+        return self._searches[key]
 
-    def plan(self, start_xy, goal_xy, goal_tolerance_m=0.0, unknown_policy=None):
+    def plan(self, start_xy, goal_xy, goal_tolerance_m=0.0, unknown_policy=None, escape=False):
         """Return a PlanResult from start_xy to goal_xy (map frame, metres).
 
         A goal on a lethal or unreachable cell is replaced by the nearest reachable cell within
@@ -142,11 +148,13 @@ class PathPlanner:
         (from walls and unknown cells) within goal_tolerance_m, so the robot does not stop
         against a wall, nor right at a frontier where walls may not be mapped yet.
         A start on a lethal cell (the robot grazing the inflation) escapes to the nearest
-        free cell within start_escape_m.
+        free cell within start_escape_m. escape=True plans with the robot radius alone as the
+        lethal radius: a last resort for a robot that got into a room whose entrance the
+        safety margin closes once its walls are mapped better (it came in that way).
         """
         began = time.perf_counter()
         result = self._plan(np.asarray(start_xy, float), np.asarray(goal_xy, float),
-                            float(goal_tolerance_m), unknown_policy)
+                            float(goal_tolerance_m), unknown_policy, escape)
         result.compute_time_s = time.perf_counter() - began
         return result
 
@@ -154,7 +162,7 @@ class PathPlanner:
         """Return True when a path from start_xy to goal_xy exists (the check before dispatch)."""
         return self.plan(start_xy, goal_xy, goal_tolerance_m).success
 
-    def _plan(self, start_xy, goal_xy, tolerance_m, unknown_policy):
+    def _plan(self, start_xy, goal_xy, tolerance_m, unknown_policy, escape=False):
         if self.grid is None:
             return PlanResult(False, 'no map yet')
         policy = unknown_policy or self.config.costmap.unknown_policy
@@ -168,7 +176,7 @@ class PathPlanner:
             return PlanResult(False, f'start {start_xy.tolist()} is outside the map')
         if not geo.contains(goal) and tolerance_m <= 0.0:
             return PlanResult(False, f'goal {goal_xy.tolist()} is outside the map')
-        costmap, search = self.costmap(policy)
+        costmap, search = self.costmap(policy, escape)
         traversable = costmap.traversable
         resolution = geo.resolution
         escaped = not traversable[start]
