@@ -12,7 +12,8 @@ stopped) and fails it with a clear message after ``silence_limit_s``; services t
 answer are retried, then the run fails naming the service; frontiers left only in blacklisted
 goals get the blacklist cleared (a bounded number of times) before giving up on them; a goal
 reached before and selected again is refused (flip-flop on unobservable frontiers); long paths
-go to the base segment by segment, each planned from the fresh SLAM pose.
+go to the base segment by segment, each planned from the fresh SLAM pose; when no path home is
+left, home is planned once more with the robot radius alone (PlanPath.escape) before failing.
 
 The file is long (~500 lines) on purpose: it is one state machine, and every transition reads
 in one place. Its leaves live beside it: explorer_types (states, config, commands),
