@@ -38,7 +38,7 @@ from aslam_msgs.srv import SelectGoal as SelectGoalSrv
 from aslam_planner.conversions import path_to_msg, yaw_of
 from aslam_planner.core.explorer import Explorer
 from aslam_planner.core.explorer_blocked import first_blocked_point
-from aslam_planner.core.explorer_coverage import map_coverage
+from aslam_planner.core.explorer_coverage import frontier_seen, map_coverage
 from aslam_planner.core.explorer_frames import MapOdomEstimator, truncate_polyline
 from aslam_planner.core.explorer_params import parameter_table, settings_from_values
 from aslam_planner.core.explorer_types import (
@@ -85,6 +85,7 @@ class ExplorerNode(Node):
         self.follow = None                              # [request_id, ClientGoalHandle | None]
         self.follow_xy = None                           # map-frame points sent to the base
         self.last_path_check = -math.inf
+        self.goal_frontier = None                       # candidate cell the goal was chosen for
         self.clock_watch = (None, time.monotonic())
         self.last_result = None
 
@@ -133,6 +134,7 @@ class ExplorerNode(Node):
         self.update_coverage()
         self.core.on_map(self.now())
         self.check_path(self.now())
+        self.check_frontier_seen(self.now())
 
     def check_path(self, now):
         """Re-plan (through the core) when the new map puts a lethal cell on the path ahead."""
@@ -150,6 +152,18 @@ class ExplorerNode(Node):
         if cmds:
             self.get_logger().info(self.core.message)
         self.run(cmds)
+
+    def check_frontier_seen(self, now):
+        """Leave a near goal (through the core) once the new map has seen its frontier."""
+        if (self.p.config.seen_stop_m <= 0.0 or self.goal_frontier is None
+                or self.core.state != State.MOVING or self.grid is None):
+            return
+        data, resolution, origin = self.grid
+        if frontier_seen(data, resolution, origin, self.goal_frontier, self.current_aoi()):
+            cmds = self.core.on_frontier_seen(now)
+            if cmds:
+                self.get_logger().info(self.core.message)
+            self.run(cmds)
 
     def update_coverage(self):
         if self.grid is not None:
@@ -288,6 +302,11 @@ class ExplorerNode(Node):
             self.get_logger().info(self.core.message)
 
         def done(res):
+            f = res.frontiers
+            self.goal_frontier = ((f.frontiers[f.selected].best_cell.x,
+                                   f.frontiers[f.selected].best_cell.y)
+                                  if res.success and not res.go_home
+                                  and 0 <= f.selected < len(f.frontiers) else None)
             self.run(self.core.on_goal_selected(self.now(), cmd.request_id, res.success,
                                                 res.go_home, (res.goal.x, res.goal.y),
                                                 res.weight, res.message))

@@ -88,3 +88,19 @@ def test_samples_keep_the_ends_and_are_never_farther_apart_than_the_step(points,
     samples = sample_polyline(path, step)
     assert np.allclose(samples[0], path[0]) and np.allclose(samples[-1], path[-1])
     assert np.all(np.hypot(*np.diff(samples, axis=0).T) <= step + 1e-9)
+
+
+def test_frontier_seen_counts_unknown_cells_near_the_candidate_in_the_aoi():
+    from aslam_planner.core.explorer_coverage import frontier_seen
+    grid = np.zeros((40, 40), np.int8)
+    grid[20, 29] = -1                                 # one unknown cell 0.9 m from (2.05, 2.05)
+    at = (2.05, 2.05)
+    assert frontier_seen(grid, 0.1, (0.0, 0.0), at, max_unknown=0) is False
+    assert frontier_seen(grid, 0.1, (0.0, 0.0), at, radius_m=0.85, max_unknown=0)
+    grid[:, 25:] = -1                                 # unknown from x = 2.5 m on: a frontier
+    assert not frontier_seen(grid, 0.1, (0.0, 0.0), at)
+    assert frontier_seen(grid, 0.1, (0.0, 0.0), at, aoi=(0.0, 2.45, 0.0, 4.0))  # none inside
+    grid[:, 25:] = 0
+    assert frontier_seen(grid, 0.1, (0.0, 0.0), at)
+    # beyond the grid's extent counts as unknown (the map has not grown there)
+    assert not frontier_seen(grid, 0.1, (0.0, 0.0), (3.85, 2.05))

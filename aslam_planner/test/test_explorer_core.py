@@ -497,3 +497,32 @@ def test_home_closed_by_the_margin_is_planned_once_more_with_the_robot_radius_al
     assert sum(c.escape for c in home_plans) == 1
     assert all(not c.escape for c in h.plans if c.goal_xy != h.ex.home_xy)
 
+
+
+def test_near_a_goal_whose_frontier_is_mapped_the_robot_stops_for_the_next_goal():
+    """seen_stop_m: the last stretch to a goal already seen (and back) is not driven."""
+    h = Harness(goals=[(4.0, 0.0), (0.0, 2.0)])
+    h.start()
+    h.run(until=lambda h: h.robot[0] >= 1.0)
+    assert h.ex.on_frontier_seen(h.t) == [] and h.ex.state == State.MOVING    # still 3 m away
+    h.run(until=lambda h: h.robot[0] >= 3.0)
+    h.execute(h.ex.on_frontier_seen(h.t))
+    assert h.cancels == 1 and h.follow is None
+    assert h.ex.state == State.SELECTING and 'frontier is mapped' in h.ex.message
+    assert h.run().state == State.DONE
+    assert h.ex.progress.goals_seen_early == 1
+    # left, not reached: the revisit guard must not refuse a frontier near (4, 0) later
+    assert [(g.x, g.y, g.reached) for g in h.ex.progress.goals] == [
+        (4.0, 0.0, False), (0.0, 2.0, True)]
+    assert h.selects[1].failed_goals == () and 3.0 <= h.selects[1].robot_xy[0] < 3.5
+
+
+def test_frontier_seen_is_ignored_when_off_or_on_the_way_home():
+    h = Harness(goals=[(2.0, 0.0)], seen_stop_m=0.0)
+    h.start()
+    h.run(until=lambda h: h.robot[0] >= 1.0)
+    assert h.ex.on_frontier_seen(h.t) == [] and h.ex.state == State.MOVING
+    h = Harness(goals=[(2.0, 0.0)])
+    h.start()
+    h.run(until=lambda h: h.ex.state == State.RETURNING_HOME and h.follow is not None)
+    assert h.ex.on_frontier_seen(h.t) == [] and h.ex.state == State.RETURNING_HOME

@@ -239,6 +239,31 @@ class Explorer:
             return self._cancel_follow() + [self._home_plan_request(now, 'replan')]
         return self._cancel_follow() + [self._request_plan(now, 'replan', target)]
 
+    def on_frontier_seen(self, now):
+        """Stop and select the next goal: the map has seen the goal's frontier, robot near.
+
+        The goal was a place to look from; once the map holds what it was chosen for and the
+        robot is within seen_stop_m of it, the last stretch there (and back out of a side
+        pocket) is path for nothing. Not farther away: a frontier seen from afar may still
+        hide what only the goal sees, and leaving early there sends the robot back and forth.
+        """
+        c = self.config
+        if (c.seen_stop_m <= 0.0 or self._final is not None or self._phase != 'move'
+                or self.req.follow_id is None or not self._near(self._goal[0], c.seen_stop_m)):
+            return []
+        goal = self._goal[0]
+        d = _dist(self.robot_xy, goal)
+        self.progress.goals_seen_early += 1
+        # a success, but not "reached": the revisit guard must not refuse a later frontier
+        # near a place the robot never stood at
+        self._consecutive_failures = self._base_failures = self._clears_used = 0
+        cmds = self._cancel_follow() + self._arrived(now, False)
+        if self.state == State.SELECTING:
+            self.message = (f'goal {self.progress.iteration} ({goal[0]:.2f}, {goal[1]:.2f}): '
+                            f'its frontier is mapped {d:.2f} m before arrival: selecting the '
+                            'next goal')
+        return cmds
+
     def on_follow_feedback(self, now, request_id, following):
         """FollowPath feedback; the progress clock starts when the base starts following."""
         if request_id == self.req.follow_id and following and self._monitor is not None:

@@ -31,6 +31,35 @@ def aoi_cell_ranges(aoi, resolution, origin_xy):
     return ix0, max(ix0, ix1), iy0, max(iy0, iy1)
 
 
+def frontier_seen(grid, resolution, origin_xy, cell_xy, aoi=None, radius_m=1.0, max_unknown=5):
+    """Return True when at most max_unknown unknown cells lie within radius_m of cell_xy.
+
+    cell_xy: the candidate cell a goal was chosen for (Algorithm 1 wants at least 9 unknown
+    cells in its 5 x 5 window; a whole disc around it known means that frontier is mapped,
+    not just moved along). Only cells whose centres lie in aoi count (None: all); cells
+    beyond the grid count as unknown (the map has not grown there yet).
+    """
+    grid = np.asarray(grid)
+    height, width = grid.shape
+    r = int(math.ceil(radius_m / resolution))
+    cx = math.floor((cell_xy[0] - origin_xy[0]) / resolution)
+    cy = math.floor((cell_xy[1] - origin_xy[1]) / resolution)
+    ix = np.arange(cx - r, cx + r + 1)
+    iy = np.arange(cy - r, cy + r + 1)
+    xs = origin_xy[0] + (ix + 0.5) * resolution
+    ys = origin_xy[1] + (iy + 0.5) * resolution
+    count = np.hypot(xs[None, :] - cell_xy[0], ys[:, None] - cell_xy[1]) <= radius_m
+    if aoi is not None:
+        count &= ((xs >= aoi[0]) & (xs <= aoi[1]))[None, :]
+        count &= ((ys >= aoi[2]) & (ys <= aoi[3]))[:, None]
+    inside = (ix[None, :] >= 0) & (ix[None, :] < width) & (iy[:, None] >= 0) & \
+        (iy[:, None] < height)
+    unknown = np.ones(count.shape, bool)
+    unknown[inside] = grid[np.clip(iy, 0, height - 1)[:, None],
+                           np.clip(ix, 0, width - 1)[None, :]][inside] < 0
+    return int((unknown & count).sum()) <= max_unknown
+
+
 def map_coverage(grid, resolution, origin_xy, aoi=None):
     """Known share of the AOI on grid (int8 (H, W), row 0 = lowest y, −1 unknown).
 

@@ -84,6 +84,8 @@ class ExplorerConfig:
     replan_on_blocked: bool = True        # re-plan while moving when the map blocks the path
     max_replans_per_goal: int = 5         # cap of those re-plans per goal (LoRa airtime)
     replan_check_period_s: float = 1.0    # check the path against /map at most this often
+    seen_stop_m: float = 1.5              # this close to a goal whose frontier the map has
+                                          # seen: stop and select the next one (0 = off)
     robot_radius_m: float = 0.25          # as the planner's: lethal = radius + margin
     inflation_margin_m: float = 0.04
 
@@ -202,4 +204,5 @@ class Progress:
     goals_blacklisted: int = 0            # goals sent to the frontier blacklist since a clear
     goals_failed: int = 0                 # goals abandoned so far
     replans: int = 0                      # re-plans because the map blocked the path
+    goals_seen_early: int = 0             # goals left near the end once their frontier was seen
     goals: list = field(default_factory=list)
