@@ -15,7 +15,7 @@ reached before and selected again is refused (flip-flop on unobservable frontier
 go to the base segment by segment, each planned from the fresh SLAM pose; when no path home is
 left, home is planned once more with the robot radius alone (PlanPath.escape) before failing.
 
-The file is long (~500 lines) on purpose: it is one state machine, and every transition reads
+The file is long (~600 lines) on purpose: it is one state machine, and every transition reads
 in one place. Its leaves live beside it: explorer_types (states, config, commands),
 explorer_monitors (silence, progress), explorer_requests (ids of what is awaited).
 """
