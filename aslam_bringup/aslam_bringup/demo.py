@@ -194,6 +194,12 @@ class Demo:
             else:
                 time.sleep(0.1)
 
+    def spin_for(self, seconds):
+        """Keep the ROS side going for this long (a pause that still takes messages)."""
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.executor.spin_once(timeout_sec=0.1)
+
     # ---- ROS side -----------------------------------------------------------------------------
 
     def start_monitor(self, domain):
@@ -231,9 +237,7 @@ class Demo:
                                f'missing: {", ".join(gone)}') from None
         # Ready on our side is not ready on theirs: Fast DDS drops a service response the
         # server sends before it has matched the client's reader. Let discovery settle.
-        settle = time.monotonic() + DISCOVERY_SETTLE_S
-        while time.monotonic() < settle:
-            self.executor.spin_once(timeout_sec=0.1)
+        self.spin_for(DISCOVERY_SETTLE_S)
 
     def explore(self):
         """Send the goal, print progress, return (status name, message, result or None)."""
@@ -300,12 +304,11 @@ class Demo:
 
         def wait_idle(since):
             # a status sent after `since` that shows the explorer idle (bounded: 30 s)
-            deadline = time.monotonic() + 30.0
-            while time.monotonic() < deadline:
-                self.executor.spin_once(timeout_sec=0.1)
-                self.check_processes()
-                if m.status_wall > since and m.status.state in idle:
-                    return
+            try:
+                self.wait(lambda: m.status_wall > since and m.status.state in idle, 30.0,
+                          'idle explorer')
+            except TimeoutError:
+                pass                # the resend's answer says whether it is free
         for attempt in range(1, attempts + 1):
             goal_id = UUID(uuid=list(uuid.uuid4().bytes))
             sent = m.explore.send_goal_async(goal, goal_uuid=goal_id)
@@ -372,9 +375,7 @@ class Demo:
             map_yaml = result.map_yaml_path if result is not None else ''
             if not map_yaml:
                 map_yaml = self.save_map_fallback()
-            end = time.monotonic() + 1.0
-            while time.monotonic() < end:      # the last poses and collision count
-                self.executor.spin_once(timeout_sec=0.1)
+            self.spin_for(1.0)                 # the last poses and collision count
             self.monitor.sample_coverage(self.world, s.aoi, s.start_pose[:2], s.robot_radius_m)
         except (RuntimeError, TimeoutError) as exc:
             message = str(exc)

@@ -256,8 +256,7 @@ class Explorer:
         self.progress.goals_seen_early += 1
         # a success, but not "reached": the revisit guard must not refuse a later frontier
         # near a place the robot never stood at
-        self._consecutive_failures = self._base_failures = self._clears_used = 0
-        cmds = self._cancel_follow() + self._arrived(now, False)
+        cmds = self._cancel_follow() + self._arrived(now, False, success=True)
         if self.state == State.SELECTING:
             self.message = (f'goal {self.progress.iteration} ({goal[0]:.2f}, {goal[1]:.2f}): '
                             f'its frontier is mapped {d:.2f} m before arrival: selecting the '
@@ -464,11 +463,13 @@ class Explorer:
         target = self.home_xy if home else self._goal[0]
         return [self._follow(path, length_m, target, home)]
 
-    def _arrived(self, now, reached):
+    def _arrived(self, now, reached, success=None):
+        """Select next; reached marks the goal so, success (default: reached) resets failures."""
         self.message = (f'goal {self.progress.iteration} reached: selecting the next goal'
                         if reached else self.message + ': selecting the next goal')
         if reached:
             self.progress.goals[-1].reached = True
+        if reached if success is None else success:
             self._consecutive_failures = 0
             self._base_failures = 0
             self._clears_used = 0
