@@ -34,6 +34,12 @@ PARAMETERS = (
     ('hit_free_margin_m', 0.05, 'float',
      'a beam that hits clears cells only up to this far short of the hit (pose noise along '
      'the beam must not erode walls)'),
+    ('hit_depth_m', 0.02, 'float',
+     'a hit marks the cell this far behind the measured point, below the resolution: a '
+     'surface on a cell border then marks one cell, not also the free one in front'),
+    ('hit_vote', True, 'bool',
+     'a cell is hit in a scan only if more of its beams end in it than pass through it (within '
+     'hit_free_margin_m of their ends): a few short returns do not thicken a wall'),
     ('use_odometry', True, 'bool', 'use /odom as the registration motion prior'),
     ('odom_timeout_s', 2.0, 'float', 'odometry older than this (vs the scan) is not used'),
     ('odom_max_extrapolation_s', 1.5, 'float',
@@ -130,6 +136,9 @@ def slam_config(values):
                  'loop_min_travel_m'):
         if v[name] < 0.0:
             raise ConfigError(name, f'must be >= 0, got {v[name]}')
+    if not 0.0 <= v['hit_depth_m'] < v['resolution']:
+        raise ConfigError('hit_depth_m', f'must be in [0, resolution {v["resolution"]}), got '
+                          f'{v["hit_depth_m"]}')
     if v['range_min_m'] >= v['range_max_m']:
         raise ConfigError('range_min_m', 'must be below range_max_m')
     if v['coarse_search'] not in COARSE_MODES:
@@ -159,7 +168,8 @@ def slam_config(values):
         degenerate_ratio_low=v['degenerate_ratio_low'],
         degenerate_ratio_high=v['degenerate_ratio_high'])
     grid = GridConfig(resolution_m=v['resolution'], max_side_m=v['max_map_side_m'],
-                      hit_free_margin_m=v['hit_free_margin_m'])
+                      hit_free_margin_m=v['hit_free_margin_m'], hit_depth_m=v['hit_depth_m'],
+                      hit_vote=v['hit_vote'])
     loop = LoopClosureConfig(enabled=v['loop_closure'],
                              search_radius_m=v['loop_search_radius_m'],
                              min_travel_m=v['loop_min_travel_m'],

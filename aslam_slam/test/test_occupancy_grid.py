@@ -125,3 +125,35 @@ def test_the_margin_before_a_hit_is_observed_but_keeps_its_evidence():
     # a later hit there makes it occupied as usual: the margin never hides a wall
     g.integrate((0.025, 0.025), np.array([[0.975, 0.025]]), np.array([True]))
     assert _value_at(g, g.to_ros_values(0.25, 0.25), 0.975, 0.025) == 100
+
+
+@pytest.mark.parametrize('depth, vote, thick', [(0.0, False, 'all'), (0.02, False, 'some'),
+                                               (0.0, True, 'all'), (0.02, True, 'none')])
+def test_a_wall_on_a_cell_border_marks_one_cell_with_hit_depth_and_vote(depth, vote, thick):
+    """Range noise puts half the hits of a wall on a cell border into the free cell in front.
+
+    Plain, that cell is occupied too (walls a cell thicker, narrow doors closed). Pushing
+    each hit hit_depth_m along its beam leaves the few returns short by more than that; the
+    vote (a cell is hit only if more beams end in it than go on through it) drops those.
+    """
+    g = OccupancyGrid(GridConfig(resolution_m=0.05, hit_depth_m=depth, hit_vote=vote))
+    rng = np.random.default_rng(0)
+    ys = np.linspace(-0.5, 0.5, 50)
+    for _ in range(20):
+        end = np.column_stack((1.0 + rng.normal(0.0, 0.01, ys.size), ys))   # wall at x = 1
+        g.integrate((0.0, 0.0), end, np.ones(ys.size, bool))
+    v = g.to_ros_values(occupied_thresh=0.25, free_thresh=0.25)
+    rows = slice(int(g.world_to_cell(0.0, -0.4)[1]), int(g.world_to_cell(0.0, 0.4)[1]))
+    wall, front = int(g.world_to_cell(1.025, 0.0)[0]), int(g.world_to_cell(0.975, 0.0)[0])
+    assert (v[rows, wall] == 100).all()                          # the wall cells
+    occupied = int((v[rows, front] == 100).sum())               # the free cells in front
+    assert occupied + int((v[rows, front] == 0).sum()) == 17
+    assert {'all': occupied == 17, 'some': 0 < occupied < 17, 'none': occupied == 0}[thick]
+    assert _value_at(g, v, 0.5, 0.0) == 0
+
+
+def test_hit_depth_must_stay_below_the_resolution():
+    with pytest.raises(ValueError, match='hit_depth_m'):
+        GridConfig(resolution_m=0.05, hit_depth_m=0.05).validate()
+    with pytest.raises(ValueError, match='hit_depth_m'):
+        GridConfig(hit_depth_m=-0.01).validate()

@@ -27,6 +27,8 @@ class GridConfig:
     min_logodds: float = -2.5
     max_logodds: float = 4.0
     hit_free_margin_m: float = 0.05  # hit rays clear space only up to this short of the hit
+    hit_depth_m: float = 0.02       # the hit marks the cell this far behind the measured point
+    hit_vote: bool = True           # a cell is hit only if more beams end in it than pass it
     grow_margin_m: float = 4.0      # extra room added on each growth, so growth is rare
     max_side_m: float = 400.0       # hard bound on either side: memory stays bounded
     ray_step_fraction: float = 0.5  # ray sampling step as a fraction of the resolution
@@ -38,6 +40,8 @@ class GridConfig:
             raise ValueError('hit_logodds must be > 0 and miss_logodds < 0')
         if not self.min_logodds < 0.0 < self.max_logodds:
             raise ValueError('min_logodds must be < 0 < max_logodds')
+        if not 0.0 <= self.hit_depth_m < self.resolution_m:
+            raise ValueError(f'hit_depth_m must be in [0, resolution), got {self.hit_depth_m}')
         if not 0.0 < self.ray_step_fraction <= 1.0:
             raise ValueError('ray_step_fraction must be in (0, 1]')
 
@@ -148,18 +152,48 @@ class OccupancyGrid:
         woy = self.origin_xy[1] + wy0 * res
 
         d = end - (ox, oy)
+        length = np.hypot(d[:, 0], d[:, 1])
+        unit = d / np.maximum(length, 1e-9)[:, None]
         margin = self.config.hit_free_margin_m
+        hidx = None
+        if hit.any():
+            hit_xy = end[hit] - (wox, woy)
+            if self.config.hit_depth_m > 0.0:
+                # A surface on a cell border (range noise puts half its hits in the free
+                # cell in front) is the cell behind's: else every such wall is a cell thicker.
+                hit_xy = hit_xy + unit[hit] * self.config.hit_depth_m
+            hx = np.clip((hit_xy[:, 0] / res).astype(np.int64), 0, win_w - 1)
+            hy = np.clip((hit_xy[:, 1] / res).astype(np.int64), 0, win_h - 1)
+            hidx = hy * win_w + hx
         seen = None
-        if margin > 0.0 and hit.any():
+        vetoed = None
+        if margin > 0.0 and hidx is not None:
             # Stop hit rays' free part short of the hit: pose noise along the beam must not
             # erode the wall cell behind it. The cells of that last stretch were still seen
             # (the beam crossed them): they become observed with their evidence unchanged,
             # and are published free while nothing else is known of them (unknown, they were
             # a false frontier along every wall; occupied, every wall a cell thicker).
-            length = np.hypot(d[:, 0], d[:, 1])
+            passed = self._margin_cells(end[hit] - (wox, woy), unit[hit],
+                                        np.minimum(length[hit], margin), win_w, win_h)
+            seen = np.zeros(win_h * win_w, bool)
+            seen[passed.ravel()] = True
+            if self.config.hit_vote:
+                # A cell is hit in this scan only if more beams end in it than go on through
+                # it (within their last margin): a few short returns in front of a wall do
+                # not make the free cell there occupied.
+                through = passed.copy()
+                through[through == hidx[:, None]] = -1          # a ray's own hit cell
+                through.sort(axis=1)
+                first = np.ones(through.shape, bool)
+                first[:, 1:] = through[:, 1:] != through[:, :-1]
+                through = through[first & (through >= 0)]
+                n_cells = win_h * win_w
+                ends = np.bincount(hidx, minlength=n_cells)
+                goes_on = np.bincount(through, minlength=n_cells)
+                vetoed = (ends > 0) & (ends <= goes_on)
+                seen |= vetoed                              # seen, with no evidence
+            seen = seen.reshape(win_h, win_w)
             scale = np.where(hit, np.maximum(length - margin, 0.0) / np.maximum(length, 1e-9), 1.0)
-            seen = self._margin_cells(end[hit] - (wox, woy), d[hit] / np.maximum(
-                length[hit], 1e-9)[:, None], np.minimum(length[hit], margin), win_w, win_h)
             d = d * scale[:, None]
         free = self._free_cells(ox - wox, oy - woy, d, win_w, win_h)
         # Free-only rays also clear their end cell.
@@ -167,12 +201,15 @@ class OccupancyGrid:
             ex = np.clip(((end[~hit, 0] - wox) / res).astype(np.int64), 0, win_w - 1)
             ey = np.clip(((end[~hit, 1] - woy) / res).astype(np.int64), 0, win_h - 1)
             free[ey, ex] = True
-        occ = np.zeros((win_h, win_w), bool)
-        if hit.any():
-            hx = np.clip(((end[hit, 0] - wox) / res).astype(np.int64), 0, win_w - 1)
-            hy = np.clip(((end[hit, 1] - woy) / res).astype(np.int64), 0, win_h - 1)
-            occ[hy, hx] = True
+        occ = np.zeros(win_h * win_w, bool)
+        if hidx is not None:
+            occ[hidx] = True
+            if vetoed is not None:
+                occ &= ~vetoed
+            occ = occ.reshape(win_h, win_w)
             free &= ~occ
+        else:
+            occ = occ.reshape(win_h, win_w)
         cfg = self.config
         win = self.logodds[wy0:wy1 + 1, wx0:wx1 + 1]
         win[free] = np.maximum(win[free] + cfg.miss_logodds, cfg.min_logodds)
@@ -215,9 +252,10 @@ class OccupancyGrid:
         return free.reshape(win_h, win_w)
 
     def _margin_cells(self, end_win, unit, margin, win_w, win_h):
-        """Return the (win_h, win_w) mask of cells within ``margin`` before each hit.
+        """Return the flat window cell index of samples within ``margin`` before each hit.
 
         end_win: hit points in window metres; unit: beam directions; margin: per-ray length.
+        Shape (rays, samples); a ray's samples start at its end point.
         """
         res = self.resolution
         step = res * self.config.ray_step_fraction
@@ -227,9 +265,7 @@ class OccupancyGrid:
         fy = ((end_win[:, 1:] - unit[:, 1:] * back) / res).astype(np.int64)
         np.clip(fx, 0, win_w - 1, out=fx)
         np.clip(fy, 0, win_h - 1, out=fy)
-        seen = np.zeros((win_h, win_w), bool)
-        seen[fy, fx] = True
-        return seen
+        return fy * win_w + fx
 
     def probabilities(self):
         """Return occupancy probabilities (H, W); unobserved cells are 0.5."""
