@@ -52,8 +52,10 @@ def test_keyframes_follow_the_map_update_distance_and_map_to_odom_is_consistent(
     assert sum(r.keyframe for _, r in results) == slam.keyframes
     truth, last = results[-1]
     assert math.hypot(last.pose[0] - truth[0], last.pose[1] - truth[1]) < 0.03
-    odom_now = slam.odometry.pose_at(last.stamp_s)    # extrapolated past the last sample
-    assert se2.compose(last.map_to_odom, odom_now) == pytest.approx(last.pose, abs=1e-9)
+    # map→odom is placed by the newest scan the odometry samples bracket (not extrapolated)
+    settled = [r for _, r in results if r.stamp_s <= slam.odometry.latest_stamp][-1]
+    odom_then = slam.odometry.pose_at(settled.stamp_s)
+    assert se2.compose(last.map_to_odom, odom_then) == pytest.approx(settled.pose, abs=1e-6)
     assert all(r.used_odometry for _, r in results[1:])
     grid = slam.grid()
     values = grid.to_ros_values()
@@ -68,8 +70,9 @@ def test_odometry_not_used_as_prior_still_places_the_odom_frame():
     results = _drive(slam, seconds=3.0)
     _, last = results[-1]
     assert not any(r.used_odometry for _, r in results)
-    odom_now = slam.odometry.pose_at(last.stamp_s)
-    assert se2.compose(last.map_to_odom, odom_now) == pytest.approx(last.pose, abs=1e-9)
+    settled = [r for _, r in results if r.stamp_s <= slam.odometry.latest_stamp][-1]
+    odom_then = slam.odometry.pose_at(settled.stamp_s)
+    assert se2.compose(last.map_to_odom, odom_then) == pytest.approx(settled.pose, abs=1e-6)
 
 
 def test_without_any_odometry_the_registration_frame_is_the_odom_frame():
@@ -173,3 +176,29 @@ def test_rest_parameters_reach_the_core_and_bad_values_name_the_parameter():
     with pytest.raises(ConfigError, match='map_update_rest_distance'):
         slam_config({'map_update_rest_distance': -0.1})
     assert np.isfinite(config.rest.step_m)
+
+
+def test_map_to_odom_after_a_stop_is_not_off_by_the_odometry_extrapolation():
+    """With 1 Hz odometry a stop is only seen at the next sample; map→odom must not jump.
+
+    Scans past the last sample have extrapolated odometry (still moving at 0.4 m/s after the
+    stop): map→odom from them was off by the overshoot (0.2 m here), and with it the robot
+    pose a consumer computes from /odom and every path sent in odom.
+    """
+    slam = Slam(SlamConfig(initial_pose=(-3.0, 0.0, 0.0)))
+    worst = 0.0
+    for k in range(36):
+        t = 0.1 * k
+        x = -3.0 + 0.4 * min(t, 2.0)
+        if k % 10 == 5:
+            moving = t < 2.0
+            slam.add_odometry(t, (x + 3.0, 0.0, 0.0), (0.4 if moving else 0.0, 0.0, 0.0))
+        ranges, angles = _room_scan((x, 0.0, 0.0))
+        result = slam.process_scan(t + 0.05, ranges, angles)
+        latest = slam.odometry.latest_stamp
+        if result.map_to_odom is None or latest is None:
+            continue
+        seen = se2.compose(result.map_to_odom, slam.odometry.pose_at(latest))
+        truth_x = -3.0 + 0.4 * min(latest, 2.0)
+        worst = max(worst, math.hypot(seen[0] - truth_x, seen[1]))
+    assert worst < 0.06          # the registration's own error; extrapolated: 0.18 m

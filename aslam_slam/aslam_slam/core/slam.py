@@ -29,6 +29,7 @@ from aslam_slam.core.rest import RestConfig, RestDetector
 from aslam_slam.core.scan_points import scan_to_rays
 
 COARSE_MODES = ('auto', 'always', 'never')
+M2O_PENDING = 100        # scans past the last odometry sample kept for map→odom
 
 
 @dataclass(frozen=True)
@@ -136,6 +137,7 @@ class Slam:
         self.correction = (0.0, 0.0, 0.0)     # map ← registration frame
         self.pose = tuple(config.initial_pose)
         self.map_to_odom = None
+        self._m2o_pending = []                # (stamp, registration pose) past the odometry
         self._last_odom = None                # odom pose at the previous scan
         self._last_stamp = None               # stamp of the previous scan
         self._last_reg_pose = None            # registration pose of the previous scan
@@ -170,6 +172,26 @@ class Slam:
         """Add one wheel-odometry sample (odom frame)."""
         if all(math.isfinite(v) for v in pose):
             self.odometry.add(stamp_s, pose, twist)
+            self._settle_map_to_odom()
+
+    def _settle_map_to_odom(self):
+        """Place map→odom with the newest scan that odometry now reaches past.
+
+        A scan newer than the last odometry sample only has extrapolated odometry, wrong as
+        soon as the robot speeds up, slows or stops (over LoRa the samples are ~1 s apart:
+        right after a stop, map→odom was off by the whole overshoot, and so was every path
+        sent in odom). Such scans wait here until the next sample brackets them.
+        """
+        latest = self.odometry.latest_stamp
+        if not self._m2o_pending or latest is None:
+            return
+        reached = [entry for entry in self._m2o_pending if entry[0] <= latest]
+        if not reached:
+            return
+        stamp, reg_pose = reached[-1]
+        odom = self.odometry.pose_at(stamp)
+        self.map_to_odom = se2.compose(se2.compose(self.correction, reg_pose), se2.inverse(odom))
+        self._m2o_pending = [entry for entry in self._m2o_pending if entry[0] > latest]
 
     def process_scan(self, stamp_s, ranges_m, angles_rad, mount=(0.0, 0.0, 0.0)):
         """Process one scan; return a ScanResult (None if the scan had too few points)."""
@@ -244,7 +266,12 @@ class Slam:
         self._last_stamp = stamp_s
         self._last_reg_pose = result.pose
         if odom is not None:
-            self.map_to_odom = se2.compose(pose, se2.inverse(odom))
+            if stamp_s <= self.odometry.latest_stamp or self.map_to_odom is None:
+                self.map_to_odom = se2.compose(pose, se2.inverse(odom))
+                self._m2o_pending = []
+            else:
+                self._m2o_pending = self._m2o_pending[-(M2O_PENDING - 1):] + [
+                    (stamp_s, result.pose)]
         elif len(self.odometry) == 0 and stamp_s - self._first_stamp >= cfg.odom_timeout_s:
             # No odometry at all: the registration's own frame stands in for odom. Not before
             # odom_timeout_s: over LoRa the first /odom often comes after the first scans, and
