@@ -31,6 +31,12 @@ slam:
     # beam must not erode walls); that last stretch is observed with its evidence unchanged
     # (published free while nothing else is known of it)
     hit_free_margin_m: 0.05
+    # a hit marks the cell this far behind the measured point (below the resolution): a
+    # surface on a cell border then marks that one cell, not also the free one in front
+    hit_depth_m: 0.02
+    # a cell is hit in a scan only if more of its beams end in it than go on through it
+    # (within hit_free_margin_m of their ends): a few short returns do not thicken a wall
+    hit_vote: true
     # use /odom as the registration motion prior
     use_odometry: true
     # odometry older than this (vs the scan) is not used
