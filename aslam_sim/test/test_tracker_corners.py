@@ -8,10 +8,10 @@ from aslam_sim.base_firmware.tracker import PathTracker, TrackerConfig
 from aslam_sim.robot import RobotLimits, integrate_pose
 
 
-def drive(points, config, dt=0.01, limit_s=60.0):
+def drive(points, config, dt=0.01, limit_s=60.0, start=(0.0, 0.0, 0.0)):
     """Return (max distance [m] of the robot from the polyline, time [s] to finish)."""
     acc = RobotLimits().max_lin_acc_mps2 * dt
-    pose, v = (0.0, 0.0, 0.0), np.zeros(3)
+    pose, v = start, np.zeros(3)
     tracker = PathTracker(points, 0.25, config, pose)
     pts = np.asarray(points, float)
     worst, t = 0.0, 0.0
@@ -39,3 +39,17 @@ def test_gentle_bends_and_straight_lines_unchanged():
     assert straight[0] < 1e-6 and straight[1] < 10.0
     gentle = [(0.0, 0.0), (1.0, 0.0), (1.5, 0.1), (2.5, 0.2)]       # 11 deg and 6 deg turns
     assert drive(gentle, TrackerConfig()) == drive(gentle, TrackerConfig(corner_angle_rad=3.0))
+
+
+def test_a_path_that_starts_behind_the_robot_is_joined_not_stalled_on():
+    """Re-planned while driving, a path starts where the robot was ~1 s earlier (LoRa).
+
+    The robot is already past the first waypoint, and here on the corner after it: the
+    tracker waited for the first waypoint forever (standing still: the base reported a
+    stall and the goal was given up), or turned back to it.
+    """
+    path = [(0.0, 0.0), (0.18, 0.0), (0.43, 0.23), (0.58, 0.53), (0.66, 0.71)]
+    worst, t = drive(path, TrackerConfig(), start=(0.18, 0.0, 0.0))
+    assert t < 10.0 and worst < 0.05
+    worst, t = drive(path, TrackerConfig(), start=(0.22, 0.03, 0.0))   # off it, past the corner
+    assert t < 10.0

@@ -66,8 +66,13 @@ class PathTracker:
             radius = self.cfg.corner_radius_m if self.corner[self.index] else \
                 self.cfg.waypoint_radius_m
             near = np.hypot(*(p - a)) < radius
-            # beyond the waypoint along the segment that leads to it (corner already cut)
-            passed = self.index > 0 and np.dot(p - a, a - self.points[self.index - 1]) > 0.0
+            # beyond the waypoint along the segment that leads to it (corner already cut); the
+            # first one along the segment leaving it: a path planned from where the robot was
+            # before the path got to it starts behind the robot, which must not turn back
+            if self.index > 0:
+                passed = np.dot(p - a, a - self.points[self.index - 1]) > 0.0
+            else:
+                passed = np.dot(p - a, self.points[1] - a) > 0.0
             if not (near or passed):
                 break
             self.index += 1
