@@ -136,8 +136,11 @@ def test_link_cut_stops_robot_within_command_timeout(launch, sim_base, client, k
             at_rest = now
         time.sleep(0.002)
     assert commanded_zero is not None and at_rest is not None
-    # deadman = 1 s after the last frame heard (<= the cut), checked every 50 ms control tick
-    assert commanded_zero - t_cut <= 1.0 + 0.1
+    # deadman = 1 s after the last frame heard (<= the cut), checked every 50 ms control tick;
+    # this loop polls in wall time at 3x sim speed, so on a loaded machine it notices late
+    # (1.11 s once under a full test run); without the deadman the base runs on until the
+    # link-lost abort, seconds later
+    assert commanded_zero - t_cut <= 1.0 + 0.25
     assert at_rest - t_cut <= 1.0 + 0.1 + 0.4 / robot.limits.max_lin_acc_mps2 + 0.05
     x0 = robot.true_pose[0]
     sb.sim.clock.sleep(1.0, timeout_s=5.0)
