@@ -1,11 +1,13 @@
 """`ros2 run aslam_slam offline_slam`: the SLAM core over a recorded log, as fast as it goes.
 
-    offline_slam --carmen LOG | --breezy DAT | --bag DIR [--no-odom] --out DIR
+    offline_slam --carmen LOG | --breezy DAT | --bag DIR [--no-odom] [--no-global-pass] --out DIR
 
 Writes DIR/trajectory.tum (t x y z qx qy qz qw), DIR/map.pgm + map.yaml (nav2 map_server)
 and DIR/report.json (scans, processing seconds, real-time factor, per-scan timing
-percentiles). Settings are the slam node's parameters: ``--params slam.yaml`` (a ROS
-parameter file) and ``--set name=value`` override the defaults.
+percentiles). Scans alone, a global pass (wide loop search, robust optimisation) runs after
+the last scan (Intel: ~25 s for 910 scans; ``--no-global-pass`` skips it). Settings are the
+slam node's parameters: ``--params slam.yaml`` (a ROS parameter file) and ``--set
+name=value`` override the defaults.
 """
 
 import argparse
@@ -29,6 +31,8 @@ def _parse_args(argv):
     src.add_argument('--bag', metavar='DIR', help='rosbag2 bag with /scan and /odom')
     p.add_argument('--out', required=True, metavar='DIR', help='output directory')
     p.add_argument('--no-odom', action='store_true', help='ignore odometry: scans alone')
+    p.add_argument('--no-global-pass', action='store_true',
+                   help='skip the global pass after the last scan (scans alone)')
     p.add_argument('--params', metavar='YAML', help='ROS parameter file (slam: ros__parameters)')
     p.add_argument('--set', action='append', default=[], metavar='NAME=VALUE',
                    help='override one slam parameter (YAML value syntax)')
@@ -88,10 +92,11 @@ def main(argv=None):
         return 1
     initial = values.get('initial_pose')
     result = pipeline.run(recording, config, use_odometry=not args.no_odom,
-                          initial_pose=initial)
+                          initial_pose=initial, finalize=not args.no_global_pass)
     data = pipeline.write_outputs(args.out, result, recording)
     print(json.dumps({k: data[k] for k in ('scans', 'keyframes', 'loop_closures',
-                                           'processing_s', 'real_time_factor')}, default=float))
+                                           'processing_s', 'real_time_factor', 'global_pass_s')},
+                     default=float))
     return 0
 
 

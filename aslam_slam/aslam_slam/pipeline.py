@@ -27,6 +27,8 @@ class RunResult:
     skipped_scans: int
     duration_s: float        # recording time span
     cpu_s: float = 0.0       # process CPU time of the run (robust on a shared machine)
+    finalize: dict = None    # statistics of Slam.finalize (None: it did not run)
+    finalize_s: float = 0.0  # its wall time, not in wall_s (the node never runs it)
 
     @property
     def real_time_factor(self):
@@ -37,8 +39,12 @@ class RunResult:
         return self.duration_s / self.cpu_s if self.cpu_s > 0 else float('inf')
 
 
-def run(recording, config, use_odometry=True, initial_pose=None):
-    """Feed every odometry sample and scan of the recording, in time order, to a new Slam."""
+def run(recording, config, use_odometry=True, initial_pose=None, finalize=True):
+    """Feed every odometry sample and scan of the recording, in time order, to a new Slam.
+
+    With finalize, Slam.finalize (the global pass, scans alone) runs after the last scan;
+    its time is kept apart from the per-scan processing time the real-time factor uses.
+    """
     if initial_pose is None and recording.reference is not None and len(recording.reference):
         initial_pose = tuple(recording.reference[0, 1:])
     config = replace(config, use_odometry=use_odometry and bool(recording.odometry),
@@ -66,8 +72,11 @@ def run(recording, config, use_odometry=True, initial_pose=None):
     slam.grid()                      # a final rebuild after the last loop closures counts too
     wall = time.perf_counter() - start
     cpu = time.process_time() - cpu_start
+    t0 = time.perf_counter()
+    stats = slam.finalize() if finalize else None
     return RunResult(slam, wall, {k: np.asarray(v) for k, v in timings.items()},
-                     len(recording.scans), skipped, recording.duration_s, cpu)
+                     len(recording.scans), skipped, recording.duration_s, cpu, stats,
+                     time.perf_counter() - t0 if stats is not None else 0.0)
 
 
 def percentiles(values_ms):
@@ -91,6 +100,8 @@ def report(result, recording, extra=None):
         'scans_skipped': result.skipped_scans,
         'keyframes': slam.keyframes,
         'loop_closures': slam.loop_closures,
+        'global_pass': result.finalize,
+        'global_pass_s': result.finalize_s,
         'used_odometry': slam.config.use_odometry,
         'processing_s': result.wall_s,
         'recording_s': result.duration_s,

@@ -25,15 +25,17 @@ class Edge:
     z: tuple
     information: np.ndarray
     loop: bool = False
+    robust: bool = False    # may be an outlier: down-weighted by the DCS kernel if enabled
 
 
 class PoseGraph:
     """Keyframe poses (x, y, yaw) and the edges between them."""
 
-    def __init__(self, robust_scale=0.0):
+    def __init__(self, robust_scale=0.0, dcs_phi=0.0):
         self._poses = np.zeros((0, 3))
         self.edges = []
         self.robust_scale = robust_scale    # > 0: Cauchy weight on loop edges (χ units)
+        self.dcs_phi = dcs_phi              # > 0: dynamic covariance scaling on robust edges
         self._arrays = None                 # edge arrays, rebuilt when the edges change
         self._arrays_key = None
 
@@ -52,8 +54,9 @@ class PoseGraph:
     def set_pose(self, i, pose):
         self._poses[i] = pose
 
-    def add_edge(self, i, j, z, information, loop=False):
-        self.edges.append(Edge(int(i), int(j), tuple(z), np.asarray(information, float), loop))
+    def add_edge(self, i, j, z, information, loop=False, robust=False):
+        self.edges.append(Edge(int(i), int(j), tuple(z), np.asarray(information, float), loop,
+                               robust))
 
     @property
     def loop_count(self):
@@ -67,13 +70,14 @@ class PoseGraph:
                             np.array([e.j for e in self.edges]),
                             np.array([e.z for e in self.edges], dtype=float),
                             np.array([e.information for e in self.edges], dtype=float),
-                            np.array([e.loop for e in self.edges]))
+                            np.array([e.loop for e in self.edges]),
+                            np.array([e.robust for e in self.edges]))
             self._arrays_key = key
         return self._arrays
 
     def _linearise(self, poses):
         """Return errors (E, 3), Jacobians A, B (E, 3, 3), information (E, 3, 3), loop mask."""
-        ei, ej, z, omega, loop = self._edge_arrays()
+        ei, ej, z, omega, loop, _ = self._edge_arrays()
         xi, xj = poses[ei], poses[ej]
         ci, si = np.cos(xi[:, 2]), np.sin(xi[:, 2])
         cz, sz = np.cos(z[:, 2]), np.sin(z[:, 2])
@@ -121,6 +125,11 @@ class PoseGraph:
             c = self.robust_scale
             if c > 0.0:
                 weight[loop] = 1.0 / (1.0 + (chi[loop] / c) ** 2)   # Cauchy
+            if self.dcs_phi > 0.0:
+                # Agarwal et al. 2013: scale s = min(1, 2Φ / (Φ + χ²)), information × s².
+                robust = self._edge_arrays()[5]
+                s = np.minimum(1.0, 2.0 * self.dcs_phi / (self.dcs_phi + chi[robust] ** 2))
+                weight[robust] *= s * s
             w_omega = omega * weight[:, None, None]
             at_o = np.einsum('eki,ekj->eij', a, w_omega)
             bt_o = np.einsum('eki,ekj->eij', b, w_omega)

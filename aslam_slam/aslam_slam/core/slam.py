@@ -20,6 +20,7 @@ from scipy.spatial import cKDTree
 
 from aslam_slam.core import se2
 from aslam_slam.core.correlative import LikelihoodField, icp_inliers, match
+from aslam_slam.core.global_pass import GlobalPassConfig, run_global_pass
 from aslam_slam.core.loop_closure import FieldCache, LoopClosureConfig, detect
 from aslam_slam.core.occupancy_grid import GridConfig, OccupancyGrid
 from aslam_slam.core.odometry import OdometryBuffer
@@ -69,6 +70,7 @@ class SlamConfig:
     grid: GridConfig = field(default_factory=GridConfig)
     loop: LoopClosureConfig = field(default_factory=LoopClosureConfig)
     rest: RestConfig = field(default_factory=RestConfig)   # a keyframe where the robot stops
+    global_pass: GlobalPassConfig = field(default_factory=GlobalPassConfig)  # Slam.finalize
 
     def validate(self):
         checks = {
@@ -104,6 +106,7 @@ class SlamConfig:
         self.grid.validate()
         self.loop.validate()
         self.rest.validate()
+        self.global_pass.validate()
 
 
 @dataclass(frozen=True)
@@ -162,6 +165,8 @@ class Slam:
         self.local_map_rebuilds = 0
         self.rest_keyframes = 0               # keyframes taken where the robot came to rest
         self.loop_closures = 0
+        self.global_closures = 0              # closures the global pass (finalize) added
+        self.scans_with_prior = 0             # scans registered with an odometry prior
         self.rejected_scans = 0
         self.stale_odometry = 0
 
@@ -251,6 +256,7 @@ class Slam:
             # an identity map→odom meanwhile puts the robot at the odom origin in the map.
             self.map_to_odom = self.correction
         self.scans_processed += 1
+        self.scans_with_prior += motion is not None
         return ScanResult(
             stamp_s=stamp_s, pose=pose, map_to_odom=self.map_to_odom, keyframe=keyframe,
             loop_closures=closures, constraint_ratio=result.constraint_ratio,
@@ -260,6 +266,32 @@ class Slam:
                        'registration': (t3 - t2) * 1e3, 'loop': (t4 - t3) * 1e3,
                        'map': (t5 - t4) * 1e3, 'total': (t5 - t0) * 1e3},
             rest_keyframe=rest)
+
+    def finalize(self):
+        """After the last scan: the global pass (wide loop search, robust optimisation).
+
+        Runs only with loop closure on and when most scans had no odometry prior (scans
+        alone), unless the pass's scans_alone_only is off; rebuilds the grid and re-expresses
+        the trajectory through the optimised keyframes. Returns the pass's statistics (None
+        if it did not run).
+        """
+        cfg = self.config.global_pass
+        if not cfg.enabled or not self.config.loop.enabled or len(self.graph) < 2 or (
+                cfg.scans_alone_only and 2 * self.scans_with_prior > self.scans_processed):
+            return None
+        t0 = time.perf_counter()
+        self.graph, stats = run_global_pass(self.graph, self._kf_points, self._kf_travel, cfg)
+        self.global_closures = stats['wide_closures'] + stats['narrow_closures']
+        self.correction = se2.compose(tuple(self.graph.poses[-1]),
+                                      se2.inverse(self._kf_reg_poses[-1]))
+        self.pose = se2.compose(self.correction, self._last_reg_pose)
+        if self._last_odom is not None:
+            self.map_to_odom = se2.compose(self.pose, se2.inverse(self._last_odom))
+        elif len(self.odometry) == 0 and self.map_to_odom is not None:
+            self.map_to_odom = self.correction
+        self.rebuild_grid()
+        stats['seconds'] = time.perf_counter() - t0
+        return stats
 
     # ---------------------------------------------------------------- outputs
     @property

@@ -1,0 +1,214 @@
+"""Global back-end pass over a finished run: dense loop search and robust optimisation.
+
+Scans alone, the front end makes a few large local errors (a pose 1 m short in a corridor, a
+wrong turn into an unmapped room); every keyframe after such a wrong sequential edge is off
+by metres, and its own loop closures, searched around that wrong estimate in a narrow
+window, tie it to its own wrong neighbours. Offline, after the last scan, this pass looks for
+closures between every pair of keyframes that could be the same place within the error the
+run may have (a wide window, matched at a coarse resolution and refined by ICP), keeps those
+whose scan fits the candidate's submap tightly, and optimises all edges with dynamic
+covariance scaling (Agarwal et al. 2013) on the loop edges, relaxed from almost least
+squares to a tight kernel (graduated non-convexity): the many mutually consistent true
+closures then outvote the wrong sequential edges and the closures made around them.
+A second, narrow round around the corrected estimate adds the closures it could not see.
+"""
+
+from dataclasses import dataclass
+import math
+
+from kiss_icp.pybind import kiss_icp_pybind as kiss
+import numpy as np
+from scipy.spatial import cKDTree
+
+from aslam_slam.core import se2
+from aslam_slam.core.correlative import LikelihoodField, match
+from aslam_slam.core.pose_graph import PoseGraph
+from aslam_slam.core.scan_points import to_xyz
+
+
+@dataclass(frozen=True)
+class GlobalPassConfig:
+    """Settings of the global pass (run by Slam.finalize)."""
+
+    enabled: bool = True
+    scans_alone_only: bool = True      # skip when most scans had an odometry prior
+    every: int = 3                     # search from every n-th keyframe
+    search_radius_m: float = 10.0      # candidates this close in the run's estimate ...
+    window_xy_m: float = 7.0           # ... searched this far around it (first round)
+    window_yaw_rad: float = 0.4
+    refine_radius_m: float = 4.0       # second round, around the corrected estimate
+    refine_window_xy_m: float = 1.0
+    refine_window_yaw_rad: float = 0.2
+    min_travel_m: float = 10.0         # a closure spans at least this much path
+    submap_keyframes: int = 5          # neighbours on each side of the candidate
+    max_candidates: int = 6            # per searching keyframe, spread along the path
+    coarse_resolution_m: float = 0.1   # wide search grid; ICP refines the peak
+    coarse_sigma_m: float = 0.1
+    min_score: float = 0.3             # coarse score worth an ICP
+    inlier_distance_m: float = 0.10
+    min_inlier_fraction: float = 0.8   # share of scan points on the submap after ICP
+    min_points: int = 40
+    sigma_xy_m: float = 0.05           # information of a found closure
+    sigma_yaw_rad: float = 0.02
+    phi_schedule: tuple = (1e4, 1e3, 1e2, 1e1, 1.0)   # DCS Φ, loosest first
+    iterations: int = 30               # Gauss–Newton steps per Φ
+
+    def validate(self):
+        checks = {
+            'every': self.every >= 1,
+            'search_radius_m': self.search_radius_m > 0.0,
+            'window_xy_m': self.window_xy_m > 0.0,
+            'window_yaw_rad': self.window_yaw_rad > 0.0,
+            'refine_radius_m': self.refine_radius_m >= 0.0,
+            'refine_window_xy_m': self.refine_window_xy_m > 0.0,
+            'refine_window_yaw_rad': self.refine_window_yaw_rad > 0.0,
+            'min_travel_m': self.min_travel_m >= 0.0,
+            'submap_keyframes': self.submap_keyframes >= 0,
+            'max_candidates': self.max_candidates >= 1,
+            'coarse_resolution_m': self.coarse_resolution_m > 0.0,
+            'coarse_sigma_m': self.coarse_sigma_m > 0.0,
+            'min_inlier_fraction': 0.0 < self.min_inlier_fraction <= 1.0,
+            'sigma_xy_m': self.sigma_xy_m > 0.0,
+            'sigma_yaw_rad': self.sigma_yaw_rad > 0.0,
+            'phi_schedule': len(self.phi_schedule) > 0 and all(p > 0 for p in self.phi_schedule),
+            'iterations': self.iterations >= 1,
+        }
+        bad = [k for k, ok in checks.items() if not ok]
+        if bad:
+            raise ValueError(f'invalid global pass setting(s): {", ".join(bad)}')
+
+    @property
+    def information(self):
+        return np.diag([1.0 / self.sigma_xy_m ** 2, 1.0 / self.sigma_xy_m ** 2,
+                        1.0 / self.sigma_yaw_rad ** 2])
+
+
+@dataclass(frozen=True)
+class Closure:
+    """A verified closure: pose of keyframe j in keyframe i's frame."""
+
+    i: int
+    j: int
+    z: tuple
+    inlier_fraction: float
+
+
+def candidate_pairs(poses, travel_m, radius_m, config):
+    """Return (i, j) pairs: j every config.every keyframes, i up to max_candidates per j.
+
+    i is an older keyframe within radius_m of j in the estimate whose whole submap was
+    passed at least min_travel_m of path before j; picks are spread along the path.
+    """
+    poses = np.asarray(poses)
+    travel = np.asarray(travel_m)
+    n = len(poses)
+    hi = np.minimum(np.arange(n) + config.submap_keyframes, n - 1)
+    span_end = travel[hi]                 # path at the last keyframe of i's submap
+    pairs = []
+    for j in range(0, n, config.every):
+        old = np.nonzero(travel[j] - span_end[:j] >= config.min_travel_m)[0]
+        if len(old) == 0:
+            continue
+        d = np.hypot(*(poses[old, :2] - poses[j, :2]).T)
+        near = old[d <= radius_m][np.argsort(d[d <= radius_m])]
+        picked = []
+        for i in near:
+            if all(abs(travel[i] - travel[p]) > config.min_travel_m / 2 for p in picked):
+                picked.append(int(i))
+            if len(picked) >= config.max_candidates:
+                break
+        pairs.extend((i, j) for i in picked)
+    return pairs
+
+
+class _Submap:
+    """Keyframe i and its neighbours in i's frame: coarse field, ICP voxel map, k-d tree."""
+
+    def __init__(self, poses, points, i, config, margin_m):
+        lo = max(0, i - config.submap_keyframes)
+        hi = min(len(points), i + config.submap_keyframes + 1)
+        inv = se2.inverse(tuple(poses[i]))
+        self.points = np.concatenate([
+            se2.transform_points(se2.compose(inv, tuple(poses[k])), points[k])
+            for k in range(lo, hi)])
+        self.field = LikelihoodField(self.points, config.coarse_resolution_m,
+                                     config.coarse_sigma_m, margin_m=margin_m)
+        self.voxels = kiss._VoxelHashMap(0.1, 1e3, 20)
+        self.voxels._add_points(kiss._Vector3dVector(to_xyz(self.points)))
+        self.tree = cKDTree(self.points)
+
+
+def verify(submap, scan_points, guess, window_xy_m, window_yaw_rad, config):
+    """Match body-frame scan points to a submap around guess; return (pose, inliers) or None."""
+    if len(submap.points) < config.min_points or len(scan_points) < config.min_points:
+        return None
+    coarse = match(submap.field, scan_points, guess, window_xy_m, window_yaw_rad)
+    if coarse.score < config.min_score:
+        return None
+    icp = kiss._Registration(50, 1e-4, 1)
+    refined = icp._align_points_to_map(kiss._Vector3dVector(to_xyz(scan_points)),
+                                       submap.voxels, se2.to_matrix4(coarse.pose), 0.3, 0.1)
+    pose = se2.from_matrix4(refined)
+    if math.hypot(pose[0] - coarse.pose[0], pose[1] - coarse.pose[1]) > 0.3:
+        return None                         # ICP ran away from the correlative peak
+    d, _ = submap.tree.query(se2.transform_points(pose, scan_points))
+    inliers = float(np.mean(d <= config.inlier_distance_m))
+    return (pose, inliers) if inliers >= config.min_inlier_fraction else None
+
+
+def search(poses, points, travel_m, config, radius_m, window_xy_m, window_yaw_rad,
+           known=()):
+    """Return the Closures verified between candidate pairs (skipping known (i, j) pairs).
+
+    Pairs are grouped by candidate, so each submap is built once and dropped after use.
+    """
+    known = set(known)
+    by_i = {}
+    for i, j in candidate_pairs(poses, travel_m, radius_m, config):
+        if (i, j) not in known:
+            by_i.setdefault(i, []).append(j)
+    found = []
+    for i, js in sorted(by_i.items()):
+        submap = _Submap(poses, points, i, config, window_xy_m + 0.5)
+        for j in js:
+            guess = se2.relative(tuple(poses[i]), tuple(poses[j]))
+            hit = verify(submap, points[j], guess, window_xy_m, window_yaw_rad, config)
+            if hit is not None:
+                found.append(Closure(i, j, hit[0], hit[1]))
+    return found
+
+
+def optimize_robust(graph, config):
+    """Optimise graph in place with DCS on its robust edges, Φ from loosest to tightest."""
+    for phi in config.phi_schedule:
+        graph.dcs_phi = phi
+        graph.optimize(config.iterations)
+    return graph
+
+
+def robust_graph(graph, closures, config):
+    """Return a new PoseGraph: graph's nodes and edges (loops robust) plus the closures."""
+    out = PoseGraph()
+    for p in graph.poses:
+        out.add_node(p)
+    for e in graph.edges:
+        out.add_edge(e.i, e.j, e.z, e.information, e.loop, robust=e.loop or e.robust)
+    for c in closures:
+        out.add_edge(c.i, c.j, c.z, config.information, loop=True, robust=True)
+    return out
+
+
+def run_global_pass(graph, points, travel_m, config):
+    """Run the global pass on a finished run's pose graph; return (new graph, statistics)."""
+    wide = search(graph.poses, points, travel_m, config, config.search_radius_m,
+                  config.window_xy_m, config.window_yaw_rad)
+    out = optimize_robust(robust_graph(graph, wide, config), config)
+    narrow = []
+    if config.refine_radius_m > 0.0:
+        narrow = search(out.poses, points, travel_m, config, config.refine_radius_m,
+                        config.refine_window_xy_m, config.refine_window_yaw_rad,
+                        known={(c.i, c.j) for c in wide})
+        for c in narrow:
+            out.add_edge(c.i, c.j, c.z, config.information, loop=True, robust=True)
+        optimize_robust(out, config)
+    return out, {'wide_closures': len(wide), 'narrow_closures': len(narrow)}

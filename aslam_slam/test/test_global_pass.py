@@ -1,0 +1,177 @@
+"""The global back-end pass: wide loop search and robust (DCS, graduated) optimisation."""
+
+import math
+
+import numpy as np
+import pytest
+
+from aslam_slam.core import se2
+from aslam_slam.core.global_pass import (
+    GlobalPassConfig,
+    optimize_robust,
+    robust_graph,
+    run_global_pass,
+    search,
+)
+from aslam_slam.core.pose_graph import PoseGraph
+from aslam_slam.core.slam import Slam, SlamConfig
+
+SEQ_INFO = np.diag([400.0, 400.0, 2500.0])
+LOOP_INFO = GlobalPassConfig().information
+SHIFT = 3.0          # the wrong sequential edge puts the rest of the run this far ahead (m)
+
+
+def _laps(laps=2, side=(16, 8)):
+    """Keyframe poses 1 m apart around a 16 × 8 m rectangle, laps times."""
+    poses = [(0.0, 0.0, 0.0)]
+    for _ in range(laps):
+        for n in (side[0], side[1], side[0], side[1]):
+            for k in range(n):
+                turn = math.pi / 2 if k == n - 1 else 0.0
+                poses.append(se2.compose(poses[-1], (1.0, 0.0, turn)))
+    return np.array(poses[:-1])
+
+
+def _world(seed=3):
+    """Points on the walls of a ring corridor around the track, plus random boxes."""
+    rng = np.random.default_rng(seed)
+    segs = [((-2, -2), (18, -2)), ((18, -2), (18, 10)), ((18, 10), (-2, 10)),
+            ((-2, 10), (-2, -2)), ((2, 2), (14, 2)), ((14, 2), (14, 6)), ((14, 6), (2, 6)),
+            ((2, 6), (2, 2))]
+    for _ in range(25):                                  # clutter that makes places unique
+        c = rng.uniform((-1.5, -1.5), (17.5, 9.5))
+        if -1.0 < c[1] < 1.0 or 7.0 < c[1] < 9.0 or -1.0 < c[0] < 1.0 or 15.0 < c[0] < 17.0:
+            continue                                    # keep the track itself free
+        w = rng.uniform(0.2, 0.8, 2)
+        x0, y0 = c - w / 2
+        x1, y1 = c + w / 2
+        segs += [((x0, y0), (x1, y0)), ((x1, y0), (x1, y1)), ((x1, y1), (x0, y1)),
+                 ((x0, y1), (x0, y0))]
+    pts = []
+    for a, b in segs:
+        a, b = np.asarray(a, float), np.asarray(b, float)
+        n = max(2, int(np.hypot(*(b - a)) / 0.05))
+        pts.append(a + np.linspace(0.0, 1.0, n)[:, None] * (b - a))
+    return np.concatenate(pts)
+
+
+def _scans(true, world, reach_m=7.0):
+    out = []
+    for p in true:
+        near = world[np.hypot(*(world - p[:2]).T) <= reach_m]
+        out.append(se2.transform_points(se2.inverse(tuple(p)), near).astype(np.float32))
+    return out
+
+
+def _front_end(true, wrong_at):
+    """Estimate and graph of a front end whose edge into wrong_at overshoots by SHIFT.
+
+    The wrong edge is loose along its travel (an ambiguous corridor match, as Slam makes it);
+    the closures the front end then made around the wrong estimate are tight and wrong.
+    """
+    est = [tuple(true[0])]
+    g = PoseGraph()
+    g.add_node(true[0])
+    for k in range(1, len(true)):
+        z = se2.relative(tuple(true[k - 1]), tuple(true[k]))
+        info = SEQ_INFO
+        if k == wrong_at:
+            z = (z[0] + SHIFT, z[1], z[2])
+            cov = np.linalg.inv(SEQ_INFO[:2, :2]) + SHIFT ** 2 * np.diag([1.0, 0.0])
+            info = SEQ_INFO.copy()
+            info[:2, :2] = np.linalg.inv(cov)
+        est.append(se2.compose(est[-1], z))
+        g.add_node(est[-1])
+        g.add_edge(k - 1, k, z, info)
+    est = np.array(est)
+    lap = len(true) // 2
+    for j in range(wrong_at + 2, len(true), 4):             # wrong: they follow the estimate
+        i = j - lap + 3
+        g.add_edge(i, j, se2.relative(tuple(est[i]), tuple(est[j])), LOOP_INFO, loop=True)
+    return est, g
+
+
+def _errors(poses, true):
+    return np.hypot(*(np.asarray(poses)[:, :2] - true[:, :2]).T)
+
+
+def test_true_closures_outvote_a_wrong_sequential_edge_only_with_graduated_dcs():
+    true = _laps()
+    lap = len(true) // 2
+    wrong_at = lap + 10
+    est, g = _front_end(true, wrong_at)
+    closures = []
+    for j in range(lap + 1, len(true), 2):                 # what a wide search finds
+        i = j - lap
+        z = se2.relative(tuple(true[i]), tuple(true[j]))
+        closures.append(type('C', (), {'i': i, 'j': j, 'z': z})())
+    config = GlobalPassConfig()
+    plain = robust_graph(g, closures, config)
+    plain.optimize(100)                                   # least squares: a compromise
+    robust = optimize_robust(robust_graph(g, closures, config), config)
+    assert _errors(est, true).max() > SHIFT - 0.1
+    assert _errors(plain.poses, true).max() > 0.5
+    assert _errors(robust.poses, true).max() < 0.05
+    # the wrong closures end with almost no weight, the true ones with full weight
+    chi2 = robust.edge_chi2()
+    loops = [k for k, e in enumerate(robust.edges) if e.loop]
+    assert sum(chi2[k] > 100.0 for k in loops) == sum(1 for e in g.edges if e.loop)
+
+
+def test_wide_search_finds_true_closures_metres_from_the_estimate():
+    true = _laps()
+    lap = len(true) // 2
+    est, _ = _front_end(true, lap + 10)
+    scans = _scans(true, _world())
+    travel = np.arange(len(true), dtype=float)
+    config = GlobalPassConfig(every=2, max_candidates=2)
+    found = search(est, scans, travel, config, config.search_radius_m, config.window_xy_m,
+                   config.window_yaw_rad)
+    shifted = [c for c in found if c.j > lap + 10 and c.i < lap]
+    assert len(shifted) >= 8
+    ok = 0
+    for c in shifted:
+        err = se2.relative(se2.relative(tuple(true[c.i]), tuple(true[c.j])), c.z)
+        guess = se2.relative(tuple(est[c.i]), tuple(est[c.j]))
+        ok += math.hypot(err[0], err[1]) < 0.1 and abs(err[2]) < 0.02 \
+            and math.hypot(guess[0] - c.z[0], guess[1] - c.z[1]) > 2.0
+    assert ok >= 0.9 * len(shifted)
+    # a narrow window around the wrong estimate finds none of them
+    narrow = search(est, scans, travel, config, 4.0, 1.0, 0.2)
+    assert not [c for c in narrow if c.j > lap + 12 and c.i < lap]
+
+
+def test_global_pass_repairs_a_run_with_a_wrong_sequential_edge():
+    true = _laps()
+    lap = len(true) // 2
+    est, g = _front_end(true, lap + 10)
+    scans = _scans(true, _world())
+    travel = np.arange(len(true), dtype=float)
+    out, stats = run_global_pass(g, scans, travel, GlobalPassConfig(every=2, max_candidates=2))
+    assert stats['wide_closures'] >= 8
+    assert _errors(est, true)[lap + 10:].min() > SHIFT - 0.1
+    assert _errors(out.poses, true).max() < 0.1
+    assert len(g.edges) < len(out.edges)                  # the input graph is left as it was
+
+
+def test_finalize_runs_for_scans_alone_only_and_validates_its_settings():
+    with pytest.raises(ValueError, match='every'):
+        Slam(SlamConfig(global_pass=GlobalPassConfig(every=0)))
+    with pytest.raises(ValueError, match='phi_schedule'):
+        Slam(SlamConfig(global_pass=GlobalPassConfig(phi_schedule=())))
+    a = np.linspace(-math.pi, math.pi, 360, endpoint=False)
+    c, s = np.cos(a), np.sin(a)
+    for use_odom in (True, False):
+        slam = Slam(SlamConfig(use_odometry=use_odom))
+        for k in range(6):
+            x = 0.6 * k - 1.5                   # along a 10 × 6 m room, walls at ±5, ±3
+            with np.errstate(divide='ignore'):
+                ranges = np.minimum(np.where(c > 0, (5 - x) / c, (-5 - x) / c),
+                                    np.where(s > 0, 3 / s, -3 / s))
+            slam.add_odometry(0.5 * k, (x, 0.0, 0.0))
+            slam.process_scan(0.5 * k, ranges, a)
+        assert slam.keyframes >= 2
+        stats = slam.finalize()
+        assert (stats is None) == use_odom
+        if not use_odom:
+            assert stats['wide_closures'] == 0 and stats['seconds'] >= 0.0
