@@ -8,7 +8,10 @@ Intel runs that give the real-time factor run one at a time, alone, in this proc
   handling, local map never rebuilt, no keyframe search: coarse_ambiguity_gap 0,
   local_map_keyframes 0, s2s_keyframes 0);
   published for Intel (Kümmerle et al. 2009, mean relative error): scan matching 0.22 m,
-  GMapping 0.070 m, graph mapping 0.031 m.
+  GMapping 0.070 m, graph mapping 0.031 m. Then the global pass (Slam.finalize: wide loop
+  search, robust optimisation) on the same run: ATE before and after it, and its seconds.
+  ``--gaps`` adds a table of both at coarse_ambiguity_gap 0.035 / 0.04 / 0.045 (the front end
+  is chaotic across these).
 - Intel with a drifted copy of its odometry (2 % scale, 0.01 rad/m yaw bias, noise); baselines:
   that odometry alone, and scans alone.
 - MIT CSAIL (1988 scans, raw odometry): revisit consistency (median distance between scans of
@@ -49,7 +52,7 @@ def _rss_mb():
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
-def job_intel(mode):
+def job_intel(mode, gap=None):
     from aslam_slam import evaluation, pipeline
     from aslam_slam.core.slam import SlamConfig
     from aslam_slam.datasets import carmen
@@ -64,7 +67,9 @@ def job_intel(mode):
         out['baseline'] = evaluation.ate(np.column_stack((ref[:, 0], drift)), ref)['rmse_m']
     config = SlamConfig(coarse_ambiguity_gap=0.0, local_map_keyframes=0, s2s_keyframes=0) \
         if mode == 'scans_old' else SlamConfig()
-    run = pipeline.run(rec, config, use_odometry=mode == 'odom')
+    if gap is not None:
+        config = dataclasses.replace(config, coarse_ambiguity_gap=gap)
+    run = pipeline.run(rec, config, use_odometry=mode == 'odom', finalize=False)
     traj = run.slam.trajectory()
     # Scans alone break down where the robot enters the unmapped centre (scan ~761, little
     # overlap) and goes down its 1 m corridor (~823): the figure before that, separately.
@@ -72,7 +77,15 @@ def job_intel(mode):
     out.update(ate=evaluation.ate(traj, ref)['rmse_m'],
                loops=run.slam.loop_closures, rtf=run.real_time_factor,
                rtf_cpu=run.real_time_factor_cpu, wall=run.wall_s)
-    return mode, out
+    if mode == 'scans':
+        t0 = time.perf_counter()
+        stats = run.slam.finalize()
+        traj = run.slam.trajectory()
+        out.update(pass_s=time.perf_counter() - t0, pass_closures=run.slam.global_closures,
+                   pass_ate=evaluation.ate(traj, ref)['rmse_m'],
+                   pass_head=evaluation.ate(traj[:INTEL_HEAD], ref[:INTEL_HEAD])['rmse_m'],
+                   pass_ran=stats is not None)
+    return mode if gap is None else f'gap {gap}', out
 
 
 def _odometry_at(rec, stamps):
@@ -182,17 +195,21 @@ def job_featureless(_):
 JOBS = ((job_csail, None), (job_intel, 'scans_old'), (job_sim, None), (job_featureless, None),
         (job_breezy, None))
 ALONE = ((job_intel, 'scans'), (job_intel, 'odom'))     # timed with nothing else of ours running
+GAPS = (0.035, 0.04, 0.045)
 
 
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument('--workers', type=int, default=2)
+    p.add_argument('--gaps', action='store_true',
+                   help='also Intel scans alone at coarse_ambiguity_gap 0.035 / 0.04 / 0.045')
     args, _ = p.parse_known_args(argv)
     t0 = time.perf_counter()
     load0 = os.getloadavg()
     ctx = multiprocessing.get_context('spawn')
+    gaps = ((job_intel, 'scans', g) for g in GAPS) if args.gaps else ()
     with cf.ProcessPoolExecutor(args.workers, mp_context=ctx, max_tasks_per_child=1) as pool:
-        results = dict(f.result() for f in [pool.submit(fn, a) for fn, a in JOBS])
+        results = dict(f.result() for f in [pool.submit(fn, *a) for fn, *a in (*JOBS, *gaps)])
     with cf.ProcessPoolExecutor(1, mp_context=ctx, max_tasks_per_child=1) as alone:
         for fn, a in ALONE:                 # one at a time: the RTF without contention
             results.update([alone.submit(fn, a).result()])
@@ -202,6 +219,10 @@ def main(argv=None):
          f'{r["scans_old"]["ate"]:.3f} previous design; published: scan matching 0.22,',
          f'≤ 0.10; GMapping 0.070, graph 0.031; first {INTEL_HEAD} scans '
          f'{r["scans"]["ate_head"]:.3f} (previous design {r["scans_old"]["ate_head"]:.3f})'),
+        ('Intel, scans alone, global pass', 'ATE RMSE m', r['scans']['pass_ate'],
+         f'{r["scans"]["ate"]:.3f} before the pass (same run)',
+         f'pass {r["scans"]["pass_s"]:.1f} s, {r["scans"]["pass_closures"]} closures; first '
+         f'{INTEL_HEAD} scans {r["scans"]["pass_head"]:.3f} (was {r["scans"]["ate_head"]:.3f})'),
         ('Intel, drifted odometry', 'ATE RMSE m', r['odom']['ate'],
          f'{r["odom"]["baseline"]:.3f} odometry, {r["scans"]["ate"]:.3f} scans alone', ''),
         ('MIT CSAIL, raw odometry', 'revisit median m', r['csail']['revisit'],
@@ -243,6 +264,12 @@ def main(argv=None):
         print(' | '.join(str(v).ljust(w) for v, w in zip(row, widths)))
         if n == 0:
             print('-+-'.join('-' * w for w in widths))
+    if args.gaps:
+        print('\nIntel scans alone | ATE before pass | after | first 760 before | after | pass s')
+        for g in GAPS:
+            v = r[f'gap {g}']
+            print(f'gap {g:<5}          | {v["ate"]:.3f}           | {v["pass_ate"]:.3f} | '
+                  f'{v["ate_head"]:.3f}            | {v["pass_head"]:.3f} | {v["pass_s"]:.1f}')
     loops = {k: v.get('loops') for k, v in r.items() if 'loops' in v}
     print(f'\nloop closures: {loops}; bench wall time {time.perf_counter() - t0:.0f} s; '
           f'load average {load0[0]:.1f} at start, {os.getloadavg()[0]:.1f} at the end')

@@ -127,7 +127,7 @@ def _padded(grid, pad, fill=0.0):
 
 
 def match(field, points_xy, guess, window_xy_m=1.0, window_yaw_rad=0.35, yaw_step_rad=None,
-          max_points=120, batch=16, max_batches=8, alternative_m=0.0):
+          max_points=120, batch=16, max_batches=8, alternative_m=0.0, rank_all=True):
     """Search poses around guess for the best fit of body-frame points to the field.
 
     Returns MatchResult with the best pose (field frame) and its mean fine score. Blocks
@@ -135,6 +135,8 @@ def match(field, points_xy, guess, window_xy_m=1.0, window_yaw_rad=0.35, yaw_ste
     the bound of the next unrefined block (exact) or after max_batches batches.
     With alternative_m > 0 the best-bounded blocks at least that far from the winner are
     refined too: a close runner-up means the scan fits two places (a repetitive corridor).
+    rank_all=False ranks only the blocks the batches can reach (faster for wide windows;
+    ties may then be refined in another order, so the online front end keeps the full sort).
     """
     pts = np.asarray(points_xy, dtype=float).reshape(-1, 2)
     if field.n_points == 0 or len(pts) == 0:
@@ -175,7 +177,13 @@ def match(field, points_xy, guess, window_xy_m=1.0, window_yaw_rad=0.35, yaw_ste
     for a0 in range(0, len(yaws), chunk):
         idx = base[a0:a0 + chunk, None, :] + toff[None, :, None]
         scores[a0:a0 + chunk] = coarse[idx].sum(axis=2) / n
-    order = np.argsort(scores, axis=None)[::-1]
+    if rank_all or alternative_m > 0.0 or scores.size <= batch * max_batches + 1:
+        order = np.argsort(scores, axis=None)[::-1]
+    else:
+        flat_all = scores.ravel()
+        top = np.argpartition(flat_all, flat_all.size - batch * max_batches - 1)
+        top = top[flat_all.size - batch * max_batches - 1:]
+        order = top[np.argsort(flat_all[top])[::-1]]
     flat_scores = scores.ravel()[order]
     fx, fy = np.meshgrid(np.arange(k, dtype=np.int32), np.arange(k, dtype=np.int32),
                          indexing='ij')

@@ -44,6 +44,7 @@ class GlobalPassConfig:
     max_candidates: int = 6            # per searching keyframe, spread along the path
     coarse_resolution_m: float = 0.1   # wide search grid; ICP refines the peak
     coarse_sigma_m: float = 0.1
+    max_points: int = 60               # scan points scored per pose in the wide search
     min_score: float = 0.3             # coarse score worth an ICP
     inlier_distance_m: float = 0.10
     min_inlier_fraction: float = 0.8   # share of scan points on the submap after ICP
@@ -67,6 +68,7 @@ class GlobalPassConfig:
             'max_candidates': self.max_candidates >= 1,
             'coarse_resolution_m': self.coarse_resolution_m > 0.0,
             'coarse_sigma_m': self.coarse_sigma_m > 0.0,
+            'max_points': self.max_points >= 10,
             'min_inlier_fraction': 0.0 < self.min_inlier_fraction <= 1.0,
             'sigma_xy_m': self.sigma_xy_m > 0.0,
             'sigma_yaw_rad': self.sigma_yaw_rad > 0.0,
@@ -142,7 +144,8 @@ def verify(submap, scan_points, guess, window_xy_m, window_yaw_rad, config):
     """Match body-frame scan points to a submap around guess; return (pose, inliers) or None."""
     if len(submap.points) < config.min_points or len(scan_points) < config.min_points:
         return None
-    coarse = match(submap.field, scan_points, guess, window_xy_m, window_yaw_rad)
+    coarse = match(submap.field, scan_points, guess, window_xy_m, window_yaw_rad,
+                   max_points=config.max_points, rank_all=False)
     if coarse.score < config.min_score:
         return None
     icp = kiss._Registration(50, 1e-4, 1)
