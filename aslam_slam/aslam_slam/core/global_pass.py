@@ -41,11 +41,13 @@ class GlobalPassConfig:
     refine_window_yaw_rad: float = 0.2
     min_travel_m: float = 10.0         # a closure spans at least this much path
     submap_keyframes: int = 5          # neighbours on each side of the candidate
-    max_candidates: int = 6            # per searching keyframe, spread along the path
+    max_candidates: int = 12           # per searching keyframe, spread along the path ...
+    closures_per_keyframe: int = 4     # ... tried nearest first until this many verify
     coarse_resolution_m: float = 0.1   # wide search grid; ICP refines the peak
     coarse_sigma_m: float = 0.1
     max_points: int = 60               # scan points scored per pose in the wide search
     min_score: float = 0.3             # coarse score worth an ICP
+    alternative_m: float = 0.0         # > 0: also ICP the best peak this far from the winner
     inlier_distance_m: float = 0.10
     min_inlier_fraction: float = 0.8   # share of scan points on the submap after ICP
     min_points: int = 40
@@ -66,6 +68,7 @@ class GlobalPassConfig:
             'min_travel_m': self.min_travel_m >= 0.0,
             'submap_keyframes': self.submap_keyframes >= 0,
             'max_candidates': self.max_candidates >= 1,
+            'closures_per_keyframe': self.closures_per_keyframe >= 1,
             'coarse_resolution_m': self.coarse_resolution_m > 0.0,
             'coarse_sigma_m': self.coarse_sigma_m > 0.0,
             'max_points': self.max_points >= 10,
@@ -145,39 +148,55 @@ def verify(submap, scan_points, guess, window_xy_m, window_yaw_rad, config):
     if len(submap.points) < config.min_points or len(scan_points) < config.min_points:
         return None
     coarse = match(submap.field, scan_points, guess, window_xy_m, window_yaw_rad,
-                   max_points=config.max_points, rank_all=False)
-    if coarse.score < config.min_score:
-        return None
-    icp = kiss._Registration(50, 1e-4, 1)
-    refined = icp._align_points_to_map(kiss._Vector3dVector(to_xyz(scan_points)),
-                                       submap.voxels, se2.to_matrix4(coarse.pose), 0.3, 0.1)
-    pose = se2.from_matrix4(refined)
-    if math.hypot(pose[0] - coarse.pose[0], pose[1] - coarse.pose[1]) > 0.3:
-        return None                         # ICP ran away from the correlative peak
-    d, _ = submap.tree.query(se2.transform_points(pose, scan_points))
-    inliers = float(np.mean(d <= config.inlier_distance_m))
-    return (pose, inliers) if inliers >= config.min_inlier_fraction else None
+                   max_points=config.max_points, rank_all=False,
+                   alternative_m=config.alternative_m)
+    best = None
+    for start, score in ((coarse.pose, coarse.score),
+                         (coarse.alternative, coarse.alternative_score)):
+        if start is None or score < config.min_score:
+            continue
+        icp = kiss._Registration(50, 1e-4, 1)
+        refined = icp._align_points_to_map(kiss._Vector3dVector(to_xyz(scan_points)),
+                                           submap.voxels, se2.to_matrix4(start), 0.3, 0.1)
+        pose = se2.from_matrix4(refined)
+        if math.hypot(pose[0] - start[0], pose[1] - start[1]) > 0.3:
+            continue                        # ICP ran away from the correlative peak
+        d, _ = submap.tree.query(se2.transform_points(pose, scan_points))
+        inliers = float(np.mean(d <= config.inlier_distance_m))
+        if inliers >= config.min_inlier_fraction and (best is None or inliers > best[1]):
+            best = (pose, inliers)
+    return best
 
 
 def search(poses, points, travel_m, config, radius_m, window_xy_m, window_yaw_rad,
            known=()):
     """Return the Closures verified between candidate pairs (skipping known (i, j) pairs).
 
-    Pairs are grouped by candidate, so each submap is built once and dropped after use.
+    Candidates of each searching keyframe are tried nearest first until closures_per_keyframe
+    verify: where the estimate is metres off, the true place is often not among the nearest
+    few. Submaps are cached while their candidate keeps coming up.
     """
     known = set(known)
-    by_i = {}
+    by_j = {}
     for i, j in candidate_pairs(poses, travel_m, radius_m, config):
         if (i, j) not in known:
-            by_i.setdefault(i, []).append(j)
+            by_j.setdefault(j, []).append(i)
     found = []
-    for i, js in sorted(by_i.items()):
-        submap = _Submap(poses, points, i, config, window_xy_m + 0.5)
-        for j in js:
+    cache = {}
+    for j, cands in sorted(by_j.items()):
+        hits = 0
+        for i in cands:
+            if i not in cache:
+                if len(cache) >= 64:
+                    del cache[next(iter(cache))]          # the oldest entry
+                cache[i] = _Submap(poses, points, i, config, window_xy_m + 0.5)
             guess = se2.relative(tuple(poses[i]), tuple(poses[j]))
-            hit = verify(submap, points[j], guess, window_xy_m, window_yaw_rad, config)
+            hit = verify(cache[i], points[j], guess, window_xy_m, window_yaw_rad, config)
             if hit is not None:
                 found.append(Closure(i, j, hit[0], hit[1]))
+                hits += 1
+                if hits >= config.closures_per_keyframe:
+                    break
     return found
 
 
