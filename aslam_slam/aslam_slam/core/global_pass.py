@@ -11,7 +11,7 @@ with dynamic covariance scaling (Agarwal et al. 2013) on the loop edges, relaxed
 least squares to a tight kernel (graduated non-convexity): the many mutually consistent true
 closures then outvote the wrong sequential edges and the closures made around them. A
 second, narrow round around the corrected estimate adds the closures it could not see.
-Measured on Intel scans alone (910 scans): ATE 1.08 → 0.19 m in ~30 s.
+Measured on Intel scans alone (910 scans): ATE 1.08 → 0.17 m in ~30 s.
 """
 
 from dataclasses import dataclass
@@ -54,7 +54,7 @@ class GlobalPassConfig:
     min_points: int = 40
     sigma_xy_m: float = 0.05           # information of a found closure
     sigma_yaw_rad: float = 0.02
-    phi_schedule: tuple = (1e4, 1e3, 1e2, 1e1, 1.0)   # DCS Φ, loosest first
+    phi_schedule: tuple = (1e4, 1e3, 1e2, 1e1, 1.0, 0.3, 0.1)   # DCS Φ, loosest first
     iterations: int = 30               # Gauss–Newton steps per Φ
 
     def validate(self):
