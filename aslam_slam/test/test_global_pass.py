@@ -8,6 +8,7 @@ import pytest
 from aslam_slam.core import se2
 from aslam_slam.core.global_pass import (
     GlobalPassConfig,
+    blend_broken_intervals,
     optimize_robust,
     robust_graph,
     run_global_pass,
@@ -175,3 +176,18 @@ def test_finalize_runs_for_scans_alone_only_and_validates_its_settings():
         assert (stats is None) == use_odom
         if not use_odom:
             assert stats['wide_closures'] == 0 and stats['seconds'] >= 0.0
+
+
+def test_scans_inside_a_broken_edge_are_blended_between_its_keyframes():
+    """The registration slid 3 m over a 1 m stretch; the pass put keyframe 1 back at 1 m."""
+    kf_reg = [(0.0, 0.0, 0.0), (3.0, 0.0, 0.0), (4.0, 0.0, 0.0)]
+    kf_poses = np.array([(0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (2.0, 0.0, 0.0)])
+    anchors = [(0.0, 0, (0.0, 0.0, 0.0))]
+    anchors += [(0.1 * q, 0, (0.75 * q, 0.0, 0.0)) for q in (1, 2, 3)]   # slid: 3 × truth
+    anchors += [(0.4, 1, (0.0, 0.0, 0.0)), (0.5, 1, (0.5, 0.0, 0.0)), (0.6, 2, (0.0, 0.0, 0.0))]
+    traj = np.array([(t, *se2.compose(tuple(kf_poses[k]), rel)) for t, k, rel in anchors])
+    out = blend_broken_intervals(traj, anchors, kf_reg, kf_poses, GlobalPassConfig())
+    assert traj[1:4, 1] == pytest.approx([0.75, 1.5, 2.25])          # as anchored: wrong
+    assert out[1:4, 1] == pytest.approx([0.25, 0.5, 0.75])           # a linear slide undone
+    assert np.array_equal(out[4:], traj[4:])                         # an intact edge: as is
+    assert out[0] == pytest.approx(traj[0])

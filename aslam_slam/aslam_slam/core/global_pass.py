@@ -55,6 +55,8 @@ class GlobalPassConfig:
     sigma_xy_m: float = 0.05           # information of a found closure
     sigma_yaw_rad: float = 0.02
     phi_schedule: tuple = (1e4, 1e3, 1e2, 1e1, 1.0, 0.3, 0.1)   # DCS Φ, loosest first
+    broken_xy_m: float = 0.3           # a sequential edge the pass moved this far (or ...
+    broken_yaw_rad: float = 0.1        # ... turned this far) is broken: blend its scans
     iterations: int = 30               # Gauss–Newton steps per Φ
 
     def validate(self):
@@ -78,6 +80,8 @@ class GlobalPassConfig:
             'sigma_yaw_rad': self.sigma_yaw_rad > 0.0,
             'phi_schedule': len(self.phi_schedule) > 0 and all(p > 0 for p in self.phi_schedule),
             'iterations': self.iterations >= 1,
+            'broken_xy_m': self.broken_xy_m > 0.0,
+            'broken_yaw_rad': self.broken_yaw_rad > 0.0,
         }
         bad = [k for k, ok in checks.items() if not ok]
         if bad:
@@ -235,3 +239,36 @@ def run_global_pass(graph, points, travel_m, config):
             out.add_edge(c.i, c.j, c.z, config.information, loop=True, robust=True)
         optimize_robust(out, config)
     return out, {'wide_closures': len(wide), 'narrow_closures': len(narrow)}
+
+
+def blend_broken_intervals(trajectory, anchors, kf_reg_poses, kf_poses, config):
+    """Re-place the scans between two keyframes whose sequential edge the pass broke.
+
+    trajectory is the (N, 4) t, x, y, yaw of every scan, each scan placed from the keyframe it
+    is anchored to (anchors: (stamp, keyframe, pose relative to it in the registration
+    frame)). Where the optimised keyframes k, k + 1 disagree with the registration by more
+    than broken_xy_m / broken_yaw_rad, the registration went wrong somewhere in between,
+    and the scans there are moved in place (in time order) from their pose seen from k
+    towards their pose seen from k + 1. Returns a new array.
+    """
+    out = np.array(trajectory, dtype=float, copy=True)
+    by_kf = {}
+    for n, (_, k, _) in enumerate(anchors):
+        by_kf.setdefault(k, []).append(n)
+    for k, scans in by_kf.items():
+        inner = scans[1:]                   # the first is the keyframe's own scan
+        if not inner or k + 1 >= len(kf_poses):
+            continue
+        measured = se2.relative(tuple(kf_reg_poses[k]), tuple(kf_reg_poses[k + 1]))
+        moved = se2.relative(se2.relative(tuple(kf_poses[k]), tuple(kf_poses[k + 1])), measured)
+        if math.hypot(moved[0], moved[1]) <= config.broken_xy_m \
+                and abs(moved[2]) <= config.broken_yaw_rad:
+            continue
+        back = se2.inverse(tuple(kf_reg_poses[k + 1]))
+        for q, n in enumerate(inner):
+            reg = se2.compose(tuple(kf_reg_poses[k]), anchors[n][2])
+            ahead = se2.compose(tuple(kf_poses[k + 1]), se2.compose(back, reg))
+            w = (q + 1) / (len(inner) + 1)
+            d = se2.relative(tuple(out[n, 1:]), ahead)
+            out[n, 1:] = se2.compose(tuple(out[n, 1:]), (w * d[0], w * d[1], w * d[2]))
+    return out

@@ -20,7 +20,11 @@ from scipy.spatial import cKDTree
 
 from aslam_slam.core import se2
 from aslam_slam.core.correlative import LikelihoodField, icp_inliers, match
-from aslam_slam.core.global_pass import GlobalPassConfig, run_global_pass
+from aslam_slam.core.global_pass import (
+    GlobalPassConfig,
+    blend_broken_intervals,
+    run_global_pass,
+)
 from aslam_slam.core.loop_closure import FieldCache, LoopClosureConfig, detect
 from aslam_slam.core.occupancy_grid import GridConfig, OccupancyGrid
 from aslam_slam.core.odometry import OdometryBuffer
@@ -166,6 +170,7 @@ class Slam:
         self.rest_keyframes = 0               # keyframes taken where the robot came to rest
         self.loop_closures = 0
         self.global_closures = 0              # closures the global pass (finalize) added
+        self._finalized = False               # the global pass has run
         self.scans_with_prior = 0             # scans registered with an odometry prior
         self.rejected_scans = 0
         self.stale_odometry = 0
@@ -282,6 +287,7 @@ class Slam:
         t0 = time.perf_counter()
         self.graph, stats = run_global_pass(self.graph, self._kf_points, self._kf_travel, cfg)
         self.global_closures = stats['wide_closures'] + stats['narrow_closures']
+        self._finalized = True
         self.correction = se2.compose(tuple(self.graph.poses[-1]),
                                       se2.inverse(self._kf_reg_poses[-1]))
         self.pose = se2.compose(self.correction, self._last_reg_pose)
@@ -323,11 +329,18 @@ class Slam:
         return list(self._kf_points)
 
     def trajectory(self):
-        """Return (N, 4) t, x, y, yaw of every processed scan with the final graph poses."""
+        """Return (N, 4) t, x, y, yaw of every processed scan with the final graph poses.
+
+        After the global pass, scans between two keyframes whose edge it broke are blended
+        between them (global_pass.blend_broken_intervals).
+        """
         poses = self.graph.poses
         out = np.empty((len(self._scan_anchor), 4))
         for n, (stamp, kf, rel) in enumerate(self._scan_anchor):
             out[n] = (stamp, *se2.compose(tuple(poses[kf]), rel))
+        if self._finalized:
+            out = blend_broken_intervals(out, self._scan_anchor, self._kf_reg_poses, poses,
+                                         self.config.global_pass)
         return out
 
     # ---------------------------------------------------------------- helpers
