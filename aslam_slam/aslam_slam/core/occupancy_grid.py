@@ -187,11 +187,15 @@ class OccupancyGrid:
                 first = np.ones(through.shape, bool)
                 first[:, 1:] = through[:, 1:] != through[:, :-1]
                 through = through[first & (through >= 0)]
-                n_cells = win_h * win_w
-                ends = np.bincount(hidx, minlength=n_cells)
-                goes_on = np.bincount(through, minlength=n_cells)
-                vetoed = (ends > 0) & (ends <= goes_on)
-                seen |= vetoed                              # seen, with no evidence
+                cells, ends = np.unique(hidx, return_counts=True)
+                on_cells, on_counts = np.unique(through, return_counts=True)
+                goes_on = np.zeros(len(cells), np.int64)
+                if len(on_cells):
+                    k = np.minimum(np.searchsorted(on_cells, cells), len(on_cells) - 1)
+                    match = on_cells[k] == cells
+                    goes_on[match] = on_counts[k[match]]
+                vetoed = cells[ends <= goes_on]
+                seen[vetoed] = True                         # seen, with no evidence
             seen = seen.reshape(win_h, win_w)
             scale = np.where(hit, np.maximum(length - margin, 0.0) / np.maximum(length, 1e-9), 1.0)
             d = d * scale[:, None]
@@ -205,7 +209,7 @@ class OccupancyGrid:
         if hidx is not None:
             occ[hidx] = True
             if vetoed is not None:
-                occ &= ~vetoed
+                occ[vetoed] = False
             occ = occ.reshape(win_h, win_w)
             free &= ~occ
         else:
