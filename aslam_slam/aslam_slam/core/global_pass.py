@@ -23,6 +23,7 @@ from scipy.spatial import cKDTree
 
 from aslam_slam.core import se2
 from aslam_slam.core.correlative import LikelihoodField, match
+from aslam_slam.core.loop_closure import information_matrix
 from aslam_slam.core.pose_graph import PoseGraph
 from aslam_slam.core.scan_points import to_xyz
 
@@ -89,8 +90,7 @@ class GlobalPassConfig:
 
     @property
     def information(self):
-        return np.diag([1.0 / self.sigma_xy_m ** 2, 1.0 / self.sigma_xy_m ** 2,
-                        1.0 / self.sigma_yaw_rad ** 2])
+        return information_matrix(self.sigma_xy_m, self.sigma_yaw_rad)
 
 
 @dataclass(frozen=True)

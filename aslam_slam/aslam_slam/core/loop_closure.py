@@ -76,8 +76,12 @@ class LoopClosureConfig:
 
     @property
     def information(self):
-        return np.diag([1.0 / self.sigma_xy_m ** 2, 1.0 / self.sigma_xy_m ** 2,
-                        1.0 / self.sigma_yaw_rad ** 2])
+        return information_matrix(self.sigma_xy_m, self.sigma_yaw_rad)
+
+
+def information_matrix(sigma_xy_m, sigma_yaw_rad):
+    """Return the (3, 3) information of an (x, y, yaw) edge with these standard deviations."""
+    return np.diag([1.0 / sigma_xy_m ** 2, 1.0 / sigma_xy_m ** 2, 1.0 / sigma_yaw_rad ** 2])
 
 
 @dataclass(frozen=True)
