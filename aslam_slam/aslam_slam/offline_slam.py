@@ -92,7 +92,9 @@ def main(argv=None):
         return 1
     initial = values.get('initial_pose')
     result = pipeline.run(recording, config, use_odometry=not args.no_odom,
-                          initial_pose=initial, finalize=not args.no_global_pass)
+                          initial_pose=initial, finalize=not args.no_global_pass,
+                          progress=lambda line: print(f'offline_slam: {line}', file=sys.stderr,
+                                                      flush=True))
     data = pipeline.write_outputs(args.out, result, recording)
     print(json.dumps({k: data[k] for k in ('scans', 'keyframes', 'loop_closures',
                                            'processing_s', 'real_time_factor', 'global_pass_s')},

@@ -39,12 +39,19 @@ class RunResult:
         return self.duration_s / self.cpu_s if self.cpu_s > 0 else float('inf')
 
 
-def run(recording, config, use_odometry=True, initial_pose=None, finalize=True):
+def run(recording, config, use_odometry=True, initial_pose=None, finalize=True,
+        progress=None):
     """Feed every odometry sample and scan of the recording, in time order, to a new Slam.
 
     With finalize, Slam.finalize (the global pass, scans alone) runs after the last scan;
     its time is kept apart from the per-scan processing time the real-time factor uses.
+    progress: a callable taking a line of text, called every 10 % of the scans and around
+    the global pass (offline_slam prints them on stderr).
     """
+    say = progress or (lambda _line: None)
+    total = len(recording.scans)
+    step = max(total // 10, 1)
+    seen = 0
     if initial_pose is None and recording.reference is not None and len(recording.reference):
         initial_pose = tuple(recording.reference[0, 1:])
     config = replace(config, use_odometry=use_odometry and bool(recording.odometry),
@@ -62,6 +69,10 @@ def run(recording, config, use_odometry=True, initial_pose=None, finalize=True):
             continue
         result = slam.process_scan(item.stamp_s, item.ranges_m, item.angles_rad,
                                    recording.laser_mount)
+        seen += 1
+        if seen % step == 0:
+            say(f'{seen} / {total} scans, {slam.keyframes} keyframes, '
+                f'{slam.loop_closures} loop closures')
         if result is None:
             skipped += 1
             continue
@@ -73,7 +84,12 @@ def run(recording, config, use_odometry=True, initial_pose=None, finalize=True):
     wall = time.perf_counter() - start
     cpu = time.process_time() - cpu_start
     t0 = time.perf_counter()
-    stats = slam.finalize() if finalize else None
+    stats = None
+    if finalize:
+        say(f'global pass over {slam.keyframes} keyframes (scans alone only) ...')
+        stats = slam.finalize()
+        say(f'global pass: {stats} in {time.perf_counter() - t0:.1f} s' if stats is not None
+            else 'global pass: not needed (odometry, or loop closure off)')
     return RunResult(slam, wall, {k: np.asarray(v) for k, v in timings.items()},
                      len(recording.scans), skipped, recording.duration_s, cpu, stats,
                      time.perf_counter() - t0 if stats is not None else 0.0)
