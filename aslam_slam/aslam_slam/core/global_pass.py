@@ -11,7 +11,8 @@ with dynamic covariance scaling (Agarwal et al. 2013) on the loop edges, relaxed
 least squares to a tight kernel (graduated non-convexity): the many mutually consistent true
 closures then outvote the wrong sequential edges and the closures made around them. A
 second, narrow round around the corrected estimate adds the closures it could not see.
-Measured on Intel scans alone (910 scans): ATE 1.08 → 0.12 m (with blend_broken_intervals) in ~25 s.
+Measured on Intel scans alone (910 scans): ATE 1.08 → 0.12 m (with blend_broken_intervals)
+in ~25 s.
 """
 
 from dataclasses import dataclass

@@ -4,6 +4,9 @@ Cells are indexed ``[iy, ix]`` with ``iy = 0`` at the lowest y, and ``origin_xy`
 map-frame position of the lower-left corner of cell (0, 0), as in nav_msgs/OccupancyGrid.
 A scan update marks every cell a beam crosses as free once and every hit cell as occupied
 once (a hit overrides free in the same scan), so dense beams do not count a cell many times.
+A hit marks the cell ``hit_depth_m`` behind the measured point, and (``hit_vote``) only if more
+of the scan's beams end in that cell than go on through it: a wall on a cell border does not
+also make the free cell in front of it occupied.
 """
 
 from dataclasses import dataclass
@@ -210,10 +213,8 @@ class OccupancyGrid:
             occ[hidx] = True
             if vetoed is not None:
                 occ[vetoed] = False
-            occ = occ.reshape(win_h, win_w)
-            free &= ~occ
-        else:
-            occ = occ.reshape(win_h, win_w)
+        occ = occ.reshape(win_h, win_w)
+        free &= ~occ
         cfg = self.config
         win = self.logodds[wy0:wy1 + 1, wx0:wx1 + 1]
         win[free] = np.maximum(win[free] + cfg.miss_logodds, cfg.min_logodds)
