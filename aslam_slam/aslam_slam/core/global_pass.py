@@ -24,7 +24,7 @@ from scipy.spatial import cKDTree
 
 from aslam_slam.core import se2
 from aslam_slam.core.correlative import LikelihoodField, match
-from aslam_slam.core.loop_closure import information_matrix
+from aslam_slam.core.loop_closure import information_matrix, nearest_spread
 from aslam_slam.core.pose_graph import PoseGraph
 from aslam_slam.core.scan_points import to_xyz
 
@@ -118,16 +118,8 @@ def candidate_pairs(poses, travel_m, radius_m, config):
     pairs = []
     for j in range(0, n, config.every):
         old = np.nonzero(travel[j] - span_end[:j] >= config.min_travel_m)[0]
-        if len(old) == 0:
-            continue
-        d = np.hypot(*(poses[old, :2] - poses[j, :2]).T)
-        near = old[d <= radius_m][np.argsort(d[d <= radius_m])]
-        picked = []
-        for i in near:
-            if all(abs(travel[i] - travel[p]) > config.min_travel_m / 2 for p in picked):
-                picked.append(int(i))
-            if len(picked) >= config.max_candidates:
-                break
+        picked = nearest_spread(poses, travel, j, old, radius_m, config.min_travel_m,
+                                config.max_candidates)
         pairs.extend((i, j) for i in picked)
     return pairs
 

@@ -97,22 +97,28 @@ class LoopClosure:
 
 def candidates(poses, travel_m, j, config):
     """Return up to max_candidates keyframe indices to test against keyframe j, nearest first."""
-    poses = np.asarray(poses)
     travel = np.asarray(travel_m)
     old = np.nonzero(travel[j] - travel[:j] >= config.min_travel_m)[0]
+    return nearest_spread(poses, travel, j, old, config.search_radius_m, config.min_travel_m,
+                          config.max_candidates)
+
+
+def nearest_spread(poses, travel, j, old, radius_m, min_travel_m, max_candidates):
+    """Return keyframes of ``old`` within radius_m of keyframe j, nearest first, spread out.
+
+    A pick is skipped when an already picked one lies less than min_travel_m / 2 of path
+    from it, so the picks cover different passes through the place, not one pass.
+    """
     if len(old) == 0:
         return []
+    poses = np.asarray(poses)
     d = np.hypot(*(poses[old, :2] - poses[j, :2]).T)
-    near = old[d <= config.search_radius_m]
-    if len(near) == 0:
-        return []
-    near = near[np.argsort(d[d <= config.search_radius_m])]
+    near = old[d <= radius_m][np.argsort(d[d <= radius_m])]
     picked = []
     for i in near:
-        # Spread the picks along the path: skip neighbours of an already picked candidate.
-        if all(abs(travel[i] - travel[p]) > config.min_travel_m / 2 for p in picked):
+        if all(abs(travel[i] - travel[p]) > min_travel_m / 2 for p in picked):
             picked.append(int(i))
-        if len(picked) >= config.max_candidates:
+        if len(picked) >= max_candidates:
             break
     return picked
 
