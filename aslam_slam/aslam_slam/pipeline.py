@@ -83,16 +83,15 @@ def run(recording, config, use_odometry=True, initial_pose=None, finalize=True,
     slam.grid()                      # a final rebuild after the last loop closures counts too
     wall = time.perf_counter() - start
     cpu = time.process_time() - cpu_start
-    t0 = time.perf_counter()
     stats = None
     if finalize:
         say(f'global pass over {slam.keyframes} keyframes (scans alone only) ...')
         stats = slam.finalize()
-        say(f'global pass: {stats} in {time.perf_counter() - t0:.1f} s' if stats is not None
+        say(f'global pass: {stats}' if stats is not None
             else 'global pass: not needed (odometry, or loop closure off)')
     return RunResult(slam, wall, {k: np.asarray(v) for k, v in timings.items()},
                      len(recording.scans), skipped, recording.duration_s, cpu, stats,
-                     time.perf_counter() - t0 if stats is not None else 0.0)
+                     stats['seconds'] if stats is not None else 0.0)
 
 
 def percentiles(values_ms):

@@ -11,6 +11,7 @@ give a correction (map ← registration frame) updated at each closure, so the l
 registration matches against is never disturbed. map→odom = T_map_base · T_odom_base⁻¹.
 """
 
+from collections import deque
 from dataclasses import dataclass, field
 import math
 import time
@@ -144,7 +145,8 @@ class Slam:
         self.correction = (0.0, 0.0, 0.0)     # map ← registration frame
         self.pose = tuple(config.initial_pose)
         self.map_to_odom = None
-        self._m2o_pending = []                # (stamp, registration pose) past the odometry
+        self._m2o_anchor = None               # (stamp, registration pose) map→odom is from
+        self._m2o_pending = deque(maxlen=M2O_PENDING)   # such scans past the odometry
         self._last_odom = None                # odom pose at the previous scan
         self._last_stamp = None               # stamp of the previous scan
         self._last_reg_pose = None            # registration pose of the previous scan
@@ -193,15 +195,17 @@ class Slam:
         sent in odom). Such scans wait here until the next sample brackets them.
         """
         latest = self.odometry.latest_stamp
-        if not self._m2o_pending or latest is None:
-            return
-        reached = [entry for entry in self._m2o_pending if entry[0] <= latest]
-        if not reached:
-            return
-        stamp, reg_pose = reached[-1]
-        odom = self.odometry.pose_at(stamp)
+        reached = None
+        while self._m2o_pending and self._m2o_pending[0][0] <= latest:
+            reached = self._m2o_pending.popleft()
+        if reached is not None:
+            self._place_map_to_odom(*reached)
+
+    def _place_map_to_odom(self, stamp_s, reg_pose):
+        """Set map→odom from one scan's registration pose and the odometry at its stamp."""
+        self._m2o_anchor = (stamp_s, reg_pose)
+        odom = self.odometry.pose_at(stamp_s)
         self.map_to_odom = se2.compose(se2.compose(self.correction, reg_pose), se2.inverse(odom))
-        self._m2o_pending = [entry for entry in self._m2o_pending if entry[0] > latest]
 
     def process_scan(self, stamp_s, ranges_m, angles_rad, mount=(0.0, 0.0, 0.0)):
         """Process one scan; return a ScanResult (None if the scan had too few points)."""
@@ -277,11 +281,10 @@ class Slam:
         self._last_reg_pose = result.pose
         if odom is not None:
             if stamp_s <= self.odometry.latest_stamp or self.map_to_odom is None:
-                self.map_to_odom = se2.compose(pose, se2.inverse(odom))
-                self._m2o_pending = []
+                self._place_map_to_odom(stamp_s, result.pose)
+                self._m2o_pending.clear()
             else:
-                self._m2o_pending = self._m2o_pending[-(M2O_PENDING - 1):] + [
-                    (stamp_s, result.pose)]
+                self._m2o_pending.append((stamp_s, result.pose))
         elif len(self.odometry) == 0 and stamp_s - self._first_stamp >= cfg.odom_timeout_s:
             # No odometry at all: the registration's own frame stands in for odom. Not before
             # odom_timeout_s: over LoRa the first /odom often comes after the first scans, and
@@ -318,8 +321,8 @@ class Slam:
         self.correction = se2.compose(tuple(self.graph.poses[-1]),
                                       se2.inverse(self._kf_reg_poses[-1]))
         self.pose = se2.compose(self.correction, self._last_reg_pose)
-        if self._last_odom is not None:
-            self.map_to_odom = se2.compose(self.pose, se2.inverse(self._last_odom))
+        if self._m2o_anchor is not None:
+            self._place_map_to_odom(*self._m2o_anchor)     # through the new correction
         elif len(self.odometry) == 0 and self.map_to_odom is not None:
             self.map_to_odom = self.correction
         self.rebuild_grid()
