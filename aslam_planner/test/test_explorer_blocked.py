@@ -104,3 +104,22 @@ def test_frontier_seen_counts_unknown_cells_near_the_candidate_in_the_aoi():
     assert frontier_seen(grid, 0.1, (0.0, 0.0), at)
     # beyond the grid's extent counts as unknown (the map has not grown there)
     assert not frontier_seen(grid, 0.1, (0.0, 0.0), (3.85, 2.05))
+
+
+def test_frontier_seen_ignores_unknown_cells_that_walls_enclose():
+    from aslam_planner.core.explorer_coverage import frontier_seen
+    grid = np.zeros((40, 40), np.int8)
+    grid[18:25, 26:33] = 100                          # a pot 0.6 m from the candidate...
+    grid[19:24, 27:32] = -1                           # ... whose inside is never observed
+    at = (2.05, 2.05)
+    assert frontier_seen(grid, 0.1, (0.0, 0.0), at)   # 25 unknown cells, none on a frontier
+    grid[21, 26] = 0                                  # a gap in its rim: 1 cell on a frontier
+    assert frontier_seen(grid, 0.1, (0.0, 0.0), at, max_unknown=1)
+    assert not frontier_seen(grid, 0.1, (0.0, 0.0), at, max_unknown=0)
+    grid[18:25, 26:33] = 0                            # the rim gone: its unknown is open space
+    grid[19:24, 27:32] = -1
+    assert not frontier_seen(grid, 0.1, (0.0, 0.0), at)
+    # values between the free and occupied thresholds are not free
+    grid[18:25, 26:33] = 50
+    grid[19:24, 27:32] = -1
+    assert frontier_seen(grid, 0.1, (0.0, 0.0), at)

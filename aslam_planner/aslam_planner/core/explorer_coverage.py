@@ -31,33 +31,45 @@ def aoi_cell_ranges(aoi, resolution, origin_xy):
     return ix0, max(ix0, ix1), iy0, max(iy0, iy1)
 
 
-def frontier_seen(grid, resolution, origin_xy, cell_xy, aoi=None, radius_m=1.0, max_unknown=5):
-    """Return True when at most max_unknown unknown cells lie within radius_m of cell_xy.
+def frontier_seen(grid, resolution, origin_xy, cell_xy, aoi=None, radius_m=1.0, max_unknown=5,
+                  free_thresh=25):
+    """Return True when at most max_unknown frontier cells lie within radius_m of cell_xy.
 
     cell_xy: the candidate cell a goal was chosen for (Algorithm 1 wants at least 9 unknown
-    cells in its 5 x 5 window; a whole disc around it known means that frontier is mapped,
-    not just moved along). Only cells whose centres lie in aoi count (None: all); cells
-    beyond the grid count as unknown (the map has not grown there yet).
+    cells in its 5 x 5 window). A frontier cell is an unknown cell with a free 4-neighbour:
+    unknown cells enclosed by walls (the inside of a pot or a pillar, never observable) do
+    not keep a mapped frontier open. Only cells whose centres lie in aoi count (None: all);
+    cells beyond the grid count as unknown (the map has not grown there yet). grid holds
+    OccupancyGrid values (-1 unknown, 0..100); free is 0..free_thresh.
     """
     grid = np.asarray(grid)
     height, width = grid.shape
     r = int(math.ceil(radius_m / resolution))
     cx = math.floor((cell_xy[0] - origin_xy[0]) / resolution)
     cy = math.floor((cell_xy[1] - origin_xy[1]) / resolution)
-    ix = np.arange(cx - r, cx + r + 1)
-    iy = np.arange(cy - r, cy + r + 1)
-    xs = origin_xy[0] + (ix + 0.5) * resolution
-    ys = origin_xy[1] + (iy + 0.5) * resolution
+    # the disc's window and one cell around it (neighbours), unknown beyond the grid
+    ix = np.arange(cx - r - 1, cx + r + 2)
+    iy = np.arange(cy - r - 1, cy + r + 2)
+    inside = (ix[None, :] >= 0) & (ix[None, :] < width) & (iy[:, None] >= 0) & \
+        (iy[:, None] < height)
+    window = np.full(inside.shape, -1, grid.dtype)
+    window[inside] = grid[np.clip(iy, 0, height - 1)[:, None],
+                          np.clip(ix, 0, width - 1)[None, :]][inside]
+    unknown = window < 0
+    free = (window >= 0) & (window <= free_thresh)
+    near_free = np.zeros(free.shape, bool)
+    near_free[1:, :] |= free[:-1, :]
+    near_free[:-1, :] |= free[1:, :]
+    near_free[:, 1:] |= free[:, :-1]
+    near_free[:, :-1] |= free[:, 1:]
+    frontier = (unknown & near_free)[1:-1, 1:-1]
+    xs = origin_xy[0] + (ix[1:-1] + 0.5) * resolution
+    ys = origin_xy[1] + (iy[1:-1] + 0.5) * resolution
     count = np.hypot(xs[None, :] - cell_xy[0], ys[:, None] - cell_xy[1]) <= radius_m
     if aoi is not None:
         count &= ((xs >= aoi[0]) & (xs <= aoi[1]))[None, :]
         count &= ((ys >= aoi[2]) & (ys <= aoi[3]))[:, None]
-    inside = (ix[None, :] >= 0) & (ix[None, :] < width) & (iy[:, None] >= 0) & \
-        (iy[:, None] < height)
-    unknown = np.ones(count.shape, bool)
-    unknown[inside] = grid[np.clip(iy, 0, height - 1)[:, None],
-                           np.clip(ix, 0, width - 1)[None, :]][inside] < 0
-    return int((unknown & count).sum()) <= max_unknown
+    return int((frontier & count).sum()) <= max_unknown
 
 
 def map_coverage(grid, resolution, origin_xy, aoi=None):
