@@ -134,7 +134,7 @@ def main():
     rows.append(('paper, vectorised (Algorithm 1 exactly)', 5 * len(QUERY_XY),
                  statistics.median(t for t, _ in fast), cpu_since(mark),
                  fast[0][1].candidate_count, 'yes' if same else 'NO'))
-    space_ms, space = timed(lambda: FreeSpace(grid, geometry, 0.30), 3)
+    space_ms, space = timed(lambda: FreeSpace(grid, geometry, 0.30, unknown_clearance_m=0.30), 3)
     space_cpu = CPU_MS[-1]
     mark = len(CPU_MS)
     default = [timed(lambda q=q: select_goal(grid, res, origin, q, free_space=space), 5)

@@ -39,6 +39,8 @@ PARAMETERS = {
     'robot_radius_m': (0.25, "robot radius [m] (keep equal to the planner's)"),
     'inflation_margin_m': (0.04, "clearance margin [m] (keep equal to the planner's)"),
     'snap_goals': (True, 'move goals without room for the robot to its nearest free space'),
+    'goals_avoid_unknown': (True, 'snapped goals keep the robot radius + margin from unknown '
+                            'cells too (an obstacle side not yet mapped)'),
     'snap_max_m': (1.0, 'farthest a goal may move when snapped [m]'),
     'frontier_fallback': (True, 'try straight frontier edges before going home'),
     'hysteresis': (True, 'keep an unreached goal unless a new one beats it by the margin'),
@@ -84,7 +86,8 @@ class FrontierNode(Node):
         clearance = p['robot_radius_m'] + p['inflation_margin_m']
         self.config = SelectionConfig(
             strategy=p['strategy'], k=p['k'], seed=p['seed'], snap_goals=p['snap_goals'],
-            goal_clearance_m=clearance, snap_max_m=p['snap_max_m'],
+            goal_clearance_m=clearance, goals_avoid_unknown=p['goals_avoid_unknown'],
+            snap_max_m=p['snap_max_m'],
             frontier_fallback=p['frontier_fallback'], hysteresis=p['hysteresis'],
             hysteresis_margin=p['hysteresis_margin'],
             hysteresis_radius_m=p['hysteresis_radius_m'],
@@ -162,7 +165,7 @@ class FrontierNode(Node):
         robot = (request.robot.x, request.robot.y)
         home = (request.home.x, request.home.y)
         costmap, _ = self.planner.costmap('lethal')
-        free_space = FreeSpace.from_costmap(costmap)
+        free_space = FreeSpace.from_costmap(costmap, self.grid, self.config.unknown_clearance_m)
         reachable = None
         if self.params['check_reachability']:
             def reachable(goal_xy):

@@ -169,6 +169,27 @@ def test_goal_without_room_for_the_robot_is_moved_to_free_space():
     assert clearance >= 0.35 and grid[iy, ix] == 0
 
 
+def test_goal_keeps_clear_of_the_unmapped_side_of_an_obstacle():
+    grid = room()
+    grid[17:24, 50] = 1          # a pot's face seen from the robot (left) ...
+    grid[17:24, 51:55] = -1      # ... and its shadow: its far side may stand anywhere here
+    robot = (1.0, 2.0)
+    plain = select_goal(grid, RES, (0.0, 0.0), robot,
+                        config=SelectionConfig(goals_avoid_unknown=False))
+    result = select_goal(grid, RES, (0.0, 0.0), robot)
+    assert not plain.go_home and not result.go_home
+    assert result.candidate == plain.candidate       # the same frontier is chosen
+    shadow = np.argwhere(grid == -1)
+
+    def to_shadow(xy):
+        return np.hypot(*(shadow - (xy[1] / RES - 0.5, xy[0] / RES - 0.5)).T).min() * RES
+
+    assert to_shadow(plain.goal_xy) < 0.3            # the candidate itself: beside the shadow
+    assert result.snapped and to_shadow(result.goal_xy) >= 0.3 - 1e-9
+    ix, iy = int(result.goal_xy[0] / RES), int(result.goal_xy[1] / RES)
+    assert grid[iy, ix] == 0
+
+
 def test_unreachable_frontier_is_skipped():
     grid = two_frontiers()
     grid[:, 50] = 1                               # wall between robot and the big frontier

@@ -5,10 +5,12 @@ With ``SelectionConfig.paper()`` (and no blacklist, previous goal or reachabilit
 area of interest, goal = argmax w, home when no w > 0. The failure-removers (on by default)
 change the result only when something would fail:
 
-- snapping: a goal with no room for the robot (clearance < goal_clearance_m) or off the robot's
-  free space moves to the nearest cell of the robot's free space within snap_max_m that has a
-  line of sight to it (not through a wall, so the frontier can be observed from there); goals
-  that cannot move there, or whose snapped goal lies in a blacklisted zone, are skipped;
+- snapping: a goal with no room for the robot (clearance < goal_clearance_m from occupied
+  cells and, with goals_avoid_unknown, from unknown cells: the hidden side of a pot next to a
+  frontier is not mapped yet) or off the robot's free space moves to the nearest such cell of
+  the robot's free space within snap_max_m that has a line of sight to it (not through a
+  wall, so the frontier can be observed from there); goals that cannot move there, or whose
+  snapped goal lies in a blacklisted zone, are skipped;
 - planner check: ``reachable(goal_xy)`` (e.g. PathPlanner.reachable) before returning a goal;
 - blacklist: candidates near goals that failed are skipped (blacklist.Blacklist, with expiry);
 - hysteresis: a previous goal not yet reached is kept unless the best beats it by a margin;
@@ -49,6 +51,7 @@ class SelectionConfig:
     seed: int = 0
     snap_goals: bool = True
     goal_clearance_m: float = 0.30
+    goals_avoid_unknown: bool = True   # snapped goals keep goal_clearance_m from unknown too
     snap_max_m: float = 1.0
     escape_m: float = 0.5
     frontier_fallback: bool = True
@@ -66,6 +69,11 @@ class SelectionConfig:
     gain_scale: float = 1.0
     info_radius_m: float = 3.0
     info_lambda: float = 0.2
+
+    @property
+    def unknown_clearance_m(self):
+        """Distance [m] a snapped goal keeps from unknown cells (0 = none)."""
+        return self.goal_clearance_m if self.goals_avoid_unknown else 0.0
 
     @classmethod
     def paper(cls, **overrides):
@@ -149,7 +157,8 @@ def select_goal(grid, resolution, origin_xy, robot_xy, home_xy=(0.0, 0.0), aoi=N
     geometry = GridGeometry(float(resolution), tuple(origin_xy), grid.shape)
     robot_xy = np.asarray(robot_xy, float)[:2]
     if free_space is None and (config.snap_goals or config.strategy in strategies.NEEDS_PATHS):
-        free_space = FreeSpace(grid, geometry, config.goal_clearance_m)
+        free_space = FreeSpace(grid, geometry, config.goal_clearance_m,
+                               unknown_clearance_m=config.unknown_clearance_m)
     visited = np.asarray(visited, float).reshape(-1, 2)
     args = (grid, geometry, robot_xy, home_xy, aoi, config, free_space, reachable, blacklist,
             now_s, previous, visited)
@@ -284,17 +293,17 @@ def _first_usable(order, cells, xy, grid, geometry, config, free_space, label, r
             continue
         cell = tuple(int(v) for v in cells[idx])
         goal_cell = cell
-        if snap and free_space.labels[cell] != label:
+        if snap and free_space.goal_labels[cell] != label:
             if bulk is not None:
                 goal_cell = tuple(int(v) for v in bulk[0][idx])
                 if not line_of_sight(grid, [goal_cell], cell)[0]:
-                    goal_cell = visible_snap(grid, free_space.labels, label, cell, max_cells)
+                    goal_cell = visible_snap(grid, free_space.goal_labels, label, cell, max_cells)
             else:
-                goal_cell = visible_snap(grid, free_space.labels, label, cell, max_cells)
+                goal_cell = visible_snap(grid, free_space.goal_labels, label, cell, max_cells)
                 if goal_cell is None:
                     failures += 1
                     if failures >= _BULK_SNAP_AFTER:
-                        bulk = free_space.snap(cells, label)
+                        bulk = free_space.snap(cells, label, goal=True)
                         excluded |= bulk[1] > config.snap_max_m
             if goal_cell is None:
                 continue

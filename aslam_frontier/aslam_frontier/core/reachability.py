@@ -10,25 +10,46 @@ import tcod.path
 
 from aslam_planner.core.astar import CARDINAL, DIAGONAL
 from aslam_planner.core.costmap import CostmapConfig, build_costmap
+from aslam_planner.core.grid import UNKNOWN
+
+HIDDEN_SIDE_M = 0.4  # unknown cells this close to an occupied one may hide its other side
 
 
 class FreeSpace:
     """Cells a robot of clearance_m can occupy on one grid, and lookups per robot component."""
 
-    def __init__(self, grid, geometry, clearance_m, costmap=None):
+    def __init__(self, grid, geometry, clearance_m, costmap=None, unknown_clearance_m=0.0,
+                 hidden_side_m=HIDDEN_SIDE_M):
         if costmap is None:
             config = CostmapConfig(robot_radius_m=clearance_m, inflation_margin_m=0.0,
                                    unknown_policy='lethal', wall_cost_weight=0.0)
             costmap = build_costmap(grid, geometry, config)
+        if not (unknown_clearance_m >= 0.0 and hidden_side_m >= 0.0):
+            raise ValueError('unknown_clearance_m and hidden_side_m must be >= 0, got '
+                             f'{unknown_clearance_m}, {hidden_side_m}')
         self.geometry = geometry
         self.labels = costmap.labels
+        self.goal_labels = self.labels
+        if unknown_clearance_m > 0.0 and grid is not None:
+            # where a goal may stand: also this far from unknown cells within hidden_side_m of
+            # an occupied cell, where the hidden side of a mapped obstacle (a pot's far half,
+            # a pillar's back) may stand; open unknown space does not move a goal
+            hidden = (np.asarray(grid) == UNKNOWN) & (costmap.clearance <= hidden_side_m)
+            if hidden.any():
+                to_hidden = ndimage.distance_transform_edt(~hidden) * geometry.resolution
+                self.goal_labels = np.where(to_hidden >= unknown_clearance_m, self.labels, 0)
         self._nearest = {}
         self._distance = {}
 
     @classmethod
-    def from_costmap(cls, costmap):
-        """Reuse a planner Costmap built with unknown_policy 'lethal' (shares its work)."""
-        return cls(None, costmap.geometry, costmap.config.lethal_radius_m, costmap)
+    def from_costmap(cls, costmap, grid=None, unknown_clearance_m=0.0):
+        """Reuse a planner Costmap built with unknown_policy 'lethal' (shares its work).
+
+        With grid (0/1/-1) and unknown_clearance_m > 0, goals keep that far from unknown cells
+        next to obstacles.
+        """
+        return cls(grid, costmap.geometry, costmap.config.lethal_radius_m, costmap,
+                   unknown_clearance_m)
 
     def component(self, xy, escape_m):
         """Return (label, cell) of the robot at xy; label 0 (cell None) if nowhere to stand.
@@ -64,19 +85,23 @@ class FreeSpace:
             return None
         return (int(found[best, 0]), int(found[best, 1]))
 
-    def snap(self, cells, label):
-        """Return (nearest component cells (N, 2), distances (N,) [m]) for cells (N, 2)."""
-        if label not in self._nearest:
-            outside = self.labels != label
+    def snap(self, cells, label, goal=False):
+        """Return (nearest component cells (N, 2), distances (N,) [m]) for cells (N, 2).
+
+        goal: nearest cells where a goal may stand (goal_labels) instead.
+        """
+        key = (label, bool(goal))
+        if key not in self._nearest:
+            outside = (self.goal_labels if goal else self.labels) != label
             if outside.all():
-                self._nearest[label] = None
+                self._nearest[key] = None
             else:
                 dist, index = ndimage.distance_transform_edt(outside, return_indices=True)
-                self._nearest[label] = (dist * self.geometry.resolution, index)
+                self._nearest[key] = (dist * self.geometry.resolution, index)
         cells = np.asarray(cells).reshape(-1, 2)
-        if self._nearest[label] is None:
+        if self._nearest[key] is None:
             return cells.copy(), np.full(len(cells), np.inf)
-        dist, index = self._nearest[label]
+        dist, index = self._nearest[key]
         near = np.stack([index[0][cells[:, 0], cells[:, 1]],
                          index[1][cells[:, 0], cells[:, 1]]], axis=1)
         return near, dist[cells[:, 0], cells[:, 1]]

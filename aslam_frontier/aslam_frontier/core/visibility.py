@@ -35,7 +35,7 @@ def line_of_sight(grid, from_cells, to_cell):
 def visible_snap(grid, labels, label, cell, max_distance_cells):
     """Return the cell of component label nearest to cell that sees it, within range; or None.
 
-    labels: the standing-space components (FreeSpace.labels); cell: (iy, ix).
+    labels: where goals may stand, by component (FreeSpace.goal_labels); cell: (iy, ix).
     """
     r = int(np.ceil(max_distance_cells))
     h, w = labels.shape
