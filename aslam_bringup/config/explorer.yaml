@@ -18,5 +18,6 @@ explorer:
     replan_on_blocked: true       # while moving: re-plan when the new /map blocks the path ahead
     max_replans_per_goal: 5       # cap per goal (each new path costs LoRa airtime)
     replan_check_period_s: 1.0    # check the path against /map at most this often
+    replan_deviation_m: 0.12      # re-plan when SLAM sees the robot this far off the path
     robot_radius_m: 0.25          # keep equal to the planner's (lethal = radius + margin)
     inflation_margin_m: 0.04

@@ -37,7 +37,7 @@ from aslam_msgs.srv import SaveMap as SaveMapSrv
 from aslam_msgs.srv import SelectGoal as SelectGoalSrv
 from aslam_planner.conversions import path_to_msg, yaw_of
 from aslam_planner.core.explorer import Explorer
-from aslam_planner.core.explorer_blocked import first_blocked_point
+from aslam_planner.core.explorer_blocked import distance_to_path, first_blocked_point
 from aslam_planner.core.explorer_coverage import frontier_seen, map_coverage
 from aslam_planner.core.explorer_frames import MapOdomEstimator, truncate_polyline
 from aslam_planner.core.explorer_params import parameter_table, settings_from_values
@@ -137,18 +137,25 @@ class ExplorerNode(Node):
         self.check_frontier_seen(self.now())
 
     def check_path(self, now):
-        """Re-plan (through the core) when the new map puts a lethal cell on the path ahead."""
+        """Re-plan (through the core) when the new map puts a lethal cell on the path ahead.
+
+        Or when the SLAM pose has drifted off the path (the base follows it in odom).
+        """
         c = self.p.config
-        if (not c.replan_on_blocked or self.follow is None or self.follow_xy is None
-                or self.grid is None or now - self.last_path_check < c.replan_check_period_s):
+        if (self.follow is None or self.follow_xy is None or self.grid is None
+                or now - self.last_path_check < c.replan_check_period_s):
             return
         self.last_path_check = now
-        data, resolution, origin = self.grid
-        where = first_blocked_point(self.follow_xy, self.core.robot_xy, data, resolution,
-                                    origin, c.robot_radius_m + c.inflation_margin_m)
-        if where is None:
-            return
-        cmds = self.core.on_path_blocked(now, where)
+        cmds = []
+        if c.replan_on_blocked:
+            data, resolution, origin = self.grid
+            where = first_blocked_point(self.follow_xy, self.core.robot_xy, data, resolution,
+                                        origin, c.robot_radius_m + c.inflation_margin_m)
+            if where is not None:
+                cmds = self.core.on_path_blocked(now, where)
+        if not cmds and c.replan_deviation_m > 0.0:
+            cmds = self.core.on_path_deviation(
+                now, distance_to_path(self.follow_xy, self.core.robot_xy))
         if cmds:
             self.get_logger().info(self.core.message)
         self.run(cmds)

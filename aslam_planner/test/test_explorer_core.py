@@ -483,6 +483,40 @@ def test_no_re_plan_when_disabled_or_not_moving():
     assert h.ex.state != State.MOVING and h.ex.on_path_blocked(h.t, (2.0, 0.0)) == []
 
 
+def test_drifting_off_the_path_is_re_planned_beyond_the_deviation_limit_only():
+    h = Harness(goals=[(4.0, 0.0)], replan_deviation_m=0.12)
+    h.start()
+    h.run(until=lambda h: _moving(h) and h.robot[0] > 1.0)
+    assert h.ex.on_path_deviation(h.t, 0.12) == []          # within the limit
+    cmds = h.ex.on_path_deviation(h.t, 0.2)
+    assert [type(c).__name__ for c in cmds] == ['CancelFollow', 'PlanPath']
+    assert cmds[1].goal_xy == (4.0, 0.0) and cmds[1].start_xy[0] > 1.0
+    assert '0.20 m off the path' in h.ex.message and 're-plan 1/5' in h.ex.message
+    h.execute(cmds)
+    assert h.run().state == State.DONE and h.ex.progress.replans == 1
+    capped = Harness(goals=[(6.0, 0.0)], speed_mps=0.2, max_replans_per_goal=1)
+    capped.start()
+    capped.run(until=_moving)
+    capped.execute(capped.ex.on_path_deviation(capped.t, 0.2))
+    capped.run(until=_moving)
+    assert capped.ex.on_path_deviation(capped.t, 0.2) == []       # its budget is spent ...
+    assert capped.ex.on_path_blocked(capped.t, (5.0, 0.0))        # ... not the blocked one's
+    off = Harness(goals=[(4.0, 0.0)], replan_deviation_m=0.0)
+    off.start()
+    off.run(until=_moving)
+    assert off.ex.on_path_deviation(off.t, 5.0) == []
+
+
+def test_distance_to_path_measures_to_the_segments_not_the_waypoints():
+    from aslam_planner.core.explorer_blocked import distance_to_path
+    path = [(0.0, 0.0), (4.0, 0.0), (4.0, 3.0)]
+    assert distance_to_path(path, (2.0, 0.3)) == pytest.approx(0.3)    # mid-segment
+    assert distance_to_path(path, (4.5, 1.0)) == pytest.approx(0.5)
+    assert distance_to_path(path, (-3.0, -4.0)) == pytest.approx(5.0)  # beyond the start
+    assert distance_to_path([(1.0, 1.0)], (1.0, 2.0)) == pytest.approx(1.0)
+    assert distance_to_path([], (0.0, 0.0)) == float('inf')
+
+
 def test_home_closed_by_the_margin_is_planned_once_more_with_the_robot_radius_alone():
     """A room whose entrance closes as its walls are mapped better: the way out is escape."""
     h = Harness(goals=[(2.0, 0.0)], home_retry_s=0.5)

@@ -51,7 +51,8 @@ class SelectionConfig:
     seed: int = 0
     snap_goals: bool = True
     goal_clearance_m: float = 0.30
-    goals_avoid_unknown: bool = True   # snapped goals keep goal_clearance_m from unknown too
+    goals_avoid_unknown: bool = True   # snapped goals keep goal_clearance_m from the unknown
+                                       # cells near obstacles too (hidden sides)
     snap_max_m: float = 1.0
     escape_m: float = 0.5
     frontier_fallback: bool = True

@@ -106,7 +106,7 @@ class Explorer:
         self._goal = None
         self._monitor = None
         self._segmented = False
-        self._replans = 0
+        self._replans = {'blocked': 0, 'drift': 0}      # re-plans of the current goal
         self._phase = 'startup'
         self.state = State.PAUSED
         self.message = 'waiting for the first scan, odometry, map and pose'
@@ -222,17 +222,34 @@ class Explorer:
         base is stopped and the same goal planned again from the fresh pose ('replan', as for
         the next segment): no path means the goal failed (blacklisted, select again).
         """
-        c = self.config
-        if (not c.replan_on_blocked or self._final is not None or self.req.follow_id is None
-                or self._phase not in ('move', 'home_move')
-                or self._replans >= c.max_replans_per_goal):
+        if not self.config.replan_on_blocked:
             return []
-        self._replans += 1
+        return self._replan(now, f'path blocked at ({where_xy[0]:.2f}, {where_xy[1]:.2f}) in '
+                                 'the new map', 'blocked')
+
+    def on_path_deviation(self, now, deviation_m):
+        """Re-plan: the SLAM pose is deviation_m off the path the base follows.
+
+        The base follows the path in odom; wheel slip takes it off the planned path, and only
+        SLAM sees that. Capped like on_path_blocked, with a budget of its own (a long drive
+        drifts off more than once); replan_deviation_m = 0 turns it off.
+        """
+        c = self.config
+        if c.replan_deviation_m <= 0.0 or deviation_m <= c.replan_deviation_m:
+            return []
+        return self._replan(now, f'{deviation_m:.2f} m off the path (odometry drift)', 'drift')
+
+    def _replan(self, now, why, kind):
+        c = self.config
+        if (self._final is not None or self.req.follow_id is None
+                or self._phase not in ('move', 'home_move')
+                or self._replans[kind] >= c.max_replans_per_goal):
+            return []
+        self._replans[kind] += 1
         self.progress.replans += 1
         home = self._phase == 'home_move'
         target = self.home_xy if home else self._goal[0]
-        self.message = (f'path blocked at ({where_xy[0]:.2f}, {where_xy[1]:.2f}) in the new '
-                        f'map: re-plan {self._replans}/{c.max_replans_per_goal} to '
+        self.message = (f'{why}: re-plan {self._replans[kind]}/{c.max_replans_per_goal} to '
                         f'{"home" if home else "the goal"} ({target[0]:.2f}, {target[1]:.2f}) '
                         f'from ({self.robot_xy[0]:.2f}, {self.robot_xy[1]:.2f})')
         if home:
@@ -437,7 +454,7 @@ class Explorer:
 
     def _dispatch(self, now, path, length_m, goal, weight, home):
         self._monitor = GoalMonitor(now, self.robot_xy, goal, length_m, self.config)
-        self._replans = 0
+        self._replans = {'blocked': 0, 'drift': 0}
         self.progress.goal_xy = goal
         if not home:
             self.progress.goals.append(GoalRecord(self.progress.iteration, goal[0], goal[1],

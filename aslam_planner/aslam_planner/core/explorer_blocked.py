@@ -1,5 +1,8 @@
 """Check whether the rest of the followed path crosses a lethal cell of the latest map.
 
+Also how far the robot is off the path it follows (distance_to_path): the base follows the
+path in odom, blind to the slip drift that SLAM sees.
+
 A path planned on an older map may run next to a wall that was not mapped yet; once it is, the
 remaining path is checked against the map inflated exactly as the planner inflates it (robot
 radius + inflation margin, occupied cells only: unknown cells are not new evidence of a wall).
@@ -19,6 +22,21 @@ def remaining_path(path_xy, robot_xy):
         return path
     nearest = int(np.argmin(np.hypot(*(path - np.asarray(robot_xy, float)).T)))
     return path[nearest:]
+
+
+def distance_to_path(path_xy, robot_xy):
+    """Return the distance [m] from robot_xy to the polyline path_xy (N, 2); inf if empty."""
+    path = np.asarray(path_xy, float).reshape(-1, 2)
+    if len(path) == 0 or robot_xy is None:
+        return float('inf')
+    p = np.asarray(robot_xy, float)
+    if len(path) == 1:
+        return float(np.hypot(*(path[0] - p)))
+    a, b = path[:-1], path[1:]
+    ab = b - a
+    length2 = (ab * ab).sum(axis=1)
+    t = np.clip(((p - a) * ab).sum(axis=1) / np.where(length2 > 0, length2, 1.0), 0.0, 1.0)
+    return float(np.hypot(*(a + t[:, None] * ab - p).T).min())
 
 
 def sample_polyline(path, step_m):

@@ -50,8 +50,10 @@ _CONFIG_HELP = {
                          'lethal cell on the rest of the path',
     'max_replans_per_goal': 'cap of those re-plans per goal (each new path costs LoRa airtime)',
     'replan_check_period_s': 'check the rest of the path against /map at most this often [s]',
+    'replan_deviation_m': 'while moving, re-plan to the same goal when the SLAM pose is this '
+                          'far off the path the base follows in odom (slip drift) [m]; 0 = off',
     'seen_stop_m': 'this close to a goal whose frontier the latest /map has seen (at most 5 '
-                   'unknown cells left within 1 m of its candidate cell), stop and select the '
+                   'frontier cells left within 1 m of its candidate cell), stop and select the '
                    'next goal instead of driving the last stretch there and back [m]; 0 = off',
     'robot_radius_m': "robot radius for that check (keep equal to the planner's) [m]",
     'inflation_margin_m': "inflation margin for that check (keep equal to the planner's) [m]",

@@ -84,6 +84,8 @@ class ExplorerConfig:
     replan_on_blocked: bool = True        # re-plan while moving when the map blocks the path
     max_replans_per_goal: int = 5         # cap of those re-plans per goal (LoRa airtime)
     replan_check_period_s: float = 1.0    # check the path against /map at most this often
+    replan_deviation_m: float = 0.12      # SLAM pose this far off the path followed (slip
+                                          # drift the base follows blind): re-plan (0 = off)
     seen_stop_m: float = 1.5              # this close to a goal whose frontier the map has
                                           # seen: stop and select the next one (0 = off)
     robot_radius_m: float = 0.25          # as the planner's: lethal = radius + margin
