@@ -84,7 +84,8 @@ def job_intel(mode, gap=None):
         out.update(pass_s=time.perf_counter() - t0, pass_closures=run.slam.global_closures,
                    pass_ate=evaluation.ate(traj, ref)['rmse_m'],
                    pass_head=evaluation.ate(traj[:INTEL_HEAD], ref[:INTEL_HEAD])['rmse_m'],
-                   pass_ran=stats is not None)
+                   pass_ran=stats is not None,
+                   pass_isolated=len(stats['isolated']) if stats else 0)
     return mode if gap is None else f'gap {gap}', out
 
 
@@ -221,7 +222,8 @@ def main(argv=None):
          f'{r["scans"]["ate_head"]:.3f} (previous design {r["scans_old"]["ate_head"]:.3f})'),
         ('Intel, scans alone, global pass', 'ATE RMSE m', r['scans']['pass_ate'],
          f'{r["scans"]["ate"]:.3f} before the pass (same run)',
-         f'pass {r["scans"]["pass_s"]:.1f} s, {r["scans"]["pass_closures"]} closures; first '
+         f'pass {r["scans"]["pass_s"]:.1f} s, {r["scans"]["pass_closures"]} closures, '
+         f'{r["scans"]["pass_isolated"]} keyframes re-placed; first '
          f'{INTEL_HEAD} scans {r["scans"]["pass_head"]:.3f} (was {r["scans"]["ate_head"]:.3f})'),
         ('Intel, drifted odometry', 'ATE RMSE m', r['odom']['ate'],
          f'{r["odom"]["baseline"]:.3f} odometry, {r["scans"]["ate"]:.3f} scans alone', ''),

@@ -9,7 +9,9 @@ from aslam_slam.core import se2
 from aslam_slam.core.global_pass import (
     GlobalPassConfig,
     blend_broken_intervals,
+    interpolate_broken_intervals,
     optimize_robust,
+    place_isolated,
     robust_graph,
     run_global_pass,
     search,
@@ -160,6 +162,8 @@ def test_finalize_runs_for_scans_alone_only_and_validates_its_settings():
         Slam(SlamConfig(global_pass=GlobalPassConfig(every=0)))
     with pytest.raises(ValueError, match='phi_schedule'):
         Slam(SlamConfig(global_pass=GlobalPassConfig(phi_schedule=())))
+    with pytest.raises(ValueError, match='broken_scans'):
+        Slam(SlamConfig(global_pass=GlobalPassConfig(broken_scans='spline')))
     a = np.linspace(-math.pi, math.pi, 360, endpoint=False)
     c, s = np.cos(a), np.sin(a)
     for use_odom in (True, False):
@@ -176,6 +180,7 @@ def test_finalize_runs_for_scans_alone_only_and_validates_its_settings():
         assert (stats is None) == use_odom
         if not use_odom:
             assert stats['wide_closures'] == 0 and stats['seconds'] >= 0.0
+            assert stats['isolated'] == []
 
 
 def test_scans_inside_a_broken_edge_are_blended_between_its_keyframes():
@@ -191,3 +196,60 @@ def test_scans_inside_a_broken_edge_are_blended_between_its_keyframes():
     assert out[1:4, 1] == pytest.approx([0.25, 0.5, 0.75])           # a linear slide undone
     assert np.array_equal(out[4:], traj[4:])                         # an intact edge: as is
     assert out[0] == pytest.approx(traj[0])
+
+
+def test_scans_inside_a_broken_edge_are_put_in_time_between_its_keyframes():
+    """The registration jumped 3 m and came back inside a 1 m stretch (Intel, scans alone)."""
+    kf_reg = [(0.0, 0.0, 0.0), (3.0, 0.0, 0.0), (4.0, 0.0, 0.0)]
+    kf_poses = np.array([(0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (2.0, 0.0, 0.0)])
+    anchors = [(0.0, 0, (0.0, 0.0, 0.0))]
+    anchors += [(0.1, 0, (0.25, 0.0, 0.0)), (0.2, 0, (2.9, 0.0, 0.0)), (0.3, 0, (2.95, 0.0, 0.1))]
+    anchors += [(0.4, 1, (0.0, 0.0, 0.0)), (0.5, 1, (0.5, 0.0, 0.0)), (0.6, 2, (0.0, 0.0, 0.0))]
+    traj = np.array([(t, *se2.compose(tuple(kf_poses[k]), rel)) for t, k, rel in anchors])
+    config = GlobalPassConfig()
+    out = interpolate_broken_intervals(traj, anchors, kf_reg, kf_poses, config)
+    assert out[1:4, 1] == pytest.approx([0.25, 0.5, 0.75])          # time-linear, on the line
+    assert out[1:4, 3] == pytest.approx([0.0, 0.0, 0.0])
+    assert np.array_equal(out[4:], traj[4:])                         # an intact edge: as is
+    assert out[0] == pytest.approx(traj[0])
+    blended = blend_broken_intervals(traj, anchors, kf_reg, kf_poses, config)
+    assert np.abs(blended[2:4, 1] - [0.5, 0.75]).max() > 0.3          # keeps the jump's shape
+
+
+def _isolated_graph(support):
+    """Five keyframes 1 m apart; the registration jumped 3 m ahead into keyframe 2.
+
+    The edges into and out of keyframe 2 are loose along the travel (an ambiguous corridor
+    match, as Slam makes them) and disagree: the closure 0 → 4 holds the rest in place, and
+    the two loose edges leave keyframe 2 halfway, 1.5 m ahead, both broken. With support, a
+    closure of keyframe 2 that fits that result.
+    """
+    true = np.array([(float(k), 0.0, 0.0) for k in range(5)])
+    kf_reg = [(0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (5.0, 0.0, 0.0), (6.0, 0.0, 0.0), (7.0, 0.0, 0.0)]
+    loose = np.diag([1e-2, SEQ_INFO[1, 1], SEQ_INFO[2, 2]])
+    g = PoseGraph()
+    for p in true:
+        g.add_node(p)
+    for k in range(4):
+        z = se2.relative(kf_reg[k], kf_reg[k + 1])
+        g.add_edge(k, k + 1, z, loose if k in (1, 2) else SEQ_INFO)
+    g.add_edge(0, 4, (4.0, 0.0, 0.0), LOOP_INFO, loop=True, robust=True)
+    if support:
+        g.add_edge(0, 2, (3.5, 0.0, 0.0), LOOP_INFO, loop=True, robust=True)
+    optimize_robust(g, GlobalPassConfig())
+    return true, kf_reg, g
+
+
+def test_a_keyframe_between_two_broken_edges_without_support_is_put_between_its_neighbours():
+    true, kf_reg, g = _isolated_graph(support=False)
+    stamps = [0.0, 1.0, 2.0, 3.0, 4.0]
+    assert _errors(g.poses, true)[2] == pytest.approx(1.5, abs=0.05)   # halfway: both broken
+    assert _errors(g.poses, true)[[0, 1, 3, 4]].max() < 0.01
+    moved = place_isolated(g, kf_reg, stamps, GlobalPassConfig())
+    assert moved == [2]
+    assert _errors(g.poses, true).max() < 0.01
+    # a closure that fits the result supports the keyframe: it stays where the graph put it
+    true, kf_reg, g = _isolated_graph(support=True)
+    before = g.poses.copy()
+    assert place_isolated(g, kf_reg, stamps, GlobalPassConfig()) == []
+    assert np.array_equal(g.poses, before)

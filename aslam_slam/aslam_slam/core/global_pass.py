@@ -11,8 +11,11 @@ with dynamic covariance scaling (Agarwal et al. 2013) on the loop edges, relaxed
 least squares to a tight kernel (graduated non-convexity): the many mutually consistent true
 closures then outvote the wrong sequential edges and the closures made around them. A
 second, narrow round around the corrected estimate adds the closures it could not see.
-Measured on Intel scans alone (910 scans): ATE 1.08 → 0.12 m (with blend_broken_intervals)
-in ~25 s.
+Where the pass broke the sequential edges on both sides of a keyframe and no closure of it
+fits, the keyframe is put between its neighbours (place_isolated), and the scans inside a
+broken edge are put in time between its keyframes (interpolate_broken_intervals).
+Measured on Intel scans alone (910 scans): ATE 1.08 → 0.096 m in ~25 s (0.117 m with the
+scans blended and no keyframe re-placed).
 """
 
 from dataclasses import dataclass
@@ -27,6 +30,8 @@ from aslam_slam.core.correlative import LikelihoodField, match
 from aslam_slam.core.loop_closure import information_matrix, nearest_spread
 from aslam_slam.core.pose_graph import PoseGraph
 from aslam_slam.core.scan_points import to_xyz
+
+BROKEN_SCANS = ('interpolate', 'blend')
 
 
 @dataclass(frozen=True)
@@ -58,7 +63,10 @@ class GlobalPassConfig:
     sigma_yaw_rad: float = 0.02
     phi_schedule: tuple = (1e4, 1e3, 1e2, 1e1, 1.0, 0.3, 0.1)   # DCS Φ, loosest first
     broken_xy_m: float = 0.3           # a sequential edge the pass moved this far (or ...
-    broken_yaw_rad: float = 0.1        # ... turned this far) is broken: blend its scans
+    broken_yaw_rad: float = 0.1        # ... turned this far) is broken: re-place its scans
+    broken_scans: str = 'interpolate'  # ... in time between its keyframes, or 'blend'
+    isolated_support_chi2: float = 16.0   # a loop edge this consistent supports its keyframe
+    place_isolated: bool = True        # re-place unsupported keyframes between broken edges
     iterations: int = 30               # Gauss–Newton steps per Φ
 
     def validate(self):
@@ -84,6 +92,8 @@ class GlobalPassConfig:
             'iterations': self.iterations >= 1,
             'broken_xy_m': self.broken_xy_m > 0.0,
             'broken_yaw_rad': self.broken_yaw_rad > 0.0,
+            'broken_scans': self.broken_scans in BROKEN_SCANS,
+            'isolated_support_chi2': self.isolated_support_chi2 >= 0.0,
         }
         bad = [k for k, ok in checks.items() if not ok]
         if bad:
@@ -234,6 +244,87 @@ def run_global_pass(graph, points, travel_m, config):
     return out, {'wide_closures': len(wide), 'narrow_closures': len(narrow)}
 
 
+def broken_edge(kf_reg_poses, kf_poses, k, config):
+    """Return True if the optimised keyframes k, k + 1 disagree with the registration.
+
+    Disagreeing by more than broken_xy_m or broken_yaw_rad means the registration went wrong
+    somewhere between them: the sequential edge is broken.
+    """
+    measured = se2.relative(tuple(kf_reg_poses[k]), tuple(kf_reg_poses[k + 1]))
+    moved = se2.relative(se2.relative(tuple(kf_poses[k]), tuple(kf_poses[k + 1])), measured)
+    return math.hypot(moved[0], moved[1]) > config.broken_xy_m \
+        or abs(moved[2]) > config.broken_yaw_rad
+
+
+def _between(a, b, w):
+    """Return the pose a fraction w of the way from pose a to pose b (along a's frame)."""
+    d = se2.relative(tuple(a), tuple(b))
+    return se2.compose(tuple(a), (w * d[0], w * d[1], w * d[2]))
+
+
+def place_isolated(graph, kf_reg_poses, stamps, config):
+    """Re-place keyframes the pass left with no measurement it trusts; return their indices.
+
+    A keyframe whose sequential edges on both sides are broken (the registration jumped into
+    it and out of it again) and none of whose loop edges fits the optimised graph (χ² within
+    isolated_support_chi2) rests on nothing but the wrong closures the robust kernel voted
+    down: its pose is a leftover of the loosest stage of the optimisation. Each run of such
+    keyframes is put in time between the supported keyframes on either side, in place.
+    Measured on Intel scans alone: the two keyframes of the worst scans (0.66 and 0.83 m off).
+    """
+    poses = graph.poses
+    n = len(poses)
+    if n < 3:
+        return []
+    chi2 = graph.edge_chi2()
+    supported = set()
+    for e, c in zip(graph.edges, chi2):
+        if e.loop and c <= config.isolated_support_chi2:
+            supported.update((e.i, e.j))
+    broken = [broken_edge(kf_reg_poses, poses, k, config) for k in range(n - 1)]
+    isolated = [k for k in range(1, n - 1)
+                if broken[k - 1] and broken[k] and k not in supported]
+    runs = []
+    for k in isolated:
+        if runs and runs[-1][-1] == k - 1:
+            runs[-1].append(k)
+        else:
+            runs.append([k])
+    stamps = np.asarray(stamps, dtype=float)
+    for run in runs:
+        a, b = run[0] - 1, run[-1] + 1
+        if b >= n:
+            continue
+        ta, tb = stamps[a], stamps[b]
+        for k in run:
+            w = (stamps[k] - ta) / (tb - ta) if tb > ta else (k - a) / (b - a)
+            graph.set_pose(k, _between(poses[a], poses[b], w))
+    return [k for run in runs if run[-1] + 1 < n for k in run]
+
+
+def interpolate_broken_intervals(trajectory, anchors, kf_reg_poses, kf_poses, config):
+    """Re-place the scans between two keyframes whose sequential edge the pass broke.
+
+    As blend_broken_intervals, but the scans are put in time between the optimised keyframes
+    k and k + 1, not moved from their registered poses: the registration that broke the edge
+    often jumped and came back inside the stretch (Intel scans alone: a 3 m jump), so its
+    poses there carry no shape worth keeping. Returns a new array.
+    """
+    out = np.array(trajectory, dtype=float, copy=True)
+    by_kf = {}
+    for n, (_, k, _) in enumerate(anchors):
+        by_kf.setdefault(k, []).append(n)
+    for k, scans in by_kf.items():
+        inner = scans[1:]                   # the first is the keyframe's own scan
+        if not inner or k + 1 not in by_kf or not broken_edge(kf_reg_poses, kf_poses, k, config):
+            continue
+        t0, t1 = anchors[scans[0]][0], anchors[by_kf[k + 1][0]][0]
+        for q, n in enumerate(inner):
+            w = (anchors[n][0] - t0) / (t1 - t0) if t1 > t0 else (q + 1) / (len(inner) + 1)
+            out[n, 1:] = _between(kf_poses[k], kf_poses[k + 1], w)
+    return out
+
+
 def blend_broken_intervals(trajectory, anchors, kf_reg_poses, kf_poses, config):
     """Re-place the scans between two keyframes whose sequential edge the pass broke.
 
@@ -252,10 +343,7 @@ def blend_broken_intervals(trajectory, anchors, kf_reg_poses, kf_poses, config):
         inner = scans[1:]                   # the first is the keyframe's own scan
         if not inner or k + 1 >= len(kf_poses):
             continue
-        measured = se2.relative(tuple(kf_reg_poses[k]), tuple(kf_reg_poses[k + 1]))
-        moved = se2.relative(se2.relative(tuple(kf_poses[k]), tuple(kf_poses[k + 1])), measured)
-        if math.hypot(moved[0], moved[1]) <= config.broken_xy_m \
-                and abs(moved[2]) <= config.broken_yaw_rad:
+        if not broken_edge(kf_reg_poses, kf_poses, k, config):
             continue
         back = se2.inverse(tuple(kf_reg_poses[k + 1]))
         for q, n in enumerate(inner):

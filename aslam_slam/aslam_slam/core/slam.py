@@ -24,6 +24,8 @@ from aslam_slam.core.correlative import LikelihoodField, icp_inliers, match
 from aslam_slam.core.global_pass import (
     GlobalPassConfig,
     blend_broken_intervals,
+    interpolate_broken_intervals,
+    place_isolated,
     run_global_pass,
 )
 from aslam_slam.core.loop_closure import FieldCache, LoopClosureConfig, detect
@@ -306,9 +308,10 @@ class Slam:
         """After the last scan: the global pass (wide loop search, robust optimisation).
 
         Runs only with loop closure on and when most scans had no odometry prior (scans
-        alone), unless the pass's scans_alone_only is off; rebuilds the grid and re-expresses
-        the trajectory through the optimised keyframes. Returns the pass's statistics (None
-        if it did not run).
+        alone), unless the pass's scans_alone_only is off; re-places the keyframes it left
+        unsupported (global_pass.place_isolated), rebuilds the grid and re-expresses the
+        trajectory through the optimised keyframes. Returns the pass's statistics (None if it
+        did not run; 'isolated' lists the re-placed keyframes).
         """
         cfg = self.config.global_pass
         if not cfg.enabled or not self.config.loop.enabled or len(self.graph) < 2 or (
@@ -316,6 +319,8 @@ class Slam:
             return None
         t0 = time.perf_counter()
         self.graph, stats = run_global_pass(self.graph, self._kf_points, self._kf_travel, cfg)
+        stats['isolated'] = place_isolated(self.graph, self._kf_reg_poses, self._kf_stamps,
+                                           cfg) if cfg.place_isolated else []
         self.global_closures = stats['wide_closures'] + stats['narrow_closures']
         self._finalized = True
         self.correction = se2.compose(tuple(self.graph.poses[-1]),
@@ -361,16 +366,19 @@ class Slam:
     def trajectory(self):
         """Return (N, 4) t, x, y, yaw of every processed scan with the final graph poses.
 
-        After the global pass, scans between two keyframes whose edge it broke are blended
-        between them (global_pass.blend_broken_intervals).
+        After the global pass, scans between two keyframes whose edge it broke are put in
+        time between them (global_pass.interpolate_broken_intervals, or blended:
+        broken_scans).
         """
         poses = self.graph.poses
         out = np.empty((len(self._scan_anchor), 4))
         for n, (stamp, kf, rel) in enumerate(self._scan_anchor):
             out[n] = (stamp, *se2.compose(tuple(poses[kf]), rel))
         if self._finalized:
-            out = blend_broken_intervals(out, self._scan_anchor, self._kf_reg_poses, poses,
-                                         self.config.global_pass)
+            cfg = self.config.global_pass
+            fix = interpolate_broken_intervals if cfg.broken_scans == 'interpolate' \
+                else blend_broken_intervals
+            out = fix(out, self._scan_anchor, self._kf_reg_poses, poses, cfg)
         return out
 
     # ---------------------------------------------------------------- helpers
