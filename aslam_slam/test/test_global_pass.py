@@ -216,24 +216,25 @@ def test_scans_inside_a_broken_edge_are_put_in_time_between_its_keyframes():
     assert np.abs(blended[2:4, 1] - [0.5, 0.75]).max() > 0.3          # keeps the jump's shape
 
 
-def _isolated_graph(support):
-    """Five keyframes 1 m apart; the registration jumped 3 m ahead into keyframe 2.
+def _isolated_graph(support, run=1):
+    """Keyframes 1 m apart; the registration jumped 3 m ahead into keyframe 2.
 
-    The edges into and out of keyframe 2 are loose along the travel (an ambiguous corridor
-    match, as Slam makes them) and disagree: the closure 0 → 4 holds the rest in place, and
-    the two loose edges leave keyframe 2 halfway, 1.5 m ahead, both broken. With support, a
-    closure of keyframe 2 that fits that result.
+    The edges into and out of the run of keyframes 2 .. run + 1 are loose along the travel
+    (an ambiguous corridor match, as Slam makes them) and disagree: the closure from 0 to
+    the last holds the rest in place, and the two loose edges leave the run halfway, 1.5 m
+    ahead, both broken. With support, a closure of keyframe 2 that fits that result.
     """
-    true = np.array([(float(k), 0.0, 0.0) for k in range(5)])
-    kf_reg = [(0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (5.0, 0.0, 0.0), (6.0, 0.0, 0.0), (7.0, 0.0, 0.0)]
+    n = run + 4
+    true = np.array([(float(k), 0.0, 0.0) for k in range(n)])
+    kf_reg = [(float(k) + 3.0 * (k >= 2), 0.0, 0.0) for k in range(n)]
     loose = np.diag([1e-2, SEQ_INFO[1, 1], SEQ_INFO[2, 2]])
     g = PoseGraph()
     for p in true:
         g.add_node(p)
-    for k in range(4):
+    for k in range(n - 1):
         z = se2.relative(kf_reg[k], kf_reg[k + 1])
-        g.add_edge(k, k + 1, z, loose if k in (1, 2) else SEQ_INFO)
-    g.add_edge(0, 4, (4.0, 0.0, 0.0), LOOP_INFO, loop=True, robust=True)
+        g.add_edge(k, k + 1, z, loose if k in (1, run + 1) else SEQ_INFO)
+    g.add_edge(0, n - 1, (n - 1.0, 0.0, 0.0), LOOP_INFO, loop=True, robust=True)
     if support:
         g.add_edge(0, 2, (3.5, 0.0, 0.0), LOOP_INFO, loop=True, robust=True)
     optimize_robust(g, GlobalPassConfig())
@@ -253,3 +254,14 @@ def test_a_keyframe_between_two_broken_edges_without_support_is_put_between_its_
     before = g.poses.copy()
     assert place_isolated(g, kf_reg, stamps, GlobalPassConfig()) == []
     assert np.array_equal(g.poses, before)
+
+
+def test_a_short_run_between_two_broken_edges_is_put_between_its_neighbours():
+    true, kf_reg, g = _isolated_graph(support=False, run=2)
+    stamps = np.arange(len(true), dtype=float)
+    assert _errors(g.poses, true)[2:4] == pytest.approx([1.5, 1.5], abs=0.05)
+    before = g.poses.copy()
+    assert place_isolated(g, kf_reg, stamps, GlobalPassConfig(isolated_max_keyframes=1)) == []
+    assert np.array_equal(g.poses, before)                           # longer than allowed
+    assert place_isolated(g, kf_reg, stamps, GlobalPassConfig()) == [2, 3]
+    assert _errors(g.poses, true).max() < 0.01

@@ -11,9 +11,9 @@ with dynamic covariance scaling (Agarwal et al. 2013) on the loop edges, relaxed
 least squares to a tight kernel (graduated non-convexity): the many mutually consistent true
 closures then outvote the wrong sequential edges and the closures made around them. A
 second, narrow round around the corrected estimate adds the closures it could not see.
-Where the pass broke the sequential edges on both sides of a keyframe and no closure of it
-fits, the keyframe is put between its neighbours (place_isolated), and the scans inside a
-broken edge are put in time between its keyframes (interpolate_broken_intervals).
+Where the pass broke the sequential edges on both sides of a short run of keyframes and no
+closure of them fits, the run is put between its neighbours (place_isolated), and the scans
+inside a broken edge are put in time between its keyframes (interpolate_broken_intervals).
 Measured on Intel scans alone (910 scans): ATE 1.08 → 0.096 m in ~25 s (0.117 m with the
 scans blended and no keyframe re-placed).
 """
@@ -66,6 +66,7 @@ class GlobalPassConfig:
     broken_yaw_rad: float = 0.1        # ... turned this far) is broken: re-place its scans
     broken_scans: str = 'interpolate'  # ... in time between its keyframes, or 'blend'
     isolated_support_chi2: float = 16.0   # a loop edge this consistent supports its keyframe
+    isolated_max_keyframes: int = 5    # longest unsupported run re-placed between neighbours
     place_isolated: bool = True        # re-place unsupported keyframes between broken edges
     iterations: int = 30               # Gauss–Newton steps per Φ
 
@@ -94,6 +95,7 @@ class GlobalPassConfig:
             'broken_yaw_rad': self.broken_yaw_rad > 0.0,
             'broken_scans': self.broken_scans in BROKEN_SCANS,
             'isolated_support_chi2': self.isolated_support_chi2 >= 0.0,
+            'isolated_max_keyframes': self.isolated_max_keyframes >= 1,
         }
         bad = [k for k, ok in checks.items() if not ok]
         if bad:
@@ -265,41 +267,42 @@ def _between(a, b, w):
 def place_isolated(graph, kf_reg_poses, stamps, config):
     """Re-place keyframes the pass left with no measurement it trusts; return their indices.
 
-    A keyframe whose sequential edges on both sides are broken (the registration jumped into
-    it and out of it again) and none of whose loop edges fits the optimised graph (χ² within
-    isolated_support_chi2) rests on nothing but the wrong closures the robust kernel voted
-    down: its pose is a leftover of the loosest stage of the optimisation. Each run of such
-    keyframes is put in time between the supported keyframes on either side, in place.
-    Measured on Intel scans alone: the two keyframes of the worst scans (0.66 and 0.83 m off).
+    A short run of keyframes (at most isolated_max_keyframes) with a broken sequential edge
+    on both sides (the registration jumped into it and out of it again) and none of whose
+    loop edges fits the optimised graph (χ² within isolated_support_chi2) rests on nothing
+    but the wrong closures the robust kernel voted down: its pose is a leftover of the
+    loosest stage of the optimisation. Such runs (merged where they touch) are put in time
+    between the supported keyframes on either side, in place. Measured on Intel scans alone:
+    the keyframes of the worst scans (0.66 and 0.83 m off).
     """
     poses = graph.poses
     n = len(poses)
     if n < 3:
         return []
-    chi2 = graph.edge_chi2()
     supported = set()
-    for e, c in zip(graph.edges, chi2):
+    for e, c in zip(graph.edges, graph.edge_chi2()):
         if e.loop and c <= config.isolated_support_chi2:
             supported.update((e.i, e.j))
-    broken = [broken_edge(kf_reg_poses, poses, k, config) for k in range(n - 1)]
-    isolated = [k for k in range(1, n - 1)
-                if broken[k - 1] and broken[k] and k not in supported]
+    cuts = [k for k in range(n - 1) if broken_edge(kf_reg_poses, poses, k, config)]
     runs = []
-    for k in isolated:
-        if runs and runs[-1][-1] == k - 1:
-            runs[-1].append(k)
-        else:
-            runs.append([k])
-    stamps = np.asarray(stamps, dtype=float)
-    for run in runs:
-        a, b = run[0] - 1, run[-1] + 1
-        if b >= n:
+    for c0, c1 in zip(cuts, cuts[1:]):      # keyframes c0 + 1 .. c1 between broken edges
+        if c1 - c0 > config.isolated_max_keyframes \
+                or any(k in supported for k in range(c0 + 1, c1 + 1)):
             continue
+        if runs and runs[-1][1] == c0:
+            runs[-1][1] = c1
+        else:
+            runs.append([c0 + 1, c1])
+    stamps = np.asarray(stamps, dtype=float)
+    moved = []
+    for first, last in runs:
+        a, b = first - 1, last + 1
         ta, tb = stamps[a], stamps[b]
-        for k in run:
+        for k in range(first, last + 1):
             w = (stamps[k] - ta) / (tb - ta) if tb > ta else (k - a) / (b - a)
             graph.set_pose(k, _between(poses[a], poses[b], w))
-    return [k for run in runs if run[-1] + 1 < n for k in run]
+            moved.append(k)
+    return moved
 
 
 def interpolate_broken_intervals(trajectory, anchors, kf_reg_poses, kf_poses, config):
