@@ -40,7 +40,7 @@ PARAMETERS = {
     'inflation_margin_m': (0.04, "clearance margin [m] (keep equal to the planner's)"),
     'snap_goals': (True, 'move goals without room for the robot to its nearest free space'),
     'goals_avoid_unknown': (True, 'snapped goals keep the robot radius + margin from unknown '
-                            'cells too (an obstacle side not yet mapped)'),
+                            'cells next to obstacles too (a side not yet mapped)'),
     'snap_max_m': (1.0, 'farthest a goal may move when snapped [m]'),
     'frontier_fallback': (True, 'try straight frontier edges before going home'),
     'hysteresis': (True, 'keep an unreached goal unless a new one beats it by the margin'),
