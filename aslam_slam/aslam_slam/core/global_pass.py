@@ -305,6 +305,14 @@ def place_isolated(graph, kf_reg_poses, stamps, config):
     return moved
 
 
+def _scans_by_keyframe(anchors):
+    """Return {keyframe: indices of the scans anchored to it, in order} from the anchors."""
+    by_kf = {}
+    for n, (_, k, _) in enumerate(anchors):
+        by_kf.setdefault(k, []).append(n)
+    return by_kf
+
+
 def interpolate_broken_intervals(trajectory, anchors, kf_reg_poses, kf_poses, config):
     """Re-place the scans between two keyframes whose sequential edge the pass broke.
 
@@ -314,9 +322,7 @@ def interpolate_broken_intervals(trajectory, anchors, kf_reg_poses, kf_poses, co
     poses there carry no shape worth keeping. Returns a new array.
     """
     out = np.array(trajectory, dtype=float, copy=True)
-    by_kf = {}
-    for n, (_, k, _) in enumerate(anchors):
-        by_kf.setdefault(k, []).append(n)
+    by_kf = _scans_by_keyframe(anchors)
     for k, scans in by_kf.items():
         inner = scans[1:]                   # the first is the keyframe's own scan
         if not inner or k + 1 not in by_kf or not broken_edge(kf_reg_poses, kf_poses, k, config):
@@ -339,9 +345,7 @@ def blend_broken_intervals(trajectory, anchors, kf_reg_poses, kf_poses, config):
     towards their pose seen from k + 1. Returns a new array.
     """
     out = np.array(trajectory, dtype=float, copy=True)
-    by_kf = {}
-    for n, (_, k, _) in enumerate(anchors):
-        by_kf.setdefault(k, []).append(n)
+    by_kf = _scans_by_keyframe(anchors)
     for k, scans in by_kf.items():
         inner = scans[1:]                   # the first is the keyframe's own scan
         if not inner or k + 1 >= len(kf_poses):
