@@ -80,15 +80,19 @@ def driver_params(link, key_file, **extra):
 def test_path_delivered_and_followed_under_loss(launch, sim_base, client, key_file):
     """A 40-waypoint path crosses a 30 % loss + bit-error link and the robot follows it."""
     sb = sim_base(key_file.read_bytes(), speed=5.0, loss_rate=0.3, bit_error_rate=1e-4, seed=7)
+    # at 30 % loss the base's telemetry can go quiet for over 10 s (retransmitted chunks and
+    # their acks share its duty-cycle budget): a link this bad wants a longer link_timeout,
+    # or the path is abandoned as LINK_LOST (seen once in a CI dry run)
     driver = launch('aslam_base_lora', 'base_driver',
-                    driver_params(sb.link_path, key_file, path_simplify_tolerance_m=0.0))
+                    driver_params(sb.link_path, key_file, path_simplify_tolerance_m=0.0,
+                                  link_timeout=6.0))
     assert wait_for(lambda: client.status and client.status[-1].link_up, 40, spin=client.spin)
     first_up = len(client.status) - 1
     handle = client.send(zigzag_path())
     result_future = handle.get_result_async()
     assert wait_for(result_future.done, 90, spin=client.spin), driver.output()[-3000:]
     result = result_future.result().result
-    assert result.result_code == R.SUCCEEDED, result.message
+    assert result.result_code == R.SUCCEEDED, (result.message, sb.emulator.error)
     assert result_future.result().status == GoalStatus.STATUS_SUCCEEDED
     x, y, _ = sb.sim.true_pose
     assert math.hypot(x - 8.0, y - (0.75 + 0.2 * math.sin(39 * 0.5))) < 0.3   # slip drift
