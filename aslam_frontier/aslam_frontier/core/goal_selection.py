@@ -6,11 +6,11 @@ area of interest, goal = argmax w, home when no w > 0. The failure-removers (on 
 change the result only when something would fail:
 
 - snapping: a goal with no room for the robot (clearance < goal_clearance_m from occupied
-  cells and, with goals_avoid_unknown, from unknown cells: the hidden side of a pot next to a
-  frontier is not mapped yet) or off the robot's free space moves to the nearest such cell of
-  the robot's free space within snap_max_m that has a line of sight to it (not through a
-  wall, so the frontier can be observed from there); goals that cannot move there, or whose
-  snapped goal lies in a blacklisted zone, are skipped;
+  cells and, with goals_avoid_unknown, from unknown cells near obstacles: the hidden side of a
+  pot next to a frontier is not mapped yet) or off the robot's free space moves to the nearest
+  such cell of the robot's free space within snap_max_m that has a line of sight to it (not
+  through a wall, so the frontier can be observed from there); goals that cannot move there,
+  or whose snapped goal lies in a blacklisted zone, are skipped;
 - planner check: ``reachable(goal_xy)`` (e.g. PathPlanner.reachable) before returning a goal;
 - blacklist: candidates near goals that failed are skipped (blacklist.Blacklist, with expiry);
 - hysteresis: a previous goal not yet reached is kept unless the best beats it by a margin;
