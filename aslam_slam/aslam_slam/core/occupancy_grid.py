@@ -190,14 +190,9 @@ class OccupancyGrid:
                 first = np.ones(through.shape, bool)
                 first[:, 1:] = through[:, 1:] != through[:, :-1]
                 through = through[first & (through >= 0)]
-                cells, ends = np.unique(hidx, return_counts=True)
-                on_cells, on_counts = np.unique(through, return_counts=True)
-                goes_on = np.zeros(len(cells), np.int64)
-                if len(on_cells):
-                    k = np.minimum(np.searchsorted(on_cells, cells), len(on_cells) - 1)
-                    match = on_cells[k] == cells
-                    goes_on[match] = on_counts[k[match]]
-                vetoed = cells[ends <= goes_on]
+                ends = np.bincount(hidx, minlength=win_h * win_w)
+                goes_on = np.bincount(through, minlength=win_h * win_w)
+                vetoed = np.flatnonzero((ends > 0) & (ends <= goes_on))
                 seen[vetoed] = True                         # seen, with no evidence
             seen = seen.reshape(win_h, win_w)
             scale = np.where(hit, np.maximum(length - margin, 0.0) / np.maximum(length, 1e-9), 1.0)
