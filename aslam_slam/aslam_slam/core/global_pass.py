@@ -356,7 +356,5 @@ def blend_broken_intervals(trajectory, anchors, kf_reg_poses, kf_poses, config):
         for q, n in enumerate(inner):
             reg = se2.compose(tuple(kf_reg_poses[k]), anchors[n][2])
             ahead = se2.compose(tuple(kf_poses[k + 1]), se2.compose(back, reg))
-            w = (q + 1) / (len(inner) + 1)
-            d = se2.relative(tuple(out[n, 1:]), ahead)
-            out[n, 1:] = se2.compose(tuple(out[n, 1:]), (w * d[0], w * d[1], w * d[2]))
+            out[n, 1:] = _between(out[n, 1:], ahead, (q + 1) / (len(inner) + 1))
     return out
