@@ -102,6 +102,7 @@ class FrontierNode(Node):
         self.planner = PathPlanner(PlannerConfig(CostmapConfig(
             p['robot_radius_m'], p['inflation_margin_m'], p['unknown_policy'])))
         self.grid = None
+        self.free_space = None          # FreeSpace of self.grid, built at the first request
         self.bad_maps = 0
         self.create_subscription(OccupancyGrid, 'map', self.on_map, MAP_QOS)
         self.frontiers_pub = self.create_publisher(FrontierArray, 'frontiers', 10)
@@ -130,6 +131,7 @@ class FrontierNode(Node):
             self.get_logger().warning(f'ignored map #{self.bad_maps}: {exc}')
             return
         self.grid, self.geometry = grid, geometry
+        self.free_space = None
         self.planner.set_map(grid, geometry)
 
     def now_s(self):
@@ -164,8 +166,11 @@ class FrontierNode(Node):
             self.selector.report_failed((failed.x, failed.y), now)
         robot = (request.robot.x, request.robot.y)
         home = (request.home.x, request.home.y)
-        costmap, _ = self.planner.costmap('lethal')
-        free_space = FreeSpace.from_costmap(costmap, self.grid, self.config.unknown_clearance_m)
+        if self.free_space is None:     # once per map: requests on the same map share it
+            costmap, _ = self.planner.costmap('lethal')
+            self.free_space = FreeSpace.from_costmap(costmap, self.grid,
+                                                     self.config.unknown_clearance_m)
+        free_space = self.free_space
         reachable = None
         if self.params['check_reachability']:
             def reachable(goal_xy):
