@@ -37,7 +37,11 @@ from aslam_msgs.srv import SaveMap as SaveMapSrv
 from aslam_msgs.srv import SelectGoal as SelectGoalSrv
 from aslam_planner.conversions import path_to_msg, yaw_of
 from aslam_planner.core.explorer import Explorer
-from aslam_planner.core.explorer_blocked import distance_to_path, first_blocked_point
+from aslam_planner.core.explorer_blocked import (
+    distance_along_path,
+    distance_to_path,
+    first_blocked_point,
+)
 from aslam_planner.core.explorer_coverage import frontier_seen, map_coverage
 from aslam_planner.core.explorer_frames import MapOdomEstimator, truncate_polyline
 from aslam_planner.core.explorer_params import parameter_table, settings_from_values
@@ -142,10 +146,12 @@ class ExplorerNode(Node):
         Or when the SLAM pose has drifted off the path (the base follows it in odom).
         """
         c = self.p.config
-        if (self.follow is None or self.follow_xy is None or self.grid is None
+        if (self.follow is None or self.follow_xy is None
                 or now - self.last_path_check < c.replan_check_period_s):
             return
         self.last_path_check = now
+        if self.grid is None:
+            return
         cmds = []
         if c.replan_on_blocked:
             data, resolution, origin = self.grid
@@ -257,6 +263,9 @@ class ExplorerNode(Node):
         if self.goal_handle is not None and self.goal_handle.is_cancel_requested:
             self.run(self.core.cancel(now))
         self.check_clock(now)
+        if self.follow is not None and self.follow_xy is not None:   # progress on detours
+            self.core.on_path_progress(now, distance_along_path(self.follow_xy,
+                                                                self.core.robot_xy))
         self.run(self.core.tick(now))
         self.publish_status(now)
 

@@ -83,6 +83,46 @@ def test_no_progress_times_out_cancels_the_base_and_blacklists():
     assert 'no progress' in h.ex.message or h.ex.state == State.SELECTING
 
 
+def test_advance_along_a_detour_is_progress_and_its_end_is_not():
+    """A path around a shelf leads away from the goal: the robot is not stuck while it advances.
+
+    The base here drives nowhere near the goal (the straight-line distance never shrinks); the
+    node reports the robot's advance along the followed path instead.
+    """
+    h = Harness(goals=[(2.0, 0.0)], progress_timeout_s=5.0)
+    h.base = 'stuck'
+    h.start()
+    h.run(until=lambda h: h.ex.state == State.MOVING)
+    t0, along = h.t, 0.0
+    while h.t < t0 + 12.0:                          # 12 s of advance at 0.2 m/s
+        along += 0.02
+        h.ex.on_path_progress(h.t, along)
+        h.step()
+    assert h.ex.state == State.MOVING and len(h.selects) == 1 and h.cancels == 0
+    h.run(until=lambda h: len(h.selects) == 2)      # the advance stops: stuck after 5 s
+    assert 4.0 < h.t - (t0 + 12.0) < 7.5           # advance counts in 0.1 m steps
+    assert h.selects[1].failed_goals == ((2.0, 0.0),)
+    # a new path (request id) starts the advance over: its first report is no progress
+    h2 = Harness(goals=[(2.0, 0.0)], progress_timeout_s=5.0)
+    h2.base = 'stuck'
+    h2.start()
+    h2.run(until=lambda h: h.ex.state == State.MOVING)
+    h2.ex.on_path_progress(h2.t, 50.0)
+    h2.run(until=lambda h: len(h.selects) == 2)
+    assert h2.selects[1].failed_goals == ((2.0, 0.0),) and h2.t < 7.5
+
+
+def test_distance_along_path_is_the_arc_length_to_the_nearest_point():
+    from aslam_planner.core.explorer_blocked import distance_along_path
+    path = [(0.0, 0.0), (4.0, 0.0), (4.0, 3.0)]
+    assert distance_along_path(path, (2.0, 0.3)) == pytest.approx(2.0)
+    assert distance_along_path(path, (4.5, 1.0)) == pytest.approx(5.0)   # second leg
+    assert distance_along_path(path, (-3.0, -4.0)) == pytest.approx(0.0)
+    assert distance_along_path(path, (9.0, 9.0)) == pytest.approx(7.0)   # past the end
+    assert distance_along_path([(1.0, 1.0)], (1.0, 2.0)) == 0.0
+    assert distance_along_path([], (0.0, 0.0)) == 0.0
+
+
 def test_arrival_timeout_moves_on_without_blacklisting():
     h = Harness(goals=[(4.0, 0.0), (0.0, 1.0)], arrival_timeout_min_s=10.0,
                 arrival_timeout_max_s=10.0, progress_timeout_s=100.0)

@@ -256,6 +256,13 @@ class Explorer:
             return self._cancel_follow() + [self._home_plan_request(now, 'replan')]
         return self._cancel_follow() + [self._request_plan(now, 'replan', target)]
 
+    def on_path_progress(self, now, along_m):
+        """How far along the path being followed the robot is [m] (progress on a detour)."""
+        if (self._monitor is not None and self.req.follow_id is not None
+                and self._phase in ('move', 'home_move')):
+            self._monitor.advanced(now, self.req.follow_id, along_m)
+        return []
+
     def on_frontier_seen(self, now):
         """Stop and select the next goal: the map has seen the goal's frontier, robot near.
 

@@ -1,7 +1,8 @@
 """Check whether the rest of the followed path crosses a lethal cell of the latest map.
 
 Also how far the robot is off the path it follows (distance_to_path): the base follows the
-path in odom, blind to the slip drift that SLAM sees.
+path in odom, blind to the slip drift that SLAM sees; and how far along it the robot is
+(distance_along_path), the explorer's measure of progress on a path that detours.
 
 A path planned on an older map may run next to a wall that was not mapped yet; once it is, the
 remaining path is checked against the map inflated exactly as the planner inflates it (robot
@@ -37,6 +38,25 @@ def distance_to_path(path_xy, robot_xy):
     length2 = (ab * ab).sum(axis=1)
     t = np.clip(((p - a) * ab).sum(axis=1) / np.where(length2 > 0, length2, 1.0), 0.0, 1.0)
     return float(np.hypot(*(a + t[:, None] * ab - p).T).min())
+
+
+def distance_along_path(path_xy, robot_xy):
+    """Return how far along the polyline path_xy [m] the point nearest robot_xy lies.
+
+    The arc length from the first waypoint to the robot's projection on the nearest segment;
+    0 for an empty or one-point path.
+    """
+    path = np.asarray(path_xy, float).reshape(-1, 2)
+    if len(path) < 2 or robot_xy is None:
+        return 0.0
+    p = np.asarray(robot_xy, float)
+    a, b = path[:-1], path[1:]
+    ab = b - a
+    length = np.hypot(*ab.T)
+    t = np.clip(((p - a) * ab).sum(axis=1) / np.where(length > 0, length * length, 1.0),
+                0.0, 1.0)
+    k = int(np.argmin(np.hypot(*(a + t[:, None] * ab - p).T)))
+    return float(length[:k].sum() + t[k] * length[k])
 
 
 def sample_polyline(path, step_m):

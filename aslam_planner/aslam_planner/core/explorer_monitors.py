@@ -32,7 +32,10 @@ class SensorWatchdog:
 
 
 class GoalMonitor:
-    """Watch the robot approach one goal: arrived, stuck (no progress) or out of time."""
+    """Watch the robot approach one goal: arrived, stuck (no progress) or out of time.
+
+    Progress is a new closest approach to the goal or an advance along the followed path.
+    """
 
     def __init__(self, now, robot_xy, goal_xy, path_length_m, config):
         self.goal_xy = goal_xy
@@ -40,6 +43,7 @@ class GoalMonitor:
         self.best_dist_m = math.dist(robot_xy, goal_xy)
         self.last_progress = now
         self.following = False
+        self._along_key, self._best_along_m = None, 0.0
         expected_s = (config.arrival_timeout_factor * max(path_length_m, self.best_dist_m)
                       / config.nominal_speed_mps)
         self.deadline = now + min(max(expected_s, config.arrival_timeout_min_s),
@@ -49,6 +53,18 @@ class GoalMonitor:
         """Restart the progress clock once the path is delivered and the base moves."""
         if not self.following:
             self.following = True
+            self.last_progress = now
+
+    def advanced(self, now, key, along_m):
+        """Count an advance along the followed path (key: its request id) as progress.
+
+        A path around shelves or through a door behind the robot leads away from the goal
+        for a while; the robot advancing along it is not stuck. A new path (key) starts over.
+        """
+        if key != self._along_key:
+            self._along_key, self._best_along_m = key, along_m
+        elif along_m > self._best_along_m + self.config.progress_min_m:
+            self._best_along_m = along_m
             self.last_progress = now
 
     def update(self, now, robot_xy):

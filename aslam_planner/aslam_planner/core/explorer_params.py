@@ -20,8 +20,10 @@ _CONFIG_HELP = {
     'arrival_timeout_factor': 'arrival timeout = factor * path length / nominal speed',
     'arrival_timeout_min_s': 'lower bound of the arrival timeout [s]',
     'arrival_timeout_max_s': 'upper bound of the arrival timeout [s]',
-    'progress_timeout_s': 'no approach to the goal for this long: goal blacklisted [s]',
-    'progress_min_m': 'approach to the goal that counts as progress [m]',
+    'progress_timeout_s': 'no approach to the goal and no advance along the path for this '
+                          'long: goal blacklisted [s]',
+    'progress_min_m': 'approach to the goal, or advance along the path, that counts as '
+                      'progress [m]',
     'scan_silence_s': 'no /scan for this long: pause [s]',
     'odom_silence_s': 'no /odom for this long: pause (LoRa telemetry is ~1-2 Hz) [s]',
     'pose_silence_s': 'no robot pose (slam/pose or /tf map→odom with /odom) for this long: '

@@ -55,8 +55,8 @@ class ExplorerConfig:
     arrival_timeout_factor: float = 3.0   # allowed time = factor * path length / speed ...
     arrival_timeout_min_s: float = 20.0   # ... but at least this ...
     arrival_timeout_max_s: float = 300.0  # ... and at most this
-    progress_timeout_s: float = 30.0      # no approach to the goal for this long = stuck
-    progress_min_m: float = 0.1           # approach that counts as progress
+    progress_timeout_s: float = 30.0      # no approach / advance along the path = stuck
+    progress_min_m: float = 0.1           # approach or advance that counts as progress
     scan_silence_s: float = 3.0           # no /scan for this long: pause
     odom_silence_s: float = 10.0          # no /odom for this long: pause (LoRa telemetry ~1 Hz)
     pose_silence_s: float = 5.0           # no robot pose (SLAM) for this long: pause
