@@ -585,10 +585,27 @@ def test_near_a_goal_whose_frontier_is_mapped_the_robot_stops_for_the_next_goal(
     assert h.ex.state == State.SELECTING and 'frontier is mapped' in h.ex.message
     assert h.run().state == State.DONE
     assert h.ex.progress.goals_seen_early == 1
-    # left, not reached: the revisit guard must not refuse a frontier near (4, 0) later
+    # left, not reached, but seen from about 1 m
     assert [(g.x, g.y, g.reached) for g in h.ex.progress.goals] == [
         (4.0, 0.0, False), (0.0, 2.0, True)]
+    assert 0.5 < h.ex.progress.goals[0].seen_from_m <= h.ex.config.seen_stop_m
     assert h.selects[1].failed_goals == () and 3.0 <= h.selects[1].robot_xy[0] < 3.5
+
+
+def test_a_goal_left_once_its_frontier_was_seen_is_refused_when_selected_again():
+    """The same frontier back after it was seen from close by: a pocket those cells cannot map.
+
+    On warehouse a shelf's inside, seen through a gap, drew the robot back 38 m for nothing.
+    A goal farther than revisit_radius_m from it is still taken.
+    """
+    h = Harness(goals=[(4.0, 0.0), (4.2, 0.1), (4.0, 1.0)])
+    h.start()
+    h.run(until=lambda h: h.robot[0] >= 3.0)
+    h.execute(h.ex.on_frontier_seen(h.t))
+    assert h.run().state == State.DONE
+    assert h.selects[2].failed_goals == ((4.2, 0.1),)
+    assert [(g.x, g.y) for g in h.ex.progress.goals] == [(4.0, 0.0), (4.0, 1.0)]
+    assert h.ex.progress.goals[1].reached
 
 
 def test_frontier_seen_is_ignored_when_off_or_on_the_way_home():

@@ -11,7 +11,8 @@ progress blacklists the goal too; silent LiDAR / odometry / map pauses the loop 
 stopped) and fails it with a clear message after ``silence_limit_s``; services that do not
 answer are retried, then the run fails naming the service; frontiers left only in blacklisted
 goals get the blacklist cleared (a bounded number of times) before giving up on them; a goal
-reached before and selected again is refused (flip-flop on unobservable frontiers); long paths
+reached before (or left once its frontier was seen) and selected again is refused (flip-flop on
+unobservable frontiers); long paths
 go to the base segment by segment, each planned from the fresh SLAM pose; when no path home is
 left, home is planned once more with the robot radius alone (PlanPath.escape) before failing.
 
@@ -175,8 +176,10 @@ class Explorer:
             return self._goal_failed(now, 'goal at the robot: nothing new to see there')
         revisit = self._reached_near(goal)
         if revisit is not None:
-            return self._goal_failed(now, f'reached before (iteration {revisit.iteration}) and '
-                                          'still a frontier: not observable from there')
+            how = ('reached before' if revisit.reached else
+                   f'its frontier seen {revisit.seen_from_m:.2f} m from it before')
+            return self._goal_failed(now, f'{how} (iteration {revisit.iteration}) and still a '
+                                          'frontier: not observable from there')
         self.state = State.PLANNING
         self.message = f'planning to ({goal[0]:.2f}, {goal[1]:.2f})'
         return [self._request_plan(now, 'plan', goal)]
@@ -278,8 +281,11 @@ class Explorer:
         goal = self._goal[0]
         d = _dist(self.robot_xy, goal)
         self.progress.goals_seen_early += 1
-        # a success, but not "reached": the revisit guard must not refuse a later frontier
-        # near a place the robot never stood at
+        # a success, but not "reached"; the revisit guard refuses this goal if it is selected
+        # again (within revisit_radius_m): the robot came within seen_stop_m and its frontier
+        # was mapped, so a frontier still there is one those cells cannot map (a pocket seen
+        # through a gap; a shelf's inside); driving back to it is path for nothing
+        self.progress.goals[-1].seen_from_m = d
         cmds = self._cancel_follow() + self._arrived(now, False, success=True)
         if self.state == State.SELECTING:
             self.message = (f'goal {self.progress.iteration} ({goal[0]:.2f}, {goal[1]:.2f}): '
@@ -633,10 +639,11 @@ class Explorer:
                 and _dist(self.robot_xy, xy) <= tolerance_m)
 
     def _reached_near(self, goal):
-        """Return the reached goal record within revisit_radius_m of goal, or None."""
+        """Return the record of a goal reached or seen within revisit_radius_m of goal, or None."""
         radius_m = self.config.revisit_radius_m
         for record in self.progress.goals:
-            if record.reached and _dist((record.x, record.y), goal) <= radius_m:
+            if ((record.reached or record.seen_from_m >= 0.0)
+                    and _dist((record.x, record.y), goal) <= radius_m):
                 return record
         return None
 

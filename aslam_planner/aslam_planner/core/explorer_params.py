@@ -42,8 +42,9 @@ _CONFIG_HELP = {
     'home_retry_s': 'wait between attempts to plan home, so the map can settle [s]',
     'segment_m': 'paths longer than this go to the base in pieces of this length, each '
                  'planned from the fresh SLAM pose, so odometry drift stays small [m]; 0 = off',
-    'revisit_radius_m': 'a new goal this close to a goal reached before is refused (it is '
-                        'still a frontier, so not observable from there) [m]; 0 = off',
+    'revisit_radius_m': 'a new goal this close to a goal reached before (or left once its '
+                        'frontier was seen) is refused (it is still a frontier, so not '
+                        'observable from there) [m]; 0 = off',
     'return_home': 'drive back to the start pose when exploration ends',
     'map_settle_s': 'after arrival, wait for a map this much newer before selecting [s]',
     'map_wait_s': 'never wait longer than this for that map [s]',
