@@ -65,6 +65,7 @@ class LikelihoodField:
         self.block = int(block)
         self.n_points = len(pts)
         self.outside_value = 0.0         # what a point outside the field scores
+        self._padded = {}                # (reach, levels) → padded flat fine, bound levels
         if len(pts) == 0:
             self.origin = np.zeros(2)
             self.fine = np.zeros((1, 1), np.float32)
@@ -104,6 +105,21 @@ class LikelihoodField:
         for s in range(1, k):
             np.maximum(col[:h + k - s, :], row[s:, :], out=col[:h + k - s, :])
         self.coarse = col[:h, :w]
+        self._padded = {}
+
+    def padded(self, reach, levels=0):
+        """Return (fine, [coarse, B1, …]) padded by reach cells, flattened; cached.
+
+        A field is searched many times with the same window (the global pass tries many
+        scans against one submap); only the last window's arrays are kept.
+        """
+        key = (reach, levels)
+        if key not in self._padded:
+            fine = _padded(self.fine, reach, self.outside_value)
+            coarse = _padded(self.coarse, reach, self.outside_value)
+            bounds = _bound_levels(coarse, self.block, levels, self.outside_value)
+            self._padded = {key: (fine.ravel(), [b.ravel() for b in bounds])}
+        return self._padded[key]
 
     def score(self, points_xy):
         """Mean fine-field value of map-frame points (points outside score 0)."""
@@ -126,8 +142,105 @@ def _padded(grid, pad, fill=0.0):
     return out
 
 
+def _bound_levels(coarse, block, levels, fill):
+    """Return [coarse, B1, …]: B_l[c] = max of B_(l−1) at c + block·2^(l−1)·(0|1, 0|1).
+
+    B_l bounds the fine score of every translation in a square of block·2^l fine cells, so
+    whole squares of blocks can be skipped when their bound is below the blocks kept.
+    """
+    out = [coarse]
+    h, w = coarse.shape
+    for level in range(1, levels + 1):
+        s = block << (level - 1)
+        prev = out[-1]
+        row = np.full((h, w), fill, coarse.dtype)
+        row[:, :w - s] = prev[:, s:]
+        np.maximum(row, prev, out=row)
+        col = np.full((h, w), fill, coarse.dtype)
+        col[:h - s, :] = row[s:, :]
+        np.maximum(col, row, out=col)
+        out.append(col)
+    return out
+
+
+class _BlockQueue:
+    """Search blocks in descending coarse score, found lazily by branch and bound.
+
+    bounds = [coarse, B1, …] (padded, flat): a node at level l is a square of 2^l × 2^l
+    blocks of one yaw, bounded by its B_l score; nodes are split only while they may hold
+    one of the next blocks asked for, and dropped once they cannot beat the best fine score
+    (the refinement stops at such a block anyway). The blocks come out in the order a full
+    sort of every block's coarse score gives (ties aside), at a fraction of the cost.
+    base is the (Y, N) flat cell of every rotated point; a block is y · nb² + ix · nb + iy
+    with its corner offs[ix], offs[iy] cells from the guess.
+    """
+
+    def __init__(self, bounds, base, offs, wp, floor=0.0, grow=256):
+        self.bounds, self.base, self.offs, self.wp = bounds, base, offs, wp
+        self.floor = floor               # blocks scoring below it are of no use
+        self.nb, self.grow = len(offs), grow
+        level = len(bounds) - 1
+        top = np.arange(0, self.nb, 1 << level)
+        ix, iy = (v.ravel() for v in np.meshgrid(top, top, indexing='ij'))
+        n_yaw = base.shape[0]
+        self.nodes = np.column_stack((np.repeat(np.arange(n_yaw), len(ix)), np.tile(ix, n_yaw),
+                                      np.tile(iy, n_yaw), np.full(n_yaw * len(ix), level)))
+        self.evaluated = 0               # nodes scored
+        self.value = self._score(level, self.nodes)
+
+    def _score(self, level, nodes):
+        cells = self.base[nodes[:, 0]]
+        cells += (self.offs[nodes[:, 2]] * self.wp + self.offs[nodes[:, 1]])[:, None]
+        self.evaluated += len(nodes)
+        return np.take(self.bounds[level], cells).sum(axis=1) / self.base.shape[1]
+
+    def _split(self, grow):
+        """Replace the nodes grow (indices) by their up to four children, one level down."""
+        parts, values = [self.nodes], [self.value]
+        for level in np.unique(self.nodes[grow, 3]):
+            sel = self.nodes[grow[self.nodes[grow, 3] == level]]
+            h = 1 << (int(level) - 1)
+            kids = np.repeat(sel, 4, axis=0)
+            kids[:, 1] += np.tile([0, 0, h, h], len(sel))
+            kids[:, 2] += np.tile([0, h, 0, h], len(sel))
+            kids[:, 3] -= 1
+            kids = kids[(kids[:, 1] < self.nb) & (kids[:, 2] < self.nb)]
+            parts.append(kids)
+            values.append(self._score(int(level) - 1, kids))
+        keep = np.ones(len(self.nodes), bool)
+        keep[grow] = False
+        parts[0], values[0] = self.nodes[keep], self.value[keep]
+        self.nodes, self.value = np.concatenate(parts), np.concatenate(values)
+
+    def pop(self, count, above):
+        """Return (blocks, scores) of the next count blocks scoring above `above`, best first."""
+        while True:
+            keep = (self.value > above) & (self.value >= self.floor)
+            self.nodes, self.value = self.nodes[keep], self.value[keep]
+            leaf = self.nodes[:, 3] == 0
+            n_leaf = int(leaf.sum())
+            if n_leaf >= count:
+                kth = np.partition(self.value[leaf], n_leaf - count)[n_leaf - count]
+                grow = np.nonzero(~leaf & (self.value > kth))[0]
+            else:
+                inner = np.nonzero(~leaf)[0]
+                grow = inner[np.argsort(self.value[inner])[::-1][:self.grow]]
+            if len(grow) == 0:
+                break
+            self._split(grow)
+        leaves = np.nonzero(self.nodes[:, 3] == 0)[0]
+        top = leaves[np.argsort(self.value[leaves])[::-1][:count]]
+        y, ix, iy = self.nodes[top, :3].T
+        scores = self.value[top]
+        keep = np.ones(len(self.nodes), bool)
+        keep[top] = False
+        self.nodes, self.value = self.nodes[keep], self.value[keep]
+        return (y * self.nb + ix) * self.nb + iy, scores
+
+
 def match(field, points_xy, guess, window_xy_m=1.0, window_yaw_rad=0.35, yaw_step_rad=None,
-          max_points=120, batch=16, max_batches=8, alternative_m=0.0, rank_all=True):
+          max_points=120, batch=16, max_batches=8, alternative_m=0.0, rank_all=True,
+          max_levels=2, min_score=0.0):
     """Search poses around guess for the best fit of body-frame points to the field.
 
     Returns MatchResult with the best pose (field frame) and its mean fine score. Blocks
@@ -135,8 +248,12 @@ def match(field, points_xy, guess, window_xy_m=1.0, window_yaw_rad=0.35, yaw_ste
     the bound of the next unrefined block (exact) or after max_batches batches.
     With alternative_m > 0 the best-bounded blocks at least that far from the winner are
     refined too: a close runner-up means the scan fits two places (a repetitive corridor).
-    rank_all=False ranks only the blocks the batches can reach (faster for wide windows;
-    ties may then be refined in another order, so the online front end keeps the full sort).
+    rank_all=False finds the blocks the batches reach by branch and bound over max_levels
+    levels of block bounds instead of scoring every block (wide windows: ~4× fewer poses
+    scored; ties may then be refined in another order, so the online front end keeps the
+    full sort); blocks whose bound is below min_score are then not searched at all (the
+    result is only right if it reaches min_score: a caller discarding weaker ones loses
+    nothing).
     """
     pts = np.asarray(points_xy, dtype=float).reshape(-1, 2)
     if field.n_points == 0 or len(pts) == 0:
@@ -167,31 +284,43 @@ def match(field, points_xy, guess, window_xy_m=1.0, window_yaw_rad=0.35, yaw_ste
     reach = n_blk * k + k
     base_ix = np.clip(base_ix, reach, max(w - 1 - reach, reach))
     base_iy = np.clip(base_iy, reach, max(h - 1 - reach, reach))
-    coarse = _padded(field.coarse, reach, field.outside_value).ravel()
-    fine = _padded(field.fine, reach, field.outside_value).ravel()
     wp = w + 2 * reach
     base = (base_iy + reach) * wp + (base_ix + reach)       # (Y, N) flat index, padded
-    toff = oy * wp + ox                                      # (T,)
-    scores = np.empty((len(yaws), n_t), np.float32)
-    chunk = max(1, 200000 // (n_t * n))
-    for a0 in range(0, len(yaws), chunk):
-        idx = base[a0:a0 + chunk, None, :] + toff[None, :, None]
-        scores[a0:a0 + chunk] = coarse[idx].sum(axis=2) / n
-    if rank_all or alternative_m > 0.0 or scores.size <= batch * max_batches + 1:
-        order = np.argsort(scores, axis=None)[::-1]
+    n_keep = batch * max_batches + 1
+    queue = None
+    if not (rank_all or alternative_m > 0.0) and max_levels > 0 and n_blk >= 4 \
+            and n_t * len(yaws) > 4 * n_keep:
+        levels = min(max_levels, int(math.log2((2 * n_blk + 1) / 4)))
+        fine, bounds = field.padded(reach, levels)
+        queue = _BlockQueue(bounds, base.astype(np.int64), offs.astype(np.int64), wp,
+                            min_score)
+        evaluated = 0
     else:
-        flat_all = scores.ravel()
-        top = np.argpartition(flat_all, flat_all.size - batch * max_batches - 1)
-        top = top[flat_all.size - batch * max_batches - 1:]
-        order = top[np.argsort(flat_all[top])[::-1]]
-    flat_scores = scores.ravel()[order]
+        fine, (coarse,) = field.padded(reach)
+        toff = oy * wp + ox                                  # (T,)
+        scores = np.empty((len(yaws), n_t), np.float32)
+        chunk = max(1, 200000 // (n_t * n))
+        for a0 in range(0, len(yaws), chunk):
+            idx = base[a0:a0 + chunk, None, :] + toff[None, :, None]
+            scores[a0:a0 + chunk] = coarse[idx].sum(axis=2) / n
+        if rank_all or alternative_m > 0.0 or scores.size <= n_keep:
+            order = np.argsort(scores, axis=None)[::-1]
+        else:
+            flat_all = scores.ravel()
+            top = np.argpartition(flat_all, flat_all.size - n_keep)[flat_all.size - n_keep:]
+            order = top[np.argsort(flat_all[top])[::-1]]
+        flat_scores = scores.ravel()[order]
+        evaluated = scores.size
     fx, fy = np.meshgrid(np.arange(k, dtype=np.int32), np.arange(k, dtype=np.int32),
                          indexing='ij')
     fx, fy = fx.ravel(), fy.ravel()
-    best, best_score, evaluated = tuple(guess), -1.0, scores.size
+    best, best_score = tuple(guess), -1.0
     for b in range(max_batches):
-        sel = order[b * batch:(b + 1) * batch]
-        if len(sel) == 0 or flat_scores[b * batch] <= best_score:
+        if queue is not None:
+            sel, sel_scores = queue.pop(batch, best_score)
+        else:
+            sel, sel_scores = order[b * batch:(b + 1) * batch], flat_scores[b * batch:]
+        if len(sel) == 0 or sel_scores[0] <= best_score:
             break
         a, t = np.divmod(sel, n_t)
         # (B, k², N) fine cells of every offset inside each selected block.
@@ -204,9 +333,8 @@ def match(field, points_xy, guess, window_xy_m=1.0, window_yaw_rad=0.35, yaw_ste
             best = (guess[0] + float(ox[t[bi]] + fx[fi]) * res,
                     guess[1] + float(oy[t[bi]] + fy[fi]) * res,
                     float(se2.wrap_angle(yaws[a[bi]])))
-        nxt = (b + 1) * batch
-        if nxt >= len(flat_scores) or flat_scores[nxt] <= best_score:
-            break
+    if queue is not None:
+        evaluated = queue.evaluated + evaluated
     alt, alt_score = None, 0.0
     if alternative_m > 0.0 and best_score > 0.0:
         bx, by = (best[0] - guess[0]) / res, (best[1] - guess[1]) / res     # cells

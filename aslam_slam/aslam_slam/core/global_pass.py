@@ -54,7 +54,8 @@ class GlobalPassConfig:
     coarse_resolution_m: float = 0.1   # wide search grid; ICP refines the peak
     coarse_sigma_m: float = 0.1
     max_points: int = 60               # scan points scored per pose in the wide search
-    min_score: float = 0.3             # coarse score worth an ICP
+    min_score: float = 0.45            # coarse score worth an ICP: 80 % of the points
+    # within 0.1 m score ≥ 0.8·e^−½ ≈ 0.49 (σ 0.1 m); weaker peaks are not searched
     alternative_m: float = 0.0         # > 0: also ICP the best peak this far from the winner
     inlier_distance_m: float = 0.10
     min_inlier_fraction: float = 0.8   # share of scan points on the submap after ICP
@@ -159,7 +160,7 @@ def verify(submap, scan_points, guess, window_xy_m, window_yaw_rad, config):
         return None
     coarse = match(submap.field, scan_points, guess, window_xy_m, window_yaw_rad,
                    max_points=config.max_points, rank_all=False,
-                   alternative_m=config.alternative_m)
+                   alternative_m=config.alternative_m, min_score=config.min_score)
     best = None
     for start, score in ((coarse.pose, coarse.score),
                          (coarse.alternative, coarse.alternative_score)):

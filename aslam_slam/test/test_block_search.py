@@ -1,0 +1,78 @@
+"""Wide correlative search by branch and bound (rank_all=False) against scoring every block."""
+
+from hypothesis import given, settings
+from hypothesis import strategies as st
+import numpy as np
+
+from aslam_slam.core import se2
+from aslam_slam.core.correlative import LikelihoodField, match
+
+
+def _room(seed):
+    """Walls of a 12 × 8 m room with a few random boxes (points every 5 cm)."""
+    rng = np.random.default_rng(seed)
+    segs = [((-6, -4), (6, -4)), ((6, -4), (6, 4)), ((6, 4), (-6, 4)), ((-6, 4), (-6, -4))]
+    for _ in range(6):
+        c = rng.uniform((-5, -3), (5, 3))
+        w = rng.uniform(0.3, 1.0, 2)
+        (x0, y0), (x1, y1) = c - w / 2, c + w / 2
+        segs += [((x0, y0), (x1, y0)), ((x1, y0), (x1, y1)), ((x1, y1), (x0, y1)),
+                 ((x0, y1), (x0, y0))]
+    pts = []
+    for a, b in segs:
+        a, b = np.asarray(a, float), np.asarray(b, float)
+        n = max(2, int(np.hypot(*(b - a)) / 0.05))
+        pts.append(a + np.linspace(0.0, 1.0, n)[:, None] * (b - a))
+    return np.concatenate(pts)
+
+
+@settings(max_examples=12, deadline=None)
+@given(seed=st.integers(0, 10_000), dx=st.floats(-3.0, 3.0), dy=st.floats(-2.0, 2.0),
+       dth=st.floats(-0.3, 0.3), levels=st.integers(1, 3))
+def test_branch_and_bound_finds_what_scoring_every_block_finds(seed, dx, dy, dth, levels):
+    world = _room(seed)
+    rng = np.random.default_rng(seed)
+    field = LikelihoodField(world, 0.1, 0.1, margin_m=5.5)
+    true = (dx, dy, dth)
+    scan = se2.transform_points(se2.inverse(true), world[rng.choice(len(world), 300)])
+    guess = (0.0, 0.0, 0.0)
+    kw = {'max_points': 60, 'rank_all': False}
+    full = match(field, scan, guess, 5.0, 0.4, max_levels=0, **kw)
+    fast = match(field, scan, guess, 5.0, 0.4, max_levels=levels, **kw)
+    assert fast.score == full.score               # the same best fine score, exactly
+    assert fast.pose == full.pose                 # (ties aside) at the same pose
+    assert fast.evaluated < full.evaluated        # ... from fewer poses scored
+
+
+def test_the_field_keeps_the_padded_levels_of_its_last_window_only():
+    field = LikelihoodField(_room(1), 0.1, 0.1, margin_m=5.5)
+    scan = se2.transform_points(se2.inverse((1.0, 0.5, 0.1)), _room(1)[::7])
+    first = match(field, scan, (0.0, 0.0, 0.0), 5.0, 0.4, max_points=60, rank_all=False)
+    again = match(field, scan, (0.0, 0.0, 0.0), 5.0, 0.4, max_points=60, rank_all=False)
+    assert again == first                         # served from the cached padding
+    assert len(field._padded) == 1
+    narrow = match(field, scan, (1.0, 0.5, 0.1), 0.5, 0.1, max_points=60, rank_all=False)
+    assert len(field._padded) == 1                # another window replaced it
+    assert narrow.score >= first.score           # started at the truth
+    # the cache follows the field: another field's levels are never used
+    other = LikelihoodField(_room(2), 0.1, 0.1, margin_m=5.5)
+    fresh = LikelihoodField(_room(2), 0.1, 0.1, margin_m=5.5)
+    kw = {'max_points': 60, 'rank_all': False}
+    assert match(other, scan, (0.0, 0.0, 0.0), 5.0, 0.4, **kw) \
+        == match(fresh, scan, (0.0, 0.0, 0.0), 5.0, 0.4, **kw)
+
+
+def test_blocks_below_min_score_are_not_searched():
+    world = _room(5)
+    field = LikelihoodField(world, 0.1, 0.1, margin_m=5.5)
+    scan = se2.transform_points(se2.inverse((2.0, -1.0, 0.2)), world[::5])
+    kw = {'max_points': 60, 'rank_all': False}
+    best = match(field, scan, (0.0, 0.0, 0.0), 5.0, 0.4, **kw)
+    assert best.score > 0.5
+    floor = match(field, scan, (0.0, 0.0, 0.0), 5.0, 0.4, min_score=0.45, **kw)
+    assert (floor.pose, floor.score) == (best.pose, best.score)
+    assert floor.evaluated <= best.evaluated
+    # nothing reaches the floor: a weak result, found quickly
+    none = match(field, scan, (0.0, 0.0, 0.0), 5.0, 0.4, min_score=best.score + 0.01, **kw)
+    assert none.score < best.score + 0.01
+    assert none.evaluated < best.evaluated
