@@ -107,6 +107,10 @@ class LikelihoodField:
         self.coarse = col[:h, :w]
         self._padded = {}
 
+    def release(self):
+        """Drop the cached padded arrays (padded() builds them again when asked)."""
+        self._padded = {}
+
     def padded(self, reach, levels=0):
         """Return (fine, [coarse, B1, …]) padded by reach cells, flattened; cached.
 
@@ -163,6 +167,10 @@ def _bound_levels(coarse, block, levels, fill):
     return out
 
 
+_CORNERS_X = np.array([0, 0, 1, 1])      # the four children of a node, in block steps
+_CORNERS_Y = np.array([0, 1, 0, 1])
+
+
 class _BlockQueue:
     """Search blocks in descending coarse score, found lazily by branch and bound.
 
@@ -196,17 +204,21 @@ class _BlockQueue:
 
     def _split(self, grow):
         """Replace the nodes grow (indices) by their up to four children, one level down."""
-        parts, values = [self.nodes], [self.value]
-        for level in np.unique(self.nodes[grow, 3]):
-            sel = self.nodes[grow[self.nodes[grow, 3] == level]]
-            h = 1 << (int(level) - 1)
-            kids = np.repeat(sel, 4, axis=0)
-            kids[:, 1] += np.tile([0, 0, h, h], len(sel))
-            kids[:, 2] += np.tile([0, h, 0, h], len(sel))
+        parts, values = [None], [None]
+        levels = self.nodes[grow, 3]
+        for level in range(int(levels.max()), 0, -1):
+            sel = self.nodes[grow[levels == level]]
+            if len(sel) == 0:
+                continue
+            h = 1 << (level - 1)
+            kids = np.repeat(sel, 4, axis=0).reshape(-1, 4, 4)
+            kids[:, :, 1] += _CORNERS_X * h
+            kids[:, :, 2] += _CORNERS_Y * h
+            kids = kids.reshape(-1, 4)
             kids[:, 3] -= 1
             kids = kids[(kids[:, 1] < self.nb) & (kids[:, 2] < self.nb)]
             parts.append(kids)
-            values.append(self._score(int(level) - 1, kids))
+            values.append(self._score(level - 1, kids))
         keep = np.ones(len(self.nodes), bool)
         keep[grow] = False
         parts[0], values[0] = self.nodes[keep], self.value[keep]
@@ -240,7 +252,7 @@ class _BlockQueue:
 
 def match(field, points_xy, guess, window_xy_m=1.0, window_yaw_rad=0.35, yaw_step_rad=None,
           max_points=120, batch=16, max_batches=8, alternative_m=0.0, rank_all=True,
-          max_levels=2, min_score=0.0):
+          max_levels=2, min_score=0.0, lookahead=3):
     """Search poses around guess for the best fit of body-frame points to the field.
 
     Returns MatchResult with the best pose (field frame) and its mean fine score. Blocks
@@ -297,12 +309,13 @@ def match(field, points_xy, guess, window_xy_m=1.0, window_yaw_rad=0.35, yaw_ste
         evaluated = 0
     else:
         fine, (coarse,) = field.padded(reach)
-        toff = oy * wp + ox                                  # (T,)
+        toff = (oy * wp + ox).astype(np.int64)               # (T,)
+        base64 = base.astype(np.int64)
         scores = np.empty((len(yaws), n_t), np.float32)
         chunk = max(1, 200000 // (n_t * n))
         for a0 in range(0, len(yaws), chunk):
-            idx = base[a0:a0 + chunk, None, :] + toff[None, :, None]
-            scores[a0:a0 + chunk] = coarse[idx].sum(axis=2) / n
+            idx = base64[a0:a0 + chunk, None, :] + toff[None, :, None]
+            scores[a0:a0 + chunk] = np.take(coarse, idx).sum(axis=2) / n
         if rank_all or alternative_m > 0.0 or scores.size <= n_keep:
             order = np.argsort(scores, axis=None)[::-1]
         else:
@@ -315,9 +328,14 @@ def match(field, points_xy, guess, window_xy_m=1.0, window_yaw_rad=0.35, yaw_ste
                          indexing='ij')
     fx, fy = fx.ravel(), fy.ravel()
     best, best_score = tuple(guess), -1.0
+    ahead = (np.zeros(0, np.int64), np.zeros(0, np.float32))   # popped, not yet refined
     for b in range(max_batches):
         if queue is not None:
-            sel, sel_scores = queue.pop(batch, best_score)
+            if len(ahead[0]) < batch:    # a few batches at a time: fewer, larger rounds
+                more = queue.pop(lookahead * batch, best_score)
+                ahead = (np.concatenate((ahead[0], more[0])), np.concatenate((ahead[1], more[1])))
+            sel, sel_scores = ahead[0][:batch], ahead[1][:batch]
+            ahead = (ahead[0][batch:], ahead[1][batch:])
         else:
             sel, sel_scores = order[b * batch:(b + 1) * batch], flat_scores[b * batch:]
         if len(sel) == 0 or sel_scores[0] <= best_score:

@@ -18,6 +18,7 @@ Measured on Intel scans alone (910 scans): ATE 1.08 → 0.096 m in ~25 s (0.117 
 scans blended and no keyframe re-placed).
 """
 
+from collections import OrderedDict
 from dataclasses import dataclass
 import math
 
@@ -32,6 +33,7 @@ from aslam_slam.core.pose_graph import PoseGraph
 from aslam_slam.core.scan_points import to_xyz
 
 BROKEN_SCANS = ('interpolate', 'blend')
+PADDED_KEPT = 16     # submaps that keep their padded search levels (~3 MB each)
 
 
 @dataclass(frozen=True)
@@ -194,6 +196,7 @@ def search(poses, points, travel_m, config, radius_m, window_xy_m, window_yaw_ra
             by_j.setdefault(j, []).append(i)
     found = []
     cache = {}
+    recent = OrderedDict()       # submaps whose field keeps its padded search levels
     for j, cands in sorted(by_j.items()):
         hits = 0
         for i in cands:
@@ -201,6 +204,10 @@ def search(poses, points, travel_m, config, radius_m, window_xy_m, window_yaw_ra
                 if len(cache) >= 64:
                     del cache[next(iter(cache))]          # the oldest entry
                 cache[i] = _Submap(poses, points, i, config, window_xy_m + 0.5)
+            recent[i] = cache[i]
+            recent.move_to_end(i)
+            if len(recent) > PADDED_KEPT:
+                recent.popitem(last=False)[1].field.release()
             guess = se2.relative(tuple(poses[i]), tuple(poses[j]))
             hit = verify(cache[i], points[j], guess, window_xy_m, window_yaw_rad, config)
             if hit is not None:
