@@ -76,3 +76,32 @@ def test_blocks_below_min_score_are_not_searched():
     none = match(field, scan, (0.0, 0.0, 0.0), 5.0, 0.4, min_score=best.score + 0.01, **kw)
     assert none.score < best.score + 0.01
     assert none.evaluated < best.evaluated
+
+
+@settings(max_examples=10, deadline=None)
+@given(seed=st.integers(0, 10_000), dx=st.floats(-1.0, 1.0), dy=st.floats(-1.0, 1.0),
+       dth=st.floats(-0.5, 0.5))
+def test_front_end_search_with_a_runner_up_matches_the_full_sort(seed, dx, dy, dth):
+    """The scans-alone front end: 1.3 m / 0.7 rad at 5 cm, best pose and its runner-up."""
+    world = _room(seed)
+    rng = np.random.default_rng(seed)
+    field = LikelihoodField(world, 0.05, 0.08, margin_m=1.8)
+    near = world[np.hypot(*(world - (dx, dy)).T) < 10.0]
+    scan = se2.transform_points(se2.inverse((dx, dy, dth)), near[rng.choice(len(near), 400)])
+    scan += rng.normal(0.0, 0.02, scan.shape)
+    full = match(field, scan, (0.0, 0.0, 0.0), 1.3, 0.7, max_levels=0, alternative_m=0.4)
+    fast = match(field, scan, (0.0, 0.0, 0.0), 1.3, 0.7, alternative_m=0.4)
+    assert (fast.pose, fast.score) == (full.pose, full.score)
+    assert (fast.alternative, fast.alternative_score) == (full.alternative,
+                                                          full.alternative_score)
+    assert fast.evaluated < full.evaluated
+
+
+def test_a_scan_that_fits_nowhere_gets_the_full_sorts_pose():
+    blob = np.random.default_rng(0).uniform(-0.1, 0.1, (50, 2))
+    field = LikelihoodField(blob, 0.05, 0.08, margin_m=5.0)
+    far_away = np.random.default_rng(1).uniform(30.0, 40.0, (200, 2))   # 0 wherever it goes
+    full = match(field, far_away, (0.0, 0.0, 0.0), 1.3, 0.7, max_levels=0)
+    fast = match(field, far_away, (0.0, 0.0, 0.0), 1.3, 0.7)
+    assert full.score == fast.score == 0.0
+    assert fast.pose == full.pose

@@ -224,10 +224,19 @@ class _BlockQueue:
         parts[0], values[0] = self.nodes[keep], self.value[keep]
         self.nodes, self.value = np.concatenate(parts), np.concatenate(values)
 
-    def pop(self, count, above):
-        """Return (blocks, scores) of the next count blocks scoring above `above`, best first."""
+    def pop(self, count, above=-np.inf, wanted=None):
+        """Return (blocks, scores) of the next count blocks scoring above `above`, best first.
+
+        wanted(ix_lo, iy_lo, ix_hi, iy_hi) → mask: the nodes spanning those block-index
+        corners that may hold a block the caller wants (None: every block).
+        """
         while True:
             keep = (self.value > above) & (self.value >= self.floor)
+            if wanted is not None:
+                span = (1 << self.nodes[:, 3]) - 1
+                keep &= wanted(self.nodes[:, 1], self.nodes[:, 2],
+                               np.minimum(self.nodes[:, 1] + span, self.nb - 1),
+                               np.minimum(self.nodes[:, 2] + span, self.nb - 1))
             self.nodes, self.value = self.nodes[keep], self.value[keep]
             leaf = self.nodes[:, 3] == 0
             n_leaf = int(leaf.sum())
@@ -260,12 +269,14 @@ def match(field, points_xy, guess, window_xy_m=1.0, window_yaw_rad=0.35, yaw_ste
     the bound of the next unrefined block (exact) or after max_batches batches.
     With alternative_m > 0 the best-bounded blocks at least that far from the winner are
     refined too: a close runner-up means the scan fits two places (a repetitive corridor).
-    rank_all=False finds the blocks the batches reach by branch and bound over max_levels
-    levels of block bounds instead of scoring every block (wide windows: ~4× fewer poses
-    scored; ties may then be refined in another order, so the online front end keeps the
-    full sort); blocks whose bound is below min_score are then not searched at all (the
-    result is only right if it reaches min_score: a caller discarding weaker ones loses
-    nothing).
+    Windows of at least 4 blocks each way find the blocks in that order by branch and bound
+    over max_levels levels of block bounds (_BlockQueue) instead of scoring every block:
+    the same result (ties aside; when nothing fits at all, the full sort's pose), 2–4×
+    faster; blocks bounded below min_score are then not searched at all (the result is only
+    right if it reaches min_score: a caller discarding weaker ones loses nothing). Smaller
+    windows (or max_levels 0) score every block: rank_all=True sorts them all,
+    rank_all=False only the best batch · max_batches + 1 (ties may then be refined in
+    another order, so the online front end keeps the full sort).
     """
     pts = np.asarray(points_xy, dtype=float).reshape(-1, 2)
     if field.n_points == 0 or len(pts) == 0:
@@ -300,9 +311,8 @@ def match(field, points_xy, guess, window_xy_m=1.0, window_yaw_rad=0.35, yaw_ste
     base = (base_iy + reach) * wp + (base_ix + reach)       # (Y, N) flat index, padded
     n_keep = batch * max_batches + 1
     queue = None
-    if not (rank_all or alternative_m > 0.0) and max_levels > 0 and n_blk >= 4 \
-            and n_t * len(yaws) > 4 * n_keep:
-        levels = min(max_levels, int(math.log2((2 * n_blk + 1) / 4)))
+    if max_levels > 0 and n_blk >= 4 and n_t * len(yaws) > 4 * n_keep:
+        levels = min(max_levels, int(math.log2((2 * n_blk + 1) / 2)))
         fine, bounds = field.padded(reach, levels)
         queue = _BlockQueue(bounds, base.astype(np.int64), offs.astype(np.int64), wp,
                             min_score)
@@ -329,11 +339,15 @@ def match(field, points_xy, guess, window_xy_m=1.0, window_yaw_rad=0.35, yaw_ste
     fx, fy = fx.ravel(), fy.ravel()
     best, best_score = tuple(guess), -1.0
     ahead = (np.zeros(0, np.int64), np.zeros(0, np.float32))   # popped, not yet refined
+    popped = []                  # every block the queue gave, in order
     for b in range(max_batches):
         if queue is not None:
             if len(ahead[0]) < batch:    # a few batches at a time: fewer, larger rounds
-                more = queue.pop(lookahead * batch, best_score)
+                # (an alternative may lie in a block weaker than the best: keep them all)
+                more = queue.pop(lookahead * batch,
+                                 best_score if alternative_m <= 0.0 else -np.inf)
                 ahead = (np.concatenate((ahead[0], more[0])), np.concatenate((ahead[1], more[1])))
+                popped.append(more[0])
             sel, sel_scores = ahead[0][:batch], ahead[1][:batch]
             ahead = (ahead[0][batch:], ahead[1][batch:])
         else:
@@ -353,11 +367,33 @@ def match(field, points_xy, guess, window_xy_m=1.0, window_yaw_rad=0.35, yaw_ste
                     float(se2.wrap_angle(yaws[a[bi]])))
     if queue is not None:
         evaluated = queue.evaluated + evaluated
+    if queue is not None and best_score <= 0.0 and min_score <= 0.0:
+        # Nothing fits at all: every block ties at 0, and which pose comes back is up to the
+        # full sort's order of ties; return that one (callers may still use it as a guess).
+        return match(field, points_xy, guess, window_xy_m, window_yaw_rad, yaw_step_rad,
+                     max_points, batch, max_batches, alternative_m, rank_all=True,
+                     max_levels=0)
     alt, alt_score = None, 0.0
     if alternative_m > 0.0 and best_score > 0.0:
         bx, by = (best[0] - guess[0]) / res, (best[1] - guess[1]) / res     # cells
         far = np.hypot(ox + k / 2 - bx, oy + k / 2 - by) >= alternative_m / res + k / 2
-        flat = order[far[order % n_t]][:batch]
+        if queue is None:
+            flat = order[far[order % n_t]][:batch]
+        else:
+            flat = np.concatenate(popped) if popped else np.zeros(0, np.int64)
+            flat = flat[far[flat % n_t]][:batch]
+            if len(flat) < batch:      # the best far blocks the queue still holds
+                reach_cells = alternative_m / res + k / 2
+                cx, cy = offs + k / 2 - bx, offs + k / 2 - by
+
+                def wanted(x0, y0, x1, y1):
+                    # a node is all near only if its four corner blocks are (a disk is convex)
+                    return ~((np.hypot(cx[x0], cy[y0]) < reach_cells)
+                             & (np.hypot(cx[x0], cy[y1]) < reach_cells)
+                             & (np.hypot(cx[x1], cy[y0]) < reach_cells)
+                             & (np.hypot(cx[x1], cy[y1]) < reach_cells))
+                more = queue.pop(batch - len(flat), -np.inf, wanted)[0]
+                flat = np.concatenate((flat, more))
         if len(flat):
             a, t = np.divmod(flat, n_t)
             off = (oy[t][:, None] + fy[None, :]) * wp + (ox[t][:, None] + fx[None, :])

@@ -140,7 +140,11 @@ def candidate_pairs(poses, travel_m, radius_m, config):
 
 
 class _Submap:
-    """Keyframe i and its neighbours in i's frame: coarse field, ICP voxel map, k-d tree."""
+    """Keyframe i and its neighbours in i's frame: coarse field, ICP voxel map, k-d tree.
+
+    Most candidates never get past the correlative search: the voxel map and the tree are
+    built only for those that do.
+    """
 
     def __init__(self, poses, points, i, config, margin_m):
         lo = max(0, i - config.submap_keyframes)
@@ -151,9 +155,22 @@ class _Submap:
             for k in range(lo, hi)])
         self.field = LikelihoodField(self.points, config.coarse_resolution_m,
                                      config.coarse_sigma_m, margin_m=margin_m)
-        self.voxels = kiss._VoxelHashMap(0.1, 1e3, 20)
-        self.voxels._add_points(kiss._Vector3dVector(to_xyz(self.points)))
-        self.tree = cKDTree(self.points)
+        self._voxels = self._tree = None
+
+    @property
+    def voxels(self):
+        """KISS-ICP voxel map of the points, built when a peak first needs an ICP."""
+        if self._voxels is None:
+            self._voxels = kiss._VoxelHashMap(0.1, 1e3, 20)
+            self._voxels._add_points(kiss._Vector3dVector(to_xyz(self.points)))
+        return self._voxels
+
+    @property
+    def tree(self):
+        """k-d tree of the points (inlier test), built when first needed."""
+        if self._tree is None:
+            self._tree = cKDTree(self.points)
+        return self._tree
 
 
 def verify(submap, scan_points, guess, window_xy_m, window_yaw_rad, config):

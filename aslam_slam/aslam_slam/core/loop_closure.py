@@ -163,7 +163,9 @@ def verify(submap, field, scan_points, guess, window_xy_m, window_yaw_rad, confi
     """Match scan_points (body frame) to submap around guess; return (pose, score, inliers)."""
     if len(submap) < config.min_points or len(scan_points) < config.min_points:
         return None, 0.0, 0.0
-    coarse = match(field, scan_points, guess, window_xy_m, window_yaw_rad)
+    # every block scored and sorted: the block search may break exact ties otherwise, and
+    # one other closure changes the rest of the run
+    coarse = match(field, scan_points, guess, window_xy_m, window_yaw_rad, max_levels=0)
     if coarse.score < config.min_score:
         return None, coarse.score, 0.0
     voxel = kiss._VoxelHashMap(0.1, 1e3, 20)
