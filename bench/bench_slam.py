@@ -24,7 +24,9 @@ Intel runs that give the real-time factor run one at a time, alone, in this proc
   vs ground truth; baselines: wheel odometry alone, and plain KISS-ICP (its KissICP class,
   constant-velocity prediction, deskew off) on the same scans.
 - Per-scan times: registration (720-beam sim scans), grid update per integrated scan, and the
-  offline real-time factor on Intel (wall and CPU).
+  offline real-time factor on Intel (wall and CPU): scans alone with the global pass
+  (recording time / (per-scan part + pass), what offline_slam's report.json gives), baseline
+  the per-scan part alone.
 
     python bench/bench_slam.py
 """
@@ -79,9 +81,13 @@ def job_intel(mode, gap=None):
                rtf_cpu=run.real_time_factor_cpu, wall=run.wall_s)
     if mode == 'scans':
         t0 = time.perf_counter()
+        c0 = time.process_time()
         stats = run.slam.finalize()
+        pass_s, pass_cpu = time.perf_counter() - t0, time.process_time() - c0
         traj = run.slam.trajectory()
-        out.update(pass_s=time.perf_counter() - t0, pass_closures=run.slam.global_closures,
+        out.update(pass_s=pass_s, pass_closures=run.slam.global_closures,
+                   rtf_total=run.duration_s / (run.wall_s + pass_s),
+                   rtf_total_cpu=run.duration_s / (run.cpu_s + pass_cpu), pass_cpu=pass_cpu,
                    pass_ate=evaluation.ate(traj, ref)['rmse_m'],
                    pass_head=evaluation.ate(traj[:INTEL_HEAD], ref[:INTEL_HEAD])['rmse_m'],
                    pass_ran=stats is not None,
@@ -252,9 +258,13 @@ def main(argv=None):
          f'≤ 5; p90 {r["sim"]["reg_p90"]:.2f}'),
         ('grid update, 720 beams', 'median ms per scan', r['sim']['map_ms'], '',
          f'≤ 10; p90 {r["sim"]["map_p90"]:.2f}'),
+        ('offline, Intel scans alone + pass', 'real-time factor', r['scans']['rtf_total'],
+         f'{r["scans"]["rtf"]:.0f}× per-scan part alone ({r["scans"]["wall"]:.1f} s)',
+         f'≥ 100, run alone; CPU {r["scans"]["rtf_total_cpu"]:.0f}×; pass '
+         f'{r["scans"]["pass_s"]:.1f} s wall, {r["scans"]["pass_cpu"]:.1f} s CPU'),
         ('offline, Intel scans alone', 'real-time factor', r['scans']['rtf'],
          f'CPU {r["scans"]["rtf_cpu"]:.0f}×; previous design {r["scans_old"]["rtf_cpu"]:.0f}× '
-         'CPU (in the pool)', '≥ 100, run alone'),
+         'CPU (in the pool)', 'per-scan part (what the node runs)'),
         ('offline, Intel with odometry', 'real-time factor', r['odom']['rtf'],
          f'CPU {r["odom"]["rtf_cpu"]:.0f}×', '≥ 100, run alone'),
     ]

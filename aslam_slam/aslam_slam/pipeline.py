@@ -29,14 +29,28 @@ class RunResult:
     cpu_s: float = 0.0       # process CPU time of the run (robust on a shared machine)
     finalize: dict = None    # statistics of Slam.finalize (None: it did not run)
     finalize_s: float = 0.0  # its wall time, not in wall_s (the node never runs it)
+    finalize_cpu_s: float = 0.0
+
+    @property
+    def total_s(self):
+        """Wall time of the whole offline run: every scan, then the global pass."""
+        return self.wall_s + self.finalize_s
 
     @property
     def real_time_factor(self):
+        """Recording time / wall time of the whole run, global pass included."""
+        return self.duration_s / self.total_s if self.total_s > 0 else float('inf')
+
+    @property
+    def real_time_factor_scans(self):
+        """Recording time / wall time of the per-scan part alone (what the node runs)."""
         return self.duration_s / self.wall_s if self.wall_s > 0 else float('inf')
 
     @property
     def real_time_factor_cpu(self):
-        return self.duration_s / self.cpu_s if self.cpu_s > 0 else float('inf')
+        """As real_time_factor, from process CPU time (robust on a shared machine)."""
+        cpu = self.cpu_s + self.finalize_cpu_s
+        return self.duration_s / cpu if cpu > 0 else float('inf')
 
 
 def run(recording, config, use_odometry=True, initial_pose=None, finalize=True,
@@ -44,7 +58,8 @@ def run(recording, config, use_odometry=True, initial_pose=None, finalize=True,
     """Feed every odometry sample and scan of the recording, in time order, to a new Slam.
 
     With finalize, Slam.finalize (the global pass, scans alone) runs after the last scan;
-    its time is kept apart from the per-scan processing time the real-time factor uses.
+    its time is kept apart (finalize_s) and counted in the real-time factor
+    (real_time_factor_scans leaves it out: what the node, which never runs it, achieves).
     progress: a callable taking a line of text, called every 10 % of the scans and around
     the global pass (offline_slam prints them on stderr).
     """
@@ -84,14 +99,17 @@ def run(recording, config, use_odometry=True, initial_pose=None, finalize=True,
     wall = time.perf_counter() - start
     cpu = time.process_time() - cpu_start
     stats = None
+    cpu_pass = 0.0
     if finalize:
         say(f'global pass over {slam.keyframes} keyframes (scans alone only) ...')
+        cpu_start = time.process_time()
         stats = slam.finalize()
+        cpu_pass = time.process_time() - cpu_start
         say(f'global pass: {stats}' if stats is not None
             else 'global pass: not needed (odometry, or loop closure off)')
     return RunResult(slam, wall, {k: np.asarray(v) for k, v in timings.items()},
                      len(recording.scans), skipped, recording.duration_s, cpu, stats,
-                     stats['seconds'] if stats is not None else 0.0)
+                     stats['seconds'] if stats is not None else 0.0, cpu_pass)
 
 
 def percentiles(values_ms):
@@ -118,10 +136,12 @@ def report(result, recording, extra=None):
         'global_pass': result.finalize,
         'global_pass_s': result.finalize_s,
         'used_odometry': slam.config.use_odometry,
-        'processing_s': result.wall_s,
+        'processing_s': result.total_s,          # every scan, then the global pass
+        'scans_s': result.wall_s,                 # the per-scan part alone
         'recording_s': result.duration_s,
-        'real_time_factor': result.real_time_factor,
-        'processing_cpu_s': result.cpu_s,
+        'real_time_factor': result.real_time_factor,               # global pass included
+        'real_time_factor_scans': result.real_time_factor_scans,   # without it
+        'processing_cpu_s': result.cpu_s + result.finalize_cpu_s,
         'real_time_factor_cpu': result.real_time_factor_cpu,
         'per_scan_ms': {stage: percentiles(v) for stage, v in result.timing_ms.items()},
         'path_length_m': evaluation.path_length(traj[:, 1:3]),
