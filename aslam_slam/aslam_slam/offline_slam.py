@@ -3,9 +3,10 @@
     offline_slam --carmen LOG | --breezy DAT | --bag DIR [--no-odom] [--no-global-pass] --out DIR
 
 Writes DIR/trajectory.tum (t x y z qx qy qz qw), DIR/map.pgm + map.yaml (nav2 map_server)
-and DIR/report.json (scans, processing seconds, real-time factor, per-scan timing
-percentiles). Scans alone, a global pass (wide loop search, robust optimisation) runs after
-the last scan (Intel: ~25 s for 910 scans; ``--no-global-pass`` skips it). Settings are the
+and DIR/report.json (scans, processing seconds and real-time factor, both counting the
+global pass, per-scan timing percentiles). Scans alone, a global pass (wide loop search,
+robust optimisation) runs after the last scan (Intel: ~13 s for 910 scans;
+``--no-global-pass`` skips it). Settings are the
 slam node's parameters: ``--params slam.yaml`` (a ROS parameter file) and ``--set
 name=value`` override the defaults.
 """
