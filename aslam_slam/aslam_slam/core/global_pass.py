@@ -240,7 +240,7 @@ def optimize_robust(graph, config):
     """Optimise graph in place with DCS on its robust edges, Φ from loosest to tightest."""
     for phi in config.phi_schedule:
         graph.dcs_phi = phi
-        graph.optimize(config.iterations)
+        graph.optimize(config.iterations, symmetric=True)
     return graph
 
 
