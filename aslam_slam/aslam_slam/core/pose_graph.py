@@ -63,16 +63,30 @@ class PoseGraph:
         return sum(1 for e in self.edges if e.loop)
 
     def _edge_arrays(self):
+        """Return the edges as arrays (i, j, z, information, loop, robust), kept up to date.
+
+        Edges are mostly appended (a keyframe, a closure): then only the new ones are
+        converted; any other change (an edge removed) rebuilds them all.
+        """
         key = (len(self.edges), id(self.edges[-1]) if self.edges else None,
                id(self.edges[0]) if self.edges else None)
-        if self._arrays_key != key:
-            self._arrays = (np.array([e.i for e in self.edges]),
-                            np.array([e.j for e in self.edges]),
-                            np.array([e.z for e in self.edges], dtype=float),
-                            np.array([e.information for e in self.edges], dtype=float),
-                            np.array([e.loop for e in self.edges]),
-                            np.array([e.robust for e in self.edges]))
-            self._arrays_key = key
+        if self._arrays_key == key:
+            return self._arrays
+        old = self._arrays_key
+        start = 0
+        if old is not None and 0 < old[0] <= len(self.edges) and old[2] == key[2] \
+                and id(self.edges[old[0] - 1]) == old[1]:
+            start = old[0]                   # the first old[0] edges are the ones converted
+        new = self.edges[start:]
+        parts = (np.array([e.i for e in new], dtype=int).reshape(-1),
+                 np.array([e.j for e in new], dtype=int).reshape(-1),
+                 np.array([e.z for e in new], dtype=float).reshape(-1, 3),
+                 np.array([e.information for e in new], dtype=float).reshape(-1, 3, 3),
+                 np.array([e.loop for e in new], dtype=bool).reshape(-1),
+                 np.array([e.robust for e in new], dtype=bool).reshape(-1))
+        if start:
+            parts = tuple(np.concatenate((a, b)) for a, b in zip(self._arrays, parts))
+        self._arrays, self._arrays_key = parts, key
         return self._arrays
 
     def _linearise(self, poses):
