@@ -71,23 +71,26 @@ def job_intel(mode, gap=None):
         if mode == 'scans_old' else SlamConfig()
     if gap is not None:
         config = dataclasses.replace(config, coarse_ambiguity_gap=gap)
-    run = pipeline.run(rec, config, use_odometry=mode == 'odom', finalize=False)
-    traj = run.slam.trajectory()
-    # Scans alone break down where the robot enters the unmapped centre (scan ~761, little
-    # overlap) and goes down its 1 m corridor (~823): the figure before that, separately.
-    out['ate_head'] = evaluation.ate(traj[:INTEL_HEAD], ref[:INTEL_HEAD])['rmse_m']
-    out.update(ate=evaluation.ate(traj, ref)['rmse_m'],
-               loops=run.slam.loop_closures, rtf=run.real_time_factor,
-               rtf_cpu=run.real_time_factor_cpu, wall=run.wall_s)
+    before = {}
+
+    def measure(slam):
+        # Scans alone break down where the robot enters the unmapped centre (scan ~761,
+        # little overlap) and goes down its 1 m corridor (~823): the figure before that, apart.
+        traj = slam.trajectory()
+        before.update(ate_head=evaluation.ate(traj[:INTEL_HEAD], ref[:INTEL_HEAD])['rmse_m'],
+                      ate=evaluation.ate(traj, ref)['rmse_m'])
+
+    # as offline_slam runs it: every scan, then (scans alone) the global pass
+    run = pipeline.run(rec, config, use_odometry=mode == 'odom', finalize=mode == 'scans',
+                       after_scans=measure)
+    out.update(before, loops=run.slam.loop_closures, rtf=run.real_time_factor_scans,
+               rtf_cpu=run.cpu_s and run.duration_s / run.cpu_s, wall=run.wall_s)
     if mode == 'scans':
-        t0 = time.perf_counter()
-        c0 = time.process_time()
-        stats = run.slam.finalize()
-        pass_s, pass_cpu = time.perf_counter() - t0, time.process_time() - c0
+        stats = run.finalize
         traj = run.slam.trajectory()
-        out.update(pass_s=pass_s, pass_closures=run.slam.global_closures,
-                   rtf_total=run.duration_s / (run.wall_s + pass_s),
-                   rtf_total_cpu=run.duration_s / (run.cpu_s + pass_cpu), pass_cpu=pass_cpu,
+        out.update(pass_s=run.finalize_s, pass_closures=run.slam.global_closures,
+                   rtf_total=run.real_time_factor, rtf_total_cpu=run.real_time_factor_cpu,
+                   pass_cpu=run.finalize_cpu_s,
                    pass_ate=evaluation.ate(traj, ref)['rmse_m'],
                    pass_head=evaluation.ate(traj[:INTEL_HEAD], ref[:INTEL_HEAD])['rmse_m'],
                    pass_ran=stats is not None,

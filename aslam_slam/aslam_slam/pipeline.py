@@ -54,14 +54,16 @@ class RunResult:
 
 
 def run(recording, config, use_odometry=True, initial_pose=None, finalize=True,
-        progress=None):
+        progress=None, after_scans=None):
     """Feed every odometry sample and scan of the recording, in time order, to a new Slam.
 
     With finalize, Slam.finalize (the global pass, scans alone) runs after the last scan;
     its time is kept apart (finalize_s) and counted in the real-time factor
     (real_time_factor_scans leaves it out: what the node, which never runs it, achieves).
     progress: a callable taking a line of text, called every 10 % of the scans and around
-    the global pass (offline_slam prints them on stderr).
+    the global pass (offline_slam prints them on stderr). after_scans(slam), if given, is
+    called after the last scan and before the global pass (the benchmark measures the
+    trajectory there), outside the timings.
     """
     say = progress or (lambda _line: None)
     total = len(recording.scans)
@@ -95,18 +97,27 @@ def run(recording, config, use_odometry=True, initial_pose=None, finalize=True,
             timings.setdefault(stage, []).append(ms)
         if result.keyframe:                      # grid updates happen on keyframes only
             timings.setdefault('map_keyframes', []).append(result.timing_ms['map'])
-    slam.grid()                      # a final rebuild after the last loop closures counts too
-    wall = time.perf_counter() - start
-    cpu = time.process_time() - cpu_start
     stats = None
     cpu_pass = 0.0
-    if finalize:
+    if finalize and slam.global_pass_due():
+        # (no grid rebuild first: the pass rebuilds it at the poses it leaves)
+        wall = time.perf_counter() - start
+        cpu = time.process_time() - cpu_start
+        if after_scans is not None:
+            after_scans(slam)
         say(f'global pass over {slam.keyframes} keyframes (scans alone only) ...')
         cpu_start = time.process_time()
         stats = slam.finalize()
         cpu_pass = time.process_time() - cpu_start
-        say(f'global pass: {stats}' if stats is not None
-            else 'global pass: not needed (odometry, or loop closure off)')
+        say(f'global pass: {stats}')
+    else:
+        slam.grid()                  # a final rebuild after the last loop closures counts too
+        wall = time.perf_counter() - start
+        cpu = time.process_time() - cpu_start
+        if after_scans is not None:
+            after_scans(slam)
+        if finalize:
+            say('global pass: not needed (odometry, or loop closure off)')
     return RunResult(slam, wall, {k: np.asarray(v) for k, v in timings.items()},
                      len(recording.scans), skipped, recording.duration_s, cpu, stats,
                      stats['seconds'] if stats is not None else 0.0, cpu_pass)

@@ -82,3 +82,31 @@ def test_search_gives_the_same_closures_whatever_the_padded_levels_kept(monkeypa
                              config.window_xy_m, config.window_yaw_rad)
     assert len(found[16]) >= 5
     assert found[1] == found[16]
+
+
+def test_an_offline_run_with_the_pass_skips_the_grid_rebuild_before_it():
+    """The pass rebuilds the grid at its poses: the rebuild before it was thrown away."""
+    from aslam_slam import pipeline
+    from aslam_slam.core.slam import Slam, SlamConfig
+    from aslam_slam.datasets import carmen
+    from aslam_testing import SHARED
+    rec = carmen.read(SHARED / 'data' / 'logs' / 'intel-corrected.log.gz').subset(0, 300)
+    rebuilds, seen = [], []
+    original = Slam.rebuild_grid
+
+    def counting(self):
+        rebuilds.append(self.global_closures)
+        original(self)
+
+    Slam.rebuild_grid = counting
+    try:
+        run = pipeline.run(rec, SlamConfig(), use_odometry=False,
+                           after_scans=lambda slam: seen.append(slam.keyframes))
+    finally:
+        Slam.rebuild_grid = original
+    assert run.finalize is not None and seen == [run.slam.keyframes]
+    assert run.real_time_factor < run.real_time_factor_scans     # it counts the pass
+    grid = run.slam.grid().to_ros_values(trinary=False).copy()
+    run.slam.rebuild_grid()
+    assert np.array_equal(grid, run.slam.grid().to_ros_values(trinary=False))
+    assert rebuilds == [run.slam.global_closures]      # one rebuild: the pass's own

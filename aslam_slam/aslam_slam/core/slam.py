@@ -304,6 +304,12 @@ class Slam:
                        'map': (t5 - t4) * 1e3, 'total': (t5 - t0) * 1e3},
             rest_keyframe=rest)
 
+    def global_pass_due(self):
+        """Return True if finalize would run the global pass (see finalize)."""
+        cfg = self.config.global_pass
+        return cfg.enabled and self.config.loop.enabled and len(self.graph) >= 2 \
+            and not (cfg.scans_alone_only and 2 * self.scans_with_prior > self.scans_processed)
+
     def finalize(self):
         """After the last scan: the global pass (wide loop search, robust optimisation).
 
@@ -313,10 +319,9 @@ class Slam:
         trajectory through the optimised keyframes. Returns the pass's statistics (None if it
         did not run; 'isolated' lists the re-placed keyframes).
         """
-        cfg = self.config.global_pass
-        if not cfg.enabled or not self.config.loop.enabled or len(self.graph) < 2 or (
-                cfg.scans_alone_only and 2 * self.scans_with_prior > self.scans_processed):
+        if not self.global_pass_due():
             return None
+        cfg = self.config.global_pass
         t0 = time.perf_counter()
         self.graph, stats = run_global_pass(self.graph, self._kf_points, self._kf_travel, cfg)
         stats['isolated'] = place_isolated(self.graph, self._kf_reg_poses, self._kf_stamps,
