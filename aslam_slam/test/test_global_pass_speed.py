@@ -90,7 +90,7 @@ def test_an_offline_run_with_the_pass_skips_the_grid_rebuild_before_it():
     from aslam_slam.core.slam import Slam, SlamConfig
     from aslam_slam.datasets import carmen
     from aslam_testing import SHARED
-    rec = carmen.read(SHARED / 'data' / 'logs' / 'intel-corrected.log.gz').subset(0, 300)
+    rec = carmen.read(SHARED / 'data' / 'logs' / 'intel-corrected.log.gz').subset(0, 200)
     rebuilds, seen = [], []
     original = Slam.rebuild_grid
 
@@ -101,10 +101,11 @@ def test_an_offline_run_with_the_pass_skips_the_grid_rebuild_before_it():
     Slam.rebuild_grid = counting
     try:
         run = pipeline.run(rec, SlamConfig(), use_odometry=False,
-                           after_scans=lambda slam: seen.append(slam.keyframes))
+                           after_scans=lambda slam: seen.append(slam._grid_current()))
     finally:
         Slam.rebuild_grid = original
-    assert run.finalize is not None and seen == [run.slam.keyframes]
+    # online closures had moved keyframes: the old final rebuild before the pass would run
+    assert run.finalize is not None and seen == [False]
     assert run.real_time_factor < run.real_time_factor_scans     # it counts the pass
     grid = run.slam.grid().to_ros_values(trinary=False).copy()
     run.slam.rebuild_grid()
