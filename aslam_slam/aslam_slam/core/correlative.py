@@ -167,6 +167,15 @@ def _bound_levels(coarse, block, levels, fill):
     return out
 
 
+def _best_first(values):
+    """Return the indices of values, largest first, ties in index order.
+
+    A stable sort: numpy's default one may order ties by where the array lies in memory
+    (vectorised kernels), and a tie refined first can decide the pose.
+    """
+    return np.argsort(-values, kind='stable')
+
+
 _CORNERS_X = np.array([0, 0, 1, 1])      # the four children of a node, in block steps
 _CORNERS_Y = np.array([0, 1, 0, 1])
 
@@ -245,12 +254,12 @@ class _BlockQueue:
                 grow = np.nonzero(~leaf & (self.value > kth))[0]
             else:
                 inner = np.nonzero(~leaf)[0]
-                grow = inner[np.argsort(self.value[inner])[::-1][:self.grow]]
+                grow = inner[_best_first(self.value[inner])[:self.grow]]
             if len(grow) == 0:
                 break
             self._split(grow)
         leaves = np.nonzero(self.nodes[:, 3] == 0)[0]
-        top = leaves[np.argsort(self.value[leaves])[::-1][:count]]
+        top = leaves[_best_first(self.value[leaves])[:count]]
         y, ix, iy = self.nodes[top, :3].T
         scores = self.value[top]
         keep = np.ones(len(self.nodes), bool)
