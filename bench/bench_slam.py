@@ -24,7 +24,9 @@ Intel runs that give the real-time factor run one at a time, alone, in this proc
   vs ground truth; baselines: wheel odometry alone, and plain KISS-ICP (its KissICP class,
   constant-velocity prediction, deskew off) on the same scans.
 - Per-scan times: registration (720-beam sim scans), grid update per integrated scan, and the
-  offline real-time factor on Intel (wall and CPU).
+  offline real-time factor on Intel (wall and CPU): scans alone with the global pass
+  (recording time / (per-scan part + pass), what offline_slam's report.json gives), baseline
+  the per-scan part alone.
 
     python bench/bench_slam.py
 """
@@ -69,19 +71,26 @@ def job_intel(mode, gap=None):
         if mode == 'scans_old' else SlamConfig()
     if gap is not None:
         config = dataclasses.replace(config, coarse_ambiguity_gap=gap)
-    run = pipeline.run(rec, config, use_odometry=mode == 'odom', finalize=False)
-    traj = run.slam.trajectory()
-    # Scans alone break down where the robot enters the unmapped centre (scan ~761, little
-    # overlap) and goes down its 1 m corridor (~823): the figure before that, separately.
-    out['ate_head'] = evaluation.ate(traj[:INTEL_HEAD], ref[:INTEL_HEAD])['rmse_m']
-    out.update(ate=evaluation.ate(traj, ref)['rmse_m'],
-               loops=run.slam.loop_closures, rtf=run.real_time_factor,
-               rtf_cpu=run.real_time_factor_cpu, wall=run.wall_s)
+    before = {}
+
+    def measure(slam):
+        # Scans alone break down where the robot enters the unmapped centre (scan ~761,
+        # little overlap) and goes down its 1 m corridor (~823): the figure before that, apart.
+        traj = slam.trajectory()
+        before.update(ate_head=evaluation.ate(traj[:INTEL_HEAD], ref[:INTEL_HEAD])['rmse_m'],
+                      ate=evaluation.ate(traj, ref)['rmse_m'])
+
+    # as offline_slam runs it: every scan, then (scans alone) the global pass
+    run = pipeline.run(rec, config, use_odometry=mode == 'odom', finalize=mode == 'scans',
+                       after_scans=measure)
+    out.update(before, loops=run.slam.loop_closures, rtf=run.real_time_factor_scans,
+               rtf_cpu=run.cpu_s and run.duration_s / run.cpu_s, wall=run.wall_s)
     if mode == 'scans':
-        t0 = time.perf_counter()
-        stats = run.slam.finalize()
+        stats = run.finalize
         traj = run.slam.trajectory()
-        out.update(pass_s=time.perf_counter() - t0, pass_closures=run.slam.global_closures,
+        out.update(pass_s=run.finalize_s, pass_closures=run.slam.global_closures,
+                   rtf_total=run.real_time_factor, rtf_total_cpu=run.real_time_factor_cpu,
+                   pass_cpu=run.finalize_cpu_s,
                    pass_ate=evaluation.ate(traj, ref)['rmse_m'],
                    pass_head=evaluation.ate(traj[:INTEL_HEAD], ref[:INTEL_HEAD])['rmse_m'],
                    pass_ran=stats is not None,
@@ -252,9 +261,13 @@ def main(argv=None):
          f'≤ 5; p90 {r["sim"]["reg_p90"]:.2f}'),
         ('grid update, 720 beams', 'median ms per scan', r['sim']['map_ms'], '',
          f'≤ 10; p90 {r["sim"]["map_p90"]:.2f}'),
+        ('offline, Intel scans alone + pass', 'real-time factor', r['scans']['rtf_total'],
+         f'{r["scans"]["rtf"]:.0f}× per-scan part alone ({r["scans"]["wall"]:.1f} s)',
+         f'≥ 100, run alone; CPU {r["scans"]["rtf_total_cpu"]:.0f}×; pass '
+         f'{r["scans"]["pass_s"]:.1f} s wall, {r["scans"]["pass_cpu"]:.1f} s CPU'),
         ('offline, Intel scans alone', 'real-time factor', r['scans']['rtf'],
          f'CPU {r["scans"]["rtf_cpu"]:.0f}×; previous design {r["scans_old"]["rtf_cpu"]:.0f}× '
-         'CPU (in the pool)', '≥ 100, run alone'),
+         'CPU (in the pool)', 'per-scan part (what the node runs)'),
         ('offline, Intel with odometry', 'real-time factor', r['odom']['rtf'],
          f'CPU {r["odom"]["rtf_cpu"]:.0f}×', '≥ 100, run alone'),
     ]

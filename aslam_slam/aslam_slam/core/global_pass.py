@@ -14,10 +14,12 @@ second, narrow round around the corrected estimate adds the closures it could no
 Where the pass broke the sequential edges on both sides of a short run of keyframes and no
 closure of them fits, the run is put between its neighbours (place_isolated), and the scans
 inside a broken edge are put in time between its keyframes (interpolate_broken_intervals).
-Measured on Intel scans alone (910 scans): ATE 1.08 → 0.096 m in ~25 s (0.117 m with the
-scans blended and no keyframe re-placed).
+Measured on Intel scans alone (910 scans): ATE 1.08 → 0.096 m in ~13 s (0.117 m with the
+scans blended and no keyframe re-placed); most of it is the ~2000 wide correlative searches
+(branch and bound, correlative._BlockQueue), then ~1500 ICPs and the 7-stage optimisation.
 """
 
+from collections import OrderedDict
 from dataclasses import dataclass
 import math
 
@@ -32,6 +34,7 @@ from aslam_slam.core.pose_graph import PoseGraph
 from aslam_slam.core.scan_points import to_xyz
 
 BROKEN_SCANS = ('interpolate', 'blend')
+PADDED_KEPT = 16     # submaps that keep their padded search levels (~3 MB each)
 
 
 @dataclass(frozen=True)
@@ -54,7 +57,8 @@ class GlobalPassConfig:
     coarse_resolution_m: float = 0.1   # wide search grid; ICP refines the peak
     coarse_sigma_m: float = 0.1
     max_points: int = 60               # scan points scored per pose in the wide search
-    min_score: float = 0.3             # coarse score worth an ICP
+    min_score: float = 0.45            # coarse score worth an ICP: 80 % of the points
+    # within 0.1 m score ≥ 0.8·e^−½ ≈ 0.49 (σ 0.1 m); weaker peaks are not searched
     alternative_m: float = 0.0         # > 0: also ICP the best peak this far from the winner
     inlier_distance_m: float = 0.10
     min_inlier_fraction: float = 0.8   # share of scan points on the submap after ICP
@@ -137,7 +141,11 @@ def candidate_pairs(poses, travel_m, radius_m, config):
 
 
 class _Submap:
-    """Keyframe i and its neighbours in i's frame: coarse field, ICP voxel map, k-d tree."""
+    """Keyframe i and its neighbours in i's frame: coarse field, ICP voxel map, k-d tree.
+
+    Most candidates never get past the correlative search: the voxel map and the tree are
+    built only for those that do.
+    """
 
     def __init__(self, poses, points, i, config, margin_m):
         lo = max(0, i - config.submap_keyframes)
@@ -148,9 +156,22 @@ class _Submap:
             for k in range(lo, hi)])
         self.field = LikelihoodField(self.points, config.coarse_resolution_m,
                                      config.coarse_sigma_m, margin_m=margin_m)
-        self.voxels = kiss._VoxelHashMap(0.1, 1e3, 20)
-        self.voxels._add_points(kiss._Vector3dVector(to_xyz(self.points)))
-        self.tree = cKDTree(self.points)
+        self._voxels = self._tree = None
+
+    @property
+    def voxels(self):
+        """KISS-ICP voxel map of the points, built when a peak first needs an ICP."""
+        if self._voxels is None:
+            self._voxels = kiss._VoxelHashMap(0.1, 1e3, 20)
+            self._voxels._add_points(kiss._Vector3dVector(to_xyz(self.points)))
+        return self._voxels
+
+    @property
+    def tree(self):
+        """k-d tree of the points (inlier test), built when first needed."""
+        if self._tree is None:
+            self._tree = cKDTree(self.points)
+        return self._tree
 
 
 def verify(submap, scan_points, guess, window_xy_m, window_yaw_rad, config):
@@ -159,7 +180,7 @@ def verify(submap, scan_points, guess, window_xy_m, window_yaw_rad, config):
         return None
     coarse = match(submap.field, scan_points, guess, window_xy_m, window_yaw_rad,
                    max_points=config.max_points, rank_all=False,
-                   alternative_m=config.alternative_m)
+                   alternative_m=config.alternative_m, min_score=config.min_score)
     best = None
     for start, score in ((coarse.pose, coarse.score),
                          (coarse.alternative, coarse.alternative_score)):
@@ -193,6 +214,7 @@ def search(poses, points, travel_m, config, radius_m, window_xy_m, window_yaw_ra
             by_j.setdefault(j, []).append(i)
     found = []
     cache = {}
+    recent = OrderedDict()       # submaps whose field keeps its padded search levels
     for j, cands in sorted(by_j.items()):
         hits = 0
         for i in cands:
@@ -200,6 +222,10 @@ def search(poses, points, travel_m, config, radius_m, window_xy_m, window_yaw_ra
                 if len(cache) >= 64:
                     del cache[next(iter(cache))]          # the oldest entry
                 cache[i] = _Submap(poses, points, i, config, window_xy_m + 0.5)
+            recent[i] = cache[i]
+            recent.move_to_end(i)
+            if len(recent) > PADDED_KEPT:
+                recent.popitem(last=False)[1].field.release()
             guess = se2.relative(tuple(poses[i]), tuple(poses[j]))
             hit = verify(cache[i], points[j], guess, window_xy_m, window_yaw_rad, config)
             if hit is not None:
@@ -214,7 +240,7 @@ def optimize_robust(graph, config):
     """Optimise graph in place with DCS on its robust edges, Φ from loosest to tightest."""
     for phi in config.phi_schedule:
         graph.dcs_phi = phi
-        graph.optimize(config.iterations)
+        graph.optimize(config.iterations, symmetric=True)
     return graph
 
 
