@@ -25,6 +25,18 @@ def remaining_path(path_xy, robot_xy):
     return path[nearest:]
 
 
+def _nearest_on_segments(path, p):
+    """Return (segment lengths, index of the segment nearest p, its parameter t, distance)."""
+    a, b = path[:-1], path[1:]
+    ab = b - a
+    length = np.hypot(*ab.T)
+    t = np.clip(((p - a) * ab).sum(axis=1) / np.where(length > 0, length * length, 1.0),
+                0.0, 1.0)
+    gaps = np.hypot(*(a + t[:, None] * ab - p).T)
+    k = int(np.argmin(gaps))
+    return length, k, float(t[k]), float(gaps[k])
+
+
 def distance_to_path(path_xy, robot_xy):
     """Return the distance [m] from robot_xy to the polyline path_xy (N, 2); inf if empty."""
     path = np.asarray(path_xy, float).reshape(-1, 2)
@@ -33,11 +45,7 @@ def distance_to_path(path_xy, robot_xy):
     p = np.asarray(robot_xy, float)
     if len(path) == 1:
         return float(np.hypot(*(path[0] - p)))
-    a, b = path[:-1], path[1:]
-    ab = b - a
-    length2 = (ab * ab).sum(axis=1)
-    t = np.clip(((p - a) * ab).sum(axis=1) / np.where(length2 > 0, length2, 1.0), 0.0, 1.0)
-    return float(np.hypot(*(a + t[:, None] * ab - p).T).min())
+    return _nearest_on_segments(path, p)[3]
 
 
 def distance_along_path(path_xy, robot_xy):
@@ -49,14 +57,8 @@ def distance_along_path(path_xy, robot_xy):
     path = np.asarray(path_xy, float).reshape(-1, 2)
     if len(path) < 2 or robot_xy is None:
         return 0.0
-    p = np.asarray(robot_xy, float)
-    a, b = path[:-1], path[1:]
-    ab = b - a
-    length = np.hypot(*ab.T)
-    t = np.clip(((p - a) * ab).sum(axis=1) / np.where(length > 0, length * length, 1.0),
-                0.0, 1.0)
-    k = int(np.argmin(np.hypot(*(a + t[:, None] * ab - p).T)))
-    return float(length[:k].sum() + t[k] * length[k])
+    length, k, t, _ = _nearest_on_segments(path, np.asarray(robot_xy, float))
+    return float(length[:k].sum() + t * length[k])
 
 
 def sample_polyline(path, step_m):
