@@ -72,7 +72,7 @@ class ExplorerConfig:
     max_home_attempts: int = 3
     home_tolerance_m: float = 0.35        # this close to the start pose = home
     home_retry_s: float = 5.0             # wait between attempts home (the map may settle)
-    revisit_radius_m: float = 0.5         # a new goal this close to a reached or seen one: no
+    revisit_radius_m: float = 0.25        # a new goal this close to a reached or seen one: no
     segment_m: float = 6.0                # longer paths go to the base in pieces this long,
                                           # re-planned with a fresh pose (odometry drift)
     return_home: bool = True
