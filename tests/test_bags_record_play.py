@@ -170,8 +170,14 @@ def test_record_play_round_trip(ros, launch, tmp_path):
     exact = sum(e < 0.001 for e in errors_ms) / len(errors_ms)
     # (most are exact; under CPU load fewer, never further off than a few /clock ticks)
     assert exact >= 0.5 and errors_ms[-1] < 60.0, errors_ms
-    # across topics the replay keeps the recorded order (messages are >= 12 ms apart)
-    assert [r[1] for r in replayed] == [r[1] for r in recorded]
+    # across topics the replay keeps the recorded order: no message replayed after one that was
+    # recorded more than the stamp tolerance later (two topics' messages a few ms apart may swap
+    # in the recorder's executor under CPU load; the player sends them in recorded order)
+    latest, overtaken_ns = 0, 0
+    for r in replayed:
+        overtaken_ns = max(overtaken_ns, latest - live_time[r[1]])
+        latest = max(latest, live_time[r[1]])
+    assert overtaken_ns < 60e6, overtaken_ns / 1e6
 
 
 def test_play_rejects_missing_bag_and_bad_rate(launch, tmp_path):
