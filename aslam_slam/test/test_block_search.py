@@ -1,11 +1,17 @@
 """Wide correlative search by branch and bound (rank_all=False) against scoring every block."""
 
+import pathlib
+import sys
+
 from hypothesis import given, settings
 from hypothesis import strategies as st
 import numpy as np
 
 from aslam_slam.core import se2
 from aslam_slam.core.correlative import LikelihoodField, match
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+from slam_test_walls import box, sample  # noqa: E402
 
 
 def _room(seed):
@@ -15,15 +21,8 @@ def _room(seed):
     for _ in range(6):
         c = rng.uniform((-5, -3), (5, 3))
         w = rng.uniform(0.3, 1.0, 2)
-        (x0, y0), (x1, y1) = c - w / 2, c + w / 2
-        segs += [((x0, y0), (x1, y0)), ((x1, y0), (x1, y1)), ((x1, y1), (x0, y1)),
-                 ((x0, y1), (x0, y0))]
-    pts = []
-    for a, b in segs:
-        a, b = np.asarray(a, float), np.asarray(b, float)
-        n = max(2, int(np.hypot(*(b - a)) / 0.05))
-        pts.append(a + np.linspace(0.0, 1.0, n)[:, None] * (b - a))
-    return np.concatenate(pts)
+        segs += box(*(c - w / 2), *(c + w / 2))
+    return sample(segs)
 
 
 @settings(max_examples=12, deadline=None)

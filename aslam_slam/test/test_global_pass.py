@@ -1,6 +1,8 @@
 """The global back-end pass: wide loop search and robust (DCS, graduated) optimisation."""
 
 import math
+import pathlib
+import sys
 
 import numpy as np
 import pytest
@@ -18,6 +20,9 @@ from aslam_slam.core.global_pass import (
 )
 from aslam_slam.core.pose_graph import PoseGraph
 from aslam_slam.core.slam import Slam, SlamConfig
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+from slam_test_walls import box, sample  # noqa: E402
 
 SEQ_INFO = np.diag([400.0, 400.0, 2500.0])
 LOOP_INFO = GlobalPassConfig().information
@@ -46,16 +51,8 @@ def _world(seed=3):
         if -1.0 < c[1] < 1.0 or 7.0 < c[1] < 9.0 or -1.0 < c[0] < 1.0 or 15.0 < c[0] < 17.0:
             continue                                    # keep the track itself free
         w = rng.uniform(0.2, 0.8, 2)
-        x0, y0 = c - w / 2
-        x1, y1 = c + w / 2
-        segs += [((x0, y0), (x1, y0)), ((x1, y0), (x1, y1)), ((x1, y1), (x0, y1)),
-                 ((x0, y1), (x0, y0))]
-    pts = []
-    for a, b in segs:
-        a, b = np.asarray(a, float), np.asarray(b, float)
-        n = max(2, int(np.hypot(*(b - a)) / 0.05))
-        pts.append(a + np.linspace(0.0, 1.0, n)[:, None] * (b - a))
-    return np.concatenate(pts)
+        segs += box(*(c - w / 2), *(c + w / 2))
+    return sample(segs)
 
 
 def _scans(true, world, reach_m=7.0):
