@@ -73,6 +73,15 @@ def integrate_pose(pose, vx, vy, wz, dt_s):
     return (float(x), float(y), float(th))
 
 
+def _body_twist_between(a, b, dt_s):
+    """Return the body-frame twist (vx, vy, wz) that moves pose a to pose b in dt_s."""
+    dth = math.atan2(math.sin(b[2] - a[2]), math.cos(b[2] - a[2]))
+    mid = a[2] + 0.5 * dth
+    c, s = math.cos(mid), math.sin(mid)
+    dx, dy = b[0] - a[0], b[1] - a[1]
+    return ((c * dx + s * dy) / dt_s, (-s * dx + c * dy) / dt_s, dth / dt_s)
+
+
 def _ramp(current, target, max_delta):
     return current + max(-max_delta, min(max_delta, target - current))
 
@@ -113,6 +122,25 @@ class RobotBody:
         self.start_collision_free = world.is_free_disc(self.true_pose[0], self.true_pose[1],
                                                        self.radius_m)
 
+    def _slide(self, new_pose):
+        """Return new_pose without the part of the move into the wall touched, or None.
+
+        None when the move does not push into the nearest wall (another one blocks it: a
+        corner) or the slide still touches a wall.
+        """
+        x0, y0 = self.true_pose[:2]
+        normal = self.world.contact_normal(x0, y0, self.radius_m + CONTACT_MARGIN_M)
+        if normal is None:
+            return None
+        dx, dy = new_pose[0] - x0, new_pose[1] - y0
+        inward = dx * normal[0] + dy * normal[1]
+        if inward >= 0.0:
+            return None
+        x, y = x0 + dx - inward * normal[0], y0 + dy - inward * normal[1]
+        if (x, y) == (x0, y0) or not self.world.is_free_disc(x, y, self.radius_m):
+            return None
+        return (float(x), float(y), new_pose[2])
+
     def set_body_velocity(self, vx, vy, wz):
         """Set the wanted body-frame twist (m/s, m/s, rad/s), clipped to the limits."""
         lim = self.limits
@@ -143,10 +171,16 @@ class RobotBody:
             if not self.stopped_by_collision:   # count each contact event once
                 self.collisions += 1
             self.stopped_by_collision = True
-            # the body stops dead and the wheels stall: encoders do not turn
-            self.commanded_velocity = (0.0, 0.0, 0.0)
-            self.body_velocity = (0.0, 0.0, 0.0)
-            return
+            slid = self._slide(new_pose)
+            if slid is None:
+                # the body stops dead and the wheels stall: encoders do not turn
+                self.commanded_velocity = (0.0, 0.0, 0.0)
+                self.body_velocity = (0.0, 0.0, 0.0)
+                return
+            # it slides along the wall; the push into it stalls: the encoders see the slide
+            new_pose = slid
+            vx, vy, wz = _body_twist_between(self.true_pose, new_pose, dt_s)
+            w_cmd = wheel_speeds(vx, vy, wz, self.geometry)
         if self.stopped_by_collision and self.world.is_free_disc(
                 new_pose[0], new_pose[1], self.radius_m + CONTACT_MARGIN_M):
             self.stopped_by_collision = False      # clear of the wall: the contact is over

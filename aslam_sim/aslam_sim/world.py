@@ -174,6 +174,31 @@ class World:
         d2 = dy[:, None] ** 2 + dx[None, :] ** 2
         return not bool((window & (d2 < radius_m * radius_m)).any())
 
+
+    def contact_normal(self, x, y, radius_m):
+        """Return the unit vector from the nearest occupied point within radius_m to (x, y).
+
+        The nearest point of the nearest occupied cell's square; None when no occupied cell is
+        that near (or (x, y) lies on one). A body touching a wall can move along it, not into it.
+        """
+        res = self.resolution
+        ix, iy = (int(v) for v in self.world_to_cell(x, y))
+        n = int(math.ceil(radius_m / res)) + 1
+        h, w = self.occupied.shape
+        y0, y1, x0, x1 = max(iy - n, 0), min(iy + n + 1, h), max(ix - n, 0), min(ix + n + 1, w)
+        if y0 >= y1 or x0 >= x1:
+            return None
+        cy_, cx_ = np.nonzero(self.occupied[y0:y1, x0:x1])
+        if not len(cx_):
+            return None
+        lo_x = self.origin_xy[0] + (cx_ + x0) * res
+        lo_y = self.origin_xy[1] + (cy_ + y0) * res
+        px, py = np.clip(x, lo_x, lo_x + res), np.clip(y, lo_y, lo_y + res)
+        d = np.hypot(x - px, y - py)
+        k = int(np.argmin(d))
+        if d[k] >= radius_m or d[k] == 0.0:
+            return None
+        return float((x - px[k]) / d[k]), float((y - py[k]) / d[k])
     def free_mask(self):
         """Return the ground-truth free cells (bool (H, W))."""
         return ~self.occupied

@@ -141,6 +141,42 @@ def test_sliding_along_a_wall_is_allowed():
     assert robot.true_pose[1] > 1.7
 
 
+def test_a_body_pushed_against_a_wall_at_an_angle_slides_along_it():
+    # A real base in contact is not glued to the wall: a command into it at an angle moves
+    # it along the wall (one contact), and the odometry sees the slide, not the push.
+    occ = np.zeros((100, 100), bool)
+    occ[:, 60:] = True                      # wall at x = 3.0 m
+    w = World(occ, 0.05, (0.0, 0.0), start_pose=(2.6, 1.0, 0.0))
+    robot = RobotBody(w, radius_m=0.25, slip=NO_SLIP)
+    robot.set_body_velocity(0.3, 0.3, 0.0)
+    run(robot, 3.0)
+    x, y, _ = robot.true_pose
+    assert robot.collisions == 1 and robot.stopped_by_collision
+    assert 2.7 < x <= 2.75 and y > 1.6      # along the wall, never into it
+    assert w.is_free_disc(x, y, robot.radius_m)
+    assert robot.odom_pose[0] == pytest.approx(x - 2.6, abs=1e-6)
+    assert robot.odom_pose[1] == pytest.approx(y - 1.0, abs=1e-6)
+    robot.set_body_velocity(0.3, 0.0, 0.0)  # straight in: no slide (once vy has ramped down)
+    run(robot, 0.5)
+    before = robot.true_pose
+    run(robot, 1.0)
+    assert robot.true_pose[:2] == pytest.approx(before[:2], abs=1e-3)
+
+
+def test_a_body_pushed_into_a_corner_stops():
+    occ = np.zeros((100, 100), bool)
+    occ[:, 60:] = True                      # wall at x = 3.0 m
+    occ[60:, :] = True                      # and at y = 3.0 m
+    w = World(occ, 0.05, (0.0, 0.0), start_pose=(2.6, 2.6, 0.0))
+    robot = RobotBody(w, radius_m=0.25, slip=NO_SLIP)
+    robot.set_body_velocity(0.3, 0.3, 0.0)
+    run(robot, 3.0)
+    x, y, _ = robot.true_pose
+    assert robot.collisions == 1
+    assert x <= 2.75 and y <= 2.75 and max(x, y) > 2.7
+    assert w.is_free_disc(x, y, robot.radius_m)
+
+
 def test_bad_configuration_is_rejected():
     with pytest.raises(ValueError, match='radius_m'):
         RobotBody(open_world(), radius_m=0.0)
