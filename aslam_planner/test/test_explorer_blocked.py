@@ -75,6 +75,23 @@ def test_lethal_cells_where_the_robot_already_is_do_not_count_only_a_wall_ahead(
     assert where is not None and where[0] > 1.6
 
 
+def test_inside_the_inflation_a_path_leading_nearer_the_wall_is_blocked():
+    # A wall mapped late, the robot already 0.25 m from it (inside the 0.29 m inflation):
+    # the path ahead running on to 0.20 m from it must count (three_rooms: it ran into it).
+    data = wall_at_y(free_map(), 1.5 + 0.25, 0.3, 0.8)
+    assert check(data) is None                                  # beside it, as far as now
+    wall_at_y(data, 1.5 + 0.2, 0.9, 1.3)                         # and nearer, ahead
+    where = check(data)
+    assert where is not None
+    assert where[1] == pytest.approx(1.5) and 0.6 < where[0] < 1.0
+
+
+def test_inside_the_inflation_a_path_leading_away_from_the_wall_is_clear():
+    data = wall_at_y(free_map(), 1.5 + 0.2, 0.0, 3.0)            # grazing a long wall
+    assert check(data, path=[(0.5, 1.5), (0.5, 0.5), (2.5, 0.5)]) is None
+    assert check(data, path=[(0.5, 1.5), (2.5, 1.5)]) is None    # along it, no nearer
+
+
 def test_remaining_path_starts_at_the_waypoint_nearest_the_robot():
     assert remaining_path(PATH, (1.4, 1.6)).tolist() == [[1.5, 1.5], [2.5, 1.5]]
     assert remaining_path([], (0.0, 0.0)).shape == (0, 2)

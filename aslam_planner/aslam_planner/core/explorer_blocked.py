@@ -7,13 +7,19 @@ path in odom, blind to the slip drift that SLAM sees; and how far along it the r
 A path planned on an older map may run next to a wall that was not mapped yet; once it is, the
 remaining path is checked against the map inflated exactly as the planner inflates it (robot
 radius + inflation margin, occupied cells only: unknown cells are not new evidence of a wall).
+A wall mapped late may already hold the robot inside its inflation: the path ahead then still
+counts as blocked where it leads nearer that wall than the robot is (three_rooms: a diagonal
+wall seen at a grazing angle appeared with the robot 0.27 m from it, and the rest of the path
+ran on to 0.25 m, into it).
 No ROS here: the node passes plain arrays.
 """
 
 import numpy as np
 
 from aslam_planner.core.grid import GridGeometry, ternary_grid
-from aslam_planner.core.inflate import inflate
+from aslam_planner.core.inflate import clearance_m
+
+DEEPER_M = 0.01      # inside the inflation, a sample this much nearer a wall than the robot
 
 
 def remaining_path(path_xy, robot_xy):
@@ -79,25 +85,36 @@ def first_blocked_point(path_xy, robot_xy, data, resolution, origin_xy, lethal_r
 
     ``data`` is an OccupancyGrid array (H, W) of -1 / 0..100. The remaining path (from the
     waypoint nearest the robot) is sampled every half cell. Samples outside the grid are not
-    lethal; lethal samples at the start of the remaining path are skipped (the robot is already
-    there: a new plan would start in them too), so only a wall ahead of the robot counts.
+    lethal. Lethal samples at the start of the remaining path (the robot is already in the
+    inflation there: a new plan would start in it too) count only where they come nearer a
+    wall than the robot is now; after the first clear sample every lethal one counts.
     """
     path = remaining_path(path_xy, robot_xy)
     if len(path) == 0:
         return None
     grid = ternary_grid(data, occupied_thresh, free_thresh)
     geometry = GridGeometry(float(resolution), tuple(origin_xy), grid.shape)
-    lethal = inflate(grid, geometry.resolution, lethal_radius_m)
+    clearance = clearance_m(grid, geometry.resolution)
     points = sample_polyline(path, 0.5 * geometry.resolution)
     cells = geometry.world_to_cell(points)
     inside = geometry.contains(cells)
-    hit = np.zeros(len(points), bool)
-    hit[inside] = lethal[cells[inside, 0], cells[inside, 1]]
+    near = np.full(len(points), np.inf, np.float32)       # clearance of each sample [m]
+    near[inside] = clearance[cells[inside, 0], cells[inside, 1]]
+    hit = near < lethal_radius_m                          # occupied cells have clearance 0
     clear = np.flatnonzero(~hit)
+    start = clear[0] if len(clear) else len(points)       # the robot's own inflated run
+    robot_near = np.inf
+    if robot_xy is not None:
+        robot_cell = geometry.world_to_cell(np.asarray(robot_xy, float).reshape(1, 2))
+        if geometry.contains(robot_cell)[0]:
+            robot_near = float(clearance[robot_cell[0, 0], robot_cell[0, 1]])
+    deeper = np.flatnonzero(hit[:start] & (near[:start] < robot_near - DEEPER_M))
+    if len(deeper):
+        return tuple(float(v) for v in points[deeper[0]])
     if len(clear) == 0:
         return None                     # the whole remaining path is where the robot is
-    ahead = np.flatnonzero(hit[clear[0]:])
+    ahead = np.flatnonzero(hit[start:])
     if len(ahead) == 0:
         return None
-    x, y = points[clear[0] + ahead[0]]
+    x, y = points[start + ahead[0]]
     return float(x), float(y)
