@@ -110,11 +110,18 @@ def test_rotation_in_place_turns_the_heading():
     assert robot.true_pose[:2] == pytest.approx((0.0, 0.0), abs=1e-9)
 
 
-def test_collision_stops_the_body_and_counts_once_per_contact():
+def walled(start_pose, corner=False):
+    """Return (world, robot): a 5 m square with a wall at x = 3.0 m (and at y = 3.0 m)."""
     occ = np.zeros((100, 100), bool)
-    occ[:, 60:] = True                      # wall at x = 3.0 m
-    w = World(occ, 0.05, (0.0, 0.0), start_pose=(1.0, 2.5, 0.0))
-    robot = RobotBody(w, radius_m=0.25, slip=NO_SLIP)
+    occ[:, 60:] = True
+    if corner:
+        occ[60:, :] = True
+    w = World(occ, 0.05, (0.0, 0.0), start_pose=start_pose)
+    return w, RobotBody(w, radius_m=0.25, slip=NO_SLIP)
+
+
+def test_collision_stops_the_body_and_counts_once_per_contact():
+    w, robot = walled((1.0, 2.5, 0.0))
     robot.set_body_velocity(0.5, 0.0, 0.0)
     run(robot, 8.0)
     assert robot.collisions == 1
@@ -131,10 +138,7 @@ def test_collision_stops_the_body_and_counts_once_per_contact():
 
 
 def test_sliding_along_a_wall_is_allowed():
-    occ = np.zeros((100, 100), bool)
-    occ[:, 60:] = True
-    w = World(occ, 0.05, (0.0, 0.0), start_pose=(2.7, 1.0, 0.0))
-    robot = RobotBody(w, radius_m=0.25, slip=NO_SLIP)
+    _, robot = walled((2.7, 1.0, 0.0))
     robot.set_body_velocity(0.0, 0.5, 0.0)
     run(robot, 2.0)
     assert robot.collisions == 0
@@ -144,10 +148,7 @@ def test_sliding_along_a_wall_is_allowed():
 def test_a_body_pushed_against_a_wall_at_an_angle_slides_along_it():
     # A real base in contact is not glued to the wall: a command into it at an angle moves
     # it along the wall (one contact), and the odometry sees the slide, not the push.
-    occ = np.zeros((100, 100), bool)
-    occ[:, 60:] = True                      # wall at x = 3.0 m
-    w = World(occ, 0.05, (0.0, 0.0), start_pose=(2.6, 1.0, 0.0))
-    robot = RobotBody(w, radius_m=0.25, slip=NO_SLIP)
+    w, robot = walled((2.6, 1.0, 0.0))
     robot.set_body_velocity(0.3, 0.3, 0.0)
     run(robot, 3.0)
     x, y, _ = robot.true_pose
@@ -164,11 +165,7 @@ def test_a_body_pushed_against_a_wall_at_an_angle_slides_along_it():
 
 
 def test_a_body_pushed_into_a_corner_stops():
-    occ = np.zeros((100, 100), bool)
-    occ[:, 60:] = True                      # wall at x = 3.0 m
-    occ[60:, :] = True                      # and at y = 3.0 m
-    w = World(occ, 0.05, (0.0, 0.0), start_pose=(2.6, 2.6, 0.0))
-    robot = RobotBody(w, radius_m=0.25, slip=NO_SLIP)
+    w, robot = walled((2.6, 2.6, 0.0), corner=True)
     robot.set_body_velocity(0.3, 0.3, 0.0)
     run(robot, 3.0)
     x, y, _ = robot.true_pose
