@@ -32,9 +32,35 @@ class MatchResult:
 def gaussian_dilation(image, sigma_cells, truncate=3.0):
     """Return max over cells c' of image[c'] · exp(−|c − c'|²/2σ²), truncated at truncate·σ.
 
-    The Gaussian factorises over x and y, so the max-product runs as two 1-D passes.
+    The Gaussian factorises over x and y, so the max-product runs as two 1-D passes; only
+    cells within reach of a nonzero one can be nonzero, so the passes run on that crop (a
+    field's margin is most of it: the global pass's 7.5 m at 0.1 m), the rest stays 0.
     """
     reach = int(math.ceil(truncate * sigma_cells))
+    out = np.zeros(image.shape, np.float32)
+    box = _support(image, reach, reach)
+    if box is None:
+        return out
+    (y0, y1), (x0, x1) = box
+    out[y0:y1, x0:x1] = _dilate(image[y0:y1, x0:x1], sigma_cells, reach)
+    return out
+
+
+def _support(image, below, above):
+    """Return the ((y0, y1), (x0, x1)) slices holding image's nonzero cells ± reach, or None.
+
+    below / above cells are added towards lower / higher indices, clipped to the image.
+    """
+    rows = np.flatnonzero(image.any(axis=1))
+    if len(rows) == 0:
+        return None
+    cols = np.flatnonzero(image.any(axis=0))
+    return ((max(int(rows[0]) - below, 0), min(int(rows[-1]) + above + 1, image.shape[0])),
+            (max(int(cols[0]) - below, 0), min(int(cols[-1]) + above + 1, image.shape[1])))
+
+
+def _dilate(image, sigma_cells, reach):
+    """Two 1-D max-product passes of the truncated Gaussian over the whole image."""
     weights = np.exp(-0.5 * (np.arange(1, reach + 1) / sigma_cells) ** 2).astype(np.float32)
     out = image.astype(np.float32, copy=True)
     for axis in (0, 1):
@@ -93,19 +119,27 @@ class LikelihoodField:
 
     def _build_coarse(self):
         """Rebuild the block-max level from the fine field."""
-        # coarse[i, j] = max(fine[i:i+k, j:j+k]) bounds every offset 0..k-1 in both axes.
+        # coarse[i, j] = max(fine[i:i+k, j:j+k]) bounds every offset 0..k-1 in both axes;
+        # it is 0 wherever that block of fine is, so only the crop around fine's nonzero
+        # cells (k − 1 more towards lower indices) is computed.
         k = self.block
-        h, w = self.fine.shape
+        self.coarse = np.zeros(self.fine.shape, np.float32)
+        self._padded = {}
+        box = _support(self.fine, k - 1, 0)
+        if box is None:
+            return
+        (y0, y1), (x0, x1) = box
+        fine = self.fine[y0:y1, x0:x1]
+        h, w = fine.shape
         pad = np.zeros((h + k, w + k), np.float32)
-        pad[:h, :w] = self.fine
+        pad[:h, :w] = fine
         row = pad.copy()
         for s in range(1, k):
             np.maximum(row[:, :w + k - s], pad[:, s:], out=row[:, :w + k - s])
         col = row.copy()
         for s in range(1, k):
             np.maximum(col[:h + k - s, :], row[s:, :], out=col[:h + k - s, :])
-        self.coarse = col[:h, :w]
-        self._padded = {}
+        self.coarse[y0:y1, x0:x1] = col[:h, :w]
 
     def release(self):
         """Drop the cached padded arrays (padded() builds them again when asked)."""

@@ -1,0 +1,63 @@
+"""The likelihood field's faster parts compute exactly what the plain whole-array ones do."""
+
+import math
+
+from hypothesis import given, settings
+from hypothesis import strategies as st
+import numpy as np
+
+from aslam_slam.core import correlative
+from aslam_slam.core.correlative import LikelihoodField, gaussian_dilation
+
+
+def _sparse_image(seed, shape, n_hits, edge):
+    """Return a binary hit image, hits anywhere (edge: some on its border)."""
+    rng = np.random.default_rng(seed)
+    img = np.zeros(shape, np.float32)
+    iy = rng.integers(0, shape[0], n_hits)
+    ix = rng.integers(0, shape[1], n_hits)
+    img[iy, ix] = 1.0
+    if edge:
+        img[0, rng.integers(0, shape[1])] = img[rng.integers(0, shape[0]), -1] = 1.0
+    return img
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 10_000), h=st.integers(1, 70), w=st.integers(1, 70),
+       n_hits=st.integers(0, 30), sigma=st.sampled_from([0.6, 1.0, 1.2, 1.6, 2.0]),
+       edge=st.booleans())
+def test_cropped_dilation_equals_the_whole_image_passes(seed, h, w, n_hits, sigma, edge):
+    img = _sparse_image(seed, (h, w), n_hits, edge)
+    reach = int(math.ceil(3.0 * sigma))
+    whole = correlative._dilate(img, sigma, reach)
+    out = gaussian_dilation(img, sigma)
+    assert out.dtype == np.float32 and out.shape == img.shape
+    assert np.array_equal(out, whole)            # bit for bit
+
+
+def test_cropped_dilation_of_grey_values_equals_the_whole_image_passes():
+    rng = np.random.default_rng(3)
+    img = np.zeros((80, 90), np.float32)
+    img[20:40, 30:35] = rng.uniform(0.0, 1.0, (20, 5)).astype(np.float32)
+    assert np.array_equal(gaussian_dilation(img, 1.6), correlative._dilate(img, 1.6, 5))
+    assert not gaussian_dilation(np.zeros((5, 7), np.float32), 1.6).any()
+
+
+def _block_max(fine, k):
+    """Return coarse[i, j] = max(fine[i:i+k, j:j+k]), cell by cell."""
+    h, w = fine.shape
+    return np.array([[fine[i:i + k, j:j + k].max() for j in range(w)] for i in range(h)],
+                    np.float32)
+
+
+@settings(max_examples=15, deadline=None)
+@given(seed=st.integers(0, 10_000), n=st.integers(1, 40), block=st.integers(1, 5),
+       unknown=st.booleans())
+def test_coarse_level_is_the_block_max_of_the_fine_field(seed, n, block, unknown):
+    rng = np.random.default_rng(seed)
+    pts = rng.uniform(-1.0, 1.0, (n, 2))
+    field = LikelihoodField(pts, 0.05, 0.08, margin_m=0.3, block=block)
+    if unknown:                                   # a dense fine field: no crop at all
+        mask = rng.random(field.fine.shape) < 0.3
+        field.set_unknown(mask.astype(np.float32), 0.2)
+    assert np.array_equal(field.coarse, _block_max(field.fine, block))
