@@ -8,6 +8,7 @@ from hypothesis import strategies as st
 import numpy as np
 
 from aslam_slam.core import se2
+from aslam_slam.core.block_search import bound_levels
 from aslam_slam.core.correlative import LikelihoodField, match
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
@@ -105,3 +106,21 @@ def test_a_scan_that_fits_nowhere_gets_the_full_sorts_pose():
     fast = match(field, far_away, (0.0, 0.0, 0.0), 1.3, 0.7)
     assert full.score == fast.score == 0.0
     assert fast.pose == full.pose
+
+
+def test_bound_levels_equal_the_whole_array_maxima():
+    """The cropped bound levels equal the plain shifted maxima over the whole array."""
+    rng = np.random.default_rng(4)
+    for fill in (0.0, 0.25):
+        coarse = np.full((70, 60), fill, np.float32)
+        coarse[30:45, 20:28] = rng.uniform(0.0, 1.0, (15, 8)).astype(np.float32)
+        got = bound_levels(coarse, 4, 3, fill)
+        prev = coarse
+        for level in range(1, 4):
+            s = 4 << (level - 1)
+            shifted = np.full((70 + s, 60 + s), fill, np.float32)
+            shifted[:70, :60] = prev
+            want = np.maximum.reduce([shifted[:70, :60], shifted[s:, :60], shifted[:70, s:],
+                                      shifted[s:, s:]])
+            assert np.array_equal(got[level], want)
+            prev = want

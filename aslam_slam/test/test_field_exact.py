@@ -61,3 +61,14 @@ def test_coarse_level_is_the_block_max_of_the_fine_field(seed, n, block, unknown
         mask = rng.random(field.fine.shape) < 0.3
         field.set_unknown(mask.astype(np.float32), 0.2)
     assert np.array_equal(field.coarse, _block_max(field.fine, block))
+
+
+@settings(max_examples=60, deadline=None)
+@given(n=st.integers(1, 400), seed=st.integers(0, 10_000), scale=st.sampled_from([1.0, 30.0]),
+       repeats=st.booleans())
+def test_percentile_90_is_numpys_to_the_bit(n, seed, scale, repeats):
+    rng = np.random.default_rng(seed)
+    v = rng.uniform(0.0, scale, n)
+    if repeats:
+        v = np.round(v, 1)                        # equal neighbours around the 90th
+    assert correlative.percentile_90(v) == float(np.percentile(v, 90))

@@ -11,11 +11,14 @@ Used where the prior is poor: scans without odometry and loop-closure candidates
 """
 
 from dataclasses import dataclass
+from functools import lru_cache
 import math
 
 import numpy as np
 
 from aslam_slam.core import se2
+from aslam_slam.core.block_search import BlockQueue as _BlockQueue
+from aslam_slam.core.block_search import bound_levels as _bound_levels
 
 
 @dataclass(frozen=True)
@@ -180,126 +183,44 @@ def _padded(grid, pad, fill=0.0):
     return out
 
 
-def _bound_levels(coarse, block, levels, fill):
-    """Return [coarse, B1, …]: B_l[c] = max of B_(l−1) at c + block·2^(l−1)·(0|1, 0|1).
+def percentile_90(values):
+    """Return np.percentile(values, 90) (its linear method, the same float), 10× faster.
 
-    B_l bounds the fine score of every translation in a square of block·2^l fine cells, so
-    whole squares of blocks can be skipped when their bound is below the blocks kept.
+    match picks its yaw step from it on every call; numpy's general quantile code costs
+    more than the partition.
     """
-    out = [coarse]
-    h, w = coarse.shape
-    for level in range(1, levels + 1):
-        s = block << (level - 1)
-        prev = out[-1]
-        row = np.full((h, w), fill, coarse.dtype)
-        row[:, :w - s] = prev[:, s:]
-        np.maximum(row, prev, out=row)
-        col = np.full((h, w), fill, coarse.dtype)
-        col[:h - s, :] = row[s:, :]
-        np.maximum(col, row, out=col)
-        out.append(col)
+    n = len(values)
+    if n == 1:
+        return float(values[0])
+    at = (n - 1) * 0.9                 # numpy's virtual index, float64
+    lo = math.floor(at)
+    part = np.partition(values, (lo, lo + 1))
+    a, b = float(part[lo]), float(part[lo + 1])
+    g = at - lo
+    diff = b - a
+    return b - diff * (1.0 - g) if g >= 0.5 else a + diff * g   # numpy's _lerp
+
+
+@lru_cache(maxsize=32)
+def _block_corners(n_blk, k):
+    """Return (offs, ox, oy): block corner offsets (fine cells) and every (x, y) pair."""
+    offs = (k * np.arange(-n_blk, n_blk + 1) - k // 2).astype(np.int32)
+    ox, oy = np.meshgrid(offs, offs, indexing='ij')
+    out = offs, ox.ravel(), oy.ravel()
+    for v in out:
+        v.flags.writeable = False
     return out
 
 
-def _best_first(values):
-    """Return the indices of values, largest first, ties in index order.
-
-    A stable sort: numpy's default one may order ties by where the array lies in memory
-    (vectorised kernels), and a tie refined first can decide the pose.
-    """
-    return np.argsort(-values, kind='stable')
-
-
-_CORNERS_X = np.array([0, 0, 1, 1])      # the four children of a node, in block steps
-_CORNERS_Y = np.array([0, 1, 0, 1])
-
-
-class _BlockQueue:
-    """Search blocks in descending coarse score, found lazily by branch and bound.
-
-    bounds = [coarse, B1, …] (padded, flat): a node at level l is a square of 2^l × 2^l
-    blocks of one yaw, bounded by its B_l score; nodes are split only while they may hold
-    one of the next blocks asked for, and dropped once they cannot beat the best fine score
-    (the refinement stops at such a block anyway). The blocks come out in the order a full
-    sort of every block's coarse score gives (ties aside), at a fraction of the cost.
-    base is the (Y, N) flat cell of every rotated point; a block is y · nb² + ix · nb + iy
-    with its corner offs[ix], offs[iy] cells from the guess.
-    """
-
-    def __init__(self, bounds, base, offs, wp, floor=0.0, grow=256):
-        self.bounds, self.base, self.offs, self.wp = bounds, base, offs, wp
-        self.floor = floor               # blocks scoring below it are of no use
-        self.nb, self.grow = len(offs), grow
-        level = len(bounds) - 1
-        top = np.arange(0, self.nb, 1 << level)
-        ix, iy = (v.ravel() for v in np.meshgrid(top, top, indexing='ij'))
-        n_yaw = base.shape[0]
-        self.nodes = np.column_stack((np.repeat(np.arange(n_yaw), len(ix)), np.tile(ix, n_yaw),
-                                      np.tile(iy, n_yaw), np.full(n_yaw * len(ix), level)))
-        self.evaluated = 0               # nodes scored
-        self.value = self._score(level, self.nodes)
-
-    def _score(self, level, nodes):
-        cells = self.base[nodes[:, 0]]
-        cells += (self.offs[nodes[:, 2]] * self.wp + self.offs[nodes[:, 1]])[:, None]
-        self.evaluated += len(nodes)
-        return np.take(self.bounds[level], cells).sum(axis=1) / self.base.shape[1]
-
-    def _split(self, grow):
-        """Replace the nodes grow (indices) by their up to four children, one level down."""
-        parts, values = [None], [None]
-        levels = self.nodes[grow, 3]
-        for level in range(int(levels.max()), 0, -1):
-            sel = self.nodes[grow[levels == level]]
-            if len(sel) == 0:
-                continue
-            h = 1 << (level - 1)
-            kids = np.repeat(sel, 4, axis=0).reshape(-1, 4, 4)
-            kids[:, :, 1] += _CORNERS_X * h
-            kids[:, :, 2] += _CORNERS_Y * h
-            kids = kids.reshape(-1, 4)
-            kids[:, 3] -= 1
-            kids = kids[(kids[:, 1] < self.nb) & (kids[:, 2] < self.nb)]
-            parts.append(kids)
-            values.append(self._score(level - 1, kids))
-        keep = np.ones(len(self.nodes), bool)
-        keep[grow] = False
-        parts[0], values[0] = self.nodes[keep], self.value[keep]
-        self.nodes, self.value = np.concatenate(parts), np.concatenate(values)
-
-    def pop(self, count, above=-np.inf, wanted=None):
-        """Return (blocks, scores) of the next count blocks scoring above `above`, best first.
-
-        wanted(ix_lo, iy_lo, ix_hi, iy_hi) → mask: the nodes spanning those block-index
-        corners that may hold a block the caller wants (None: every block).
-        """
-        while True:
-            keep = (self.value > above) & (self.value >= self.floor)
-            if wanted is not None:
-                span = (1 << self.nodes[:, 3]) - 1
-                keep &= wanted(self.nodes[:, 1], self.nodes[:, 2],
-                               np.minimum(self.nodes[:, 1] + span, self.nb - 1),
-                               np.minimum(self.nodes[:, 2] + span, self.nb - 1))
-            self.nodes, self.value = self.nodes[keep], self.value[keep]
-            leaf = self.nodes[:, 3] == 0
-            n_leaf = int(leaf.sum())
-            if n_leaf >= count:
-                kth = np.partition(self.value[leaf], n_leaf - count)[n_leaf - count]
-                grow = np.nonzero(~leaf & (self.value > kth))[0]
-            else:
-                inner = np.nonzero(~leaf)[0]
-                grow = inner[_best_first(self.value[inner])[:self.grow]]
-            if len(grow) == 0:
-                break
-            self._split(grow)
-        leaves = np.nonzero(self.nodes[:, 3] == 0)[0]
-        top = leaves[_best_first(self.value[leaves])[:count]]
-        y, ix, iy = self.nodes[top, :3].T
-        scores = self.value[top]
-        keep = np.ones(len(self.nodes), bool)
-        keep[top] = False
-        self.nodes, self.value = self.nodes[keep], self.value[keep]
-        return (y * self.nb + ix) * self.nb + iy, scores
+@lru_cache(maxsize=8)
+def _block_cells(k):
+    """Return (fx, fy): the k² fine offsets inside a block."""
+    fx, fy = np.meshgrid(np.arange(k, dtype=np.int32), np.arange(k, dtype=np.int32),
+                         indexing='ij')
+    out = fx.ravel(), fy.ravel()
+    for v in out:
+        v.flags.writeable = False
+    return out
 
 
 def match(field, points_xy, guess, window_xy_m=1.0, window_yaw_rad=0.35, yaw_step_rad=None,
@@ -328,7 +249,7 @@ def match(field, points_xy, guess, window_xy_m=1.0, window_yaw_rad=0.35, yaw_ste
         pts = pts[np.linspace(0, len(pts) - 1, max_points).round().astype(int)]
     res, k = field.resolution, field.block
     if yaw_step_rad is None:
-        reach = max(float(np.percentile(np.hypot(pts[:, 0], pts[:, 1]), 90)), 1.0)
+        reach = max(percentile_90(np.hypot(pts[:, 0], pts[:, 1])), 1.0)
         yaw_step_rad = min(res / reach * 2.0, math.radians(2.0))
     n_yaw = int(math.ceil(window_yaw_rad / yaw_step_rad))
     yaws = guess[2] + yaw_step_rad * np.arange(-n_yaw, n_yaw + 1)
@@ -339,9 +260,7 @@ def match(field, points_xy, guess, window_xy_m=1.0, window_yaw_rad=0.35, yaw_ste
     base_ix = np.floor((rx - field.origin[0]) / res).astype(np.int32)
     base_iy = np.floor((ry - field.origin[1]) / res).astype(np.int32)
     n_blk = int(math.ceil(window_xy_m / (k * res)))
-    offs = (k * np.arange(-n_blk, n_blk + 1) - k // 2).astype(np.int32)
-    ox, oy = np.meshgrid(offs, offs, indexing='ij')
-    ox, oy = ox.ravel(), oy.ravel()                          # (T,) block corners, fine cells
+    offs, ox, oy = _block_corners(n_blk, k)                 # (T,) block corners, fine cells
     n = pts.shape[0]
     n_t = len(ox)
     h, w = field.fine.shape
@@ -377,9 +296,7 @@ def match(field, points_xy, guess, window_xy_m=1.0, window_yaw_rad=0.35, yaw_ste
             order = top[np.argsort(flat_all[top])[::-1]]
         flat_scores = scores.ravel()[order]
         evaluated = scores.size
-    fx, fy = np.meshgrid(np.arange(k, dtype=np.int32), np.arange(k, dtype=np.int32),
-                         indexing='ij')
-    fx, fy = fx.ravel(), fy.ravel()
+    fx, fy = _block_cells(k)
     best, best_score = tuple(guess), -1.0
     ahead = (np.zeros(0, np.int64), np.zeros(0, np.float32))   # popped, not yet refined
     popped = []                  # every block the queue gave, in order
@@ -400,7 +317,7 @@ def match(field, points_xy, guess, window_xy_m=1.0, window_yaw_rad=0.35, yaw_ste
         a, t = np.divmod(sel, n_t)
         # (B, k², N) fine cells of every offset inside each selected block.
         off = (oy[t][:, None] + fy[None, :]) * wp + (ox[t][:, None] + fx[None, :])
-        sc = fine[base[a][:, None, :] + off[:, :, None]].sum(axis=2) / n
+        sc = np.take(fine, base[a][:, None, :] + off[:, :, None]).sum(axis=2) / n
         evaluated += sc.size
         bi, fi = np.unravel_index(int(np.argmax(sc)), sc.shape)
         if sc[bi, fi] > best_score:
@@ -440,7 +357,7 @@ def match(field, points_xy, guess, window_xy_m=1.0, window_yaw_rad=0.35, yaw_ste
         if len(flat):
             a, t = np.divmod(flat, n_t)
             off = (oy[t][:, None] + fy[None, :]) * wp + (ox[t][:, None] + fx[None, :])
-            sc = fine[base[a][:, None, :] + off[:, :, None]].sum(axis=2) / n
+            sc = np.take(fine, base[a][:, None, :] + off[:, :, None]).sum(axis=2) / n
             evaluated += sc.size
             bi, fi = np.unravel_index(int(np.argmax(sc)), sc.shape)
             alt_score = float(sc[bi, fi])

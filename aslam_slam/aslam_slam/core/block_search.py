@@ -1,0 +1,177 @@
+"""Branch and bound over the correlative matcher's blocks: bound levels and the block queue.
+
+A block is a yaw and a square of block × block fine translations; its coarse score bounds
+every fine score inside it. Bound level B_l bounds a square of 2^l × 2^l blocks, so the
+queue finds the best-bounded blocks without scoring all of them (correlative.match).
+"""
+
+from functools import lru_cache
+
+import numpy as np
+
+
+def bound_levels(coarse, block, levels, fill):
+    """Return [coarse, B1, …]: B_l[c] = max of B_(l−1) at c + block·2^(l−1)·(0|1, 0|1).
+
+    B_l bounds the fine score of every translation in a square of block·2^l fine cells, so
+    whole squares of blocks can be skipped when their bound is below the blocks kept.
+    Only the crop around the cells not equal to fill is computed (the rest is fill: a
+    field's margin and padding are most of it).
+    """
+    out = [coarse]
+    if levels == 0:
+        return out
+    h, w = coarse.shape
+    rows = np.flatnonzero((coarse != fill).any(axis=1))
+    if len(rows) == 0:
+        return out + [coarse.copy() for _ in range(levels)]
+    cols = np.flatnonzero((coarse != fill).any(axis=0))
+    ext = block * ((1 << levels) - 1)        # how far the levels reach towards lower indices
+    y0, y1 = max(int(rows[0]) - ext, 0), int(rows[-1]) + 1
+    x0, x1 = max(int(cols[0]) - ext, 0), int(cols[-1]) + 1
+    prev = coarse[y0:y1, x0:x1]
+    ch, cw = prev.shape
+    for level in range(1, levels + 1):
+        s = block << (level - 1)
+        row = np.full((ch, cw), fill, coarse.dtype)
+        row[:, :cw - s] = prev[:, s:]
+        np.maximum(row, prev, out=row)
+        col = np.full((ch, cw), fill, coarse.dtype)
+        col[:ch - s, :] = row[s:, :]
+        np.maximum(col, row, out=col)
+        full = np.full((h, w), fill, coarse.dtype)
+        full[y0:y1, x0:x1] = col
+        out.append(full)
+        prev = col
+    return out
+
+
+def best_first(values):
+    """Return the indices of values, largest first, ties in index order.
+
+    A stable sort: numpy's default one may order ties by where the array lies in memory
+    (vectorised kernels), and a tie refined first can decide the pose.
+    """
+    return np.argsort(-values, kind='stable')
+
+
+@lru_cache(maxsize=32)
+def _top_nodes(n_yaw, nb, level):
+    """Return the (M, 4) y, ix, iy, level nodes covering every block at the top level."""
+    top = np.arange(0, nb, 1 << level)
+    ix, iy = (v.ravel() for v in np.meshgrid(top, top, indexing='ij'))
+    nodes = np.column_stack((np.repeat(np.arange(n_yaw), len(ix)), np.tile(ix, n_yaw),
+                             np.tile(iy, n_yaw), np.full(n_yaw * len(ix), level)))
+    nodes.flags.writeable = False
+    return nodes
+
+
+@lru_cache(maxsize=16)
+def _children(level):
+    """Return the (4, 4) steps from a level node to its four children (x, y: 0|1 each)."""
+    h = 1 << (level - 1)
+    steps = np.array([[0, 0, 0, -1], [0, 0, h, -1], [0, h, 0, -1], [0, h, h, -1]])
+    steps.flags.writeable = False
+    return steps
+
+
+class BlockQueue:
+    """Search blocks in descending coarse score, found lazily by branch and bound.
+
+    bounds = [coarse, B1, …] (padded, flat): a node at level l is a square of 2^l × 2^l
+    blocks of one yaw, bounded by its B_l score; nodes are split only while they may hold
+    one of the next blocks asked for, and dropped once they cannot beat the best fine score
+    (the refinement stops at such a block anyway). The blocks come out in the order a full
+    sort of every block's coarse score gives (ties aside), at a fraction of the cost.
+    base is the (Y, N) flat cell of every rotated point; a block is y · nb² + ix · nb + iy
+    with its corner offs[ix], offs[iy] cells from the guess. Inner nodes (y, ix, iy, level)
+    and blocks (y, ix, iy) are kept apart, each in the order a single list of both would
+    hold them (ties between equal bounds go the same way).
+    """
+
+    def __init__(self, bounds, base, offs, wp, floor=0.0, grow=256):
+        self.bounds, self.base = bounds, base
+        self.cell_off = offs[None, :] * wp + offs[:, None]     # [ix, iy] → flat offset
+        self.floor = floor               # blocks scoring below it are of no use
+        self.nb, self.grow = len(offs), grow
+        self.n_points = base.shape[1]
+        level = len(bounds) - 1
+        self.evaluated = 0               # nodes scored
+        nodes = _top_nodes(base.shape[0], self.nb, level)
+        value = self._score(level, nodes)
+        if level == 0:
+            self.inner, self.inner_value = np.zeros((0, 4), np.int64), np.zeros(0, np.float32)
+            self.leaves, self.leaf_value = nodes[:, :3].copy(), value
+        else:
+            self.inner, self.inner_value = nodes, value
+            self.leaves, self.leaf_value = np.zeros((0, 3), np.int64), np.zeros(0, np.float32)
+
+    def _score(self, level, nodes):
+        cells = self.base[nodes[:, 0]]
+        cells += self.cell_off[nodes[:, 1], nodes[:, 2]][:, None]
+        self.evaluated += len(nodes)
+        return np.take(self.bounds[level], cells).sum(axis=1) / self.n_points
+
+    def _split(self, grow):
+        """Replace the inner nodes grow (indices) by their up to four children."""
+        inner, inner_value = [None], [None]
+        levels = self.inner[grow, 3]
+        for level in range(int(levels.max()), 0, -1):
+            sel = self.inner[grow[levels == level]]
+            if len(sel) == 0:
+                continue
+            kids = (sel[:, None, :] + _children(level)).reshape(-1, 4)
+            kids = kids[(kids[:, 1] < self.nb) & (kids[:, 2] < self.nb)]
+            value = self._score(level - 1, kids)
+            if level > 1:
+                inner.append(kids)
+                inner_value.append(value)
+            else:
+                self.leaves = np.concatenate((self.leaves, kids[:, :3]))
+                self.leaf_value = np.concatenate((self.leaf_value, value))
+        keep = np.ones(len(self.inner), bool)
+        keep[grow] = False
+        inner[0], inner_value[0] = self.inner[keep], self.inner_value[keep]
+        self.inner, self.inner_value = np.concatenate(inner), np.concatenate(inner_value)
+
+    def _drop(self, above, wanted):
+        """Drop the nodes that cannot hold a block scoring above `above` the caller wants."""
+        keep = (self.inner_value > above) & (self.inner_value >= self.floor)
+        if wanted is not None:
+            span = (1 << self.inner[:, 3]) - 1
+            keep &= wanted(self.inner[:, 1], self.inner[:, 2],
+                           np.minimum(self.inner[:, 1] + span, self.nb - 1),
+                           np.minimum(self.inner[:, 2] + span, self.nb - 1))
+        if not keep.all():
+            self.inner, self.inner_value = self.inner[keep], self.inner_value[keep]
+        keep = (self.leaf_value > above) & (self.leaf_value >= self.floor)
+        if wanted is not None:
+            keep &= wanted(self.leaves[:, 1], self.leaves[:, 2], self.leaves[:, 1],
+                           self.leaves[:, 2])
+        if not keep.all():
+            self.leaves, self.leaf_value = self.leaves[keep], self.leaf_value[keep]
+
+    def pop(self, count, above=-np.inf, wanted=None):
+        """Return (blocks, scores) of the next count blocks scoring above `above`, best first.
+
+        wanted(ix_lo, iy_lo, ix_hi, iy_hi) → mask: the nodes spanning those block-index
+        corners that may hold a block the caller wants (None: every block).
+        """
+        while True:
+            self._drop(above, wanted)
+            n_leaf = len(self.leaf_value)
+            if n_leaf >= count:
+                kth = np.partition(self.leaf_value, n_leaf - count)[n_leaf - count]
+                grow = np.nonzero(self.inner_value > kth)[0]
+            else:
+                grow = best_first(self.inner_value)[:self.grow]
+            if len(grow) == 0:
+                break
+            self._split(grow)
+        top = best_first(self.leaf_value)[:count]
+        y, ix, iy = self.leaves[top].T
+        scores = self.leaf_value[top]
+        keep = np.ones(len(self.leaves), bool)
+        keep[top] = False
+        self.leaves, self.leaf_value = self.leaves[keep], self.leaf_value[keep]
+        return (y * self.nb + ix) * self.nb + iy, scores
