@@ -1,4 +1,4 @@
-"""The likelihood field's faster parts compute exactly what the plain whole-array ones do."""
+"""Faster exact parts (likelihood field, percentile, pose-graph products) equal the plain ones."""
 
 import math
 
@@ -8,6 +8,7 @@ import numpy as np
 
 from aslam_slam.core import correlative
 from aslam_slam.core.correlative import LikelihoodField, gaussian_dilation
+from aslam_slam.core.pose_graph import matmul3
 
 
 def _sparse_image(seed, shape, n_hits, edge):
@@ -72,3 +73,12 @@ def test_percentile_90_is_numpys_to_the_bit(n, seed, scale, repeats):
     if repeats:
         v = np.round(v, 1)                        # equal neighbours around the 90th
     assert correlative.percentile_90(v) == float(np.percentile(v, 90))
+
+
+@settings(max_examples=20, deadline=None)
+@given(n=st.integers(1, 50), seed=st.integers(0, 10_000))
+def test_matmul3_is_einsums_product_to_the_bit(n, seed):
+    rng = np.random.default_rng(seed)
+    x, y = rng.normal(0.0, 10.0, (2, n, 3, 3))
+    assert np.array_equal(matmul3(x, y), np.einsum('eij,ejk->eik', x, y))
+    assert np.array_equal(matmul3(x.transpose(0, 2, 1), y), np.einsum('eki,ekj->eij', x, y))
