@@ -81,4 +81,5 @@ def test_matmul3_is_einsums_product_to_the_bit(n, seed):
     rng = np.random.default_rng(seed)
     x, y = rng.normal(0.0, 10.0, (2, n, 3, 3))
     assert np.array_equal(matmul3(x, y), np.einsum('eij,ejk->eik', x, y))
+    assert matmul3(x, y).flags.c_contiguous      # einsum over a strided copy sums otherwise
     assert np.array_equal(matmul3(x.transpose(0, 2, 1), y), np.einsum('eki,ekj->eij', x, y))

@@ -43,7 +43,8 @@ def matmul3(x, y):
         for k in range(3):
             out[3 * i + k] = xr[3 * i] * yr[k] + xr[3 * i + 1] * yr[3 + k] \
                 + xr[3 * i + 2] * yr[6 + k]
-    return out.T.reshape(n, 3, 3)
+    # C order, as einsum's: the g einsum sums a strided view in another order (not to the bit)
+    return np.ascontiguousarray(out.T).reshape(n, 3, 3)
 
 
 class PoseGraph:
