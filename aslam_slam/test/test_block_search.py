@@ -124,3 +124,15 @@ def test_bound_levels_equal_the_whole_array_maxima():
                                       shifted[s:, s:]])
             assert np.array_equal(got[level], want)
             prev = want
+
+
+def test_bound_levels_with_a_known_support_equal_the_searched_ones():
+    rng = np.random.default_rng(6)
+    coarse = np.zeros((50, 40), np.float32)
+    coarse[10:20, 30:40] = rng.uniform(0.1, 1.0, (10, 10)).astype(np.float32)
+    for support in (((10, 20), (30, 40)), ((0, 50), (0, 40)), ((8, 22), (25, 40))):
+        got = bound_levels(coarse, 4, 2, 0.0, support)
+        for a, b in zip(got, bound_levels(coarse, 4, 2, 0.0)):
+            assert np.array_equal(a, b)
+    empty = bound_levels(np.zeros((9, 9), np.float32), 2, 2, 0.0, ((0, 0), (0, 0)))
+    assert len(empty) == 3 and not any(b.any() for b in empty)

@@ -10,25 +10,28 @@ from functools import lru_cache
 import numpy as np
 
 
-def bound_levels(coarse, block, levels, fill):
+def bound_levels(coarse, block, levels, fill, support=None):
     """Return [coarse, B1, …]: B_l[c] = max of B_(l−1) at c + block·2^(l−1)·(0|1, 0|1).
 
     B_l bounds the fine score of every translation in a square of block·2^l fine cells, so
     whole squares of blocks can be skipped when their bound is below the blocks kept.
     Only the crop around the cells not equal to fill is computed (the rest is fill: a
-    field's margin and padding are most of it).
+    field's margin and padding are most of it); support ((y0, y1), (x0, x1)) bounds those
+    cells if the caller knows it (else they are looked for).
     """
     out = [coarse]
     if levels == 0:
         return out
     h, w = coarse.shape
-    rows = np.flatnonzero((coarse != fill).any(axis=1))
-    if len(rows) == 0:
-        return out + [coarse.copy() for _ in range(levels)]
-    cols = np.flatnonzero((coarse != fill).any(axis=0))
+    if support is None:
+        rows = np.flatnonzero((coarse != fill).any(axis=1))
+        if len(rows) == 0:
+            return out + [coarse.copy() for _ in range(levels)]
+        cols = np.flatnonzero((coarse != fill).any(axis=0))
+        support = ((int(rows[0]), int(rows[-1]) + 1), (int(cols[0]), int(cols[-1]) + 1))
+    (y0, y1), (x0, x1) = support
     ext = block * ((1 << levels) - 1)        # how far the levels reach towards lower indices
-    y0, y1 = max(int(rows[0]) - ext, 0), int(rows[-1]) + 1
-    x0, x1 = max(int(cols[0]) - ext, 0), int(cols[-1]) + 1
+    y0, x0 = max(y0 - ext, 0), max(x0 - ext, 0)
     prev = coarse[y0:y1, x0:x1]
     ch, cw = prev.shape
     for level in range(1, levels + 1):

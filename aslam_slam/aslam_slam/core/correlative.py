@@ -99,6 +99,7 @@ class LikelihoodField:
             self.origin = np.zeros(2)
             self.fine = np.zeros((1, 1), np.float32)
             self.coarse = self.fine
+            self._coarse_support = ((0, 0), (0, 0))
             return
         lo = pts.min(axis=0) - margin_m
         hi = pts.max(axis=0) + margin_m
@@ -129,6 +130,7 @@ class LikelihoodField:
         self.coarse = np.zeros(self.fine.shape, np.float32)
         self._padded = {}
         box = _support(self.fine, k - 1, 0)
+        self._coarse_support = box or ((0, 0), (0, 0))   # coarse is 0 outside it
         if box is None:
             return
         (y0, y1), (x0, x1) = box
@@ -156,9 +158,15 @@ class LikelihoodField:
         """
         key = (reach, levels)
         if key not in self._padded:
-            fine = _padded(self.fine, reach, self.outside_value)
-            coarse = _padded(self.coarse, reach, self.outside_value)
-            bounds = _bound_levels(coarse, self.block, levels, self.outside_value)
+            fine, coarse = self.fine, self.coarse      # reach 0: the arrays themselves
+            if reach:
+                fine = _padded(self.fine, reach, self.outside_value)
+                coarse = _padded(self.coarse, reach, self.outside_value)
+            support = None                             # not known against another fill
+            if self.outside_value == 0.0:
+                (y0, y1), (x0, x1) = self._coarse_support
+                support = ((y0 + reach, y1 + reach), (x0 + reach, x1 + reach))
+            bounds = _bound_levels(coarse, self.block, levels, self.outside_value, support)
             self._padded = {key: (fine.ravel(), [b.ravel() for b in bounds])}
         return self._padded[key]
 
@@ -269,18 +277,22 @@ def match(field, points_xy, guess, window_xy_m=1.0, window_yaw_rad=0.35, yaw_ste
     reach = n_blk * k + k
     base_ix = np.clip(base_ix, reach, max(w - 1 - reach, reach))
     base_iy = np.clip(base_iy, reach, max(h - 1 - reach, reach))
-    wp = w + 2 * reach
-    base = (base_iy + reach) * wp + (base_ix + reach)       # (Y, N) flat index, padded
+    # Every offset then stays inside the field itself (no row wraps), unless the field is
+    # narrower than the window: only then are the arrays padded (by reach, with the
+    # outside value), which reads the same values at the cost of two copies.
+    pad = 0 if min(w, h) >= 2 * reach + 1 else reach
+    wp = w + 2 * pad
+    base = (base_iy + pad) * wp + (base_ix + pad)           # (Y, N) flat index
     n_keep = batch * max_batches + 1
     queue = None
     if max_levels > 0 and n_blk >= 4 and n_t * len(yaws) > 4 * n_keep:
         levels = min(max_levels, int(math.log2((2 * n_blk + 1) / 2)))
-        fine, bounds = field.padded(reach, levels)
+        fine, bounds = field.padded(pad, levels)
         queue = _BlockQueue(bounds, base.astype(np.int64), offs.astype(np.int64), wp,
                             min_score)
         evaluated = 0
     else:
-        fine, (coarse,) = field.padded(reach)
+        fine, (coarse,) = field.padded(pad)
         toff = (oy * wp + ox).astype(np.int64)               # (T,)
         base64 = base.astype(np.int64)
         scores = np.empty((len(yaws), n_t), np.float32)
