@@ -83,3 +83,24 @@ def test_matmul3_is_einsums_product_to_the_bit(n, seed):
     assert np.array_equal(matmul3(x, y), np.einsum('eij,ejk->eik', x, y))
     assert matmul3(x, y).flags.c_contiguous      # einsum over a strided copy sums otherwise
     assert np.array_equal(matmul3(x.transpose(0, 2, 1), y), np.einsum('eki,ekj->eij', x, y))
+
+
+def test_loop_verify_with_a_kept_submap_index_equals_a_fresh_one():
+    from aslam_slam.core import se2
+    from aslam_slam.core.loop_closure import LoopClosureConfig, SubmapIndex, verify
+    rng = np.random.default_rng(2)
+    t = np.linspace(0.0, 1.0, 200)
+    walls = np.concatenate([np.column_stack((8 * t - 4, np.full(200, -3.0))),
+                            np.column_stack((np.full(200, 4.0), 6 * t - 3)),
+                            np.column_stack((8 * t - 4, np.full(200, 3.0))),
+                            np.column_stack((np.full(200, -4.0), 3 * t))])
+    config = LoopClosureConfig()
+    field = LikelihoodField(walls, 0.05, 0.06, margin_m=2.5)
+    index = SubmapIndex(walls)
+    for k in range(3):                            # the kept index serves every call
+        true = (0.2 * k, -0.1, 0.05)
+        scan = se2.transform_points(se2.inverse(true), walls[rng.choice(len(walls), 150)])
+        kept = verify(walls, field, scan, (0.0, 0.0, 0.0), 0.5, 0.1, config, index)
+        fresh = verify(walls, field, scan, (0.0, 0.0, 0.0), 0.5, 0.1, config)
+        assert kept == fresh and kept[2] > 0.9
+    assert index._voxels is not None and index._tree is not None

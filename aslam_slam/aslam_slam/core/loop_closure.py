@@ -145,22 +145,55 @@ class FieldCache:
 
     def __init__(self, size=8, max_age=30):
         self.size, self.max_age = size, max_age
-        self._entries = {}       # candidate → (keyframe index when built, submap, field)
+        self._entries = {}       # candidate → (keyframe index when built, submap, field, index)
 
     def get(self, i, j, build):
         hit = self._entries.get(i)
         if hit is not None and j - hit[0] <= self.max_age:
             return hit[1], hit[2]
         submap, field = build()
-        self._entries[i] = (j, submap, field)
+        self._entries[i] = (j, submap, field, SubmapIndex(submap))
         if len(self._entries) > self.size:
             oldest = min(self._entries, key=lambda k: self._entries[k][0])
             del self._entries[oldest]
         return submap, field
 
+    def index(self, i):
+        """Return the SubmapIndex of candidate i's cached submap (None if not cached)."""
+        hit = self._entries.get(i)
+        return hit[3] if hit is not None else None
 
-def verify(submap, field, scan_points, guess, window_xy_m, window_yaw_rad, config):
-    """Match scan_points (body frame) to submap around guess; return (pose, score, inliers)."""
+
+class SubmapIndex:
+    """KISS-ICP voxel map and k-d tree of a submap, built when a verification first needs them.
+
+    A cached submap is verified against several keyframes in a row; the same points give
+    the same voxel map and tree, so they are built once.
+    """
+
+    def __init__(self, points):
+        self.points = points
+        self._voxels = self._tree = None
+
+    @property
+    def voxels(self):
+        if self._voxels is None:
+            self._voxels = kiss._VoxelHashMap(0.1, 1e3, 20)
+            self._voxels._add_points(kiss._Vector3dVector(to_xyz(self.points)))
+        return self._voxels
+
+    @property
+    def tree(self):
+        if self._tree is None:
+            self._tree = cKDTree(self.points)
+        return self._tree
+
+
+def verify(submap, field, scan_points, guess, window_xy_m, window_yaw_rad, config, index=None):
+    """Match scan_points (body frame) to submap around guess; return (pose, score, inliers).
+
+    index: the submap's SubmapIndex if one is kept (else one is built for this call).
+    """
     if len(submap) < config.min_points or len(scan_points) < config.min_points:
         return None, 0.0, 0.0
     # every block scored and sorted: the block search may break exact ties otherwise, and
@@ -168,15 +201,15 @@ def verify(submap, field, scan_points, guess, window_xy_m, window_yaw_rad, confi
     coarse = match(field, scan_points, guess, window_xy_m, window_yaw_rad, max_levels=0)
     if coarse.score < config.min_score:
         return None, coarse.score, 0.0
-    voxel = kiss._VoxelHashMap(0.1, 1e3, 20)
-    voxel._add_points(kiss._Vector3dVector(to_xyz(submap)))
+    if index is None:
+        index = SubmapIndex(submap)
     icp = kiss._Registration(50, 1e-4, 1)
-    refined = icp._align_points_to_map(kiss._Vector3dVector(to_xyz(scan_points)), voxel,
+    refined = icp._align_points_to_map(kiss._Vector3dVector(to_xyz(scan_points)), index.voxels,
                                        se2.to_matrix4(coarse.pose), 0.3, 0.1)
     pose = se2.from_matrix4(refined)
     if np.hypot(pose[0] - coarse.pose[0], pose[1] - coarse.pose[1]) > 0.3:
         return None, coarse.score, 0.0     # ICP ran away from the correlative peak
-    d, _ = cKDTree(submap).query(se2.transform_points(pose, scan_points))
+    d, _ = index.tree.query(se2.transform_points(pose, scan_points))
     inliers = float(np.mean(d <= config.inlier_distance_m))
     return pose, coarse.score, inliers
 
@@ -194,7 +227,9 @@ def detect(poses, points, travel_m, j, config, travel_since_closure_m=float('inf
                                            margin_m=config.max_window_xy_m + 0.5)
         submap, field = cache.get(i, j, build) if cache is not None else build()
         guess = se2.relative(tuple(poses[i]), tuple(poses[j]))
-        pose, score, inliers = verify(submap, field, points[j], guess, win_xy, win_yaw, config)
+        index = cache.index(i) if cache is not None else None
+        pose, score, inliers = verify(submap, field, points[j], guess, win_xy, win_yaw, config,
+                                      index)
         if pose is not None and inliers >= config.min_inlier_fraction:
             found.append(LoopClosure(i, j, pose, score, inliers))
     return found
