@@ -34,6 +34,10 @@ def test_cropped_dilation_equals_the_whole_image_passes(seed, h, w, n_hits, sigm
     out = gaussian_dilation(img, sigma)
     assert out.dtype == np.float32 and out.shape == img.shape
     assert np.array_equal(out, whole)            # bit for bit
+    iy, ix = np.nonzero(img)
+    if len(iy):                                   # the hits' box given: the same again
+        box = ((iy.min(), iy.max() + 1), (ix.min(), ix.max() + 1))
+        assert np.array_equal(gaussian_dilation(img, sigma, support=box), whole)
 
 
 def test_cropped_dilation_of_grey_values_equals_the_whole_image_passes():

@@ -32,16 +32,18 @@ class MatchResult:
     alternative_score: float = 0.0
 
 
-def gaussian_dilation(image, sigma_cells, truncate=3.0):
+def gaussian_dilation(image, sigma_cells, truncate=3.0, support=None):
     """Return max over cells c' of image[c'] · exp(−|c − c'|²/2σ²), truncated at truncate·σ.
 
     The Gaussian factorises over x and y, so the max-product runs as two 1-D passes; only
     cells within reach of a nonzero one can be nonzero, so the passes run on that crop (a
     field's margin is most of it: the global pass's 7.5 m at 0.1 m), the rest stays 0.
+    support ((y0, y1), (x0, x1)) holds every nonzero cell if the caller knows it.
     """
     reach = int(math.ceil(truncate * sigma_cells))
     out = np.zeros(image.shape, np.float32)
-    box = _support(image, reach, reach)
+    box = _support(image, reach, reach) if support is None \
+        else _grown(support, reach, reach, image.shape)
     if box is None:
         return out
     (y0, y1), (x0, x1) = box
@@ -62,12 +64,19 @@ def _support(image, below, above):
             (max(int(cols[0]) - below, 0), min(int(cols[-1]) + above + 1, image.shape[1])))
 
 
+def _grown(box, below, above, shape):
+    """Return box ((y0, y1), (x0, x1)) grown by below / above cells, clipped to shape."""
+    (y0, y1), (x0, x1) = box
+    return ((max(y0 - below, 0), min(y1 + above, shape[0])),
+            (max(x0 - below, 0), min(x1 + above, shape[1])))
+
+
 def _dilate(image, sigma_cells, reach):
     """Two 1-D max-product passes of the truncated Gaussian over the whole image."""
     weights = np.exp(-0.5 * (np.arange(1, reach + 1) / sigma_cells) ** 2).astype(np.float32)
     out = image.astype(np.float32, copy=True)
     for axis in (0, 1):
-        src = out.copy()
+        src = out.copy() if axis else image.astype(np.float32, copy=False)
         n = src.shape[axis]
         for d, w in zip(range(1, reach + 1), weights):
             if d >= n:
@@ -108,7 +117,12 @@ class LikelihoodField:
         hits = np.zeros((shape[1], shape[0]), np.float32)   # [iy, ix]
         ij = ((pts - lo) / resolution_m).astype(int)
         hits[ij[:, 1], ij[:, 0]] = 1.0
-        self.fine = gaussian_dilation(hits, sigma_m / resolution_m)
+        box = ((int(ij[:, 1].min()), int(ij[:, 1].max()) + 1),
+               (int(ij[:, 0].min()), int(ij[:, 0].max()) + 1))
+        sigma_cells = sigma_m / resolution_m
+        self.fine = gaussian_dilation(hits, sigma_cells, support=box)
+        reach = int(math.ceil(3.0 * sigma_cells))
+        self._fine_support = _grown(box, reach, reach, hits.shape)   # fine is 0 outside
         self._build_coarse()
 
     def set_unknown(self, unknown_mask, value):
@@ -119,6 +133,7 @@ class LikelihoodField:
         """
         np.maximum(self.fine, np.float32(value) * unknown_mask, out=self.fine)
         self.outside_value = float(value)
+        self._fine_support = None
         self._build_coarse()
 
     def _build_coarse(self):
@@ -129,22 +144,23 @@ class LikelihoodField:
         k = self.block
         self.coarse = np.zeros(self.fine.shape, np.float32)
         self._padded = {}
-        box = _support(self.fine, k - 1, 0)
+        box = _support(self.fine, k - 1, 0) if self._fine_support is None \
+            else _grown(self._fine_support, k - 1, 0, self.fine.shape)
         self._coarse_support = box or ((0, 0), (0, 0))   # coarse is 0 outside it
         if box is None:
             return
         (y0, y1), (x0, x1) = box
         fine = self.fine[y0:y1, x0:x1]
         h, w = fine.shape
-        pad = np.zeros((h + k, w + k), np.float32)
+        pad = np.zeros((h + k - 1, w + k - 1), np.float32)
         pad[:h, :w] = fine
-        row = pad.copy()
+        row = pad[:, :w].copy()                  # row[i, j] = max(pad[i, j:j+k])
         for s in range(1, k):
-            np.maximum(row[:, :w + k - s], pad[:, s:], out=row[:, :w + k - s])
-        col = row.copy()
+            np.maximum(row, pad[:, s:s + w], out=row)
+        col = row[:h].copy()                     # col[i, j] = max(row[i:i+k, j])
         for s in range(1, k):
-            np.maximum(col[:h + k - s, :], row[s:, :], out=col[:h + k - s, :])
-        self.coarse[y0:y1, x0:x1] = col[:h, :w]
+            np.maximum(col, row[s:s + h], out=col)
+        self.coarse[y0:y1, x0:x1] = col
 
     def release(self):
         """Drop the cached padded arrays (padded() builds them again when asked)."""
