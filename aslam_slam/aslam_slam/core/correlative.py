@@ -373,13 +373,11 @@ def match(field, points_xy, guess, window_xy_m=1.0, window_yaw_rad=0.35, yaw_ste
             if len(flat) < batch:      # the best far blocks the queue still holds
                 reach_cells = alternative_m / res + k / 2
                 cx, cy = offs + k / 2 - bx, offs + k / 2 - by
+                near = np.hypot(cx[:, None], cy[None, :]) < reach_cells   # [ix, iy] blocks
 
                 def wanted(x0, y0, x1, y1):
                     # a node is all near only if its four corner blocks are (a disk is convex)
-                    return ~((np.hypot(cx[x0], cy[y0]) < reach_cells)
-                             & (np.hypot(cx[x0], cy[y1]) < reach_cells)
-                             & (np.hypot(cx[x1], cy[y0]) < reach_cells)
-                             & (np.hypot(cx[x1], cy[y1]) < reach_cells))
+                    return ~(near[x0, y0] & near[x0, y1] & near[x1, y0] & near[x1, y1])
                 more = queue.pop(batch - len(flat), -np.inf, wanted)[0]
                 flat = np.concatenate((flat, more))
         if len(flat):
