@@ -258,8 +258,8 @@ def match(field, points_xy, guess, window_xy_m=1.0, window_yaw_rad=0.35, yaw_ste
     With alternative_m > 0 the best-bounded blocks at least that far from the winner are
     refined too: a close runner-up means the scan fits two places (a repetitive corridor).
     Windows of at least 4 blocks each way find the blocks in that order by branch and bound
-    over max_levels levels of block bounds (_BlockQueue) instead of scoring every block:
-    the same result (ties aside; when nothing fits at all, the full sort's pose), 2–4×
+    over max_levels levels of block bounds (block_search.BlockQueue) instead of scoring every
+    block: the same result (ties aside; when nothing fits at all, the full sort's pose), 2–4×
     faster; blocks bounded below min_score are then not searched at all (the result is only
     right if it reaches min_score: a caller discarding weaker ones loses nothing). Smaller
     windows (or max_levels 0) score every block: rank_all=True sorts them all,

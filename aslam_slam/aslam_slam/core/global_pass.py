@@ -16,7 +16,7 @@ closure of them fits, the run is put between its neighbours (place_isolated), an
 inside a broken edge are put in time between its keyframes (interpolate_broken_intervals).
 Measured on Intel scans alone (910 scans): ATE 1.08 → 0.096 m in ~13 s (0.117 m with the
 scans blended and no keyframe re-placed); most of it is the ~2000 wide correlative searches
-(branch and bound, correlative._BlockQueue), then ~1500 ICPs and the 7-stage optimisation.
+(branch and bound, block_search.BlockQueue), then ~1500 ICPs and the 7-stage optimisation.
 """
 
 from collections import OrderedDict
