@@ -47,6 +47,22 @@ def matmul3(x, y):
     return np.ascontiguousarray(out.T).reshape(n, 3, 3)
 
 
+def _block_pattern(ei, ej, fixed):
+    """Return (rows, cols, g_i at, g_j at): where each 3 × 3 block of H and g goes.
+
+    The blocks come in the order h_ii, h_ij, h_ijᵀ, h_jj, then the fixed node's diagonal.
+    """
+    r3 = np.arange(3)
+    rows, cols = [], []
+    for bi, bj in ((ei, ei), (ei, ej), (ej, ei), (ej, ej)):
+        rows.append((3 * bi[:, None, None] + r3[None, :, None]).repeat(3, 2).ravel())
+        cols.append((3 * bj[:, None, None] + r3[None, None, :]).repeat(3, 1).ravel())
+    rows.append(3 * fixed + r3)
+    cols.append(3 * fixed + r3)
+    return (np.concatenate(rows), np.concatenate(cols), (3 * ei[:, None] + r3).ravel(),
+            (3 * ej[:, None] + r3).ravel())
+
+
 class PoseGraph:
     """Keyframe poses (x, y, yaw) and the edges between them."""
 
@@ -155,6 +171,7 @@ class PoseGraph:
             return 0
         poses = self._poses.copy()
         done = 0
+        pattern = None
         for it in range(1, iterations + 1):
             done = it
             ei, ej, err, a, b, omega, loop = self._linearise(poses)
@@ -176,22 +193,16 @@ class PoseGraph:
             h_jj = matmul3(bt_o, b)
             g_i = np.einsum('eij,ej->ei', at_o, err)
             g_j = np.einsum('eij,ej->ei', bt_o, err)
-            rows, cols, vals = [], [], []
-            r3 = np.arange(3)
-            for blk, bi, bj in ((h_ii, ei, ei), (h_ij, ei, ej), (h_ij.transpose(0, 2, 1), ej, ei),
-                                (h_jj, ej, ej)):
-                rows.append((3 * bi[:, None, None] + r3[None, :, None]).repeat(3, 2).ravel())
-                cols.append((3 * bj[:, None, None] + r3[None, None, :]).repeat(3, 1).ravel())
-                vals.append(blk.ravel())
+            if pattern is None:         # the edges stay: so do the blocks' rows and columns
+                pattern = _block_pattern(ei, ej, fixed)
+            rows, cols, gi_at, gj_at = pattern
+            vals = np.concatenate((h_ii.ravel(), h_ij.ravel(), h_ij.transpose(0, 2, 1).ravel(),
+                                   h_jj.ravel(), np.full(3, 1e9)))
             g = np.zeros(3 * n)
-            np.add.at(g, (3 * ei[:, None] + r3).ravel(), g_i.ravel())
-            np.add.at(g, (3 * ej[:, None] + r3).ravel(), g_j.ravel())
-            # Fix one node by a stiff prior on it (keeps the matrix's sparsity pattern).
-            rows.append(3 * fixed + r3)
-            cols.append(3 * fixed + r3)
-            vals.append(np.full(3, 1e9))
-            h = coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                           shape=(3 * n, 3 * n)).tocsc()
+            np.add.at(g, gi_at, g_i.ravel())
+            np.add.at(g, gj_at, g_j.ravel())
+            # (the 1e9 diagonal fixes one node by a stiff prior: the pattern stays the same)
+            h = coo_matrix((vals, (rows, cols)), shape=(3 * n, 3 * n)).tocsc()
             if symmetric:
                 step = splu(h, permc_spec='MMD_AT_PLUS_A', diag_pivot_thresh=0.0,
                             options={'SymmetricMode': True}).solve(-g)
