@@ -11,11 +11,14 @@ Used where the prior is poor: scans without odometry and loop-closure candidates
 """
 
 from dataclasses import dataclass
+from functools import lru_cache
 import math
 
 import numpy as np
 
 from aslam_slam.core import se2
+from aslam_slam.core.block_search import BlockQueue as _BlockQueue
+from aslam_slam.core.block_search import bound_levels as _bound_levels
 
 
 @dataclass(frozen=True)
@@ -29,16 +32,51 @@ class MatchResult:
     alternative_score: float = 0.0
 
 
-def gaussian_dilation(image, sigma_cells, truncate=3.0):
+def gaussian_dilation(image, sigma_cells, truncate=3.0, support=None):
     """Return max over cells c' of image[c'] · exp(−|c − c'|²/2σ²), truncated at truncate·σ.
 
-    The Gaussian factorises over x and y, so the max-product runs as two 1-D passes.
+    The Gaussian factorises over x and y, so the max-product runs as two 1-D passes; only
+    cells within reach of a nonzero one can be nonzero, so the passes run on that crop (a
+    field's margin is most of it: the global pass's 7.5 m at 0.1 m), the rest stays 0.
+    support ((y0, y1), (x0, x1)) holds every nonzero cell if the caller knows it.
     """
     reach = int(math.ceil(truncate * sigma_cells))
+    out = np.zeros(image.shape, np.float32)
+    box = _support(image, reach, reach) if support is None \
+        else _grown(support, reach, reach, image.shape)
+    if box is None:
+        return out
+    (y0, y1), (x0, x1) = box
+    out[y0:y1, x0:x1] = _dilate(image[y0:y1, x0:x1], sigma_cells, reach)
+    return out
+
+
+def _support(image, below, above):
+    """Return the ((y0, y1), (x0, x1)) slices holding image's nonzero cells ± reach, or None.
+
+    below / above cells are added towards lower / higher indices, clipped to the image.
+    """
+    rows = np.flatnonzero(image.any(axis=1))
+    if len(rows) == 0:
+        return None
+    cols = np.flatnonzero(image.any(axis=0))
+    return ((max(int(rows[0]) - below, 0), min(int(rows[-1]) + above + 1, image.shape[0])),
+            (max(int(cols[0]) - below, 0), min(int(cols[-1]) + above + 1, image.shape[1])))
+
+
+def _grown(box, below, above, shape):
+    """Return box ((y0, y1), (x0, x1)) grown by below / above cells, clipped to shape."""
+    (y0, y1), (x0, x1) = box
+    return ((max(y0 - below, 0), min(y1 + above, shape[0])),
+            (max(x0 - below, 0), min(x1 + above, shape[1])))
+
+
+def _dilate(image, sigma_cells, reach):
+    """Two 1-D max-product passes of the truncated Gaussian over the whole image."""
     weights = np.exp(-0.5 * (np.arange(1, reach + 1) / sigma_cells) ** 2).astype(np.float32)
     out = image.astype(np.float32, copy=True)
     for axis in (0, 1):
-        src = out.copy()
+        src = out.copy() if axis else image.astype(np.float32, copy=False)
         n = src.shape[axis]
         for d, w in zip(range(1, reach + 1), weights):
             if d >= n:
@@ -70,6 +108,7 @@ class LikelihoodField:
             self.origin = np.zeros(2)
             self.fine = np.zeros((1, 1), np.float32)
             self.coarse = self.fine
+            self._coarse_support = ((0, 0), (0, 0))
             return
         lo = pts.min(axis=0) - margin_m
         hi = pts.max(axis=0) + margin_m
@@ -78,7 +117,12 @@ class LikelihoodField:
         hits = np.zeros((shape[1], shape[0]), np.float32)   # [iy, ix]
         ij = ((pts - lo) / resolution_m).astype(int)
         hits[ij[:, 1], ij[:, 0]] = 1.0
-        self.fine = gaussian_dilation(hits, sigma_m / resolution_m)
+        box = ((int(ij[:, 1].min()), int(ij[:, 1].max()) + 1),
+               (int(ij[:, 0].min()), int(ij[:, 0].max()) + 1))
+        sigma_cells = sigma_m / resolution_m
+        self.fine = gaussian_dilation(hits, sigma_cells, support=box)
+        reach = int(math.ceil(3.0 * sigma_cells))
+        self._fine_support = _grown(box, reach, reach, hits.shape)   # fine is 0 outside
         self._build_coarse()
 
     def set_unknown(self, unknown_mask, value):
@@ -89,23 +133,34 @@ class LikelihoodField:
         """
         np.maximum(self.fine, np.float32(value) * unknown_mask, out=self.fine)
         self.outside_value = float(value)
+        self._fine_support = None
         self._build_coarse()
 
     def _build_coarse(self):
         """Rebuild the block-max level from the fine field."""
-        # coarse[i, j] = max(fine[i:i+k, j:j+k]) bounds every offset 0..k-1 in both axes.
+        # coarse[i, j] = max(fine[i:i+k, j:j+k]) bounds every offset 0..k-1 in both axes;
+        # it is 0 wherever that block of fine is, so only the crop around fine's nonzero
+        # cells (k − 1 more towards lower indices) is computed.
         k = self.block
-        h, w = self.fine.shape
-        pad = np.zeros((h + k, w + k), np.float32)
-        pad[:h, :w] = self.fine
-        row = pad.copy()
-        for s in range(1, k):
-            np.maximum(row[:, :w + k - s], pad[:, s:], out=row[:, :w + k - s])
-        col = row.copy()
-        for s in range(1, k):
-            np.maximum(col[:h + k - s, :], row[s:, :], out=col[:h + k - s, :])
-        self.coarse = col[:h, :w]
+        self.coarse = np.zeros(self.fine.shape, np.float32)
         self._padded = {}
+        box = _support(self.fine, k - 1, 0) if self._fine_support is None \
+            else _grown(self._fine_support, k - 1, 0, self.fine.shape)
+        self._coarse_support = box or ((0, 0), (0, 0))   # coarse is 0 outside it
+        if box is None:
+            return
+        (y0, y1), (x0, x1) = box
+        fine = self.fine[y0:y1, x0:x1]
+        h, w = fine.shape
+        pad = np.zeros((h + k - 1, w + k - 1), np.float32)
+        pad[:h, :w] = fine
+        row = pad[:, :w].copy()                  # row[i, j] = max(pad[i, j:j+k])
+        for s in range(1, k):
+            np.maximum(row, pad[:, s:s + w], out=row)
+        col = row[:h].copy()                     # col[i, j] = max(row[i:i+k, j])
+        for s in range(1, k):
+            np.maximum(col, row[s:s + h], out=col)
+        self.coarse[y0:y1, x0:x1] = col
 
     def release(self):
         """Drop the cached padded arrays (padded() builds them again when asked)."""
@@ -119,9 +174,15 @@ class LikelihoodField:
         """
         key = (reach, levels)
         if key not in self._padded:
-            fine = _padded(self.fine, reach, self.outside_value)
-            coarse = _padded(self.coarse, reach, self.outside_value)
-            bounds = _bound_levels(coarse, self.block, levels, self.outside_value)
+            fine, coarse = self.fine, self.coarse      # reach 0: the arrays themselves
+            if reach:
+                fine = _padded(self.fine, reach, self.outside_value)
+                coarse = _padded(self.coarse, reach, self.outside_value)
+            support = None                             # not known against another fill
+            if self.outside_value == 0.0:
+                (y0, y1), (x0, x1) = self._coarse_support
+                support = ((y0 + reach, y1 + reach), (x0 + reach, x1 + reach))
+            bounds = _bound_levels(coarse, self.block, levels, self.outside_value, support)
             self._padded = {key: (fine.ravel(), [b.ravel() for b in bounds])}
         return self._padded[key]
 
@@ -146,126 +207,44 @@ def _padded(grid, pad, fill=0.0):
     return out
 
 
-def _bound_levels(coarse, block, levels, fill):
-    """Return [coarse, B1, …]: B_l[c] = max of B_(l−1) at c + block·2^(l−1)·(0|1, 0|1).
+def percentile_90(values):
+    """Return np.percentile(values, 90) (its linear method, the same float), 10× faster.
 
-    B_l bounds the fine score of every translation in a square of block·2^l fine cells, so
-    whole squares of blocks can be skipped when their bound is below the blocks kept.
+    match picks its yaw step from it on every call; numpy's general quantile code costs
+    more than the partition.
     """
-    out = [coarse]
-    h, w = coarse.shape
-    for level in range(1, levels + 1):
-        s = block << (level - 1)
-        prev = out[-1]
-        row = np.full((h, w), fill, coarse.dtype)
-        row[:, :w - s] = prev[:, s:]
-        np.maximum(row, prev, out=row)
-        col = np.full((h, w), fill, coarse.dtype)
-        col[:h - s, :] = row[s:, :]
-        np.maximum(col, row, out=col)
-        out.append(col)
+    n = len(values)
+    if n == 1:
+        return float(values[0])
+    at = (n - 1) * 0.9                 # numpy's virtual index, float64
+    lo = math.floor(at)
+    part = np.partition(values, (lo, lo + 1))
+    a, b = float(part[lo]), float(part[lo + 1])
+    g = at - lo
+    diff = b - a
+    return b - diff * (1.0 - g) if g >= 0.5 else a + diff * g   # numpy's _lerp
+
+
+@lru_cache(maxsize=32)
+def _block_corners(n_blk, k):
+    """Return (offs, ox, oy): block corner offsets (fine cells) and every (x, y) pair."""
+    offs = (k * np.arange(-n_blk, n_blk + 1) - k // 2).astype(np.int32)
+    ox, oy = np.meshgrid(offs, offs, indexing='ij')
+    out = offs, ox.ravel(), oy.ravel()
+    for v in out:
+        v.flags.writeable = False
     return out
 
 
-def _best_first(values):
-    """Return the indices of values, largest first, ties in index order.
-
-    A stable sort: numpy's default one may order ties by where the array lies in memory
-    (vectorised kernels), and a tie refined first can decide the pose.
-    """
-    return np.argsort(-values, kind='stable')
-
-
-_CORNERS_X = np.array([0, 0, 1, 1])      # the four children of a node, in block steps
-_CORNERS_Y = np.array([0, 1, 0, 1])
-
-
-class _BlockQueue:
-    """Search blocks in descending coarse score, found lazily by branch and bound.
-
-    bounds = [coarse, B1, …] (padded, flat): a node at level l is a square of 2^l × 2^l
-    blocks of one yaw, bounded by its B_l score; nodes are split only while they may hold
-    one of the next blocks asked for, and dropped once they cannot beat the best fine score
-    (the refinement stops at such a block anyway). The blocks come out in the order a full
-    sort of every block's coarse score gives (ties aside), at a fraction of the cost.
-    base is the (Y, N) flat cell of every rotated point; a block is y · nb² + ix · nb + iy
-    with its corner offs[ix], offs[iy] cells from the guess.
-    """
-
-    def __init__(self, bounds, base, offs, wp, floor=0.0, grow=256):
-        self.bounds, self.base, self.offs, self.wp = bounds, base, offs, wp
-        self.floor = floor               # blocks scoring below it are of no use
-        self.nb, self.grow = len(offs), grow
-        level = len(bounds) - 1
-        top = np.arange(0, self.nb, 1 << level)
-        ix, iy = (v.ravel() for v in np.meshgrid(top, top, indexing='ij'))
-        n_yaw = base.shape[0]
-        self.nodes = np.column_stack((np.repeat(np.arange(n_yaw), len(ix)), np.tile(ix, n_yaw),
-                                      np.tile(iy, n_yaw), np.full(n_yaw * len(ix), level)))
-        self.evaluated = 0               # nodes scored
-        self.value = self._score(level, self.nodes)
-
-    def _score(self, level, nodes):
-        cells = self.base[nodes[:, 0]]
-        cells += (self.offs[nodes[:, 2]] * self.wp + self.offs[nodes[:, 1]])[:, None]
-        self.evaluated += len(nodes)
-        return np.take(self.bounds[level], cells).sum(axis=1) / self.base.shape[1]
-
-    def _split(self, grow):
-        """Replace the nodes grow (indices) by their up to four children, one level down."""
-        parts, values = [None], [None]
-        levels = self.nodes[grow, 3]
-        for level in range(int(levels.max()), 0, -1):
-            sel = self.nodes[grow[levels == level]]
-            if len(sel) == 0:
-                continue
-            h = 1 << (level - 1)
-            kids = np.repeat(sel, 4, axis=0).reshape(-1, 4, 4)
-            kids[:, :, 1] += _CORNERS_X * h
-            kids[:, :, 2] += _CORNERS_Y * h
-            kids = kids.reshape(-1, 4)
-            kids[:, 3] -= 1
-            kids = kids[(kids[:, 1] < self.nb) & (kids[:, 2] < self.nb)]
-            parts.append(kids)
-            values.append(self._score(level - 1, kids))
-        keep = np.ones(len(self.nodes), bool)
-        keep[grow] = False
-        parts[0], values[0] = self.nodes[keep], self.value[keep]
-        self.nodes, self.value = np.concatenate(parts), np.concatenate(values)
-
-    def pop(self, count, above=-np.inf, wanted=None):
-        """Return (blocks, scores) of the next count blocks scoring above `above`, best first.
-
-        wanted(ix_lo, iy_lo, ix_hi, iy_hi) → mask: the nodes spanning those block-index
-        corners that may hold a block the caller wants (None: every block).
-        """
-        while True:
-            keep = (self.value > above) & (self.value >= self.floor)
-            if wanted is not None:
-                span = (1 << self.nodes[:, 3]) - 1
-                keep &= wanted(self.nodes[:, 1], self.nodes[:, 2],
-                               np.minimum(self.nodes[:, 1] + span, self.nb - 1),
-                               np.minimum(self.nodes[:, 2] + span, self.nb - 1))
-            self.nodes, self.value = self.nodes[keep], self.value[keep]
-            leaf = self.nodes[:, 3] == 0
-            n_leaf = int(leaf.sum())
-            if n_leaf >= count:
-                kth = np.partition(self.value[leaf], n_leaf - count)[n_leaf - count]
-                grow = np.nonzero(~leaf & (self.value > kth))[0]
-            else:
-                inner = np.nonzero(~leaf)[0]
-                grow = inner[_best_first(self.value[inner])[:self.grow]]
-            if len(grow) == 0:
-                break
-            self._split(grow)
-        leaves = np.nonzero(self.nodes[:, 3] == 0)[0]
-        top = leaves[_best_first(self.value[leaves])[:count]]
-        y, ix, iy = self.nodes[top, :3].T
-        scores = self.value[top]
-        keep = np.ones(len(self.nodes), bool)
-        keep[top] = False
-        self.nodes, self.value = self.nodes[keep], self.value[keep]
-        return (y * self.nb + ix) * self.nb + iy, scores
+@lru_cache(maxsize=8)
+def _block_cells(k):
+    """Return (fx, fy): the k² fine offsets inside a block."""
+    fx, fy = np.meshgrid(np.arange(k, dtype=np.int32), np.arange(k, dtype=np.int32),
+                         indexing='ij')
+    out = fx.ravel(), fy.ravel()
+    for v in out:
+        v.flags.writeable = False
+    return out
 
 
 def match(field, points_xy, guess, window_xy_m=1.0, window_yaw_rad=0.35, yaw_step_rad=None,
@@ -279,8 +258,8 @@ def match(field, points_xy, guess, window_xy_m=1.0, window_yaw_rad=0.35, yaw_ste
     With alternative_m > 0 the best-bounded blocks at least that far from the winner are
     refined too: a close runner-up means the scan fits two places (a repetitive corridor).
     Windows of at least 4 blocks each way find the blocks in that order by branch and bound
-    over max_levels levels of block bounds (_BlockQueue) instead of scoring every block:
-    the same result (ties aside; when nothing fits at all, the full sort's pose), 2–4×
+    over max_levels levels of block bounds (block_search.BlockQueue) instead of scoring every
+    block: the same result (ties aside; when nothing fits at all, the full sort's pose), 2–4×
     faster; blocks bounded below min_score are then not searched at all (the result is only
     right if it reaches min_score: a caller discarding weaker ones loses nothing). Smaller
     windows (or max_levels 0) score every block: rank_all=True sorts them all,
@@ -294,7 +273,7 @@ def match(field, points_xy, guess, window_xy_m=1.0, window_yaw_rad=0.35, yaw_ste
         pts = pts[np.linspace(0, len(pts) - 1, max_points).round().astype(int)]
     res, k = field.resolution, field.block
     if yaw_step_rad is None:
-        reach = max(float(np.percentile(np.hypot(pts[:, 0], pts[:, 1]), 90)), 1.0)
+        reach = max(percentile_90(np.hypot(pts[:, 0], pts[:, 1])), 1.0)
         yaw_step_rad = min(res / reach * 2.0, math.radians(2.0))
     n_yaw = int(math.ceil(window_yaw_rad / yaw_step_rad))
     yaws = guess[2] + yaw_step_rad * np.arange(-n_yaw, n_yaw + 1)
@@ -305,9 +284,7 @@ def match(field, points_xy, guess, window_xy_m=1.0, window_yaw_rad=0.35, yaw_ste
     base_ix = np.floor((rx - field.origin[0]) / res).astype(np.int32)
     base_iy = np.floor((ry - field.origin[1]) / res).astype(np.int32)
     n_blk = int(math.ceil(window_xy_m / (k * res)))
-    offs = (k * np.arange(-n_blk, n_blk + 1) - k // 2).astype(np.int32)
-    ox, oy = np.meshgrid(offs, offs, indexing='ij')
-    ox, oy = ox.ravel(), oy.ravel()                          # (T,) block corners, fine cells
+    offs, ox, oy = _block_corners(n_blk, k)                 # (T,) block corners, fine cells
     n = pts.shape[0]
     n_t = len(ox)
     h, w = field.fine.shape
@@ -316,18 +293,22 @@ def match(field, points_xy, guess, window_xy_m=1.0, window_yaw_rad=0.35, yaw_ste
     reach = n_blk * k + k
     base_ix = np.clip(base_ix, reach, max(w - 1 - reach, reach))
     base_iy = np.clip(base_iy, reach, max(h - 1 - reach, reach))
-    wp = w + 2 * reach
-    base = (base_iy + reach) * wp + (base_ix + reach)       # (Y, N) flat index, padded
+    # Every offset then stays inside the field itself (no row wraps), unless the field is
+    # narrower than the window: only then are the arrays padded (by reach, with the
+    # outside value), which reads the same values at the cost of two copies.
+    pad = 0 if min(w, h) >= 2 * reach + 1 else reach
+    wp = w + 2 * pad
+    base = (base_iy + pad) * wp + (base_ix + pad)           # (Y, N) flat index
     n_keep = batch * max_batches + 1
     queue = None
     if max_levels > 0 and n_blk >= 4 and n_t * len(yaws) > 4 * n_keep:
         levels = min(max_levels, int(math.log2((2 * n_blk + 1) / 2)))
-        fine, bounds = field.padded(reach, levels)
+        fine, bounds = field.padded(pad, levels)
         queue = _BlockQueue(bounds, base.astype(np.int64), offs.astype(np.int64), wp,
                             min_score)
         evaluated = 0
     else:
-        fine, (coarse,) = field.padded(reach)
+        fine, (coarse,) = field.padded(pad)
         toff = (oy * wp + ox).astype(np.int64)               # (T,)
         base64 = base.astype(np.int64)
         scores = np.empty((len(yaws), n_t), np.float32)
@@ -343,9 +324,7 @@ def match(field, points_xy, guess, window_xy_m=1.0, window_yaw_rad=0.35, yaw_ste
             order = top[np.argsort(flat_all[top])[::-1]]
         flat_scores = scores.ravel()[order]
         evaluated = scores.size
-    fx, fy = np.meshgrid(np.arange(k, dtype=np.int32), np.arange(k, dtype=np.int32),
-                         indexing='ij')
-    fx, fy = fx.ravel(), fy.ravel()
+    fx, fy = _block_cells(k)
     best, best_score = tuple(guess), -1.0
     ahead = (np.zeros(0, np.int64), np.zeros(0, np.float32))   # popped, not yet refined
     popped = []                  # every block the queue gave, in order
@@ -366,7 +345,7 @@ def match(field, points_xy, guess, window_xy_m=1.0, window_yaw_rad=0.35, yaw_ste
         a, t = np.divmod(sel, n_t)
         # (B, k², N) fine cells of every offset inside each selected block.
         off = (oy[t][:, None] + fy[None, :]) * wp + (ox[t][:, None] + fx[None, :])
-        sc = fine[base[a][:, None, :] + off[:, :, None]].sum(axis=2) / n
+        sc = np.take(fine, base[a][:, None, :] + off[:, :, None]).sum(axis=2) / n
         evaluated += sc.size
         bi, fi = np.unravel_index(int(np.argmax(sc)), sc.shape)
         if sc[bi, fi] > best_score:
@@ -394,19 +373,17 @@ def match(field, points_xy, guess, window_xy_m=1.0, window_yaw_rad=0.35, yaw_ste
             if len(flat) < batch:      # the best far blocks the queue still holds
                 reach_cells = alternative_m / res + k / 2
                 cx, cy = offs + k / 2 - bx, offs + k / 2 - by
+                near = np.hypot(cx[:, None], cy[None, :]) < reach_cells   # [ix, iy] blocks
 
                 def wanted(x0, y0, x1, y1):
                     # a node is all near only if its four corner blocks are (a disk is convex)
-                    return ~((np.hypot(cx[x0], cy[y0]) < reach_cells)
-                             & (np.hypot(cx[x0], cy[y1]) < reach_cells)
-                             & (np.hypot(cx[x1], cy[y0]) < reach_cells)
-                             & (np.hypot(cx[x1], cy[y1]) < reach_cells))
+                    return ~(near[x0, y0] & near[x0, y1] & near[x1, y0] & near[x1, y1])
                 more = queue.pop(batch - len(flat), -np.inf, wanted)[0]
                 flat = np.concatenate((flat, more))
         if len(flat):
             a, t = np.divmod(flat, n_t)
             off = (oy[t][:, None] + fy[None, :]) * wp + (ox[t][:, None] + fx[None, :])
-            sc = fine[base[a][:, None, :] + off[:, :, None]].sum(axis=2) / n
+            sc = np.take(fine, base[a][:, None, :] + off[:, :, None]).sum(axis=2) / n
             evaluated += sc.size
             bi, fi = np.unravel_index(int(np.argmax(sc)), sc.shape)
             alt_score = float(sc[bi, fi])

@@ -1,0 +1,110 @@
+"""Faster exact parts (likelihood field, percentile, pose-graph products) equal the plain ones."""
+
+import math
+
+from hypothesis import given, settings
+from hypothesis import strategies as st
+import numpy as np
+
+from aslam_slam.core import correlative
+from aslam_slam.core.correlative import LikelihoodField, gaussian_dilation
+from aslam_slam.core.pose_graph import matmul3
+
+
+def _sparse_image(seed, shape, n_hits, edge):
+    """Return a binary hit image, hits anywhere (edge: some on its border)."""
+    rng = np.random.default_rng(seed)
+    img = np.zeros(shape, np.float32)
+    iy = rng.integers(0, shape[0], n_hits)
+    ix = rng.integers(0, shape[1], n_hits)
+    img[iy, ix] = 1.0
+    if edge:
+        img[0, rng.integers(0, shape[1])] = img[rng.integers(0, shape[0]), -1] = 1.0
+    return img
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 10_000), h=st.integers(1, 70), w=st.integers(1, 70),
+       n_hits=st.integers(0, 30), sigma=st.sampled_from([0.6, 1.0, 1.2, 1.6, 2.0]),
+       edge=st.booleans())
+def test_cropped_dilation_equals_the_whole_image_passes(seed, h, w, n_hits, sigma, edge):
+    img = _sparse_image(seed, (h, w), n_hits, edge)
+    reach = int(math.ceil(3.0 * sigma))
+    whole = correlative._dilate(img, sigma, reach)
+    out = gaussian_dilation(img, sigma)
+    assert out.dtype == np.float32 and out.shape == img.shape
+    assert np.array_equal(out, whole)            # bit for bit
+    iy, ix = np.nonzero(img)
+    if len(iy):                                   # the hits' box given: the same again
+        box = ((iy.min(), iy.max() + 1), (ix.min(), ix.max() + 1))
+        assert np.array_equal(gaussian_dilation(img, sigma, support=box), whole)
+
+
+def test_cropped_dilation_of_grey_values_equals_the_whole_image_passes():
+    rng = np.random.default_rng(3)
+    img = np.zeros((80, 90), np.float32)
+    img[20:40, 30:35] = rng.uniform(0.0, 1.0, (20, 5)).astype(np.float32)
+    assert np.array_equal(gaussian_dilation(img, 1.6), correlative._dilate(img, 1.6, 5))
+    assert not gaussian_dilation(np.zeros((5, 7), np.float32), 1.6).any()
+
+
+def _block_max(fine, k):
+    """Return coarse[i, j] = max(fine[i:i+k, j:j+k]), cell by cell."""
+    h, w = fine.shape
+    return np.array([[fine[i:i + k, j:j + k].max() for j in range(w)] for i in range(h)],
+                    np.float32)
+
+
+@settings(max_examples=15, deadline=None)
+@given(seed=st.integers(0, 10_000), n=st.integers(1, 40), block=st.integers(1, 5),
+       unknown=st.booleans())
+def test_coarse_level_is_the_block_max_of_the_fine_field(seed, n, block, unknown):
+    rng = np.random.default_rng(seed)
+    pts = rng.uniform(-1.0, 1.0, (n, 2))
+    field = LikelihoodField(pts, 0.05, 0.08, margin_m=0.3, block=block)
+    if unknown:                                   # a dense fine field: no crop at all
+        mask = rng.random(field.fine.shape) < 0.3
+        field.set_unknown(mask.astype(np.float32), 0.2)
+    assert np.array_equal(field.coarse, _block_max(field.fine, block))
+
+
+@settings(max_examples=60, deadline=None)
+@given(n=st.integers(1, 400), seed=st.integers(0, 10_000), scale=st.sampled_from([1.0, 30.0]),
+       repeats=st.booleans())
+def test_percentile_90_is_numpys_to_the_bit(n, seed, scale, repeats):
+    rng = np.random.default_rng(seed)
+    v = rng.uniform(0.0, scale, n)
+    if repeats:
+        v = np.round(v, 1)                        # equal neighbours around the 90th
+    assert correlative.percentile_90(v) == float(np.percentile(v, 90))
+
+
+@settings(max_examples=20, deadline=None)
+@given(n=st.integers(1, 50), seed=st.integers(0, 10_000))
+def test_matmul3_is_einsums_product_to_the_bit(n, seed):
+    rng = np.random.default_rng(seed)
+    x, y = rng.normal(0.0, 10.0, (2, n, 3, 3))
+    assert np.array_equal(matmul3(x, y), np.einsum('eij,ejk->eik', x, y))
+    assert matmul3(x, y).flags.c_contiguous      # einsum over a strided copy sums otherwise
+    assert np.array_equal(matmul3(x.transpose(0, 2, 1), y), np.einsum('eki,ekj->eij', x, y))
+
+
+def test_loop_verify_with_a_kept_submap_index_equals_a_fresh_one():
+    from aslam_slam.core import se2
+    from aslam_slam.core.loop_closure import LoopClosureConfig, SubmapIndex, verify
+    rng = np.random.default_rng(2)
+    t = np.linspace(0.0, 1.0, 200)
+    walls = np.concatenate([np.column_stack((8 * t - 4, np.full(200, -3.0))),
+                            np.column_stack((np.full(200, 4.0), 6 * t - 3)),
+                            np.column_stack((8 * t - 4, np.full(200, 3.0))),
+                            np.column_stack((np.full(200, -4.0), 3 * t))])
+    config = LoopClosureConfig()
+    field = LikelihoodField(walls, 0.05, 0.06, margin_m=2.5)
+    index = SubmapIndex(walls)
+    for k in range(3):                            # the kept index serves every call
+        true = (0.2 * k, -0.1, 0.05)
+        scan = se2.transform_points(se2.inverse(true), walls[rng.choice(len(walls), 150)])
+        kept = verify(walls, field, scan, (0.0, 0.0, 0.0), 0.5, 0.1, config, index)
+        fresh = verify(walls, field, scan, (0.0, 0.0, 0.0), 0.5, 0.1, config)
+        assert kept == fresh and kept[2] > 0.9
+    assert index._voxels is not None and index._tree is not None
