@@ -174,7 +174,6 @@ class World:
         d2 = dy[:, None] ** 2 + dx[None, :] ** 2
         return not bool((window & (d2 < radius_m * radius_m)).any())
 
-
     def contact_normal(self, x, y, radius_m):
         """Return the unit vector from the nearest occupied point within radius_m to (x, y).
 
@@ -199,6 +198,7 @@ class World:
         if d[k] >= radius_m or d[k] == 0.0:
             return None
         return float((x - px[k]) / d[k]), float((y - py[k]) / d[k])
+
     def free_mask(self):
         """Return the ground-truth free cells (bool (H, W))."""
         return ~self.occupied
