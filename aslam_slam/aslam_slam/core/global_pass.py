@@ -25,11 +25,10 @@ import math
 
 from kiss_icp.pybind import kiss_icp_pybind as kiss
 import numpy as np
-from scipy.spatial import cKDTree
 
 from aslam_slam.core import se2
 from aslam_slam.core.correlative import LikelihoodField, match
-from aslam_slam.core.loop_closure import information_matrix, nearest_spread
+from aslam_slam.core.loop_closure import SubmapIndex, information_matrix, nearest_spread
 from aslam_slam.core.pose_graph import PoseGraph
 from aslam_slam.core.scan_points import to_xyz
 
@@ -140,38 +139,22 @@ def candidate_pairs(poses, travel_m, radius_m, config):
     return pairs
 
 
-class _Submap:
+class _Submap(SubmapIndex):
     """Keyframe i and its neighbours in i's frame: coarse field, ICP voxel map, k-d tree.
 
     Most candidates never get past the correlative search: the voxel map and the tree are
-    built only for those that do.
+    built only for those that do (SubmapIndex).
     """
 
     def __init__(self, poses, points, i, config, margin_m):
         lo = max(0, i - config.submap_keyframes)
         hi = min(len(points), i + config.submap_keyframes + 1)
         inv = se2.inverse(tuple(poses[i]))
-        self.points = np.concatenate([
+        super().__init__(np.concatenate([
             se2.transform_points(se2.compose(inv, tuple(poses[k])), points[k])
-            for k in range(lo, hi)])
+            for k in range(lo, hi)]))
         self.field = LikelihoodField(self.points, config.coarse_resolution_m,
                                      config.coarse_sigma_m, margin_m=margin_m)
-        self._voxels = self._tree = None
-
-    @property
-    def voxels(self):
-        """KISS-ICP voxel map of the points, built when a peak first needs an ICP."""
-        if self._voxels is None:
-            self._voxels = kiss._VoxelHashMap(0.1, 1e3, 20)
-            self._voxels._add_points(kiss._Vector3dVector(to_xyz(self.points)))
-        return self._voxels
-
-    @property
-    def tree(self):
-        """k-d tree of the points (inlier test), built when first needed."""
-        if self._tree is None:
-            self._tree = cKDTree(self.points)
-        return self._tree
 
 
 def verify(submap, scan_points, guess, window_xy_m, window_yaw_rad, config):
