@@ -233,7 +233,11 @@ def test_cmd_vel_plan_topic_and_map_frame(launch, sim_base, client, key_file):
     slam.pose.pose.position.x = odom.pose.pose.position.x + 1.0
     slam.pose.pose.position.y = odom.pose.pose.position.y + 0.5
     slam.pose.pose.orientation = odom.pose.pose.orientation
-    client.node.create_publisher(PoseWithCovarianceStamped, 'slam/pose', 10).publish(slam)
+    pose_pub = client.node.create_publisher(PoseWithCovarianceStamped, 'slam/pose', 10)
+    # a pose published before discovery is lost (volatile QoS): the plan would then be taken
+    # as already in odom (a CI dry run ended at the map-frame goal, 1.1 m off)
+    assert wait_for(lambda: pose_pub.get_subscription_count() > 0, 10, spin=client.spin)
+    pose_pub.publish(slam)
     client.spin(0.5)
     plan_qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                           durability=DurabilityPolicy.TRANSIENT_LOCAL)

@@ -56,8 +56,10 @@ def test_stamps_track_host_time_across_the_device_clock_wrap(loop_with_emulator)
     received = np.array([t for t, _, _ in rec.scans])
     assert (np.diff(stamps) > 0).all()
     assert np.diff(stamps) == pytest.approx(0.1, abs=0.01)
+    # a mistaken wrap would put a stamp 65.536 s off; the receiving thread's scheduling
+    # delay under CPU load reached 0.08 s in a CI dry run
     lag = (received - received[0]) - (stamps - stamps[0])
-    assert np.abs(lag).max() < 0.05
+    assert np.abs(lag).max() < 0.25
     assert abs(stamps[-1] - time.time()) < 0.5
 
 
