@@ -60,8 +60,8 @@ def _support(image, below, above):
     if len(rows) == 0:
         return None
     cols = np.flatnonzero(image.any(axis=0))
-    return ((max(int(rows[0]) - below, 0), min(int(rows[-1]) + above + 1, image.shape[0])),
-            (max(int(cols[0]) - below, 0), min(int(cols[-1]) + above + 1, image.shape[1])))
+    box = ((int(rows[0]), int(rows[-1]) + 1), (int(cols[0]), int(cols[-1]) + 1))
+    return _grown(box, below, above, image.shape)
 
 
 def _grown(box, below, above, shape):
@@ -325,6 +325,17 @@ def match(field, points_xy, guess, window_xy_m=1.0, window_yaw_rad=0.35, yaw_ste
         flat_scores = scores.ravel()[order]
         evaluated = scores.size
     fx, fy = _block_cells(k)
+
+    def refine(blocks):
+        # (B, k², N) fine cells of every offset inside each block: (best score, its pose, size)
+        a, t = np.divmod(blocks, n_t)
+        off = (oy[t][:, None] + fy[None, :]) * wp + (ox[t][:, None] + fx[None, :])
+        sc = np.take(fine, base[a][:, None, :] + off[:, :, None]).sum(axis=2) / n
+        bi, fi = np.unravel_index(int(np.argmax(sc)), sc.shape)
+        pose = (guess[0] + float(ox[t[bi]] + fx[fi]) * res,
+                guess[1] + float(oy[t[bi]] + fy[fi]) * res, float(se2.wrap_angle(yaws[a[bi]])))
+        return float(sc[bi, fi]), pose, sc.size
+
     best, best_score = tuple(guess), -1.0
     ahead = (np.zeros(0, np.int64), np.zeros(0, np.float32))   # popped, not yet refined
     popped = []                  # every block the queue gave, in order
@@ -342,17 +353,10 @@ def match(field, points_xy, guess, window_xy_m=1.0, window_yaw_rad=0.35, yaw_ste
             sel, sel_scores = order[b * batch:(b + 1) * batch], flat_scores[b * batch:]
         if len(sel) == 0 or sel_scores[0] <= best_score:
             break
-        a, t = np.divmod(sel, n_t)
-        # (B, k², N) fine cells of every offset inside each selected block.
-        off = (oy[t][:, None] + fy[None, :]) * wp + (ox[t][:, None] + fx[None, :])
-        sc = np.take(fine, base[a][:, None, :] + off[:, :, None]).sum(axis=2) / n
-        evaluated += sc.size
-        bi, fi = np.unravel_index(int(np.argmax(sc)), sc.shape)
-        if sc[bi, fi] > best_score:
-            best_score = float(sc[bi, fi])
-            best = (guess[0] + float(ox[t[bi]] + fx[fi]) * res,
-                    guess[1] + float(oy[t[bi]] + fy[fi]) * res,
-                    float(se2.wrap_angle(yaws[a[bi]])))
+        score, pose, size = refine(sel)
+        evaluated += size
+        if score > best_score:
+            best_score, best = score, pose
     if queue is not None:
         evaluated = queue.evaluated + evaluated
     if queue is not None and best_score <= 0.0 and min_score <= 0.0:
@@ -381,14 +385,8 @@ def match(field, points_xy, guess, window_xy_m=1.0, window_yaw_rad=0.35, yaw_ste
                 more = queue.pop(batch - len(flat), -np.inf, wanted)[0]
                 flat = np.concatenate((flat, more))
         if len(flat):
-            a, t = np.divmod(flat, n_t)
-            off = (oy[t][:, None] + fy[None, :]) * wp + (ox[t][:, None] + fx[None, :])
-            sc = np.take(fine, base[a][:, None, :] + off[:, :, None]).sum(axis=2) / n
-            evaluated += sc.size
-            bi, fi = np.unravel_index(int(np.argmax(sc)), sc.shape)
-            alt_score = float(sc[bi, fi])
-            alt = (guess[0] + float(ox[t[bi]] + fx[fi]) * res,
-                   guess[1] + float(oy[t[bi]] + fy[fi]) * res, float(se2.wrap_angle(yaws[a[bi]])))
+            alt_score, alt, size = refine(flat)
+            evaluated += size
     return MatchResult(best, max(best_score, 0.0), evaluated, alt, alt_score)
 
 
