@@ -99,25 +99,21 @@ def run(recording, config, use_odometry=True, initial_pose=None, finalize=True,
             timings.setdefault('map_keyframes', []).append(result.timing_ms['map'])
     stats = None
     cpu_pass = 0.0
-    if finalize and slam.global_pass_due():
-        # (no grid rebuild first: the pass rebuilds it at the poses it leaves)
-        wall = time.perf_counter() - start
-        cpu = time.process_time() - cpu_start
-        if after_scans is not None:
-            after_scans(slam)
+    pass_due = finalize and slam.global_pass_due()
+    if not pass_due:             # (the pass rebuilds the grid itself, at the poses it leaves)
+        slam.grid()              # a final rebuild after the last loop closures counts too
+    wall = time.perf_counter() - start
+    cpu = time.process_time() - cpu_start
+    if after_scans is not None:
+        after_scans(slam)
+    if pass_due:
         say(f'global pass over {slam.keyframes} keyframes (scans alone only) ...')
         cpu_start = time.process_time()
         stats = slam.finalize()
         cpu_pass = time.process_time() - cpu_start
         say(f'global pass: {stats}')
-    else:
-        slam.grid()                  # a final rebuild after the last loop closures counts too
-        wall = time.perf_counter() - start
-        cpu = time.process_time() - cpu_start
-        if after_scans is not None:
-            after_scans(slam)
-        if finalize:
-            say('global pass: not needed (odometry, or loop closure off)')
+    elif finalize:
+        say('global pass: not needed (odometry, or loop closure off)')
     return RunResult(slam, wall, {k: np.asarray(v) for k, v in timings.items()},
                      len(recording.scans), skipped, recording.duration_s, cpu, stats,
                      stats['seconds'] if stats is not None else 0.0, cpu_pass)
