@@ -100,7 +100,7 @@ def first_blocked_point(path_xy, robot_xy, data, resolution, origin_xy, lethal_r
     inside = geometry.contains(cells)
     near = np.full(len(points), np.inf, np.float32)       # clearance of each sample [m]
     near[inside] = clearance[cells[inside, 0], cells[inside, 1]]
-    hit = near < lethal_radius_m                          # occupied cells have clearance 0
+    hit = (near < lethal_radius_m) | (near <= 0.0)       # or on an occupied cell
     clear = np.flatnonzero(~hit)
     start = clear[0] if len(clear) else len(points)       # the robot's own inflated run
     robot_near = np.inf
