@@ -10,6 +10,26 @@ from functools import lru_cache
 import numpy as np
 
 
+def nonzero_box(image, below=0, above=0):
+    """Return the ((y0, y1), (x0, x1)) slices holding image's nonzero cells ± reach, or None.
+
+    below / above cells are added towards lower / higher indices, clipped to the image.
+    """
+    rows = np.flatnonzero(image.any(axis=1))
+    if len(rows) == 0:
+        return None
+    cols = np.flatnonzero(image.any(axis=0))
+    box = ((int(rows[0]), int(rows[-1]) + 1), (int(cols[0]), int(cols[-1]) + 1))
+    return grow_box(box, below, above, image.shape)
+
+
+def grow_box(box, below, above, shape):
+    """Return box ((y0, y1), (x0, x1)) grown by below / above cells, clipped to shape."""
+    (y0, y1), (x0, x1) = box
+    return ((max(y0 - below, 0), min(y1 + above, shape[0])),
+            (max(x0 - below, 0), min(x1 + above, shape[1])))
+
+
 def bound_levels(coarse, block, levels, fill, support=None):
     """Return [coarse, B1, …]: B_l[c] = max of B_(l−1) at c + block·2^(l−1)·(0|1, 0|1).
 
@@ -24,11 +44,9 @@ def bound_levels(coarse, block, levels, fill, support=None):
         return out
     h, w = coarse.shape
     if support is None:
-        rows = np.flatnonzero((coarse != fill).any(axis=1))
-        if len(rows) == 0:
+        support = nonzero_box(coarse != fill)
+        if support is None:
             return out + [coarse.copy() for _ in range(levels)]
-        cols = np.flatnonzero((coarse != fill).any(axis=0))
-        support = ((int(rows[0]), int(rows[-1]) + 1), (int(cols[0]), int(cols[-1]) + 1))
     (y0, y1), (x0, x1) = support
     ext = block * ((1 << levels) - 1)        # how far the levels reach towards lower indices
     y0, x0 = max(y0 - ext, 0), max(x0 - ext, 0)

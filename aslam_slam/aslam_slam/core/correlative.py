@@ -17,8 +17,7 @@ import math
 import numpy as np
 
 from aslam_slam.core import se2
-from aslam_slam.core.block_search import BlockQueue as _BlockQueue
-from aslam_slam.core.block_search import bound_levels as _bound_levels
+from aslam_slam.core.block_search import BlockQueue, bound_levels, grow_box, nonzero_box
 
 
 @dataclass(frozen=True)
@@ -42,33 +41,13 @@ def gaussian_dilation(image, sigma_cells, truncate=3.0, support=None):
     """
     reach = int(math.ceil(truncate * sigma_cells))
     out = np.zeros(image.shape, np.float32)
-    box = _support(image, reach, reach) if support is None \
-        else _grown(support, reach, reach, image.shape)
+    box = nonzero_box(image, reach, reach) if support is None \
+        else grow_box(support, reach, reach, image.shape)
     if box is None:
         return out
     (y0, y1), (x0, x1) = box
     out[y0:y1, x0:x1] = _dilate(image[y0:y1, x0:x1], sigma_cells, reach)
     return out
-
-
-def _support(image, below, above):
-    """Return the ((y0, y1), (x0, x1)) slices holding image's nonzero cells ± reach, or None.
-
-    below / above cells are added towards lower / higher indices, clipped to the image.
-    """
-    rows = np.flatnonzero(image.any(axis=1))
-    if len(rows) == 0:
-        return None
-    cols = np.flatnonzero(image.any(axis=0))
-    box = ((int(rows[0]), int(rows[-1]) + 1), (int(cols[0]), int(cols[-1]) + 1))
-    return _grown(box, below, above, image.shape)
-
-
-def _grown(box, below, above, shape):
-    """Return box ((y0, y1), (x0, x1)) grown by below / above cells, clipped to shape."""
-    (y0, y1), (x0, x1) = box
-    return ((max(y0 - below, 0), min(y1 + above, shape[0])),
-            (max(x0 - below, 0), min(x1 + above, shape[1])))
 
 
 def _dilate(image, sigma_cells, reach):
@@ -122,7 +101,7 @@ class LikelihoodField:
         sigma_cells = sigma_m / resolution_m
         self.fine = gaussian_dilation(hits, sigma_cells, support=box)
         reach = int(math.ceil(3.0 * sigma_cells))
-        self._fine_support = _grown(box, reach, reach, hits.shape)   # fine is 0 outside
+        self._fine_support = grow_box(box, reach, reach, hits.shape)   # fine is 0 outside
         self._build_coarse()
 
     def set_unknown(self, unknown_mask, value):
@@ -144,8 +123,8 @@ class LikelihoodField:
         k = self.block
         self.coarse = np.zeros(self.fine.shape, np.float32)
         self._padded = {}
-        box = _support(self.fine, k - 1, 0) if self._fine_support is None \
-            else _grown(self._fine_support, k - 1, 0, self.fine.shape)
+        box = nonzero_box(self.fine, k - 1, 0) if self._fine_support is None \
+            else grow_box(self._fine_support, k - 1, 0, self.fine.shape)
         self._coarse_support = box or ((0, 0), (0, 0))   # coarse is 0 outside it
         if box is None:
             return
@@ -182,7 +161,7 @@ class LikelihoodField:
             if self.outside_value == 0.0:
                 (y0, y1), (x0, x1) = self._coarse_support
                 support = ((y0 + reach, y1 + reach), (x0 + reach, x1 + reach))
-            bounds = _bound_levels(coarse, self.block, levels, self.outside_value, support)
+            bounds = bound_levels(coarse, self.block, levels, self.outside_value, support)
             self._padded = {key: (fine.ravel(), [b.ravel() for b in bounds])}
         return self._padded[key]
 
@@ -304,7 +283,7 @@ def match(field, points_xy, guess, window_xy_m=1.0, window_yaw_rad=0.35, yaw_ste
     if max_levels > 0 and n_blk >= 4 and n_t * len(yaws) > 4 * n_keep:
         levels = min(max_levels, int(math.log2((2 * n_blk + 1) / 2)))
         fine, bounds = field.padded(pad, levels)
-        queue = _BlockQueue(bounds, base.astype(np.int64), offs.astype(np.int64), wp,
+        queue = BlockQueue(bounds, base.astype(np.int64), offs.astype(np.int64), wp,
                             min_score)
         evaluated = 0
     else:
