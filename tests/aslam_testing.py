@@ -86,3 +86,20 @@ def wait_for(predicate, timeout, period=0.05, spin=None):
             time.sleep(period)
         value = predicate()
     return value
+
+
+def first_answer(client, request, timeout, spin, resend_s=2.0):
+    """Call a service, sending the request again every resend_s until it is answered.
+
+    For the first call to a new server only, and only with a request that is safe to repeat:
+    service_is_ready() sees the request path, but until the server has discovered the
+    client's reply reader its answers are dropped (rmw: "failed to send response"). Returns
+    the response, or None if none came within timeout.
+    """
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        future = client.call_async(request)
+        if wait_for(future.done, min(resend_s, max(deadline - time.monotonic(), 0.0)),
+                    spin=spin):
+            return future.result()
+    return None

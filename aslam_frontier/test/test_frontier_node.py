@@ -13,7 +13,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from aslam_msgs.msg import FrontierArray
 from aslam_msgs.srv import SelectGoal
-from aslam_testing import wait_for
+from aslam_testing import first_answer, wait_for
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -81,7 +81,8 @@ def request(robot=(4.0, -0.5), home=(-0.5, -1.5), **fields):
 def test_select_goal_service_and_frontiers(processes, client):
     frontier = processes('aslam_frontier', 'frontier', {'blacklist_radius_m': 1.0})
     assert wait_for(client.select.service_is_ready, 30.0, spin=client.spin), frontier.output()
-    no_map = call(client, request())
+    no_map = first_answer(client.select, request(), 20.0, client.spin)
+    assert no_map is not None, 'no answer from select_goal'
     assert not no_map.success and 'no map' in no_map.message
 
     client.map_pub.publish(grid_msg(two_frontiers()))

@@ -11,7 +11,7 @@ from rclpy.node import Node  # noqa: E402
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 
 from aslam_msgs.srv import PlanPath  # noqa: E402
-from aslam_testing import wait_for  # noqa: E402
+from aslam_testing import first_answer, wait_for  # noqa: E402
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -76,7 +76,9 @@ def test_plan_path_service_and_latched_plan(processes, client):
     assert wait_for(client.plan_client.service_is_ready, 30.0, spin=client.spin), \
         planner.output()
     req = PlanPath.Request(start=pose(0.0, -1.0), goal=pose(4.0, 0.5))
-    assert 'no map' in call(client, req).message
+    no_map = first_answer(client.plan_client, req, 20.0, client.spin)
+    assert no_map is not None, 'no answer from plan_path'
+    assert 'no map' in no_map.message
     client.map_pub.publish(office_msg())
     assert wait_for(lambda: call(client, req).success, 10.0, period=0.2, spin=client.spin)
     res = call(client, req)
