@@ -88,6 +88,31 @@ def wait_for(predicate, timeout, period=0.05, spin=None):
     return value
 
 
+def action_answers(client, timeout, spin=None, resend_s=2.0):
+    """Wait until an action server's answers reach this ActionClient; call after server_is_ready.
+
+    server_is_ready() sees the request paths only. Until the server has discovered the client's
+    reply readers its answers are dropped (rmw: "failed to send response"), and a lost answer to
+    a goal leaves the goal running with the client never told. A result request for an unknown
+    goal id is answered at once (STATUS_UNKNOWN) and changes nothing on the server, so one is
+    sent, again every resend_s, until answered. The client's reply readers are created, and
+    announced, in the order goal, cancel, result: once the result reply arrives the goal reply
+    path is matched too. Returns whether an answer came within timeout.
+    """
+    import uuid
+
+    from rclpy.action.client import ClientGoalHandle
+    from unique_identifier_msgs.msg import UUID
+    probe = ClientGoalHandle(client, UUID(uuid=list(uuid.uuid4().bytes)), None)
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        future = client._get_result_async(probe)
+        if wait_for(future.done, min(resend_s, max(deadline - time.monotonic(), 0.0)),
+                    spin=spin):
+            return True
+    return False
+
+
 def first_answer(client, request, timeout, spin, resend_s=2.0):
     """Call a service, sending the request again every resend_s until it is answered.
 

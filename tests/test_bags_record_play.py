@@ -133,14 +133,18 @@ def test_record_play_round_trip(ros, launch, tmp_path):
         assert live.topics['/map'].offered_qos[0].durability == 'transient_local'
         assert live.topics['/scan'].offered_qos[0].reliability == 'best_effort'
     types = {'/scan': LaserScan, '/odom': Odometry, '/map': OccupancyGrid}
-    expected = [_key('/map', _map())] + [_key(t, m) for t, m in sent]
-    for topic in TOPICS:                    # every message of every topic, in order
-        assert [_key(t, deserialize_message(d, types[t])) for t, d, _ in recorded
-                if t == topic] == [k for k in expected if k[0] == topic]
+    keys = [_key(t, deserialize_message(d, types[t])) for t, d, _ in recorded]
+    # the latched map, picked up from the publisher's history. A historical sample can come
+    # again when DDS renews the reader's match (a CI run failed an exact one-map check, with a
+    # map recorded; the message shows how many and which): at least one, and every one the map
+    maps = [k for k in keys if k[0] == '/map']
+    assert maps and all(k == _key('/map', _map()) for k in maps), (len(maps), maps[:2])
+    expected = [_key(t, m) for t, m in sent]
+    for topic in ('/scan', '/odom'):        # every live message of each topic, in order
+        assert [k for k in keys if k[0] == topic] == [k for k in expected if k[0] == topic]
     # stamped with the receive time (system clock here): after the send, and soon after it
-    delays_ms = sorted((rec[2] - sent_ns[expected.index(
-        _key(rec[0], deserialize_message(rec[1], types[rec[0]]))) - 1]) / 1e6
-        for rec in recorded[1:])
+    delays_ms = sorted((rec[2] - sent_ns[expected.index(key)]) / 1e6
+                       for rec, key in zip(recorded, keys) if key[0] != '/map')
     assert delays_ms[0] >= 0 and delays_ms[len(delays_ms) // 2] < 20, delays_ms
 
     # Replay with /clock into a recorder running on simulation time: it must see the same

@@ -15,7 +15,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from aslam_msgs.action import Explore, FollowPath
 from aslam_msgs.msg import BaseStatus, ExplorationStatus, Frontier, FrontierArray
 from aslam_msgs.srv import PlanPath, SaveMap, SelectGoal
-from aslam_testing import wait_for
+from aslam_testing import action_answers, wait_for
 
 
 @pytest.fixture
@@ -136,6 +136,7 @@ def run_action(client_node, action_type, name, goal):
     feedback = []
     cli = ActionClient(client_node, action_type, name)
     assert cli.wait_for_server(timeout_sec=10), f'{name} action server not found'
+    assert action_answers(cli, 10), f'{name} action server does not answer'
     send = cli.send_goal_async(goal, feedback_callback=lambda fb: feedback.append(fb.feedback))
     assert wait_for(send.done, 10)
     handle = send.result()

@@ -13,7 +13,7 @@ from rclpy.executors import SingleThreadedExecutor
 
 from aslam_msgs.action import FollowPath
 from aslam_msgs.msg import BaseStatus
-from aslam_testing import wait_for
+from aslam_testing import action_answers, wait_for
 
 R = FollowPath.Result
 
@@ -49,6 +49,7 @@ class Client:
 
     def send(self, path, timeout=20.0):
         assert wait_for(lambda: self.action.server_is_ready(), timeout, spin=self.spin)
+        assert action_answers(self.action, timeout, spin=self.spin)
         future = self.action.send_goal_async(FollowPath.Goal(path=path),
                                              feedback_callback=self.feedback.append)
         assert wait_for(future.done, timeout, spin=self.spin)

@@ -21,7 +21,7 @@ from sensor_msgs.msg import LaserScan
 from aslam_msgs.action import Explore, FollowPath
 from aslam_msgs.msg import ExplorationStatus
 from aslam_msgs.srv import PlanPath, SaveMap, SelectGoal
-from aslam_testing import wait_for
+from aslam_testing import action_answers, wait_for
 
 MAP_TO_ODOM = (0.5, -0.3, 0.2)       # the fake SLAM's correction: odom differs from map
 
@@ -169,6 +169,7 @@ def test_explore_action_runs_the_loop_against_the_services(rclpy_context, explor
     client = ActionClient(stack, Explore, 'explore')
     spin = lambda t: executor.spin_once(timeout_sec=t)  # noqa: E731
     assert wait_for(client.server_is_ready, 30, spin=spin), explorer.output()
+    assert action_answers(client, 20, spin=spin), explorer.output()
 
     feedback = []
     goal = Explore.Goal(use_aoi=True, aoi_x_min=-1.0, aoi_x_max=1.0, aoi_y_min=-1.0,
@@ -223,6 +224,7 @@ def test_cancelling_the_explore_goal_stops_the_base_and_aborts(rclpy_context, ex
     client = ActionClient(stack, Explore, 'explore')
     spin = lambda t: executor.spin_once(timeout_sec=t)  # noqa: E731
     assert wait_for(client.server_is_ready, 30, spin=spin), node.output()
+    assert action_answers(client, 20, spin=spin), node.output()
     sent = client.send_goal_async(Explore.Goal())
     assert wait_for(sent.done, 10, spin=spin) and sent.result().accepted
     handle = sent.result()
