@@ -57,15 +57,55 @@ def test_offset_falls_at_once_and_rises_slowly():
     assert mapping.offset_s == 10.0
     mapping.observe(1.0, 10.5)  # a faster delivery: the old bound was too late
     assert mapping.offset_s == 9.5
-    for k in range(2, 8):  # the low sample leaves the window: rise by MAX_RISE_S per sample
+    for k in range(2, 8):  # the low sample leaves the window: rise by a tenth of the gap
         mapping.observe(float(k), k + 9.52)
-    assert mapping.offset_s == pytest.approx(9.5 + 0.0005 * 3, abs=1e-9)  # 3 samples later
+    assert mapping.offset_s == pytest.approx(9.52 - 0.02 * 0.9 ** 3, abs=1e-9)  # 3 samples later
+    for k in range(8, 100):
+        mapping.observe(float(k), k + 9.52)
+    assert mapping.offset_s == pytest.approx(9.52, abs=1e-9)   # the last 0.5 ms steps reach it
     jumped = DeviceClockMapping(window=2)
     jumped.observe(0.0, 10.0)
     jumped.observe(1.0, 31.0)
     assert jumped.offset_s == 10.0  # one late sample proves nothing
     jumped.observe(2.0, 32.0)  # the window agrees: 30 s off is a jump, taken over at once
     assert jumped.offset_s == 30.0
+
+
+def sim_time_stamps(stall_at_s, stall_s, duration_s=40.0, motor_hz=5.0, speed=2.0):
+    """Stamps of a 5 Hz scanner read by a driver on sim time, and each scan's true sim time.
+
+    The host clock is the last /clock (every 20 ms wall, 40 ms sim); at stall_at_s it stands
+    still for stall_s (an overloaded machine: /clock not published or not yet taken).
+    """
+    mapping = DeviceClockMapping()
+    period = 1.0 / motor_hz
+    stamps, truth = [], []
+    for k in range(int(duration_s * motor_hz)):
+        measured = 3.0 + k * period                   # sim time of the scan's last point
+        arrival = measured + 0.004 * speed            # 4 ms wall on the socket
+        host = np.floor(arrival / (0.02 * speed)) * 0.02 * speed
+        if stall_at_s <= arrival < stall_at_s + stall_s:
+            host = np.floor(stall_at_s / (0.02 * speed)) * 0.02 * speed
+        device_ms = int(round((measured - 2.0) * 1000)) % 65536
+        stamps.append(mapping.stamp(device_ms, -period, 0.0, host))
+        truth.append(measured - period)
+    return np.array(stamps), np.array(truth)
+
+
+@pytest.mark.parametrize('stall_at_s', [3.2, 15.0])
+def test_a_host_clock_that_stands_still_for_a_while_does_not_hold_the_stamps_back(stall_at_s):
+    """Half a second of a frozen /clock costs a few seconds of stamps at most.
+
+    A demo under load stamped its scans 0.48 s early for the whole run (the window minimum,
+    and a rise of 0.5 ms per profile), at start-up or later.
+    """
+    stamps, truth = sim_time_stamps(stall_at_s, 0.5)
+    error = stamps - truth
+    clean, _ = sim_time_stamps(stall_at_s, 0.0)
+    assert np.abs(clean - truth).max() < 0.05          # /clock steps: at most one 40 ms step
+    after = (truth > stall_at_s + 0.5 + 6.0)
+    assert np.abs(error[after]).max() < 0.05, error[after].min()
+    assert (np.diff(stamps) > 0).all()
 
 
 def test_to_host_needs_an_observation():

@@ -3,6 +3,7 @@
 import math
 
 import numpy as np
+import pytest
 
 from aslam_sim.base_firmware.tracker import PathTracker, TrackerConfig
 from aslam_sim.robot import RobotLimits, integrate_pose
@@ -34,11 +35,23 @@ def test_l_shaped_path_is_tracked_within_a_few_cm():
     assert cutting > 0.08
 
 
-def test_gentle_bends_and_straight_lines_unchanged():
+def test_very_gentle_bends_and_straight_lines_unchanged():
     straight = drive([(0.0, 0.0), (2.0, 0.0)], TrackerConfig())
     assert straight[0] < 1e-6 and straight[1] < 10.0
-    gentle = [(0.0, 0.0), (1.0, 0.0), (1.5, 0.1), (2.5, 0.2)]       # 11 deg and 6 deg turns
+    gentle = [(0.0, 0.0), (1.0, 0.0), (2.0, 0.05), (3.0, 0.08)]     # 2.9 and 1.1 deg turns
     assert drive(gentle, TrackerConfig()) == drive(gentle, TrackerConfig(corner_angle_rad=3.0))
+
+
+@pytest.mark.parametrize('turn_deg', [5, 10, 20, 35, 60])
+def test_a_bend_of_any_angle_is_cut_by_less_than_2_5_cm_at_little_cost_in_time(turn_deg):
+    """A 20 degree bend was cut by 4.9 cm (look-ahead stopped only at turns over 20 degrees)."""
+    th = math.radians(turn_deg)
+    path = [(0.0, 0.0), (1.0, 0.0), (1.0 + math.cos(th), math.sin(th))]
+    worst, t = drive(path, TrackerConfig())
+    old, t_old = drive(path, TrackerConfig(corner_angle_rad=0.35))
+    assert worst < 0.025 and t <= t_old + 0.1
+    if 10 <= turn_deg <= 20:
+        assert old > 0.024                  # what the 0.35 rad threshold let pure pursuit do
 
 
 def test_a_path_that_starts_behind_the_robot_is_joined_not_stalled_on():

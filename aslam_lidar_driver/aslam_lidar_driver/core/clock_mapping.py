@@ -3,13 +3,17 @@
 The device stamps sectors with a 16-bit ms counter that wraps every 65.536 s. `unwrap` turns
 it into a continuous count (steps of at most half a wrap between calls). Every received
 profile gives an upper bound of the clock offset, host receive time - device time of its last
-point (the data cannot arrive before it was measured); the target offset is the minimum over
-a sliding window, which rejects transport jitter. The applied offset follows the target down
-at once (a stamp is never later than the data could have been measured) but up only by
-MAX_RISE_S per profile, so an expiring minimum or a jittery host clock (sim time arrives in
-/clock steps) does not make the stamps jump; crystal drift is far slower than that. Offsets
-more than JUMP_S away are taken over at once. Output stamps increase strictly, also across
-reconnects and device reboots.
+point (the data cannot arrive before it was measured); the target offset is a low quantile
+(LOW_QUANTILE) of a sliding window, which rejects transport jitter. Not the minimum: on sim
+time the host clock is the last /clock message, and under CPU load it can stand still for
+a few profiles, which puts a few samples far too low (a demo's scans were stamped 0.48 s
+early for the whole run). The applied offset follows the target down at once (a stamp is
+never later than the data could have been measured) and up by RISE_FRACTION of the gap per
+profile (at least MAX_RISE_S), so an expiring sample or a jittery host clock (sim time
+arrives in /clock steps) does not make the stamps jump, and a bound that was too low is left
+within seconds, not minutes (it rose by 0.5 ms a profile: 3 minutes for 0.48 s at 5 Hz).
+Offsets more than JUMP_S away are taken over at once. Output stamps increase strictly, also
+across reconnects and device reboots.
 """
 
 import collections
@@ -17,6 +21,8 @@ import collections
 WRAP_MS = 1 << 16
 HALF_WRAP_MS = WRAP_MS // 2
 MIN_STEP_S = 1e-6
+LOW_QUANTILE = 0.2
+RISE_FRACTION = 0.1
 MAX_RISE_S = 0.0005
 JUMP_S = 0.5
 
@@ -57,12 +63,14 @@ class DeviceClockMapping:
     def observe(self, device_s, host_receive_s):
         """Record that data measured at device_s (unwrapped) arrived at host_receive_s."""
         self._window.append(host_receive_s - device_s)
-        target = min(self._window)
+        window = sorted(self._window)
+        target = window[int(LOW_QUANTILE * (len(window) - 1))]
         offset = self._offset_s
         if offset is None or target <= offset or target - offset > JUMP_S:
             self._offset_s = target
         else:
-            self._offset_s = offset + min(target - offset, MAX_RISE_S)
+            gap = target - offset
+            self._offset_s = offset + min(gap, max(MAX_RISE_S, RISE_FRACTION * gap))
 
     def to_host(self, device_s):
         """Return the host time of an unwrapped device time, strictly after the last one."""

@@ -3,9 +3,12 @@
 The base chases a look-ahead point on the path, translating towards it in its body frame
 (mecanum: no need to turn first) while holding the heading it had when the path started.
 Speed ramps down near the last waypoint so the robot stops on it. The look-ahead point never
-passes a sharp corner (turn > corner_angle_rad) before the robot is within corner_radius_m of
-it, and the robot slows down for it: pure pursuit would otherwise cut the corner by up to
-half the look-ahead, which is where planned paths pass closest to walls (doors, wall ends).
+passes a corner (turn > corner_angle_rad) before the robot is within corner_radius_m of it,
+and the robot slows down for it: pure pursuit would otherwise cut the corner by up to half
+the look-ahead, which is where planned paths pass closest to walls (doors, wall ends). A
+corner is any turn over 4 degrees: a 20 degree bend, not one with a 0.35 rad threshold, was
+cut by 4.9 cm, which in a 0.60 m entrance takes a 0.50 m robot onto the wall end; below 4
+degrees the cut is under 1 cm.
 """
 
 from dataclasses import dataclass
@@ -27,7 +30,7 @@ class TrackerConfig:
     max_wz_radps: float = 1.0
     decel_mps2: float = 0.5
     heading_gain: float = 1.5
-    corner_angle_rad: float = 0.35
+    corner_angle_rad: float = 0.07
     corner_radius_m: float = 0.05
     corner_speed_mps: float = 0.08
 
