@@ -15,7 +15,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from aslam_msgs.action import Explore, FollowPath
 from aslam_msgs.msg import BaseStatus, ExplorationStatus, Frontier, FrontierArray
 from aslam_msgs.srv import PlanPath, SaveMap, SelectGoal
-from aslam_testing import action_answers, wait_for
+from aslam_testing import action_answers, first_answer, wait_for
 
 
 @pytest.fixture
@@ -84,9 +84,9 @@ def test_topic_roundtrip(nodes, make):
 def call(client_node, srv_type, name, request):
     cli = client_node.create_client(srv_type, name)
     assert cli.wait_for_service(timeout_sec=10), f'{name} not available'
-    future = cli.call_async(request)
-    assert wait_for(future.done, 10), f'{name} did not answer'
-    return future.result()
+    answer = first_answer(cli, request, 20, spin=None)   # the test's handlers are idempotent
+    assert answer is not None, f'{name} did not answer'
+    return answer
 
 
 def test_services_roundtrip(nodes):

@@ -13,7 +13,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 import yaml
 
-from aslam_testing import NodeProcess, wait_for
+from aslam_testing import NodeProcess, first_answer, wait_for
 
 CONFIG = pathlib.Path(__file__).resolve().parent.parent / 'config'
 EXECUTABLES = {   # config stem: (package, executable, extra parameters needed to start)
@@ -64,9 +64,10 @@ def test_config_keys_are_parameters_the_nodes_declare(tmp_path, rclpy_context):
             ready = wait_for(client.service_is_ready, 40,
                              spin=lambda t: executor.spin_once(timeout_sec=t))
             assert ready, f'{name} never came up:\n{proc.output()[-3000:]}'
-            future = client.call_async(ListParameters.Request())
-            assert wait_for(future.done, 10, spin=lambda t: executor.spin_once(timeout_sec=t))
-            declared = set(future.result().result.names)
+            answer = first_answer(client, ListParameters.Request(), 20,
+                                  spin=lambda t: executor.spin_once(timeout_sec=t))
+            assert answer is not None, f'{name} did not answer list_parameters'
+            declared = set(answer.result.names)
             assert keys <= declared, f'{name}.yaml: not declared by the node: {keys - declared}'
     finally:
         executor.shutdown()
