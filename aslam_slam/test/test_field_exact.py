@@ -48,6 +48,36 @@ def test_cropped_dilation_of_grey_values_equals_the_whole_image_passes():
     assert not gaussian_dilation(np.zeros((5, 7), np.float32), 1.6).any()
 
 
+def _plain_dilation(image, sigma_cells, reach):
+    """Return the two max-product passes as written first: a product per shift and side."""
+    weights = np.exp(-0.5 * (np.arange(1, reach + 1) / sigma_cells) ** 2).astype(np.float32)
+    out = image.astype(np.float32, copy=True)
+    for axis in (0, 1):
+        src = out.copy() if axis else image.astype(np.float32)
+        n = src.shape[axis]
+        for d, w in zip(range(1, min(reach, n - 1) + 1), weights):
+            lo = [slice(None)] * 2
+            hi = [slice(None)] * 2
+            lo[axis], hi[axis] = slice(0, n - d), slice(d, n)
+            np.maximum(out[tuple(lo)], w * src[tuple(hi)], out=out[tuple(lo)])
+            np.maximum(out[tuple(hi)], w * src[tuple(lo)], out=out[tuple(hi)])
+    return out
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 10_000), h=st.integers(1, 40), w=st.integers(1, 40),
+       sigma=st.sampled_from([0.6, 1.0, 1.6, 2.0]), grey=st.booleans())
+def test_dilation_with_one_product_per_shift_equals_the_plain_passes(seed, h, w, sigma, grey):
+    rng = np.random.default_rng(seed)
+    img = _sparse_image(seed, (h, w), 20, True)
+    if grey:
+        img *= rng.uniform(0.0, 1.0, img.shape).astype(np.float32)
+    reach = int(math.ceil(3.0 * sigma))
+    out = correlative._dilate(img, sigma, reach)
+    assert np.array_equal(out, _plain_dilation(img, sigma, reach))      # bit for bit
+    assert (out >= img).all() and out.max() == img.max()
+
+
 def _block_max(fine, k):
     """Return coarse[i, j] = max(fine[i:i+k, j:j+k]), cell by cell."""
     h, w = fine.shape

@@ -51,9 +51,14 @@ def gaussian_dilation(image, sigma_cells, truncate=3.0, support=None):
 
 
 def _dilate(image, sigma_cells, reach):
-    """Two 1-D max-product passes of the truncated Gaussian over the whole image."""
+    """Two 1-D max-product passes of the truncated Gaussian over the whole image.
+
+    w · src at shift +d and at −d are two views of one product: it is formed once per
+    shift, in a reused buffer (the same floats as two separate products).
+    """
     weights = np.exp(-0.5 * (np.arange(1, reach + 1) / sigma_cells) ** 2).astype(np.float32)
     out = image.astype(np.float32, copy=True)
+    scaled = np.empty_like(out)
     for axis in (0, 1):
         src = out.copy() if axis else image.astype(np.float32, copy=False)
         n = src.shape[axis]
@@ -63,8 +68,10 @@ def _dilate(image, sigma_cells, reach):
             lo = [slice(None)] * 2
             hi = [slice(None)] * 2
             lo[axis], hi[axis] = slice(0, n - d), slice(d, n)
-            np.maximum(out[tuple(lo)], w * src[tuple(hi)], out=out[tuple(lo)])
-            np.maximum(out[tuple(hi)], w * src[tuple(lo)], out=out[tuple(hi)])
+            lo, hi = tuple(lo), tuple(hi)
+            np.multiply(src, w, out=scaled)
+            np.maximum(out[lo], scaled[hi], out=out[lo])
+            np.maximum(out[hi], scaled[lo], out=out[hi])
     return out
 
 
