@@ -1,4 +1,4 @@
-"""Faster exact parts (likelihood field, percentile, pose-graph products) equal the plain ones."""
+"""Faster exact parts (field, percentile, pose-graph products, candidates) equal plain ones."""
 
 import math
 
@@ -8,6 +8,7 @@ import numpy as np
 
 from aslam_slam.core import correlative
 from aslam_slam.core.correlative import LikelihoodField, gaussian_dilation
+from aslam_slam.core.loop_closure import nearest_spread
 from aslam_slam.core.pose_graph import matmul3
 
 
@@ -138,3 +139,34 @@ def test_loop_verify_with_a_kept_submap_index_equals_a_fresh_one():
         fresh = verify(walls, field, scan, (0.0, 0.0, 0.0), 0.5, 0.1, config)
         assert kept == fresh and kept[2] > 0.9
     assert index._voxels is not None and index._tree is not None
+
+
+def _plain_nearest_spread(poses, travel, j, old, radius_m, min_travel_m, max_candidates):
+    """Return nearest_spread's picks as first written: numpy scalars in the loop."""
+    if len(old) == 0:
+        return []
+    d = np.hypot(*(poses[old, :2] - poses[j, :2]).T)
+    near = old[d <= radius_m][np.argsort(d[d <= radius_m])]
+    picked = []
+    for i in near:
+        if all(abs(travel[i] - travel[p]) > min_travel_m / 2 for p in picked):
+            picked.append(int(i))
+        if len(picked) >= max_candidates:
+            break
+    return picked
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 10_000), n=st.integers(2, 300), radius=st.floats(0.5, 20.0),
+       min_travel=st.floats(0.0, 30.0), max_candidates=st.integers(1, 15))
+def test_spread_candidates_equal_the_plain_loop(seed, n, radius, min_travel, max_candidates):
+    rng = np.random.default_rng(seed)
+    poses = np.column_stack((rng.uniform(-10, 10, (n, 2)), rng.uniform(-3, 3, n)))
+    travel = np.cumsum(rng.uniform(0.0, 1.0, n))
+    travel[rng.integers(0, n, n // 5)] = travel[0]        # some equal path lengths
+    j = int(rng.integers(1, n))
+    old = np.nonzero(travel[j] - travel[:j] >= min_travel / 3)[0]
+    want = _plain_nearest_spread(poses, travel, j, old, radius, min_travel, max_candidates)
+    got = nearest_spread(poses, list(travel), j, old, radius, min_travel, max_candidates)
+    assert got == want and all(type(i) is int for i in got)
+    assert got == nearest_spread(poses, travel, j, old, radius, min_travel, max_candidates)

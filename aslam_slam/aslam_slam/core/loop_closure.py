@@ -114,10 +114,13 @@ def nearest_spread(poses, travel, j, old, radius_m, min_travel_m, max_candidates
     poses = np.asarray(poses)
     d = np.hypot(*(poses[old, :2] - poses[j, :2]).T)
     near = old[d <= radius_m][np.argsort(d[d <= radius_m])]
-    picked = []
-    for i in near:
-        if all(abs(travel[i] - travel[p]) > min_travel_m / 2 for p in picked):
-            picked.append(int(i))
+    # plain floats: the loop runs over hundreds of nearby keyframes, most of them skipped
+    half = min_travel_m / 2
+    picked, picked_travel = [], []
+    for i, t in zip(near.tolist(), np.asarray(travel, dtype=float)[near].tolist()):
+        if all(abs(t - p) > half for p in picked_travel):
+            picked.append(i)
+            picked_travel.append(t)
         if len(picked) >= max_candidates:
             break
     return picked
