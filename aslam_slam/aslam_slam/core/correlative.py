@@ -301,7 +301,7 @@ def match(field, points_xy, guess, window_xy_m=1.0, window_yaw_rad=0.35, yaw_ste
         chunk = max(1, 200000 // (n_t * n))
         for a0 in range(0, len(yaws), chunk):
             idx = base64[a0:a0 + chunk, None, :] + toff[None, :, None]
-            scores[a0:a0 + chunk] = np.take(coarse, idx).sum(axis=2) / n
+            scores[a0:a0 + chunk] = coarse.take(idx, mode='clip').sum(axis=2) / n
         if rank_all or alternative_m > 0.0 or scores.size <= n_keep:
             order = np.argsort(scores, axis=None)[::-1]
         else:
@@ -316,7 +316,8 @@ def match(field, points_xy, guess, window_xy_m=1.0, window_yaw_rad=0.35, yaw_ste
         # (B, k², N) fine cells of every offset inside each block: (best score, its pose, size)
         a, t = np.divmod(blocks, n_t)
         off = (oy[t][:, None] + fy[None, :]) * wp + (ox[t][:, None] + fx[None, :])
-        sc = np.take(fine, base[a][:, None, :] + off[:, :, None]).sum(axis=2) / n
+        cells = base.take(a, axis=0)[:, None, :] + off[:, :, None]
+        sc = fine.take(cells, mode='clip').sum(axis=2) / n       # (inside: see block_search)
         bi, fi = np.unravel_index(int(np.argmax(sc)), sc.shape)
         pose = (guess[0] + float(ox[t[bi]] + fx[fi]) * res,
                 guess[1] + float(oy[t[bi]] + fy[fi]) * res, float(se2.wrap_angle(yaws[a[bi]])))
