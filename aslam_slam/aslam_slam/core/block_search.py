@@ -96,6 +96,14 @@ def _children(level):
     return steps
 
 
+@lru_cache(maxsize=64)
+def _children_tiled(level, count):
+    """Return _children(level) repeated count times: the steps of count nodes' children."""
+    steps = np.tile(_children(level), (count, 1))
+    steps.flags.writeable = False
+    return steps
+
+
 class BlockQueue:
     """Search blocks in descending coarse score, found lazily by branch and bound.
 
@@ -147,7 +155,8 @@ class BlockQueue:
             sel = grown if top == 1 else grown.compress(levels == level, axis=0)
             if len(sel) == 0:
                 continue
-            kids = (sel[:, None, :] + _children(level)).reshape(-1, 4)
+            kids = np.repeat(sel, 4, axis=0)       # each node's four children, in order
+            kids += _children_tiled(level, 1 << (len(sel) - 1).bit_length())[:len(kids)]
             kids = kids.compress((kids[:, 1] < self.nb) & (kids[:, 2] < self.nb), axis=0)
             value = self._score(level - 1, kids)
             if level > 1:
