@@ -136,3 +136,24 @@ def test_bound_levels_with_a_known_support_equal_the_searched_ones():
             assert np.array_equal(a, b)
     empty = bound_levels(np.zeros((9, 9), np.float32), 2, 2, 0.0, ((0, 0), (0, 0)))
     assert len(empty) == 3 and not any(b.any() for b in empty)
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 10_000), h=st.integers(1, 40), w=st.integers(1, 40),
+       block=st.integers(1, 5), levels=st.integers(1, 4), fill=st.sampled_from([0.0, 0.3]))
+def test_bound_levels_of_small_random_crops_equal_the_plain_maxima(seed, h, w, block, levels,
+                                                                   fill):
+    """Crops narrower than a level's shift included: past the crop, bounds are the fill."""
+    rng = np.random.default_rng(seed)
+    coarse = np.full((h + 20, w + 20), fill, np.float32)
+    coarse[10:10 + h, 10:10 + w] = rng.uniform(0.0, 1.0, (h, w)).astype(np.float32)
+    got = bound_levels(coarse, block, levels, fill)
+    prev = coarse
+    for level in range(1, levels + 1):
+        s = block << (level - 1)
+        shifted = np.full((h + 20 + s, w + 20 + s), fill, np.float32)
+        shifted[:h + 20, :w + 20] = prev
+        want = np.maximum.reduce([shifted[:h + 20, :w + 20], shifted[s:, :w + 20],
+                                  shifted[:h + 20, s:], shifted[s:, s:]])
+        assert np.array_equal(got[level], want)
+        prev = want

@@ -54,11 +54,14 @@ def bound_levels(coarse, block, levels, fill, support=None):
     ch, cw = prev.shape
     for level in range(1, levels + 1):
         s = block << (level - 1)
+        # (a crop narrower than s has only the fill past it: guarded slices)
         row = np.full((ch, cw), fill, coarse.dtype)
-        row[:, :cw - s] = prev[:, s:]
+        m = max(cw - s, 0)
+        row[:, :m] = prev[:, cw - m:]
         np.maximum(row, prev, out=row)
         col = np.full((ch, cw), fill, coarse.dtype)
-        col[:ch - s, :] = row[s:, :]
+        m = max(ch - s, 0)
+        col[:m, :] = row[ch - m:, :]
         np.maximum(col, row, out=col)
         full = np.full((h, w), fill, coarse.dtype)
         full[y0:y1, x0:x1] = col
