@@ -51,11 +51,7 @@ def gaussian_dilation(image, sigma_cells, truncate=3.0, support=None):
 
 
 def _dilate(image, sigma_cells, reach):
-    """Two 1-D max-product passes of the truncated Gaussian over the whole image.
-
-    w · src at shift +d and at −d are two views of one product: it is formed once per
-    shift, in a reused buffer (the same floats as two separate products).
-    """
+    """Two 1-D max-product passes of the truncated Gaussian (one w · src per shift ±d)."""
     weights = np.exp(-0.5 * (np.arange(1, reach + 1) / sigma_cells) ** 2).astype(np.float32)
     out = image.astype(np.float32, copy=True)
     scaled = np.empty_like(out)
@@ -65,8 +61,7 @@ def _dilate(image, sigma_cells, reach):
         for d, w in zip(range(1, reach + 1), weights):
             if d >= n:
                 break
-            lo = [slice(None)] * 2
-            hi = [slice(None)] * 2
+            lo, hi = [slice(None)] * 2, [slice(None)] * 2
             lo[axis], hi[axis] = slice(0, n - d), slice(d, n)
             lo, hi = tuple(lo), tuple(hi)
             np.multiply(src, w, out=scaled)
@@ -316,8 +311,8 @@ def match(field, points_xy, guess, window_xy_m=1.0, window_yaw_rad=0.35, yaw_ste
         # (B, k², N) fine cells of every offset inside each block: (best score, its pose, size)
         a, t = np.divmod(blocks, n_t)
         off = (oy[t][:, None] + fy[None, :]) * wp + (ox[t][:, None] + fx[None, :])
-        cells = base.take(a, axis=0)[:, None, :] + off[:, :, None]
-        sc = fine.take(cells, mode='clip').sum(axis=2) / n       # (inside: see block_search)
+        cells = base.take(a, axis=0)[:, None, :] + off[:, :, None]    # inside: unchecked
+        sc = fine.take(cells, mode='clip').sum(axis=2) / n
         bi, fi = np.unravel_index(int(np.argmax(sc)), sc.shape)
         pose = (guess[0] + float(ox[t[bi]] + fx[fi]) * res,
                 guess[1] + float(oy[t[bi]] + fy[fi]) * res, float(se2.wrap_angle(yaws[a[bi]])))
