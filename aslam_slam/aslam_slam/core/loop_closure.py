@@ -188,7 +188,9 @@ class SubmapIndex:
     @property
     def tree(self):
         if self._tree is None:
-            self._tree = cKDTree(self.points)
+            # queried a few times only: the quicker build (~45 %) beats the slightly slower
+            # queries; nearest distances are exact either way
+            self._tree = cKDTree(self.points, balanced_tree=False, compact_nodes=False)
         return self._tree
 
 
