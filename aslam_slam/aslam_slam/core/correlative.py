@@ -51,20 +51,22 @@ def gaussian_dilation(image, sigma_cells, truncate=3.0, support=None):
 
 
 def _dilate(image, sigma_cells, reach):
-    """Two 1-D max-product passes of the truncated Gaussian over the whole image."""
+    """Two 1-D max-product passes of the truncated Gaussian (one w · src per shift ±d)."""
     weights = np.exp(-0.5 * (np.arange(1, reach + 1) / sigma_cells) ** 2).astype(np.float32)
     out = image.astype(np.float32, copy=True)
+    scaled = np.empty_like(out)
     for axis in (0, 1):
         src = out.copy() if axis else image.astype(np.float32, copy=False)
         n = src.shape[axis]
         for d, w in zip(range(1, reach + 1), weights):
             if d >= n:
                 break
-            lo = [slice(None)] * 2
-            hi = [slice(None)] * 2
+            lo, hi = [slice(None)] * 2, [slice(None)] * 2
             lo[axis], hi[axis] = slice(0, n - d), slice(d, n)
-            np.maximum(out[tuple(lo)], w * src[tuple(hi)], out=out[tuple(lo)])
-            np.maximum(out[tuple(hi)], w * src[tuple(lo)], out=out[tuple(hi)])
+            lo, hi = tuple(lo), tuple(hi)
+            np.multiply(src, w, out=scaled)
+            np.maximum(out[lo], scaled[hi], out=out[lo])
+            np.maximum(out[hi], scaled[lo], out=out[hi])
     return out
 
 
@@ -294,7 +296,7 @@ def match(field, points_xy, guess, window_xy_m=1.0, window_yaw_rad=0.35, yaw_ste
         chunk = max(1, 200000 // (n_t * n))
         for a0 in range(0, len(yaws), chunk):
             idx = base64[a0:a0 + chunk, None, :] + toff[None, :, None]
-            scores[a0:a0 + chunk] = np.take(coarse, idx).sum(axis=2) / n
+            scores[a0:a0 + chunk] = coarse.take(idx, mode='clip').sum(axis=2) / n
         if rank_all or alternative_m > 0.0 or scores.size <= n_keep:
             order = np.argsort(scores, axis=None)[::-1]
         else:
@@ -309,7 +311,8 @@ def match(field, points_xy, guess, window_xy_m=1.0, window_yaw_rad=0.35, yaw_ste
         # (B, k², N) fine cells of every offset inside each block: (best score, its pose, size)
         a, t = np.divmod(blocks, n_t)
         off = (oy[t][:, None] + fy[None, :]) * wp + (ox[t][:, None] + fx[None, :])
-        sc = np.take(fine, base[a][:, None, :] + off[:, :, None]).sum(axis=2) / n
+        cells = base.take(a, axis=0)[:, None, :] + off[:, :, None]    # inside: unchecked
+        sc = fine.take(cells, mode='clip').sum(axis=2) / n
         bi, fi = np.unravel_index(int(np.argmax(sc)), sc.shape)
         pose = (guess[0] + float(ox[t[bi]] + fx[fi]) * res,
                 guess[1] + float(oy[t[bi]] + fy[fi]) * res, float(se2.wrap_angle(yaws[a[bi]])))
