@@ -6,9 +6,9 @@ Speed ramps down near the last waypoint so the robot stops on it. The look-ahead
 passes a corner (turn > corner_angle_rad) before the robot is within corner_radius_m of it,
 and the robot slows down for it: pure pursuit would otherwise cut the corner by up to half
 the look-ahead, which is where planned paths pass closest to walls (doors, wall ends). A
-corner is any turn over 4 degrees: a 20 degree bend, not one with a 0.35 rad threshold, was
-cut by 4.9 cm, which in a 0.60 m entrance takes a 0.50 m robot onto the wall end; below 4
-degrees the cut is under 1 cm.
+corner is any turn over 4 degrees (0.07 rad). With corners only above 20 degrees, a 20 degree
+bend was cut by 4.9 cm, which in a 0.60 m entrance takes a 0.50 m robot onto the wall end; a
+bend under 4 degrees is cut by about 1 cm at most.
 """
 
 from dataclasses import dataclass
