@@ -164,12 +164,19 @@ def test_record_play_round_trip(ros, launch, tmp_path):
     with BagReader(tmp_path / 'replay') as replay:
         replayed = [(m.topic, m.data, m.log_time_ns) for m in replay.messages()]
         assert replay.topics['/map'].offered_qos[0].durability == 'transient_local'
-    for topic in TOPICS:                    # byte for byte, per topic
-        assert [r[1] for r in replayed if r[0] == topic] == \
-            [r[1] for r in recorded if r[0] == topic]
-    assert len(replayed) == len(recorded)
-    live_time = {r[1]: r[2] for r in recorded}
-    errors_ms = sorted(abs(r[2] - live_time[r[1]]) / 1e6 for r in replayed)
+    def of(records, topic):
+        return [r for r in records if r[0] == topic]
+    for topic in ('/scan', '/odom'):        # byte for byte, per topic
+        assert [r[1] for r in of(replayed, topic)] == [r[1] for r in of(recorded, topic)]
+    # the map: at least one copy, each the recorded map (a latched sample may come twice)
+    assert of(replayed, '/map') and {r[1] for r in of(replayed, '/map')} == \
+        {r[1] for r in of(recorded, '/map')}
+    # each replayed message against the live one it copies (per topic, in order)
+    live_time = {id(a): b[2] for topic in TOPICS
+                 for a, b in zip(of(replayed, topic), of(recorded, topic))}
+    paired = [r for r in replayed if id(r) in live_time]
+    assert len(paired) >= len(recorded) - len(of(recorded, '/map')) + 1
+    errors_ms = sorted(abs(r[2] - live_time[id(r)]) / 1e6 for r in paired)
     # a message that overtakes its /clock in the recorder is stamped with the previous tick
     exact = sum(e < 0.001 for e in errors_ms) / len(errors_ms)
     # (most are exact; under CPU load fewer, never further off than a few /clock ticks)
@@ -178,9 +185,9 @@ def test_record_play_round_trip(ros, launch, tmp_path):
     # recorded more than the stamp tolerance later (two topics' messages a few ms apart may swap
     # in the recorder's executor under CPU load; the player sends them in recorded order)
     latest, overtaken_ns = 0, 0
-    for r in replayed:
-        overtaken_ns = max(overtaken_ns, latest - live_time[r[1]])
-        latest = max(latest, live_time[r[1]])
+    for r in paired:
+        overtaken_ns = max(overtaken_ns, latest - live_time[id(r)])
+        latest = max(latest, live_time[id(r)])
     assert overtaken_ns < 60e6, overtaken_ns / 1e6
 
 
