@@ -104,13 +104,7 @@ def action_answers(client, timeout, spin=None, resend_s=2.0):
     from rclpy.action.client import ClientGoalHandle
     from unique_identifier_msgs.msg import UUID
     probe = ClientGoalHandle(client, UUID(uuid=list(uuid.uuid4().bytes)), None)
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        future = client._get_result_async(probe)
-        if wait_for(future.done, min(resend_s, max(deadline - time.monotonic(), 0.0)),
-                    spin=spin):
-            return True
-    return False
+    return _resend(lambda: client._get_result_async(probe), timeout, spin, resend_s) is not None
 
 
 def first_answer(client, request, timeout, spin, resend_s=2.0):
@@ -121,10 +115,19 @@ def first_answer(client, request, timeout, spin, resend_s=2.0):
     client's reply reader its answers are dropped (rmw: "failed to send response"). Returns
     the response, or None if none came within timeout.
     """
+    future = _resend(lambda: client.call_async(request), timeout, spin, resend_s)
+    return None if future is None else future.result()
+
+
+def _resend(send, timeout, spin, resend_s):
+    """Call send() (it returns a Future) again every resend_s until one is done; that Future.
+
+    None if none was done within timeout.
+    """
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
-        future = client.call_async(request)
+        future = send()
         if wait_for(future.done, min(resend_s, max(deadline - time.monotonic(), 0.0)),
                     spin=spin):
-            return future.result()
+            return future
     return None
