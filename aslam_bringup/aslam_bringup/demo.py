@@ -33,7 +33,6 @@ STACK = (   # name (= config file stem), package, executable
 )
 DEFAULT_SPEED = 2.0
 REACH_TOLERANCE_M = 0.45        # explorer arrival tolerance (0.3 m) + localisation slack
-COVERAGE_PERIOD_S = 2.0         # sim seconds between ground-truth coverage samples
 DISCOVERY_SETTLE_S = 1.5        # after the stack looks ready, before the Explore goal
 
 
@@ -255,13 +254,12 @@ class Demo:
         m.coverage_timeline.clear()             # keep the exploration itself only
         result_future = handle.get_result_async()
         deadline = time.monotonic() + a.timeout
-        shown, last_print, last_sample = None, 0.0, -math.inf
+        shown, last_print = None, 0.0
         while not result_future.done():
             self.executor.spin_once(timeout_sec=0.1)
             self.check_processes()
-            if m.sim_time is not None and m.sim_time - last_sample >= COVERAGE_PERIOD_S:
-                last_sample = m.sim_time
-                m.sample_coverage(self.world, s.aoi, s.start_pose[:2], s.robot_radius_m)
+            m.sample_coverage(self.world, s.aoi, s.start_pose[:2], s.robot_radius_m,
+                              only_new=True)
             st = m.status
             if st is not None:
                 key = (st.iteration, st.state)
@@ -376,7 +374,8 @@ class Demo:
             if not map_yaml:
                 map_yaml = self.save_map_fallback()
             self.spin_for(1.0)                 # the last poses and collision count
-            self.monitor.sample_coverage(self.world, s.aoi, s.start_pose[:2], s.robot_radius_m)
+            self.monitor.sample_coverage(self.world, s.aoi, s.start_pose[:2], s.robot_radius_m,
+                                          only_new=True)
         except (RuntimeError, TimeoutError) as exc:
             message = str(exc)
             self.say(f'error: {message}')

@@ -5,6 +5,7 @@ selections (for the goal weights), the simulator's collision counter and /clock.
 lands in plain Python lists; the demo turns them into files when the run is over.
 """
 
+import bisect
 import math
 import time
 
@@ -43,8 +44,10 @@ class RunMonitor(Node):
         self.selections = []                             # (x, y, weight) of chosen goals
         self.collisions = 0
         self.path_m = 0.0                                # true distance travelled so far
-        self.truth_coverage_timeline = []                # (sim t, true AOI coverage %, path m)
-        self.map_msg = None
+        self.path_log = ([], [])                         # (ground-truth stamps, path m then)
+        self.truth_coverage_timeline = []                # (map stamp, true AOI coverage %,
+        self.map_msg = None                              #  true path m at that stamp)
+        self._sampled_map = None
         self.exploration_path_m = None                   # true path until the return home
         self.sim_time = None
         self.status = None
@@ -62,19 +65,37 @@ class RunMonitor(Node):
     def on_map(self, msg):
         self.map_msg = msg          # decoded only when coverage is sampled
 
-    def sample_coverage(self, world, aoi, start_xy, robot_radius_m):
-        """Append the latest map's coverage against ground truth to the timeline."""
+    def path_at(self, t):
+        """Return the true path [m] travelled by time t (interpolated in the ground truth)."""
+        stamps, path = self.path_log
+        i = bisect.bisect_right(stamps, t)
+        if i == 0:
+            return path[0] if path else self.path_m
+        if i == len(stamps):
+            return path[-1]
+        f = (t - stamps[i - 1]) / (stamps[i] - stamps[i - 1])
+        return path[i - 1] + f * (path[i] - path[i - 1])
+
+    def sample_coverage(self, world, aoi, start_xy, robot_radius_m, only_new=False):
+        """Append the latest map's coverage against ground truth to the timeline.
+
+        A row pairs the coverage with the true path at the map's stamp (the last scan it
+        holds), so "path to 95 %" is the path at the scan that crossed it, not the path
+        when the demo got round to sampling. only_new skips a map already sampled.
+        """
         from aslam_sim.coverage import coverage
         msg = self.map_msg
-        if msg is None or self.sim_time is None:
+        if msg is None or self.sim_time is None or (only_new and msg is self._sampled_map):
             return None
+        self._sampled_map = msg
         info = msg.info
         data = np.asarray(msg.data, dtype=np.int8)
         cov = coverage(world, data, info.width, info.height, info.resolution,
                        (info.origin.position.x, info.origin.position.y), aoi=aoi,
                        start_xy=start_xy, robot_radius_m=robot_radius_m)
-        self.truth_coverage_timeline.append((self.sim_time, round(cov.aoi_pct, 3),
-                                             round(self.path_m, 3)))
+        stamp = _t(msg.header.stamp)
+        self.truth_coverage_timeline.append((stamp, round(cov.aoi_pct, 3),
+                                             round(self.path_at(stamp), 3)))
         return cov
 
     def on_clock(self, msg):
@@ -85,7 +106,11 @@ class RunMonitor(Node):
         if self.ground_truth:
             _, x0, y0, _ = self.ground_truth[-1]
             self.path_m += math.hypot(p.x - x0, p.y - y0)
-        self.ground_truth.append((_t(msg.header.stamp), p.x, p.y, _yaw(q)))
+        t = _t(msg.header.stamp)
+        self.ground_truth.append((t, p.x, p.y, _yaw(q)))
+        if not self.path_log[0] or t > self.path_log[0][-1]:
+            self.path_log[0].append(t)
+            self.path_log[1].append(self.path_m)
 
     def on_slam_pose(self, msg):
         p, q = msg.pose.pose.position, msg.pose.pose.orientation
