@@ -5,6 +5,7 @@ import math
 from hypothesis import given, settings
 from hypothesis import strategies as st
 import numpy as np
+import pytest
 
 from aslam_slam.core import correlative
 from aslam_slam.core.correlative import LikelihoodField, gaussian_dilation
@@ -77,6 +78,29 @@ def test_dilation_with_one_product_per_shift_equals_the_plain_passes(seed, h, w,
     out = correlative._dilate(img, sigma, reach)
     assert np.array_equal(out, _plain_dilation(img, sigma, reach))      # bit for bit
     assert (out >= img).all() and out.max() == img.max()
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 10_000), h=st.integers(1, 60), w=st.integers(1, 60),
+       n_hits=st.integers(0, 60), sigma=st.sampled_from([0.6, 1.0, 1.2, 1.6, 2.0]),
+       edge=st.booleans())
+def test_binary_dilation_equals_the_plain_passes(seed, h, w, n_hits, sigma, edge):
+    img = _sparse_image(seed, (h, w), n_hits, edge)
+    reach = int(math.ceil(3.0 * sigma))
+    want = _plain_dilation(img, sigma, reach)
+    assert np.array_equal(correlative._dilate(img, sigma, reach, binary=True), want)
+    out = gaussian_dilation(img, sigma, binary=True)
+    assert out.dtype == np.float32 and np.array_equal(out, want)     # bit for bit
+
+
+def test_the_binary_first_pass_is_the_nearest_hits_weight():
+    img = np.zeros((9, 3), np.float32)
+    img[2, 0] = img[7, 0] = img[4, 2] = 1.0
+    w = np.float32([0.8, 0.5, 0.1])
+    out = correlative._first_pass_binary(img, w)
+    assert out[:, 0].tolist() == pytest.approx([0.5, 0.8, 1.0, 0.8, 0.5, 0.5, 0.8, 1.0, 0.8])
+    assert out[:, 1].tolist() == [0.0] * 9
+    assert out[:, 2].tolist() == pytest.approx([0.0, 0.1, 0.5, 0.8, 1.0, 0.8, 0.5, 0.1, 0.0])
 
 
 def _block_max(fine, k):

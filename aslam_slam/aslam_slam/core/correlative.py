@@ -31,13 +31,15 @@ class MatchResult:
     alternative_score: float = 0.0
 
 
-def gaussian_dilation(image, sigma_cells, truncate=3.0, support=None):
+def gaussian_dilation(image, sigma_cells, truncate=3.0, support=None, binary=False):
     """Return max over cells c' of image[c'] · exp(−|c − c'|²/2σ²), truncated at truncate·σ.
 
     The Gaussian factorises over x and y, so the max-product runs as two 1-D passes; only
     cells within reach of a nonzero one can be nonzero, so the passes run on that crop (a
     field's margin is most of it: the global pass's 7.5 m at 0.1 m), the rest stays 0.
     support ((y0, y1), (x0, x1)) holds every nonzero cell if the caller knows it.
+    binary: every cell is 0 or 1 (a hit image): the first pass then writes each cell's w of
+    its nearest hit along y, without products (the same floats).
     """
     reach = int(math.ceil(truncate * sigma_cells))
     out = np.zeros(image.shape, np.float32)
@@ -46,27 +48,52 @@ def gaussian_dilation(image, sigma_cells, truncate=3.0, support=None):
     if box is None:
         return out
     (y0, y1), (x0, x1) = box
-    out[y0:y1, x0:x1] = _dilate(image[y0:y1, x0:x1], sigma_cells, reach)
+    out[y0:y1, x0:x1] = _dilate(image[y0:y1, x0:x1], sigma_cells, reach, binary)
     return out
 
 
-def _dilate(image, sigma_cells, reach):
-    """Two 1-D max-product passes of the truncated Gaussian (one w · src per shift ±d)."""
+def _dilate(image, sigma_cells, reach, binary=False):
+    """Two 1-D max-product passes of the truncated Gaussian (one w · src per shift ±d).
+
+    Both passes run along axis 0 (whole rows at a time): the second on the transposed
+    copy, which with the transposes costs less than half of a pass along axis 1's short
+    strided rows. The same products and maxima either way: the same floats.
+    """
     weights = np.exp(-0.5 * (np.arange(1, reach + 1) / sigma_cells) ** 2).astype(np.float32)
-    out = image.astype(np.float32, copy=True)
-    scaled = np.empty_like(out)
-    for axis in (0, 1):
-        src = out.copy() if axis else image.astype(np.float32, copy=False)
-        n = src.shape[axis]
-        for d, w in zip(range(1, reach + 1), weights):
-            if d >= n:
-                break
-            lo, hi = [slice(None)] * 2, [slice(None)] * 2
-            lo[axis], hi[axis] = slice(0, n - d), slice(d, n)
-            lo, hi = tuple(lo), tuple(hi)
-            np.multiply(src, w, out=scaled)
-            np.maximum(out[lo], scaled[hi], out=out[lo])
-            np.maximum(out[hi], scaled[lo], out=out[hi])
+    if binary:
+        first = _first_pass_binary(image, weights)
+    else:
+        src = image.astype(np.float32, copy=False)
+        first = _pass_rows(src, src.copy(), weights)
+    src = np.ascontiguousarray(first.T)
+    return _pass_rows(src, src.copy(), weights).T
+
+
+def _pass_rows(src, out, weights):
+    """Return out maxed in place with w_d · src shifted ±d rows, d = 1 … len(weights)."""
+    n = src.shape[0]
+    scaled = np.empty_like(src)
+    for d, w in zip(range(1, min(len(weights), n - 1) + 1), weights):
+        np.multiply(src, w, out=scaled)
+        np.maximum(out[:n - d], scaled[d:], out=out[:n - d])
+        np.maximum(out[d:], scaled[:n - d], out=out[d:])
+    return out
+
+
+def _first_pass_binary(image, weights):
+    """Return _pass_rows of a 0 / 1 image: w of the nearest hit along axis 0 (0 if none).
+
+    With hits of 1, the maxima leave every cell the largest w_d of a hit d rows away
+    (w falls with d; w_0 = 1): written nearest last, no products are needed.
+    """
+    hit = image > 0
+    n = image.shape[0]
+    out = np.zeros(image.shape, np.float32)
+    for d in range(min(len(weights), n - 1), 0, -1):
+        w = weights[d - 1]
+        np.copyto(out[:n - d], w, where=hit[d:])
+        np.copyto(out[d:], w, where=hit[:n - d])
+    np.copyto(out, np.float32(1.0), where=hit)
     return out
 
 
@@ -101,7 +128,7 @@ class LikelihoodField:
         box = ((int(ij[:, 1].min()), int(ij[:, 1].max()) + 1),
                (int(ij[:, 0].min()), int(ij[:, 0].max()) + 1))
         sigma_cells = sigma_m / resolution_m
-        self.fine = gaussian_dilation(hits, sigma_cells, support=box)
+        self.fine = gaussian_dilation(hits, sigma_cells, support=box, binary=True)
         reach = int(math.ceil(3.0 * sigma_cells))
         self._fine_support = grow_box(box, reach, reach, hits.shape)   # fine is 0 outside
         self._build_coarse()
