@@ -1,4 +1,4 @@
-"""Faster exact parts (field, percentile, pose-graph products, candidates) equal plain ones."""
+"""Faster exact parts (field, percentile, pose-graph products and matrix, candidates)."""
 
 import math
 
@@ -10,7 +10,7 @@ import pytest
 from aslam_slam.core import correlative
 from aslam_slam.core.correlative import LikelihoodField, gaussian_dilation
 from aslam_slam.core.loop_closure import nearest_spread
-from aslam_slam.core.pose_graph import matmul3
+from aslam_slam.core.pose_graph import NormalPattern, matmul3
 
 
 def _sparse_image(seed, shape, n_hits, edge):
@@ -142,6 +142,30 @@ def test_matmul3_is_einsums_product_to_the_bit(n, seed):
     assert np.array_equal(matmul3(x, y), np.einsum('eij,ejk->eik', x, y))
     assert matmul3(x, y).flags.c_contiguous      # einsum over a strided copy sums otherwise
     assert np.array_equal(matmul3(x.transpose(0, 2, 1), y), np.einsum('eki,ekj->eij', x, y))
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 10_000), n=st.integers(1, 30), m=st.integers(1, 300),
+       repeat=st.booleans(), permuted=st.booleans())
+def test_normal_pattern_builds_the_csc_matrix_coo_tocsc_builds_to_the_bit(seed, n, m, repeat,
+                                                                          permuted):
+    from scipy.sparse import coo_matrix
+    rng = np.random.default_rng(seed)
+    rows, cols = rng.integers(0, n, m), rng.integers(0, n, m)
+    if repeat:                                    # many duplicates, summed in scipy's order
+        rows, cols = np.tile(rows, 3), np.tile(cols, 3)
+    order = rng.permutation(n) if permuted else None
+    pattern = NormalPattern(rows, cols, n, order)
+    for _ in range(3):
+        vals = rng.normal(0.0, 1.0, len(rows)) * 10.0 ** rng.integers(-8, 8, len(rows))
+        vals[rng.random(len(rows)) < 0.1] = -0.0
+        r, c = (rows, cols) if order is None else (np.argsort(order)[rows],
+                                                   np.argsort(order)[cols])
+        want = coo_matrix((vals, (r, c)), shape=(n, n)).tocsc()
+        got = pattern.matrix(vals)
+        assert np.array_equal(got.indptr, want.indptr)
+        assert np.array_equal(got.indices, want.indices)
+        assert np.array_equal(got.data.view(np.int64), want.data.view(np.int64))   # ±0 too
 
 
 def test_loop_verify_with_a_kept_submap_index_equals_a_fresh_one():

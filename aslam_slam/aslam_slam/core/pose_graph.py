@@ -10,7 +10,7 @@ rest of the graph after optimisation (χ² above a gate), and the graph is re-op
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.sparse import coo_matrix
+from scipy.sparse import coo_matrix, csc_matrix
 from scipy.sparse.linalg import splu, spsolve
 
 from aslam_slam.core import se2
@@ -63,6 +63,59 @@ def _block_pattern(ei, ej, fixed):
             (3 * ej[:, None] + r3).ravel())
 
 
+class NormalPattern:
+    """The CSC matrix coo_matrix((vals, (rows, cols))).tocsc() gives, built straight from vals.
+
+    scipy sorts each column's entries (the same permutation whatever the values: its sort
+    compares indices only) and sums duplicates left to right; that order is found once,
+    with entry numbers as values, and replayed on every iteration's values: the same
+    floats, without the conversion and sort. order (new → old index), if given, permutes
+    rows and columns alike (the symmetric solve's fill-reducing ordering).
+    """
+
+    def __init__(self, rows, cols, size, order=None):
+        rows, cols = np.asarray(rows), np.asarray(cols)
+        if order is not None:
+            where = np.empty(size, dtype=np.int64)
+            where[order] = np.arange(size)
+            rows, cols = where[rows], where[cols]
+        self.size = size
+        index = np.int32 if max(len(rows), size) < 2 ** 31 - 1 else np.int64
+        by_col = np.argsort(cols, kind='stable')            # coo_tocsr: appearance order
+        indptr = np.zeros(size + 1, dtype=index)
+        np.cumsum(np.bincount(cols, minlength=size), out=indptr[1:])
+        m = csc_matrix((by_col.astype(float), rows[by_col].astype(index), indptr),
+                       shape=(size, size))
+        m.sort_indices()                                     # scipy's own sort
+        entry = m.data.astype(np.int64)
+        idx = m.indices
+        col = np.repeat(np.arange(size), np.diff(m.indptr))
+        first = np.ones(len(idx), bool)
+        first[1:] = (idx[1:] != idx[:-1]) | (col[1:] != col[:-1])
+        group = np.cumsum(first) - 1                         # output slot of each entry
+        starts = np.flatnonzero(first)
+        self.indices = idx[first].astype(index)
+        self.indptr = np.zeros(size + 1, dtype=index)
+        np.cumsum(np.bincount(col[first], minlength=size), out=self.indptr[1:])
+        self.first = entry[starts]
+        rank = np.arange(len(idx)) - starts[group]           # place in its slot's sum
+        by_rank = np.argsort(rank, kind='stable')
+        ends = np.cumsum(np.bincount(rank)) if len(rank) else np.zeros(1, np.int64)
+        self.rest = []                                       # (slots, entries) per rank
+        for a, b in zip(ends[:-1], ends[1:]):
+            sel = by_rank[a:b]
+            self.rest.append((group[sel], entry[sel]))
+
+    def matrix(self, vals):
+        """Return the CSC matrix of these entry values (duplicates summed in scipy's order)."""
+        data = vals[self.first]
+        for slots, entries in self.rest:
+            data[slots] += vals[entries]
+        h = csc_matrix((data, self.indices, self.indptr), shape=(self.size, self.size))
+        h.has_canonical_format = True
+        return h
+
+
 class PoseGraph:
     """Keyframe poses (x, y, yaw) and the edges between them."""
 
@@ -73,6 +126,7 @@ class PoseGraph:
         self.dcs_phi = dcs_phi              # > 0: dynamic covariance scaling on robust edges
         self._arrays = None                 # edge arrays, rebuilt when the edges change
         self._arrays_key = None
+        self._normal = None                 # (edge arrays, n, fixed, symmetric, patterns)
 
     def __len__(self):
         return len(self._poses)
@@ -165,6 +219,9 @@ class PoseGraph:
         symmetric: factorise the (symmetric positive definite) normal equations with a
         minimum-degree ordering of HᵀH and no pivoting, ~25 % faster than the general LU
         (the same step up to rounding; the online front end keeps the LU it was tuned with).
+        The ordering is found once per set of edges (it depends on the pattern only) and H
+        assembled already permuted: each later factorisation skips the ordering, ~40 %
+        faster again (the same steps up to rounding: ~1e-13).
         """
         n = len(self._poses)
         if n < 2 or not self.edges:
@@ -194,19 +251,21 @@ class PoseGraph:
             g_i = np.einsum('eij,ej->ei', at_o, err)
             g_j = np.einsum('eij,ej->ei', bt_o, err)
             if pattern is None:         # the edges stay: so do the blocks' rows and columns
-                pattern = _block_pattern(ei, ej, fixed)
-            rows, cols, gi_at, gj_at = pattern
+                pattern = self._normal_pattern(ei, ej, n, fixed, symmetric)
+            gi_at, gj_at, normal, order = pattern
             vals = np.concatenate((h_ii.ravel(), h_ij.ravel(), h_ij.transpose(0, 2, 1).ravel(),
                                    h_jj.ravel(), np.full(3, 1e9)))
             g = np.zeros(3 * n)
             np.add.at(g, gi_at, g_i.ravel())
             np.add.at(g, gj_at, g_j.ravel())
             # (the 1e9 diagonal fixes one node by a stiff prior: the pattern stays the same)
-            h = coo_matrix((vals, (rows, cols)), shape=(3 * n, 3 * n)).tocsc()
             if symmetric:
-                step = splu(h, permc_spec='MMD_AT_PLUS_A', diag_pivot_thresh=0.0,
-                            options={'SymmetricMode': True}).solve(-g)
+                h = normal.matrix(vals)
+                step = np.empty(3 * n)
+                step[order] = splu(h, permc_spec='NATURAL', diag_pivot_thresh=0.0,
+                                   options={'SymmetricMode': True}).solve(-g[order])
             else:
+                h = coo_matrix((vals, normal), shape=(3 * n, 3 * n)).tocsc()
                 step = spsolve(h, -g)
             if not np.all(np.isfinite(step)):
                 break
@@ -216,6 +275,32 @@ class PoseGraph:
                 break
         self._poses = poses
         return done
+
+    def _normal_pattern(self, ei, ej, n, fixed, symmetric):
+        """Return (g_i at, g_j at, NormalPattern or COO (rows, cols), ordering) for the edges.
+
+        Kept while the edges, node count and fixed node stay (the global pass optimises one
+        graph at seven kernel widths); the symmetric ordering is the minimum-degree one the
+        factorisation of HᵀH would pick, taken from one such factorisation.
+        """
+        arrays = self._edge_arrays()
+        kept = self._normal
+        if kept is not None and kept[0] is arrays and kept[1:4] == (n, fixed, symmetric):
+            return kept[4]
+        rows, cols, gi_at, gj_at = _block_pattern(ei, ej, fixed)
+        normal, order = (rows, cols), None
+        if symmetric:
+            # (a pattern costs two or three conversions to build: the online front end's
+            # optimisations, two iterations each, convert as before)
+            normal = NormalPattern(rows, cols, 3 * n)
+            probe = normal.matrix(np.ones(len(rows)) + (rows == cols) * 3.0 * len(rows))
+            lu = splu(probe, permc_spec='MMD_AT_PLUS_A', diag_pivot_thresh=0.0,
+                      options={'SymmetricMode': True})
+            order = np.argsort(lu.perm_c)             # column perm_c[k] of H is k-th
+            normal = NormalPattern(rows, cols, 3 * n, order)
+        pattern = (gi_at, gj_at, normal, order)
+        self._normal = (arrays, n, fixed, symmetric, pattern)
+        return pattern
 
     def edge_chi2(self):
         """Return the χ² of every edge at the current poses."""
