@@ -54,16 +54,19 @@ def bound_levels(coarse, block, levels, fill, support=None):
     ch, cw = prev.shape
     for level in range(1, levels + 1):
         s = block << (level - 1)
-        # (a crop narrower than s has only the fill past it: guarded slices)
-        row = np.full((ch, cw), fill, coarse.dtype)
+        # row[c] = max(prev[c], prev[c + s] or the fill past the crop), then the same down
+        # the columns (a crop narrower than s has only the fill past it: guarded slices)
+        row = np.empty((ch, cw), coarse.dtype)
         m = max(cw - s, 0)
-        row[:, :m] = prev[:, cw - m:]
-        np.maximum(row, prev, out=row)
-        col = np.full((ch, cw), fill, coarse.dtype)
+        np.maximum(prev[:, cw - m:], prev[:, :m], out=row[:, :m])
+        np.maximum(prev[:, m:], fill, out=row[:, m:])
+        col = np.empty((ch, cw), coarse.dtype)
         m = max(ch - s, 0)
-        col[:m, :] = row[ch - m:, :]
-        np.maximum(col, row, out=col)
-        full = np.full((h, w), fill, coarse.dtype)
+        np.maximum(row[ch - m:], row[:m], out=col[:m])
+        np.maximum(row[m:], fill, out=col[m:])
+        # (zeros: untouched pages stay unwritten, most of a field is its margin)
+        full = np.zeros((h, w), coarse.dtype) if fill == 0.0 \
+            else np.full((h, w), fill, coarse.dtype)
         full[y0:y1, x0:x1] = col
         out.append(full)
         prev = col

@@ -160,14 +160,18 @@ class LikelihoodField:
         (y0, y1), (x0, x1) = box
         fine = self.fine[y0:y1, x0:x1]
         h, w = fine.shape
-        pad = np.zeros((h + k - 1, w + k - 1), np.float32)
-        pad[:h, :w] = fine
-        row = pad[:, :w].copy()                  # row[i, j] = max(pad[i, j:j+k])
+        # row[i, j] = max(fine[i, j:j+k]), 0 past the crop's end (then the same down the
+        # columns): maxima in another order, the same values
+        row = fine.copy()
         for s in range(1, k):
-            np.maximum(row, pad[:, s:s + w], out=row)
-        col = row[:h].copy()                     # col[i, j] = max(row[i:i+k, j])
+            m = max(w - s, 0)
+            np.maximum(row[:, :m], fine[:, s:s + m], out=row[:, :m])
+            np.maximum(row[:, m:], np.float32(0.0), out=row[:, m:])
+        col = row.copy()
         for s in range(1, k):
-            np.maximum(col, row[s:s + h], out=col)
+            m = max(h - s, 0)
+            np.maximum(col[:m], row[s:s + m], out=col[:m])
+            np.maximum(col[m:], np.float32(0.0), out=col[m:])
         self.coarse[y0:y1, x0:x1] = col
 
     def release(self):
