@@ -8,7 +8,7 @@ from hypothesis import strategies as st
 import numpy as np
 
 from aslam_slam.core import se2
-from aslam_slam.core.block_search import bound_levels
+from aslam_slam.core.block_search import best_first, bound_levels, top_first
 from aslam_slam.core.correlative import LikelihoodField, match
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
@@ -157,3 +157,16 @@ def test_bound_levels_of_small_random_crops_equal_the_plain_maxima(seed, h, w, b
                                   shifted[:h + 20, s:], shifted[s:, s:]])
         assert np.array_equal(got[level], want)
         prev = want
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 10_000), n=st.integers(0, 3000), count=st.integers(1, 400),
+       levels=st.sampled_from([2, 5, 1000]))
+def test_top_first_is_the_full_stable_sorts_head(seed, n, count, levels):
+    rng = np.random.default_rng(seed)
+    values = (rng.integers(0, levels, n) / levels).astype(np.float32)   # many ties
+    values[rng.random(n) < 0.05] = -0.0
+    got = top_first(values, count)
+    assert np.array_equal(got, best_first(values)[:count])
+    if n > count:                                  # the head only, best first
+        assert len(got) == count and values[got[0]] == values.max()

@@ -82,6 +82,20 @@ def best_first(values):
     return np.argsort(-values, kind='stable')
 
 
+def top_first(values, count):
+    """Return best_first(values)[:count] without sorting the rest.
+
+    Every index among the first count has a value at least the count-th largest; those
+    indices, taken in index order and sorted stably, come out as the full sort has them.
+    """
+    n = len(values)
+    if count >= n or n <= 64:
+        return best_first(values)[:count]
+    kth = np.partition(values, n - count)[n - count]       # the count-th largest value
+    cand = np.flatnonzero(values >= kth)
+    return cand[best_first(values[cand])][:count]
+
+
 @lru_cache(maxsize=32)
 def _top_nodes(n_yaw, nb, level):
     """Return the (M, 4) y, ix, iy, level nodes covering every block at the top level."""
@@ -208,11 +222,11 @@ class BlockQueue:
                 kth = np.partition(self.leaf_value, n_leaf - count)[n_leaf - count]
                 grow = np.nonzero(self.inner_value > kth)[0]
             else:
-                grow = best_first(self.inner_value)[:self.grow]
+                grow = top_first(self.inner_value, self.grow)
             if len(grow) == 0:
                 break
             self._split(grow)
-        top = best_first(self.leaf_value)[:count]
+        top = top_first(self.leaf_value, count)
         y, ix, iy = self.leaves.take(top, axis=0).T
         scores = self.leaf_value[top]
         keep = np.ones(len(self.leaves), bool)
