@@ -103,6 +103,18 @@ def test_the_binary_first_pass_is_the_nearest_hits_weight():
     assert out[:, 2].tolist() == pytest.approx([0.0, 0.1, 0.5, 0.8, 1.0, 0.8, 0.5, 0.1, 0.0])
 
 
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 10_000), h=st.integers(1, 30), w=st.integers(1, 30),
+       k=st.integers(1, 9), axis=st.integers(0, 1))
+def test_window_max_is_the_plain_sliding_maximum(seed, h, w, k, axis):
+    a = np.random.default_rng(seed).random((h + k - 1, w + k - 1)).astype(np.float32)
+    got = correlative._window_max(a, k, axis)
+    n = a.shape[axis]
+    want = np.stack([np.take(a, range(j, j + k), axis=axis).max(axis=axis)
+                     for j in range(n - k + 1)], axis=axis)
+    assert np.array_equal(got, want)
+
+
 def _block_max(fine, k):
     """Return coarse[i, j] = max(fine[i:i+k, j:j+k]), cell by cell."""
     h, w = fine.shape

@@ -160,19 +160,10 @@ class LikelihoodField:
         (y0, y1), (x0, x1) = box
         fine = self.fine[y0:y1, x0:x1]
         h, w = fine.shape
-        # row[i, j] = max(fine[i, j:j+k]), 0 past the crop's end (then the same down the
-        # columns): maxima in another order, the same values
-        row = fine.copy()
-        for s in range(1, k):
-            m = max(w - s, 0)
-            np.maximum(row[:, :m], fine[:, s:s + m], out=row[:, :m])
-            np.maximum(row[:, m:], np.float32(0.0), out=row[:, m:])
-        col = row.copy()
-        for s in range(1, k):
-            m = max(h - s, 0)
-            np.maximum(col[:m], row[s:s + m], out=col[:m])
-            np.maximum(col[m:], np.float32(0.0), out=col[m:])
-        self.coarse[y0:y1, x0:x1] = col
+        pad = np.zeros((h + k - 1, w + k - 1), np.float32)
+        pad[:h, :w] = fine
+        row = _window_max(pad, k, 1)             # row[i, j] = max(pad[i, j:j+k])
+        self.coarse[y0:y1, x0:x1] = _window_max(row, k, 0)   # … then max(row[i:i+k, j])
 
     def release(self):
         """Drop the cached padded arrays (padded() builds them again when asked)."""
@@ -210,6 +201,28 @@ class LikelihoodField:
         vals = np.full(ij.shape[:-1], self.outside_value, np.float32)
         vals[ok] = field[ij[..., 1][ok], ij[..., 0][ok]]
         return vals
+
+
+def _window_max(a, k, axis):
+    """Return out[j] = max(a[j:j+k]) along axis (n − k + 1 of them), by doubling spans.
+
+    Maxima of spans 1, 2, 4, … then two overlapping ones: ~log2 k passes instead of k − 1,
+    the same values (a maximum is exact in any order).
+    """
+    def cut(x, lo, hi):
+        sl = [slice(None)] * x.ndim
+        sl[axis] = slice(lo, hi)
+        return x[tuple(sl)]
+    n = a.shape[axis]
+    cur, span = a, 1
+    while 2 * span <= k:
+        m = cur.shape[axis]
+        cur = np.maximum(cut(cur, 0, m - span), cut(cur, span, m))
+        span *= 2
+    out = n - k + 1
+    if span == k:
+        return cut(cur, 0, out) if cur.shape[axis] != out else cur
+    return np.maximum(cut(cur, 0, out), cut(cur, k - span, k - span + out))
 
 
 def _padded(grid, pad, fill=0.0):
