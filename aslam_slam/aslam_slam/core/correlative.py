@@ -84,17 +84,20 @@ def _first_pass_binary(image, weights):
     """Return _pass_rows of a 0 / 1 image: w of the nearest hit along axis 0 (0 if none).
 
     With hits of 1, the maxima leave every cell the largest w_d of a hit d rows away
-    (w falls with d; w_0 = 1): written nearest last, no products are needed.
+    (w falls with d; w_0 = 1): each hit's column is written at ±d, farthest first, so the
+    nearest hit's w stays; no products and only the hits' cells (the same floats).
     """
-    hit = image > 0
-    n = image.shape[0]
-    out = np.zeros(image.shape, np.float32)
-    for d in range(min(len(weights), n - 1), 0, -1):
-        w = weights[d - 1]
-        np.copyto(out[:n - d], w, where=hit[d:])
-        np.copyto(out[d:], w, where=hit[:n - d])
-    np.copyto(out, np.float32(1.0), where=hit)
-    return out
+    reach = len(weights)
+    n, w = image.shape
+    hy, hx = np.nonzero(image > 0)
+    out = np.zeros((n + 2 * reach, w), np.float32)          # reach spare rows each side
+    flat = out.reshape(-1)
+    at = (hy + reach) * w + hx
+    for d in range(min(reach, n - 1), 0, -1):
+        flat[at + d * w] = weights[d - 1]
+        flat[at - d * w] = weights[d - 1]
+    flat[at] = 1.0
+    return out[reach:reach + n]
 
 
 class LikelihoodField:
