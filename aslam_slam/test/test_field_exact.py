@@ -158,22 +158,18 @@ def test_matmul3_is_einsums_product_to_the_bit(n, seed):
 
 @settings(max_examples=40, deadline=None)
 @given(seed=st.integers(0, 10_000), n=st.integers(1, 30), m=st.integers(1, 300),
-       repeat=st.booleans(), permuted=st.booleans())
-def test_normal_pattern_builds_the_csc_matrix_coo_tocsc_builds_to_the_bit(seed, n, m, repeat,
-                                                                          permuted):
+       repeat=st.booleans())
+def test_normal_pattern_builds_the_csc_matrix_coo_tocsc_builds_to_the_bit(seed, n, m, repeat):
     from scipy.sparse import coo_matrix
     rng = np.random.default_rng(seed)
     rows, cols = rng.integers(0, n, m), rng.integers(0, n, m)
     if repeat:                                    # many duplicates, summed in scipy's order
         rows, cols = np.tile(rows, 3), np.tile(cols, 3)
-    order = rng.permutation(n) if permuted else None
-    pattern = NormalPattern(rows, cols, n, order)
+    pattern = NormalPattern(rows, cols, n)
     for _ in range(3):
         vals = rng.normal(0.0, 1.0, len(rows)) * 10.0 ** rng.integers(-8, 8, len(rows))
         vals[rng.random(len(rows)) < 0.1] = -0.0
-        r, c = (rows, cols) if order is None else (np.argsort(order)[rows],
-                                                   np.argsort(order)[cols])
-        want = coo_matrix((vals, (r, c)), shape=(n, n)).tocsc()
+        want = coo_matrix((vals, (rows, cols)), shape=(n, n)).tocsc()
         got = pattern.matrix(vals)
         assert np.array_equal(got.indptr, want.indptr)
         assert np.array_equal(got.indices, want.indices)

@@ -69,16 +69,11 @@ class NormalPattern:
     scipy sorts each column's entries (the same permutation whatever the values: its sort
     compares indices only) and sums duplicates left to right; that order is found once,
     with entry numbers as values, and replayed on every iteration's values: the same
-    floats, without the conversion and sort. order (new → old index), if given, permutes
-    rows and columns alike (the symmetric solve's fill-reducing ordering).
+    floats, without the conversion and sort.
     """
 
-    def __init__(self, rows, cols, size, order=None):
+    def __init__(self, rows, cols, size):
         rows, cols = np.asarray(rows), np.asarray(cols)
-        if order is not None:
-            where = np.empty(size, dtype=np.int64)
-            where[order] = np.arange(size)
-            rows, cols = where[rows], where[cols]
         self.size = size
         index = np.int32 if max(len(rows), size) < 2 ** 31 - 1 else np.int64
         by_col = np.argsort(cols, kind='stable')            # coo_tocsr: appearance order
@@ -219,9 +214,11 @@ class PoseGraph:
         symmetric: factorise the (symmetric positive definite) normal equations with a
         minimum-degree ordering of HᵀH and no pivoting, ~25 % faster than the general LU
         (the same step up to rounding; the online front end keeps the LU it was tuned with).
-        The ordering is found once per set of edges (it depends on the pattern only) and H
-        assembled already permuted: each later factorisation skips the ordering, ~40 %
-        faster again (the same steps up to rounding: ~1e-13).
+        H is then assembled from a pattern kept while the edges stay (NormalPattern: the
+        same matrix, without a conversion per iteration). (Factorising H pre-permuted by the
+        ordering, which skips it, is ~40 % faster but rounds differently: on Intel scans
+        alone at coarse_ambiguity_gap 0.045 the pass's undamped last stages grew that into
+        5.6 mm and a 0.3 mm worse ATE.)
         """
         n = len(self._poses)
         if n < 2 or not self.edges:
@@ -252,7 +249,7 @@ class PoseGraph:
             g_j = np.einsum('eij,ej->ei', bt_o, err)
             if pattern is None:         # the edges stay: so do the blocks' rows and columns
                 pattern = self._normal_pattern(ei, ej, n, fixed, symmetric)
-            gi_at, gj_at, normal, order = pattern
+            gi_at, gj_at, normal = pattern
             vals = np.concatenate((h_ii.ravel(), h_ij.ravel(), h_ij.transpose(0, 2, 1).ravel(),
                                    h_jj.ravel(), np.full(3, 1e9)))
             g = np.zeros(3 * n)
@@ -260,10 +257,8 @@ class PoseGraph:
             np.add.at(g, gj_at, g_j.ravel())
             # (the 1e9 diagonal fixes one node by a stiff prior: the pattern stays the same)
             if symmetric:
-                h = normal.matrix(vals)
-                step = np.empty(3 * n)
-                step[order] = splu(h, permc_spec='NATURAL', diag_pivot_thresh=0.0,
-                                   options={'SymmetricMode': True}).solve(-g[order])
+                step = splu(normal.matrix(vals), permc_spec='MMD_AT_PLUS_A',
+                            diag_pivot_thresh=0.0, options={'SymmetricMode': True}).solve(-g)
             else:
                 h = coo_matrix((vals, normal), shape=(3 * n, 3 * n)).tocsc()
                 step = spsolve(h, -g)
@@ -277,28 +272,20 @@ class PoseGraph:
         return done
 
     def _normal_pattern(self, ei, ej, n, fixed, symmetric):
-        """Return (g_i at, g_j at, NormalPattern or COO (rows, cols), ordering) for the edges.
+        """Return (g_i at, g_j at, NormalPattern or COO (rows, cols)) for the current edges.
 
         Kept while the edges, node count and fixed node stay (the global pass optimises one
-        graph at seven kernel widths); the symmetric ordering is the minimum-degree one the
-        factorisation of HᵀH would pick, taken from one such factorisation.
+        graph at seven kernel widths, ~20 iterations each).
         """
         arrays = self._edge_arrays()
         kept = self._normal
         if kept is not None and kept[0] is arrays and kept[1:4] == (n, fixed, symmetric):
             return kept[4]
         rows, cols, gi_at, gj_at = _block_pattern(ei, ej, fixed)
-        normal, order = (rows, cols), None
-        if symmetric:
-            # (a pattern costs two or three conversions to build: the online front end's
-            # optimisations, two iterations each, convert as before)
-            normal = NormalPattern(rows, cols, 3 * n)
-            probe = normal.matrix(np.ones(len(rows)) + (rows == cols) * 3.0 * len(rows))
-            lu = splu(probe, permc_spec='MMD_AT_PLUS_A', diag_pivot_thresh=0.0,
-                      options={'SymmetricMode': True})
-            order = np.argsort(lu.perm_c)             # column perm_c[k] of H is k-th
-            normal = NormalPattern(rows, cols, 3 * n, order)
-        pattern = (gi_at, gj_at, normal, order)
+        # (a pattern costs two or three conversions to build: the online front end's
+        # optimisations, two iterations each, convert as before)
+        normal = NormalPattern(rows, cols, 3 * n) if symmetric else (rows, cols)
+        pattern = (gi_at, gj_at, normal)
         self._normal = (arrays, n, fixed, symmetric, pattern)
         return pattern
 
