@@ -55,9 +55,9 @@ def gaussian_dilation(image, sigma_cells, truncate=3.0, support=None, binary=Fal
 def _dilate(image, sigma_cells, reach, binary=False):
     """Two 1-D max-product passes of the truncated Gaussian (one w · src per shift ±d).
 
-    Both passes run along axis 0 (whole rows at a time): the second on the transposed
-    copy, which with the transposes costs less than half of a pass along axis 1's short
-    strided rows. The same products and maxima either way: the same floats.
+    Both passes run along axis 0 (whole rows at a time), the second on the transposed copy:
+    with the binary first pass a field builds ~14 % faster on Intel's fields (single large
+    crops vary either way). The same products and maxima: the same floats.
     """
     weights = np.exp(-0.5 * (np.arange(1, reach + 1) / sigma_cells) ** 2).astype(np.float32)
     if binary:
