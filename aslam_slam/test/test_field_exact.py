@@ -1,15 +1,16 @@
-"""Faster exact parts (field, percentile, pose-graph products, candidates) equal plain ones."""
+"""Faster exact parts (field, percentile, pose-graph products and matrix, candidates)."""
 
 import math
 
 from hypothesis import given, settings
 from hypothesis import strategies as st
 import numpy as np
+import pytest
 
 from aslam_slam.core import correlative
 from aslam_slam.core.correlative import LikelihoodField, gaussian_dilation
 from aslam_slam.core.loop_closure import nearest_spread
-from aslam_slam.core.pose_graph import matmul3
+from aslam_slam.core.pose_graph import NormalPattern, matmul3
 
 
 def _sparse_image(seed, shape, n_hits, edge):
@@ -79,6 +80,41 @@ def test_dilation_with_one_product_per_shift_equals_the_plain_passes(seed, h, w,
     assert (out >= img).all() and out.max() == img.max()
 
 
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 10_000), h=st.integers(1, 60), w=st.integers(1, 60),
+       n_hits=st.integers(0, 60), sigma=st.sampled_from([0.6, 1.0, 1.2, 1.6, 2.0]),
+       edge=st.booleans())
+def test_binary_dilation_equals_the_plain_passes(seed, h, w, n_hits, sigma, edge):
+    img = _sparse_image(seed, (h, w), n_hits, edge)
+    reach = int(math.ceil(3.0 * sigma))
+    want = _plain_dilation(img, sigma, reach)
+    assert np.array_equal(correlative._dilate(img, sigma, reach, binary=True), want)
+    out = gaussian_dilation(img, sigma, binary=True)
+    assert out.dtype == np.float32 and np.array_equal(out, want)     # bit for bit
+
+
+def test_the_binary_first_pass_is_the_nearest_hits_weight():
+    img = np.zeros((9, 3), np.float32)
+    img[2, 0] = img[7, 0] = img[4, 2] = 1.0
+    w = np.float32([0.8, 0.5, 0.1])
+    out = correlative._first_pass_binary(img, w)
+    assert out[:, 0].tolist() == pytest.approx([0.5, 0.8, 1.0, 0.8, 0.5, 0.5, 0.8, 1.0, 0.8])
+    assert out[:, 1].tolist() == [0.0] * 9
+    assert out[:, 2].tolist() == pytest.approx([0.0, 0.1, 0.5, 0.8, 1.0, 0.8, 0.5, 0.1, 0.0])
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 10_000), h=st.integers(1, 30), w=st.integers(1, 30),
+       k=st.integers(1, 9), axis=st.integers(0, 1))
+def test_window_max_is_the_plain_sliding_maximum(seed, h, w, k, axis):
+    a = np.random.default_rng(seed).random((h + k - 1, w + k - 1)).astype(np.float32)
+    got = correlative._window_max(a, k, axis)
+    n = a.shape[axis]
+    want = np.stack([np.take(a, range(j, j + k), axis=axis).max(axis=axis)
+                     for j in range(n - k + 1)], axis=axis)
+    assert np.array_equal(got, want)
+
+
 def _block_max(fine, k):
     """Return coarse[i, j] = max(fine[i:i+k, j:j+k]), cell by cell."""
     h, w = fine.shape
@@ -118,6 +154,26 @@ def test_matmul3_is_einsums_product_to_the_bit(n, seed):
     assert np.array_equal(matmul3(x, y), np.einsum('eij,ejk->eik', x, y))
     assert matmul3(x, y).flags.c_contiguous      # einsum over a strided copy sums otherwise
     assert np.array_equal(matmul3(x.transpose(0, 2, 1), y), np.einsum('eki,ekj->eij', x, y))
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 10_000), n=st.integers(1, 30), m=st.integers(1, 300),
+       repeat=st.booleans())
+def test_normal_pattern_builds_the_csc_matrix_coo_tocsc_builds_to_the_bit(seed, n, m, repeat):
+    from scipy.sparse import coo_matrix
+    rng = np.random.default_rng(seed)
+    rows, cols = rng.integers(0, n, m), rng.integers(0, n, m)
+    if repeat:                                    # many duplicates, summed in scipy's order
+        rows, cols = np.tile(rows, 3), np.tile(cols, 3)
+    pattern = NormalPattern(rows, cols, n)
+    for _ in range(3):
+        vals = rng.normal(0.0, 1.0, len(rows)) * 10.0 ** rng.integers(-8, 8, len(rows))
+        vals[rng.random(len(rows)) < 0.1] = -0.0
+        want = coo_matrix((vals, (rows, cols)), shape=(n, n)).tocsc()
+        got = pattern.matrix(vals)
+        assert np.array_equal(got.indptr, want.indptr)
+        assert np.array_equal(got.indices, want.indices)
+        assert np.array_equal(got.data.view(np.int64), want.data.view(np.int64))   # ±0 too
 
 
 def test_loop_verify_with_a_kept_submap_index_equals_a_fresh_one():

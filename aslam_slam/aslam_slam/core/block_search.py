@@ -54,16 +54,19 @@ def bound_levels(coarse, block, levels, fill, support=None):
     ch, cw = prev.shape
     for level in range(1, levels + 1):
         s = block << (level - 1)
-        # (a crop narrower than s has only the fill past it: guarded slices)
-        row = np.full((ch, cw), fill, coarse.dtype)
+        # row[c] = max(prev[c], prev[c + s] or the fill past the crop), then the same down
+        # the columns (a crop narrower than s has only the fill past it: guarded slices)
+        row = np.empty((ch, cw), coarse.dtype)
         m = max(cw - s, 0)
-        row[:, :m] = prev[:, cw - m:]
-        np.maximum(row, prev, out=row)
-        col = np.full((ch, cw), fill, coarse.dtype)
+        np.maximum(prev[:, cw - m:], prev[:, :m], out=row[:, :m])
+        np.maximum(prev[:, m:], fill, out=row[:, m:])
+        col = np.empty((ch, cw), coarse.dtype)
         m = max(ch - s, 0)
-        col[:m, :] = row[ch - m:, :]
-        np.maximum(col, row, out=col)
-        full = np.full((h, w), fill, coarse.dtype)
+        np.maximum(row[ch - m:], row[:m], out=col[:m])
+        np.maximum(row[m:], fill, out=col[m:])
+        # (zeros: untouched pages stay unwritten, most of a field is its margin)
+        full = np.zeros((h, w), coarse.dtype) if fill == 0.0 \
+            else np.full((h, w), fill, coarse.dtype)
         full[y0:y1, x0:x1] = col
         out.append(full)
         prev = col
@@ -77,6 +80,20 @@ def best_first(values):
     (vectorised kernels), and a tie refined first can decide the pose.
     """
     return np.argsort(-values, kind='stable')
+
+
+def top_first(values, count):
+    """Return best_first(values)[:count] without sorting the rest.
+
+    Every index among the first count has a value at least the count-th largest; those
+    indices, taken in index order and sorted stably, come out as the full sort has them.
+    """
+    n = len(values)
+    if count >= n or n <= 64:
+        return best_first(values)[:count]
+    kth = np.partition(values, n - count)[n - count]       # the count-th largest value
+    cand = np.flatnonzero(values >= kth)
+    return cand[best_first(values[cand])][:count]
 
 
 @lru_cache(maxsize=32)
@@ -205,11 +222,11 @@ class BlockQueue:
                 kth = np.partition(self.leaf_value, n_leaf - count)[n_leaf - count]
                 grow = np.nonzero(self.inner_value > kth)[0]
             else:
-                grow = best_first(self.inner_value)[:self.grow]
+                grow = top_first(self.inner_value, self.grow)
             if len(grow) == 0:
                 break
             self._split(grow)
-        top = best_first(self.leaf_value)[:count]
+        top = top_first(self.leaf_value, count)
         y, ix, iy = self.leaves.take(top, axis=0).T
         scores = self.leaf_value[top]
         keep = np.ones(len(self.leaves), bool)
