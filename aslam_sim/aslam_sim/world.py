@@ -45,6 +45,7 @@ class World:
         self.aoi = tuple(float(v) for v in aoi) if aoi is not None else self.bounds()
         self._clearance_cells = None
         self._reachable_cache = {}
+        self._floor_cache = {}
         self.start_pose = (tuple(float(v) for v in start_pose) if start_pose is not None
                            else self._default_start_pose())
 
@@ -243,11 +244,14 @@ class World:
 
     def reachable_floor_mask(self, start_xy, robot_radius_m=DEFAULT_ROBOT_RADIUS_M):
         """Return the free cells the robot's disc can cover: reachable centres grown by r."""
-        centres = self.reachable_mask(start_xy, robot_radius_m)
-        if not centres.any():
-            return centres
-        dist = ndimage.distance_transform_edt(~centres) * self.resolution
-        return (dist <= robot_radius_m + 0.5 * self.resolution) & ~self.occupied
+        key = (round(start_xy[0], 3), round(start_xy[1], 3), round(robot_radius_m, 4))
+        if key not in self._floor_cache:
+            centres = self.reachable_mask(start_xy, robot_radius_m)
+            if centres.any():
+                dist = ndimage.distance_transform_edt(~centres) * self.resolution
+                centres = (dist <= robot_radius_m + 0.5 * self.resolution) & ~self.occupied
+            self._floor_cache[key] = centres
+        return self._floor_cache[key].copy()
 
     def aoi_mask(self, aoi=None):
         """Return cells whose centres lie inside aoi = (x_min, x_max, y_min, y_max)."""

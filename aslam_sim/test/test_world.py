@@ -200,3 +200,19 @@ def test_reachable_mask_empty_when_boxed_in():
     inside = w.reachable_mask((1.45, 1.45), 0.6)
     assert not inside.any()
     assert w.reachable_mask((0.5, 0.5), 0.2).sum() > 100
+
+
+def test_reachable_floor_mask_is_cached_per_start_and_radius_and_returned_as_a_copy():
+    occ = np.zeros((30, 30), bool)
+    occ[:, 15] = True                                   # a wall splits the room
+    w = World(occ, 0.1, (0.0, 0.0), start_pose=(0.5, 0.5, 0.0))
+    left = w.reachable_floor_mask((0.5, 0.5), 0.2)
+    assert left[:, :15].sum() > 300 and not left[:, 15:].any()
+    fresh = World(occ, 0.1, (0.0, 0.0)).reachable_floor_mask((0.5, 0.5), 0.2)
+    assert np.array_equal(left, fresh)
+    left[:] = False                                     # the caller's copy, not the cache
+    assert np.array_equal(w.reachable_floor_mask((0.5, 0.5), 0.2), fresh)
+    right = w.reachable_floor_mask((2.5, 0.5), 0.2)
+    assert right[:, 16:].sum() > 300 and not right[:, :15].any()
+    assert w.reachable_floor_mask((0.5, 0.5), 0.4).sum() < w.reachable_floor_mask(
+        (0.5, 0.5), 0.2).sum() + 1
