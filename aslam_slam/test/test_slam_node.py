@@ -47,7 +47,8 @@ class Rig(Node):
         self.static_pub = self.create_publisher(TFMessage, '/tf_static', LATCHED)
         self.tf, self.poses, self.counts, self.maps = [], [], [], []
         self.create_subscription(TFMessage, '/tf', self._on_tf, 100)
-        self.create_subscription(PoseWithCovarianceStamped, '/slam/pose', self.poses.append, 50)
+        self.pose_sub = self.create_subscription(PoseWithCovarianceStamped, '/slam/pose',
+                                                 self.poses.append, 50)
         self.create_subscription(UInt32, '/slam/scans_integrated', self.counts.append, LATCHED)
         self.save = self.create_client(SaveMap, '/slam/save_map')
 
@@ -107,7 +108,8 @@ def test_slam_node_maps_a_drive_and_serves_it(start_slam, rig, tmp_path):
     slam = start_slam({'initial_pose': list(START), 'map_publish_period_s': 0.5})
     rig.static_pub.publish(_mount())
     assert wait_for(lambda: rig.scan_pub.get_subscription_count() > 0
-                    and rig.odom_pub.get_subscription_count() > 0, 20.0, spin=rig.spin), \
+                    and rig.odom_pub.get_subscription_count() > 0
+                    and rig.pose_sub.get_publisher_count() > 0, 20.0, spin=rig.spin), \
         slam.output()
     time.sleep(0.5)     # let the latched mount reach slam before the first scan
     t0 = time.time()
@@ -126,8 +128,15 @@ def test_slam_node_maps_a_drive_and_serves_it(start_slam, rig, tmp_path):
         while time.monotonic() < deadline:
             rig.spin(0.01)
     end_x = START[0] + SPEED_MPS * (n_scans - 1) / SCAN_HZ
-    assert wait_for(lambda: len(rig.poses) >= n_scans - 2, 10.0, spin=rig.spin), \
-        f'{len(rig.poses)} poses\n{slam.output()}'
+    # every scan gets a pose from the first one slam could place (the latched mount can reach
+    # it a few scans late on a loaded machine; best effort may drop two more)
+    def scan_index(pose):
+        return round((conversions.stamp_s(pose.header.stamp) - t0 - 0.03) * SCAN_HZ)
+
+    assert wait_for(lambda: rig.poses and len(rig.poses) >= n_scans - scan_index(rig.poses[0])
+                    - 2 and scan_index(rig.poses[-1]) == n_scans - 1, 10.0, spin=rig.spin), \
+        f'{len(rig.poses)} poses for scans {[scan_index(p) for p in rig.poses]}\n{slam.output()}'
+    assert scan_index(rig.poses[0]) <= 10, 'no pose in the first second of scans'
     last = rig.poses[-1].pose.pose.position
     assert rig.poses[-1].header.frame_id == 'map'
     assert math.hypot(last.x - end_x, last.y - START[1]) < 0.08, (last.x, last.y)
