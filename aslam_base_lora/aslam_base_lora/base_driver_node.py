@@ -10,6 +10,7 @@ the link run from a steady (wall) timer with the node clock (sim time in simulat
 from collections import deque
 import math
 import sys
+import termios
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseWithCovarianceStamped, Twist
@@ -425,8 +426,10 @@ class BaseDriverNode(Node):
             for frame in self.link.poll(self.now_s()):
                 self.serial.write(frame)
             self.serial.flush()
-        except (serial.SerialException, OSError):
-            pass
+        except (serial.SerialException, OSError, termios.error) as exc:
+            # the port went away first (USB unplugged, the emulator's pty closed): tcdrain()
+            # raises termios.error, which is no OSError
+            self.get_logger().warning(f'STOP on shutdown not sent: {exc}')
         self._close()
 
 
