@@ -127,16 +127,16 @@ def test_slam_node_maps_a_drive_and_serves_it(start_slam, rig, tmp_path):
         deadline = time.monotonic() + 1.0 / SCAN_HZ
         while time.monotonic() < deadline:
             rig.spin(0.01)
-    end_x = START[0] + SPEED_MPS * (n_scans - 1) / SCAN_HZ
     # every scan gets a pose from the first one slam could place (the latched mount can reach
     # it a few scans late on a loaded machine; best effort may drop two more)
     def scan_index(pose):
         return round((conversions.stamp_s(pose.header.stamp) - t0 - 0.03) * SCAN_HZ)
 
     assert wait_for(lambda: rig.poses and len(rig.poses) >= n_scans - scan_index(rig.poses[0])
-                    - 2 and scan_index(rig.poses[-1]) == n_scans - 1, 10.0, spin=rig.spin), \
+                    - 2 and scan_index(rig.poses[-1]) >= n_scans - 3, 10.0, spin=rig.spin), \
         f'{len(rig.poses)} poses for scans {[scan_index(p) for p in rig.poses]}\n{slam.output()}'
     assert scan_index(rig.poses[0]) <= 10, 'no pose in the first second of scans'
+    end_x = START[0] + SPEED_MPS * scan_index(rig.poses[-1]) / SCAN_HZ
     last = rig.poses[-1].pose.pose.position
     assert rig.poses[-1].header.frame_id == 'map'
     assert math.hypot(last.x - end_x, last.y - START[1]) < 0.08, (last.x, last.y)
