@@ -19,6 +19,11 @@ DEFAULT_ROBOT_RADIUS_M = 0.25
 HALF_DIAGONAL = math.sqrt(0.5)   # in cells
 
 
+def _disc_key(start_xy, robot_radius_m):
+    """Return the cache key of a robot disc's start and radius (mm / 0.1 mm rounding)."""
+    return round(start_xy[0], 3), round(start_xy[1], 3), round(robot_radius_m, 4)
+
+
 class WorldError(ValueError):
     """A world that cannot be loaded or built."""
 
@@ -221,8 +226,7 @@ class World:
         is the connected component holding the start cell (or the nearest passable cell
         within one robot radius of it). Empty if the start is boxed in.
         """
-        key = (round(start_xy[0], 3), round(start_xy[1], 3), round(robot_radius_m, 4),
-               connectivity)
+        key = (*_disc_key(start_xy, robot_radius_m), connectivity)
         if key in self._reachable_cache:
             return self._reachable_cache[key].copy()
         passable = self.clearance_m() >= robot_radius_m
@@ -244,7 +248,7 @@ class World:
 
     def reachable_floor_mask(self, start_xy, robot_radius_m=DEFAULT_ROBOT_RADIUS_M):
         """Return the free cells the robot's disc can cover: reachable centres grown by r."""
-        key = (round(start_xy[0], 3), round(start_xy[1], 3), round(robot_radius_m, 4))
+        key = _disc_key(start_xy, robot_radius_m)
         if key not in self._floor_cache:
             centres = self.reachable_mask(start_xy, robot_radius_m)
             if centres.any():
