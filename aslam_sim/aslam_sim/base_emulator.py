@@ -51,6 +51,10 @@ class _SimRobotIO:
     def read_encoders(self):
         return self._sim.wheel_angles_rad
 
+    def read_encoders_stamped(self):
+        """Wheel angles and the sim time they belong to (see Simulation.encoder_reading)."""
+        return self._sim.encoder_reading()
+
     def set_velocity(self, vx, vy, wz):
         self._sim.set_body_velocity(vx, vy, wz)
 

@@ -52,6 +52,16 @@ class Simulation:
         with self.lock:
             return self.robot.wheel_angles_rad.copy()
 
+    def encoder_reading(self):
+        """Return (wheel angles [rad], sim time [s]) of one physics state, read together.
+
+        The firmware's odometry divides the angle change by the time between two readings;
+        reading the clock first and the encoders later lets physics steps fall in between
+        on a loaded machine (a 0.1 s stall made a 0.36 m/s drive report 1.1 m/s).
+        """
+        with self.lock:
+            return self.robot.wheel_angles_rad.copy(), self.clock.now()
+
     @property
     def collisions(self):
         with self.lock:
@@ -90,10 +100,10 @@ class Simulation:
 
     def step(self):
         """Advance physics and sim time by one dt."""
-        with self.lock:
+        with self.lock:         # the clock moves with the state: snapshots see both at once
             self.robot.step(self.dt_s)
             self.steps += 1
-        self.clock.advance(self.dt_s)
+            self.clock.advance(self.dt_s)
 
     def run_unpaced(self, duration_s):
         """Step as fast as possible for duration_s of sim time (tests, batch runs)."""

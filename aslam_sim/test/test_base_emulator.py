@@ -143,3 +143,35 @@ def test_socket_url(rig):
     r = rig(link='socket://127.0.0.1:0')
     assert r.pump(lambda: r.host.link_up, 20)
     assert r.emu.firmware.endpoint.has_session
+
+
+def test_firmware_odometry_twist_is_right_when_physics_runs_on_while_it_waits():
+    """The firmware thread reads the clock, then waits for the CPU while physics steps on.
+
+    Its wheel-odometry twist is the angle change over the time between two encoder readings:
+    with the clock read before the wait and the encoders after it, a 0.3 m/s drive reported
+    up to several times that (seen under load as a 1.1 m/s twist, which SLAM extrapolated
+    into a 1.3 m jump). The reading's own sim time must be used.
+    """
+    from aslam_base_lora.core.kinematics import MecanumGeometry
+    from aslam_sim.base_emulator import _SimRobotIO
+    from aslam_sim.base_firmware.firmware import BaseFirmware
+
+    sim = Simulation(World.builtin('paper_corridor'))
+    fw = BaseFirmware(KEY, _SimRobotIO(sim), RadioConfig(),
+                      DutyCycleBudget(sub_band('EU868', 'g3')), MecanumGeometry())
+    sim.set_body_velocity(0.3, 0.0, 0.0)
+    sim.run_unpaced(2.0)                      # past the acceleration ramp
+    speeds, stamps = [], []
+    for k in range(60):
+        now = sim.clock.now()
+        for _ in range(k % 7):                # 0–60 ms of physics between clock and encoders
+            sim.step()
+        fw.step(now)
+        speeds.append(math.hypot(*fw.odometry.twist[:2]))
+        stamps.append(fw.odometry.last_update_s)
+        sim.run_unpaced(0.05)
+    speeds = speeds[2:]
+    assert max(abs(v - 0.3) for v in speeds) < 0.01, speeds
+    # the odometry is stamped with the reading's time: base time = sim time - firmware start
+    assert stamps[-1] == pytest.approx(sim.clock.now() - 0.05 - fw.t0_s, abs=1e-9)

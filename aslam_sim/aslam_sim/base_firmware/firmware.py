@@ -2,7 +2,8 @@
 
 Sans-IO like the host link: ``feed(data, now)`` with bytes the radio received, ``step(now)``
 runs the control loop and returns the frames to put on air. The robot is reached only through
-``io`` (``read_encoders()``, ``set_velocity(vx, vy, wz)``, ``bumper_count()``), so the same code
+``io`` (``read_encoders()``, ``set_velocity(vx, vy, wz)``, ``bumper_count()``; optionally
+``read_encoders_stamped()`` -> (angles, time read)), so the same code
 would sit on a microcontroller behind real motor drivers. Behaviour is specified in
 aslam_base_lora/docs/lora_protocol.md section 6.
 """
@@ -104,6 +105,19 @@ class BaseFirmware:
         return min(times)
 
     # -- helpers -----------------------------------------------------------------------------
+    def _read_encoders(self, now_s):
+        """Return (wheel angles, base time of the reading).
+
+        An io with read_encoders_stamped() gives the time the angles were sampled at (a
+        simulator whose physics runs on while this loop waits for the CPU); else the reading
+        is taken as made at now_s, as on a microcontroller that reads its timer with them.
+        """
+        stamped = getattr(self.io, 'read_encoders_stamped', None)
+        if stamped is None:
+            return self.io.read_encoders(), self.base_time_s(now_s)
+        angles, t_s = stamped()
+        return angles, self.base_time_s(max(t_s, now_s))
+
     def _telemetry_period(self, requested_s):
         toa = time_on_air(ODOM_FRAME_LEN, self.radio)
         floor = toa / (self.cfg.telemetry_share * self.budget.band.duty_limit)
@@ -249,7 +263,7 @@ class BaseFirmware:
         return self._transmit(now_s)
 
     def _control(self, now_s):
-        pose = self.odometry.update(self.io.read_encoders(), self.base_time_s(now_s))
+        pose = self.odometry.update(*self._read_encoders(now_s))
         bumper = self.io.bumper_count()
         hit = self._bumper is not None and bumper > self._bumper
         self._bumper = bumper
