@@ -19,6 +19,13 @@ SPEED = 2.0                     # 3 is too fast for SLAM on a loaded 2-core mach
 WALL_LIMIT_S = 240
 
 
+def _tail(path, lines=25):
+    """Return the last lines of a node log for the failure message (CI shows no files)."""
+    if not path.is_file():
+        return f'\n({path.name}: none)'
+    return f'\n--- {path.name} ---\n' + '\n'.join(path.read_text().splitlines()[-lines:])
+
+
 @pytest.mark.slow
 @pytest.mark.timeout(WALL_LIMIT_S + 60)
 def test_demo_explores_small_rooms_and_finishes_at_home(tmp_path, ros_domain):
@@ -28,12 +35,14 @@ def test_demo_explores_small_rooms_and_finishes_at_home(tmp_path, ros_domain):
            '--domain', str(ros_domain), '--key-file', str(tmp_path / 'lora.key'),
            '--timeout', str(WALL_LIMIT_S - 60), '--startup-timeout', '60']
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=WALL_LIMIT_S)
-    log = proc.stdout[-6000:] + proc.stderr[-3000:]
+    log = proc.stdout[-6000:] + proc.stderr[-3000:] + _tail(out / 'logs' / 'explorer.log')
     assert (out / 'report.json').is_file(), log
     report = json.loads((out / 'report.json').read_text())
-    summary = {k: report.get(k) for k in ('status', 'coverage_pct', 'reachable_coverage_pct',
-                                          'iterations', 'path_length_m', 'collisions',
-                                          'finished_at_home', 'ate_rmse_m')}
+    summary = {k: report.get(k) for k in ('status', 'message', 'coverage_pct',
+                                          'reachable_coverage_pct', 'iterations',
+                                          'path_length_m', 'collisions', 'finished_at_home',
+                                          'ate_rmse_m')}
+    print(summary, log, sep='\n')      # pytest shows a failed test's stdout whole
     assert proc.returncode == 0, (summary, log)
     assert report['status'] == 'DONE', (summary, log)
     assert report['coverage_pct'] >= 95.0, (summary, log)
