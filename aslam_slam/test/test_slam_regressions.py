@@ -44,3 +44,35 @@ def test_odometry_resuming_after_a_stale_gap_does_not_jump_along_the_corridor():
     traj = slam.trajectory()
     err = np.hypot(*(traj[:, 1:3] - rec.reference[:, 1:3]).T)
     assert err.max() < 0.25, (err.max(), traj[np.argmax(err)], rec.reference[np.argmax(err)])
+
+
+def test_a_sample_with_a_wrong_twist_does_not_make_the_pose_jump_back():
+    """Demo small_rooms under load: one /odom sample's twist ~4x too high, pose jumped 1.3 m.
+
+    The scans past that sample got priors extrapolated at that twist, which ICP rejected
+    scan by scan (the room constrains every direction). The next sample put the odometry
+    ~0.9 m behind the extrapolation, and the prior starting from the extrapolated value
+    took all of it back in one scan: a jump ICP could not undo. The pose is right, so the
+    prior must start from the odometry as known now when the two are that far apart.
+    Here the twist is 6x too high (the demo's was at the start of a drive, from rest; at
+    cruise speed ICP undid 3.5x): the old prior start gave 1.1–1.6 m of error.
+    """
+    from dataclasses import replace
+
+    from aslam_sim.slam_recording import simulate
+    rec = simulate('small_rooms', ((0.6, 0.6), (2.6, 1.1), (4.6, 1.7)), speed_mps=0.35,
+                   scan_hz=5.0, odom_hz=1.0)
+    assert rec.notes['collisions'] == 0
+    moving = [i for i, o in enumerate(rec.odometry) if np.hypot(*o.twist[:2]) > 0.1]
+    bad = moving[0]
+    odometry = list(rec.odometry)
+    odometry[bad] = replace(odometry[bad], twist=tuple(6.0 * v for v in odometry[bad].twist))
+    slam = Slam(SlamConfig(initial_pose=rec.notes['start_pose']))
+    for kind, item in replace(rec, odometry=odometry).events():
+        if kind == 'odom':
+            slam.add_odometry(item.stamp_s, item.pose, item.twist)
+        else:
+            slam.process_scan(item.stamp_s, item.ranges_m, item.angles_rad, rec.laser_mount)
+    traj = slam.trajectory()
+    err = np.hypot(*(traj[:, 1:3] - rec.reference[:, 1:3]).T)
+    assert err.max() < 0.2, (err.max(), traj[np.argmax(err)], rec.reference[np.argmax(err)])

@@ -38,6 +38,10 @@ from aslam_slam.core.scan_points import scan_to_rays
 
 COARSE_MODES = ('auto', 'always', 'never')
 M2O_PENDING = 100        # scans past the last odometry sample kept for map→odom
+# An odometry prior starts where the previous one ended, so that what the registration took
+# of an extrapolation's error is taken back; an error larger than this (the previous scan's
+# odometry, extrapolated then, bracketed by samples since) is not: see Slam._prior_start.
+PRIOR_TAKEBACK_MAX_M = 0.5
 
 
 @dataclass(frozen=True)
@@ -225,13 +229,7 @@ class Slam:
         motion = None
         # Odometry always places the odom frame (map→odom); it is a prior only if wanted.
         if cfg.use_odometry and odom is not None:
-            last = self._last_odom
-            if last is None and self._last_stamp is not None \
-                    and self._last_stamp >= self.odometry.earliest_stamp:
-                # Odometry is back after scans without it (stale, e.g. a late /odom burst):
-                # the prior is the motion since the previous scan, not since the last scan
-                # that had odometry, which the registration has already moved on from.
-                last = self.odometry.pose_at(self._last_stamp)
+            last = self._prior_start()
             if last is not None:
                 motion = se2.relative(last, odom)
         guess = ambiguity = None
@@ -387,6 +385,29 @@ class Slam:
         return out
 
     # ---------------------------------------------------------------- helpers
+    def _prior_start(self):
+        """Return the odometry pose the next prior starts from (None: no prior).
+
+        The previous scan's odometry as used then: over LoRa that scan was often past the
+        newest sample, so it was extrapolated, and the registration took some of that
+        error (ICP converges near its prediction); starting here takes it back (measured
+        better on paper_corridor than starting from the pose as known now). But an error
+        over PRIOR_TAKEBACK_MAX_M is no stop's overshoot (those were ≤ 0.27 m): it is a
+        wrong twist, which ICP rejected scan by scan, and taken back it became a jump the
+        other way that ICP could not undo (seen: 1.3 m in a room after a twist 3x too
+        high). Then, and when odometry is back after scans without it (stale, a late /odom
+        burst), the prior starts from the previous scan's odometry as known now, not from
+        the last scan that had odometry, which the registration has already moved on from.
+        """
+        if self._last_stamp is None or self._last_stamp < self.odometry.earliest_stamp:
+            return self._last_odom
+        known = self.odometry.pose_at(self._last_stamp)
+        used = self._last_odom
+        if used is not None and math.hypot(*se2.relative(known, used)[:2]) \
+                <= PRIOR_TAKEBACK_MAX_M:
+            return used
+        return known
+
     def _odometry_at(self, stamp_s):
         cfg = self.config
         if len(self.odometry) == 0:
