@@ -57,7 +57,7 @@ class Simulation:
 
         The firmware's odometry divides the angle change by the time between two readings;
         reading the clock first and the encoders later lets physics steps fall in between
-        on a loaded machine (a 0.1 s stall made a 0.36 m/s drive report 1.1 m/s).
+        on a loaded machine (a drive at about 0.3 m/s reported 1.26 m/s).
         """
         with self.lock:
             return self.robot.wheel_angles_rad.copy(), self.clock.now()

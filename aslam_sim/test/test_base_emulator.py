@@ -150,7 +150,7 @@ def test_firmware_odometry_twist_is_right_when_physics_runs_on_while_it_waits():
 
     Its wheel-odometry twist is the angle change over the time between two encoder readings:
     with the clock read before the wait and the encoders after it, a 0.3 m/s drive reported
-    up to several times that (seen under load as a 1.1 m/s twist, which SLAM extrapolated
+    up to several times that (seen under load as a 1.26 m/s twist, which SLAM extrapolated
     into a 1.3 m jump). The reading's own sim time must be used.
     """
     from aslam_base_lora.core.kinematics import MecanumGeometry

@@ -394,8 +394,8 @@ class Slam:
         better on paper_corridor than starting from the pose as known now). But an error
         over PRIOR_TAKEBACK_MAX_M is no stop's overshoot (those were ≤ 0.27 m): it is a
         wrong twist, which ICP rejected scan by scan, and taken back it became a jump the
-        other way that ICP could not undo (seen: 1.3 m in a room after a twist 3x too
-        high). Then, and when odometry is back after scans without it (stale, a late /odom
+        other way that ICP could not undo (seen: 1.3 m in a room after a twist about 4x
+        too high). Then, and when odometry is back after scans without it (stale, a late /odom
         burst), the prior starts from the previous scan's odometry as known now, not from
         the last scan that had odometry, which the registration has already moved on from.
         """
