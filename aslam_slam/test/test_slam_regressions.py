@@ -2,6 +2,7 @@
 
 import numpy as np
 
+from aslam_slam import pipeline
 from aslam_slam.core.slam import Slam, SlamConfig
 
 
@@ -67,12 +68,8 @@ def test_a_sample_with_a_wrong_twist_does_not_make_the_pose_jump_back():
     bad = moving[0]
     odometry = list(rec.odometry)
     odometry[bad] = replace(odometry[bad], twist=tuple(6.0 * v for v in odometry[bad].twist))
-    slam = Slam(SlamConfig(initial_pose=rec.notes['start_pose']))
-    for kind, item in replace(rec, odometry=odometry).events():
-        if kind == 'odom':
-            slam.add_odometry(item.stamp_s, item.pose, item.twist)
-        else:
-            slam.process_scan(item.stamp_s, item.ranges_m, item.angles_rad, rec.laser_mount)
-    traj = slam.trajectory()
+    run = pipeline.run(replace(rec, odometry=odometry), SlamConfig(),
+                       initial_pose=rec.notes['start_pose'], finalize=False)
+    traj = run.slam.trajectory()
     err = np.hypot(*(traj[:, 1:3] - rec.reference[:, 1:3]).T)
     assert err.max() < 0.2, (err.max(), traj[np.argmax(err)], rec.reference[np.argmax(err)])
