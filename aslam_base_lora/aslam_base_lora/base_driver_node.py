@@ -127,6 +127,7 @@ class BaseDriverNode(Node):
                                    cancel_callback=lambda _: CancelResponse.ACCEPT)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._steady = steady
+        self._clock_wait_logged = False
         self.create_timer(self.s.poll_period_s, self.on_poll, clock=steady)
         self.create_timer(self.s.status_period_s, self.on_status, clock=steady)
         share = self.link.frame_toa(0) / self.s.link.keepalive_period_s / self.s.band.duty_limit
@@ -167,6 +168,16 @@ class BaseDriverNode(Node):
         if self.serial is None:
             self._open()
         now = self.now_s()
+        if now <= 0.0:
+            # use_sim_time before the first /clock: ROS time reads 0 until it comes, and
+            # then jumps to the sim's time. A session opened at 0 would see every age jump
+            # by that much (on a loaded machine "no telemetry for 7.1 s: link down" right
+            # after the first session), so the link waits for the clock.
+            if not self._clock_wait_logged:
+                self._clock_wait_logged = True
+                self.get_logger().info('use_sim_time: waiting for /clock before opening '
+                                       'the link')
+            return
         try:
             if self.serial is not None:
                 waiting = self.serial.in_waiting

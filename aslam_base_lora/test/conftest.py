@@ -24,7 +24,8 @@ def key_file(tmp_path):
 class SimBase:
     """Simulation + BaseFirmwareEmulator + /clock publisher, all in this process."""
 
-    def __init__(self, ctx, link_path, key, speed=5.0, world='paper_corridor', **emu_options):
+    def __init__(self, ctx, link_path, key, speed=5.0, world='paper_corridor', clock_delay_s=0.0,
+                 **emu_options):
         import rclpy
         from rclpy.qos import QoSProfile
         from rosgraph_msgs.msg import Clock
@@ -42,12 +43,17 @@ class SimBase:
         self._node = rclpy.create_node('test_sim_clock', context=ctx)
         self._clock_pub = self._node.create_publisher(Clock, '/clock', QoSProfile(depth=10))
         self._clock_msg = Clock
+        self._clock_delay_s = clock_delay_s
+        self.clock_started = None        # monotonic time of the first /clock message
         self._threads = [threading.Thread(target=self.sim.run, args=(self._stop,), daemon=True),
                          threading.Thread(target=self._publish_clock, daemon=True)]
         for t in self._threads:
             t.start()
 
     def _publish_clock(self):
+        if self._stop.wait(self._clock_delay_s):
+            return
+        self.clock_started = time.monotonic()
         while not self._stop.is_set():
             t = self.sim.clock.now()
             msg = self._clock_msg()
@@ -69,7 +75,10 @@ class SimBase:
 
 @pytest.fixture
 def sim_base(rclpy_context, tmp_path):
-    """Make SimBase objects: ``sim_base(key, speed=5, **emulator_options)``; closed at teardown."""
+    """Make SimBase objects: ``sim_base(key, speed=5, clock_delay_s=0, **emulator_options)``.
+
+    clock_delay_s holds /clock back that long (wall) while the sim runs. Closed at teardown.
+    """
     made = []
 
     def _make(key, **kwargs):

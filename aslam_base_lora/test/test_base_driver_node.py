@@ -120,6 +120,28 @@ def test_path_delivered_and_followed_under_loss(launch, sim_base, client, key_fi
 
 
 @pytest.mark.timeout(90)
+def test_link_waits_for_the_first_clock_with_use_sim_time(launch, sim_base, client, key_file):
+    """Sim time reads 0 until /clock comes: the link opens then, and no age jumps past it.
+
+    The sim runs at 5x for 5 s of wall time before its first /clock (25 s of sim time). A
+    session opened at time 0 would see the telemetry's age jump by those 25 s when the clock
+    came and report the link down (seen under load: "no telemetry for 7.1 s: link down"
+    1.8 s after the first session, then a second session).
+    """
+    sb = sim_base(key_file.read_bytes(), speed=5.0, clock_delay_s=5.0)
+    driver = launch('aslam_base_lora', 'base_driver', driver_params(sb.link_path, key_file))
+    assert wait_for(lambda: sb.clock_started is not None and client.status
+                    and client.status[-1].link_up, 40, spin=client.spin), driver.output()[-2000:]
+    # the link has had 3 s of wall time (15 s of sim time) with the clock running
+    assert wait_for(lambda: time.monotonic() > sb.clock_started + 3.0, 10, spin=client.spin)
+    out = driver.output()
+    assert 'waiting for /clock' in out, out[-2000:]
+    assert 'link down' not in out, out[-2000:]
+    assert out.count('session with the base') == 1, out[-2000:]
+    assert client.status[-1].link_up
+
+
+@pytest.mark.timeout(90)
 def test_link_cut_stops_robot_within_command_timeout(launch, sim_base, client, key_file):
     """Cutting the radio mid-path: the base commands zero within the 1 s deadman."""
     sb = sim_base(key_file.read_bytes(), speed=3.0)
