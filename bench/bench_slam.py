@@ -10,8 +10,10 @@ Intel runs that give the real-time factor run one at a time, alone, in this proc
   published for Intel (Kümmerle et al. 2009, mean relative error): scan matching 0.22 m,
   GMapping 0.070 m, graph mapping 0.031 m. Then the global pass (Slam.finalize: wide loop
   search, robust optimisation) on the same run: ATE before and after it, and its seconds.
-  ``--gaps`` adds a table of both at coarse_ambiguity_gap 0.035 / 0.04 / 0.045 (the front end
-  is chaotic across these).
+  ``--gaps`` adds a table of both at coarse_ambiguity_gap 0.02, 0.025, ..., 0.06 (the front end
+  is chaotic across these), with the front end's worst heading error after scan 760 (the
+  once-visited centre, entered at 1 m and 3–4 s per scan), which decides whether the pass can
+  repair the run: its candidates are the keyframes within 10 m of the estimate.
 - Intel with a drifted copy of its odometry (2 % scale, 0.01 rad/m yaw bias, noise); baselines:
   that odometry alone, and scans alone.
 - MIT CSAIL (1988 scans, raw odometry): revisit consistency (median distance between scans of
@@ -77,8 +79,9 @@ def job_intel(mode, gap=None):
         # Scans alone break down where the robot enters the unmapped centre (scan ~761,
         # little overlap) and goes down its 1 m corridor (~823): the figure before that, apart.
         traj = slam.trajectory()
-        before.update(ate_head=evaluation.ate(traj[:INTEL_HEAD], ref[:INTEL_HEAD])['rmse_m'],
-                      ate=evaluation.ate(traj, ref)['rmse_m'])
+        head = evaluation.ate(traj[:INTEL_HEAD], ref[:INTEL_HEAD])
+        before.update(ate_head=head['rmse_m'], ate=evaluation.ate(traj, ref)['rmse_m'],
+                      tail_yaw_deg=_tail_heading_deg(traj, ref, head['alignment']))
 
     # as offline_slam runs it: every scan, then (scans alone) the global pass
     run = pipeline.run(rec, config, use_odometry=mode == 'odom', finalize=mode == 'scans',
@@ -96,6 +99,20 @@ def job_intel(mode, gap=None):
                    pass_ran=stats is not None,
                    pass_isolated=len(stats['isolated']) if stats else 0)
     return mode if gap is None else f'gap {gap}', out
+
+
+def _tail_heading_deg(traj, ref, alignment, window=20):
+    """Worst |median heading error| (degrees) over windows of scans after INTEL_HEAD.
+
+    The trajectory is put on the reference by the alignment of its first INTEL_HEAD scans.
+    """
+    from aslam_slam import evaluation
+    from aslam_slam.core import se2
+    i, j = evaluation.associate(traj[:, 0], ref[:, 0], 0.05)
+    keep = i >= INTEL_HEAD
+    err = se2.wrap_angle(traj[i[keep], 3] + alignment[2] - ref[j[keep], 3])
+    med = [abs(float(np.median(err[k:k + window]))) for k in range(0, len(err), window)]
+    return float(np.degrees(max(med))) if med else 0.0
 
 
 def _odometry_at(rec, stamps):
@@ -205,14 +222,14 @@ def job_featureless(_):
 JOBS = ((job_csail, None), (job_intel, 'scans_old'), (job_sim, None), (job_featureless, None),
         (job_breezy, None))
 ALONE = ((job_intel, 'scans'), (job_intel, 'odom'))     # timed with nothing else of ours running
-GAPS = (0.035, 0.04, 0.045)
+GAPS = tuple(round(0.02 + 0.005 * k, 3) for k in range(9))   # 0.02 … 0.06
 
 
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument('--workers', type=int, default=2)
     p.add_argument('--gaps', action='store_true',
-                   help='also Intel scans alone at coarse_ambiguity_gap 0.035 / 0.04 / 0.045')
+                   help='also Intel scans alone at coarse_ambiguity_gap 0.02, 0.025, ..., 0.06')
     args, _ = p.parse_known_args(argv)
     t0 = time.perf_counter()
     load0 = os.getloadavg()
@@ -280,11 +297,17 @@ def main(argv=None):
         if n == 0:
             print('-+-'.join('-' * w for w in widths))
     if args.gaps:
-        print('\nIntel scans alone | ATE before pass | after | first 760 before | after | pass s')
+        print('\nIntel scans alone | ATE before pass | after | first 760 before | after | '
+              'worst heading after 760, before the pass | pass s')
         for g in GAPS:
             v = r[f'gap {g}']
             print(f'gap {g:<5}          | {v["ate"]:.3f}           | {v["pass_ate"]:.3f} | '
-                  f'{v["ate_head"]:.3f}            | {v["pass_head"]:.3f} | {v["pass_s"]:.1f}')
+                  f'{v["ate_head"]:.3f}            | {v["pass_head"]:.3f} | '
+                  f'{v["tail_yaw_deg"]:5.1f}°{"":34}| {v["pass_s"]:.1f}')
+        after = np.array([r[f'gap {g}']['pass_ate'] for g in GAPS])
+        print(f'after the pass: {int((after <= 0.10).sum())} of {len(GAPS)} ≤ 0.10 m, '
+              f'{int((after <= 0.15).sum())} ≤ 0.15 m, {int((after > 0.5).sum())} > 0.5 m; '
+              f'median {np.median(after):.3f} m')
     loops = {k: v.get('loops') for k, v in r.items() if 'loops' in v}
     print(f'\nloop closures: {loops}; bench wall time {time.perf_counter() - t0:.0f} s; '
           f'load average {load0[0]:.1f} at start, {os.getloadavg()[0]:.1f} at the end')
