@@ -154,6 +154,51 @@ def test_global_pass_repairs_a_run_with_a_wrong_sequential_edge():
     assert len(g.edges) < len(out.edges)                  # the input graph is left as it was
 
 
+DRIFT_INFO = np.diag([400.0, 400.0, 400.0])    # sequential edges of a drifting front end
+
+
+def _drifting_front_end(true, start, yaw_bias, info=DRIFT_INFO):
+    """Estimate and graph of a front end whose every edge after keyframe start turns yaw_bias."""
+    est = [tuple(true[0])]
+    g = PoseGraph()
+    g.add_node(true[0])
+    for k in range(1, len(true)):
+        z = se2.relative(tuple(true[k - 1]), tuple(true[k]))
+        if k > start:
+            z = (z[0], z[1], z[2] + yaw_bias)
+        est.append(se2.compose(est[-1], z))
+        g.add_node(est[-1])
+        g.add_edge(k - 1, k, z, info)
+    return np.array(est), g
+
+
+def test_keyframes_the_first_optimisation_moved_far_are_searched_again_around_it():
+    """A heading drift on the second lap: 10 m off by its end, beyond the first round's reach.
+
+    The first round closes the start of the lap and moves the rest of it metres; searched
+    again around that estimate, the middle of the lap closes too (as Intel's rooms after its
+    once-visited centre did at two of nine front ends).
+    """
+    true = _laps()
+    lap = len(true) // 2
+    est, g = _drifting_front_end(true, lap + 5, 0.03)
+    scans = _scans(true, _world())
+    travel = np.arange(len(true), dtype=float)
+    assert _errors(est, true).max() > 10.0
+    mid = slice(lap + 32, lap + 36)
+    runs = {}
+    for moved_m in (0.0, 1.0):
+        config = GlobalPassConfig(every=2, max_candidates=2, research_moved_m=moved_m)
+        runs[moved_m] = run_global_pass(g, scans, travel, config)
+    (once, s0), (again, s1) = runs[0.0], runs[1.0]
+    assert s0['moved_keyframes'] == 0 and s0['moved_closures'] == 0
+    assert s1['wide_closures'] == s0['wide_closures']        # the same first round
+    assert s1['moved_keyframes'] >= 5 and s1['moved_closures'] >= 5, s1
+    assert _errors(once.poses, true)[mid].min() > 0.25       # measured 0.30-1.05 m
+    assert _errors(again.poses, true)[mid].max() < 0.1       # measured 0.01-0.08 m
+    assert _errors(again.poses, true).max() < 0.7 * _errors(once.poses, true).max()
+
+
 def test_finalize_runs_for_scans_alone_only_and_validates_its_settings():
     with pytest.raises(ValueError, match='every'):
         Slam(SlamConfig(global_pass=GlobalPassConfig(every=0)))
@@ -161,6 +206,8 @@ def test_finalize_runs_for_scans_alone_only_and_validates_its_settings():
         Slam(SlamConfig(global_pass=GlobalPassConfig(phi_schedule=())))
     with pytest.raises(ValueError, match='broken_scans'):
         Slam(SlamConfig(global_pass=GlobalPassConfig(broken_scans='spline')))
+    with pytest.raises(ValueError, match='research_moved_m'):
+        Slam(SlamConfig(global_pass=GlobalPassConfig(research_moved_m=-1.0)))
     a = np.linspace(-math.pi, math.pi, 360, endpoint=False)
     c, s = np.cos(a), np.sin(a)
     for use_odom in (True, False):

@@ -9,14 +9,17 @@ in a window as wide as the run's error may be (correlative at a coarse resolutio
 keeps the matches whose scan fits the candidate's submap tightly, and optimises all edges
 with dynamic covariance scaling (Agarwal et al. 2013) on the loop edges, relaxed from almost
 least squares to a tight kernel (graduated non-convexity): the many mutually consistent true
-closures then outvote the wrong sequential edges and the closures made around them. A
-second, narrow round around the corrected estimate adds the closures it could not see.
+closures then outvote the wrong sequential edges and the closures made around them. Then
+the keyframes that optimisation moved over research_moved_m are searched again as widely
+around the corrected estimate (their first candidates were picked around a wrong one), and a
+narrow round around it adds the closures it could not see; both join the last optimisation.
 Where the pass broke the sequential edges on both sides of a short run of keyframes and no
 closure of them fits, the run is put between its neighbours (place_isolated), and the scans
 inside a broken edge are put in time between its keyframes (interpolate_broken_intervals).
-Measured on Intel scans alone (910 scans): ATE 1.08 → 0.096 m in ~13 s (0.117 m with the
-scans blended and no keyframe re-placed); most of it is the ~2000 wide correlative searches
-(branch and bound, block_search.BlockQueue), then ~1500 ICPs and the 7-stage optimisation.
+Measured on Intel scans alone (910 scans): ATE 1.08 → 0.097 m in ~11 s (0.117 m with the
+scans blended and no keyframe re-placed, before the second wide search); most of it is the
+~2000 wide correlative searches (branch and bound, block_search.BlockQueue), then ~1500 ICPs
+and the 7-stage optimisation.
 """
 
 from collections import OrderedDict
@@ -46,6 +49,9 @@ class GlobalPassConfig:
     search_radius_m: float = 10.0      # candidates this close in the run's estimate ...
     window_xy_m: float = 7.0           # ... searched this far around it (first round)
     window_yaw_rad: float = 0.4
+    research_moved_m: float = 1.0      # keyframes the first optimisation moved this far are
+    # searched again (every ``every``-th of them), as widely, around the corrected estimate;
+    # 0 = off
     refine_radius_m: float = 4.0       # second round, around the corrected estimate
     refine_window_xy_m: float = 1.0
     refine_window_yaw_rad: float = 0.2
@@ -79,6 +85,7 @@ class GlobalPassConfig:
             'search_radius_m': self.search_radius_m > 0.0,
             'window_xy_m': self.window_xy_m > 0.0,
             'window_yaw_rad': self.window_yaw_rad > 0.0,
+            'research_moved_m': self.research_moved_m >= 0.0,
             'refine_radius_m': self.refine_radius_m >= 0.0,
             'refine_window_xy_m': self.refine_window_xy_m > 0.0,
             'refine_window_yaw_rad': self.refine_window_yaw_rad > 0.0,
@@ -119,11 +126,12 @@ class Closure:
     inlier_fraction: float
 
 
-def candidate_pairs(poses, travel_m, radius_m, config):
+def candidate_pairs(poses, travel_m, radius_m, config, searching=None):
     """Return (i, j) pairs: j every config.every keyframes, i up to max_candidates per j.
 
     i is an older keyframe within radius_m of j in the estimate whose whole submap was
     passed at least min_travel_m of path before j; picks are spread along the path.
+    searching (ascending keyframe indices) replaces the every-th keyframes as the j.
     """
     poses = np.asarray(poses)
     travel = np.asarray(travel_m)
@@ -131,7 +139,7 @@ def candidate_pairs(poses, travel_m, radius_m, config):
     hi = np.minimum(np.arange(n) + config.submap_keyframes, n - 1)
     span_end = travel[hi]                 # path at the last keyframe of i's submap
     pairs = []
-    for j in range(0, n, config.every):
+    for j in (range(0, n, config.every) if searching is None else searching):
         old = np.nonzero(travel[j] - span_end[:j] >= config.min_travel_m)[0]
         picked = nearest_spread(poses, travel, j, old, radius_m, config.min_travel_m,
                                 config.max_candidates)
@@ -183,8 +191,10 @@ def verify(submap, scan_points, guess, window_xy_m, window_yaw_rad, config):
 
 
 def search(poses, points, travel_m, config, radius_m, window_xy_m, window_yaw_rad,
-           known=()):
+           known=(), searching=None):
     """Return the Closures verified between candidate pairs (skipping known (i, j) pairs).
+
+    searching: the keyframes to search from (candidate_pairs), instead of every every-th.
 
     Candidates of each searching keyframe are tried nearest first until closures_per_keyframe
     verify: where the estimate is metres off, the true place is often not among the nearest
@@ -192,7 +202,7 @@ def search(poses, points, travel_m, config, radius_m, window_xy_m, window_yaw_ra
     """
     known = set(known)
     by_j = {}
-    for i, j in candidate_pairs(poses, travel_m, radius_m, config):
+    for i, j in candidate_pairs(poses, travel_m, radius_m, config, searching):
         if (i, j) not in known:
             by_j.setdefault(j, []).append(i)
     found = []
@@ -239,20 +249,44 @@ def robust_graph(graph, closures, config):
     return out
 
 
+def moved_keyframes(before, after, config):
+    """Return every every-th keyframe (ascending) that moved over research_moved_m."""
+    if config.research_moved_m <= 0.0:
+        return []
+    moved = np.hypot(*(np.asarray(after)[:, :2] - np.asarray(before)[:, :2]).T)
+    return np.nonzero(moved > config.research_moved_m)[0][::config.every].tolist()
+
+
 def run_global_pass(graph, points, travel_m, config):
-    """Run the global pass on a finished run's pose graph; return (new graph, statistics)."""
+    """Run the global pass on a finished run's pose graph; return (new graph, statistics).
+
+    After the first optimisation, the keyframes it moved over research_moved_m had their
+    candidates picked, and their guesses made, around an estimate that far off: they are
+    searched again as widely around the corrected one (Intel scans alone: the front end's
+    heading came out 27-30 degrees wrong in the once-visited centre at two of nine
+    coarse_ambiguity_gap values, and the rooms after it were first searched 7-9 m from where
+    they are). These closures join the narrow round's in the last optimisation.
+    """
     wide = search(graph.poses, points, travel_m, config, config.search_radius_m,
                   config.window_xy_m, config.window_yaw_rad)
     out = optimize_robust(robust_graph(graph, wide, config), config)
+    again = []
+    moved = moved_keyframes(graph.poses, out.poses, config)
+    if moved:
+        again = search(out.poses, points, travel_m, config, config.search_radius_m,
+                       config.window_xy_m, config.window_yaw_rad,
+                       known={(c.i, c.j) for c in wide}, searching=moved)
     narrow = []
     if config.refine_radius_m > 0.0:
         narrow = search(out.poses, points, travel_m, config, config.refine_radius_m,
                         config.refine_window_xy_m, config.refine_window_yaw_rad,
-                        known={(c.i, c.j) for c in wide})
-        for c in narrow:
+                        known={(c.i, c.j) for c in wide + again})
+    if again or config.refine_radius_m > 0.0:
+        for c in again + narrow:
             out.add_edge(c.i, c.j, c.z, config.information, loop=True, robust=True)
         optimize_robust(out, config)
-    return out, {'wide_closures': len(wide), 'narrow_closures': len(narrow)}
+    return out, {'wide_closures': len(wide), 'moved_keyframes': len(moved),
+                 'moved_closures': len(again), 'narrow_closures': len(narrow)}
 
 
 def broken_edge(kf_reg_poses, kf_poses, k, config):

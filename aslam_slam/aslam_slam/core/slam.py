@@ -324,7 +324,8 @@ class Slam:
         self.graph, stats = run_global_pass(self.graph, self._kf_points, self._kf_travel, cfg)
         stats['isolated'] = place_isolated(self.graph, self._kf_reg_poses, self._kf_stamps,
                                            cfg) if cfg.place_isolated else []
-        self.global_closures = stats['wide_closures'] + stats['narrow_closures']
+        self.global_closures = stats['wide_closures'] + stats['moved_closures'] \
+            + stats['narrow_closures']
         self._finalized = True
         self.correction = se2.compose(tuple(self.graph.poses[-1]),
                                       se2.inverse(self._kf_reg_poses[-1]))
