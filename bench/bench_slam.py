@@ -19,6 +19,8 @@ Intel runs that give the real-time factor run one at a time, alone, in this proc
 - MIT CSAIL (1988 scans, raw odometry): revisit consistency (median distance between scans of
   the same place and heading taken ≥ 30 keyframes apart; a broken loop doubles walls) and path
   length; baseline: the raw odometry. Peak RSS at half and at the end shows memory is bounded.
+  ``--thresholds`` adds it at KISS-ICP initial thresholds 0.9 … 1.2 m (the default is 1.0),
+  where loops break or hold by chance.
 - BreezySLAM exp1 with its wheel ticks: path length ratio and revisit consistency.
 - A featureless 40 m × 2 m corridor, 12 m range (the issue's KISS-ICP measurement: 30 m seen
   as 9–12 m): distance travelled as estimated; baseline plain KISS-ICP.
@@ -121,12 +123,16 @@ def _odometry_at(rec, stamps):
     return poses[np.clip(np.searchsorted(t, stamps), 0, len(t) - 1)]
 
 
-def job_csail(_):
+def job_csail(threshold=None):
     from aslam_slam import evaluation
     from aslam_slam.core.slam import Slam, SlamConfig
     from aslam_slam.datasets import carmen
     rec = carmen.read(LOGS / 'mit-csail.clf')
-    slam = Slam(SlamConfig(initial_pose=tuple(rec.reference[0, 1:])))
+    config = SlamConfig(initial_pose=tuple(rec.reference[0, 1:]))
+    if threshold is not None:
+        config = dataclasses.replace(config, registration=dataclasses.replace(
+            config.registration, initial_threshold_m=threshold))
+    slam = Slam(config)
     rss_half = None
     t0 = time.perf_counter()
     for kind, item in rec.events():
@@ -144,7 +150,7 @@ def job_csail(_):
     mine = evaluation.revisit_consistency(slam.keyframe_poses(), points, **kw)
     raw = evaluation.revisit_consistency(_odometry_at(rec, slam.keyframe_stamps()), points, **kw)
     odo = np.array([o.pose for o in rec.odometry])
-    return 'csail', {
+    return 'csail' if threshold is None else f'csail {threshold}', {
         'revisit': mine['median_m'], 'revisit_inliers': mine['inlier_fraction'],
         'pairs': mine['pairs'],
         'baseline': raw['median_m'], 'baseline_inliers': raw['inlier_fraction'],
@@ -223,6 +229,7 @@ JOBS = ((job_csail, None), (job_intel, 'scans_old'), (job_sim, None), (job_featu
         (job_breezy, None))
 ALONE = ((job_intel, 'scans'), (job_intel, 'odom'))     # timed with nothing else of ours running
 GAPS = tuple(round(0.02 + 0.005 * k, 3) for k in range(9))   # 0.02 … 0.06
+THRESHOLDS = (0.9, 0.95, 0.99, 1.0, 1.01, 1.05, 1.1, 1.2)     # KISS-ICP initial threshold, m
 
 
 def main(argv=None):
@@ -230,11 +237,14 @@ def main(argv=None):
     p.add_argument('--workers', type=int, default=2)
     p.add_argument('--gaps', action='store_true',
                    help='also Intel scans alone at coarse_ambiguity_gap 0.02, 0.025, ..., 0.06')
+    p.add_argument('--thresholds', action='store_true',
+                   help='also MIT CSAIL at KISS-ICP initial thresholds 0.9 ... 1.2 m')
     args, _ = p.parse_known_args(argv)
     t0 = time.perf_counter()
     load0 = os.getloadavg()
     ctx = multiprocessing.get_context('spawn')
-    gaps = ((job_intel, 'scans', g) for g in GAPS) if args.gaps else ()
+    gaps = tuple((job_intel, 'scans', g) for g in GAPS) if args.gaps else ()
+    gaps += tuple((job_csail, t) for t in THRESHOLDS if t != 1.0) if args.thresholds else ()
     with cf.ProcessPoolExecutor(args.workers, mp_context=ctx, max_tasks_per_child=1) as pool:
         results = dict(f.result() for f in [pool.submit(fn, *a) for fn, *a in (*JOBS, *gaps)])
     with cf.ProcessPoolExecutor(1, mp_context=ctx, max_tasks_per_child=1) as alone:
@@ -308,6 +318,15 @@ def main(argv=None):
         print(f'after the pass: {int((after <= 0.10).sum())} of {len(GAPS)} ≤ 0.10 m, '
               f'{int((after <= 0.15).sum())} ≤ 0.15 m, {int((after > 0.5).sum())} > 0.5 m; '
               f'median {np.median(after):.3f} m')
+    if args.thresholds:
+        print('\nMIT CSAIL, raw odometry | revisit median m | inliers | revisits | loop closures')
+        for t in THRESHOLDS:
+            v = r['csail' if t == 1.0 else f'csail {t}']
+            print(f'initial threshold {t:<5} | {v["revisit"]:.3f}            | '
+                  f'{v["revisit_inliers"]:.2f}    | {v["pairs"]:<8} | {v["loops"]}')
+        good = [t for t in THRESHOLDS if r['csail' if t == 1.0 else f'csail {t}']['revisit'] < 0.3]
+        print(f'revisit median under 0.3 m at {len(good)} of {len(THRESHOLDS)}: {good} '
+              f'(odometry {r["csail"]["baseline"]:.3f})')
     loops = {k: v.get('loops') for k, v in r.items() if 'loops' in v}
     print(f'\nloop closures: {loops}; bench wall time {time.perf_counter() - t0:.0f} s; '
           f'load average {load0[0]:.1f} at start, {os.getloadavg()[0]:.1f} at the end')
