@@ -243,10 +243,10 @@ def main(argv=None):
     t0 = time.perf_counter()
     load0 = os.getloadavg()
     ctx = multiprocessing.get_context('spawn')
-    gaps = tuple((job_intel, 'scans', g) for g in GAPS) if args.gaps else ()
-    gaps += tuple((job_csail, t) for t in THRESHOLDS if t != 1.0) if args.thresholds else ()
+    extra = tuple((job_intel, 'scans', g) for g in GAPS) if args.gaps else ()
+    extra += tuple((job_csail, t) for t in THRESHOLDS if t != 1.0) if args.thresholds else ()
     with cf.ProcessPoolExecutor(args.workers, mp_context=ctx, max_tasks_per_child=1) as pool:
-        results = dict(f.result() for f in [pool.submit(fn, *a) for fn, *a in (*JOBS, *gaps)])
+        results = dict(f.result() for f in [pool.submit(fn, *a) for fn, *a in (*JOBS, *extra)])
     with cf.ProcessPoolExecutor(1, mp_context=ctx, max_tasks_per_child=1) as alone:
         for fn, a in ALONE:                 # one at a time: the RTF without contention
             results.update([alone.submit(fn, a).result()])
