@@ -194,7 +194,7 @@ def test_keyframes_the_first_optimisation_moved_far_are_searched_again_around_it
     assert s0['moved_keyframes'] == 0 and s0['moved_closures'] == 0
     assert s1['wide_closures'] == s0['wide_closures']        # the same first round
     assert s1['moved_keyframes'] >= 5 and s1['moved_closures'] >= 5, s1
-    assert _errors(once.poses, true)[mid].min() > 0.25       # measured 0.30-1.05 m
+    assert _errors(once.poses, true)[mid].min() > 0.25       # measured 0.30-0.82 m
     assert _errors(again.poses, true)[mid].max() < 0.1       # measured 0.01-0.08 m
     assert _errors(again.poses, true).max() < 0.7 * _errors(once.poses, true).max()
 
