@@ -320,11 +320,11 @@ def main(argv=None):
               f'median {np.median(after):.3f} m')
     if args.thresholds:
         print('\nMIT CSAIL, raw odometry | revisit median m | inliers | revisits | loop closures')
-        for t in THRESHOLDS:
-            v = r['csail' if t == 1.0 else f'csail {t}']
+        csail = {t: r['csail' if t == 1.0 else f'csail {t}'] for t in THRESHOLDS}
+        for t, v in csail.items():
             print(f'initial threshold {t:<5} | {v["revisit"]:.3f}            | '
                   f'{v["revisit_inliers"]:.2f}    | {v["pairs"]:<8} | {v["loops"]}')
-        good = [t for t in THRESHOLDS if r['csail' if t == 1.0 else f'csail {t}']['revisit'] < 0.3]
+        good = [t for t, v in csail.items() if v['revisit'] < 0.3]
         print(f'revisit median under 0.3 m at {len(good)} of {len(THRESHOLDS)}: {good} '
               f'(odometry {r["csail"]["baseline"]:.3f})')
     loops = {k: v.get('loops') for k, v in r.items() if 'loops' in v}

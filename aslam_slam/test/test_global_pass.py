@@ -63,27 +63,37 @@ def _scans(true, world, reach_m=7.0):
     return out
 
 
+def _chain(true, edge):
+    """Estimate and sequential graph of a front end; edge(k, z) -> (z, info) of edge k-1 -> k.
+
+    z is the true relative pose; the estimate is the chain of the edges returned.
+    """
+    est = [tuple(true[0])]
+    g = PoseGraph()
+    g.add_node(true[0])
+    for k in range(1, len(true)):
+        z, info = edge(k, se2.relative(tuple(true[k - 1]), tuple(true[k])))
+        est.append(se2.compose(est[-1], z))
+        g.add_node(est[-1])
+        g.add_edge(k - 1, k, z, info)
+    return np.array(est), g
+
+
 def _front_end(true, wrong_at):
     """Estimate and graph of a front end whose edge into wrong_at overshoots by SHIFT.
 
     The wrong edge is loose along its travel (an ambiguous corridor match, as Slam makes it);
     the closures the front end then made around the wrong estimate are tight and wrong.
     """
-    est = [tuple(true[0])]
-    g = PoseGraph()
-    g.add_node(true[0])
-    for k in range(1, len(true)):
-        z = se2.relative(tuple(true[k - 1]), tuple(true[k]))
-        info = SEQ_INFO
-        if k == wrong_at:
-            z = (z[0] + SHIFT, z[1], z[2])
-            cov = np.linalg.inv(SEQ_INFO[:2, :2]) + SHIFT ** 2 * np.diag([1.0, 0.0])
-            info = SEQ_INFO.copy()
-            info[:2, :2] = np.linalg.inv(cov)
-        est.append(se2.compose(est[-1], z))
-        g.add_node(est[-1])
-        g.add_edge(k - 1, k, z, info)
-    est = np.array(est)
+    def edge(k, z):
+        if k != wrong_at:
+            return z, SEQ_INFO
+        cov = np.linalg.inv(SEQ_INFO[:2, :2]) + SHIFT ** 2 * np.diag([1.0, 0.0])
+        info = SEQ_INFO.copy()
+        info[:2, :2] = np.linalg.inv(cov)
+        return (z[0] + SHIFT, z[1], z[2]), info
+
+    est, g = _chain(true, edge)
     lap = len(true) // 2
     for j in range(wrong_at + 2, len(true), 4):             # wrong: they follow the estimate
         i = j - lap + 3
@@ -157,19 +167,10 @@ def test_global_pass_repairs_a_run_with_a_wrong_sequential_edge():
 DRIFT_INFO = np.diag([400.0, 400.0, 400.0])    # sequential edges of a drifting front end
 
 
-def _drifting_front_end(true, start, yaw_bias, info=DRIFT_INFO):
+def _drifting_front_end(true, start, yaw_bias):
     """Estimate and graph of a front end whose every edge after keyframe start turns yaw_bias."""
-    est = [tuple(true[0])]
-    g = PoseGraph()
-    g.add_node(true[0])
-    for k in range(1, len(true)):
-        z = se2.relative(tuple(true[k - 1]), tuple(true[k]))
-        if k > start:
-            z = (z[0], z[1], z[2] + yaw_bias)
-        est.append(se2.compose(est[-1], z))
-        g.add_node(est[-1])
-        g.add_edge(k - 1, k, z, info)
-    return np.array(est), g
+    return _chain(true, lambda k, z: ((z[0], z[1], z[2] + yaw_bias) if k > start else z,
+                                      DRIFT_INFO))
 
 
 def test_keyframes_the_first_optimisation_moved_far_are_searched_again_around_it():
