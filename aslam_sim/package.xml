@@ -8,6 +8,7 @@
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>aslam_common</exec_depend>
   <exec_depend>aslam_msgs</exec_depend>
   <exec_depend>aslam_lidar_driver</exec_depend>
   <exec_depend>aslam_base_lora</exec_depend>
@@ -25,6 +26,7 @@
   <exec_depend>python3-serial</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
 
+  <test_depend>aslam_testing</test_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

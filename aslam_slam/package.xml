@@ -8,6 +8,7 @@
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>aslam_common</exec_depend>
   <exec_depend>aslam_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
@@ -21,6 +22,7 @@
   <exec_depend>python3-pil</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
 
+  <test_depend>aslam_testing</test_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

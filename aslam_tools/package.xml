@@ -8,6 +8,7 @@
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>aslam_common</exec_depend>
   <exec_depend>aslam_msgs</exec_depend>
   <exec_depend>aslam_sim</exec_depend>
   <exec_depend>aslam_slam</exec_depend>
@@ -19,6 +20,7 @@
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
 
+  <test_depend>aslam_testing</test_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

@@ -111,8 +111,8 @@ def cpu_since(start):
 
 
 def main():
+    from aslam_common.grid import GridGeometry
     from aslam_frontier.core.goal_selection import SelectionConfig, select_goal
-    from aslam_frontier.core.grid import GridGeometry
     from aslam_frontier.core.reachability import FreeSpace
 
     began = time.perf_counter()

@@ -76,10 +76,10 @@ def main():
     from skimage.graph import MCP_Geometric
     import tcod.path
 
+    from aslam_common.grid import GridGeometry
     from aslam_planner.core.astar import CARDINAL, DIAGONAL, GridAStar, path_cost
     from aslam_planner.core.costmap import CostmapConfig, build_costmap
     from aslam_planner.core.dijkstra import grid_graph
-    from aslam_planner.core.grid import GridGeometry
     from aslam_planner.core.path_planner import PathPlanner
 
     began = time.perf_counter()

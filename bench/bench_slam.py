@@ -108,8 +108,8 @@ def _tail_heading_deg(traj, ref, alignment, window=20):
 
     The trajectory is put on the reference by the alignment of its first INTEL_HEAD scans.
     """
+    from aslam_common import se2
     from aslam_slam import evaluation
-    from aslam_slam.core import se2
     i, j = evaluation.associate(traj[:, 0], ref[:, 0], 0.05)
     keep = i >= INTEL_HEAD
     err = se2.wrap_angle(traj[i[keep], 3] + alignment[2] - ref[j[keep], 3])

@@ -13,8 +13,8 @@ import pytest
 
 from aslam_testing import ROOT
 
-PYTHON_PACKAGES = ['aslam_lidar_driver', 'aslam_slam', 'aslam_frontier', 'aslam_planner',
-                   'aslam_base_lora', 'aslam_sim', 'aslam_bringup', 'aslam_tools']
+PYTHON_PACKAGES = sorted(p.parent.name for p in ROOT.glob('aslam_*/package.xml')
+                         if '<build_type>ament_python</build_type>' in p.read_text())
 
 # import name -> rosdep key, for the libraries that have one (pip-only ones such as kiss_icp,
 # rosbags, mcap, foxglove and tcod come from requirements.txt; see README).

@@ -4,8 +4,8 @@ from geometry_msgs.msg import Point
 import numpy as np
 from visualization_msgs.msg import Marker, MarkerArray
 
+from aslam_common.ros.conversions import grid_from_msg
 from aslam_msgs.msg import Frontier, FrontierArray
-from aslam_planner.conversions import grid_from_msg
 
 __all__ = ['grid_from_msg', 'point', 'selection_to_msg', 'selection_markers']
 

@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
+from aslam_common.grid import OCCUPIED
 from aslam_frontier.core.blacklist import Blacklist
 from aslam_frontier.core.candidates import candidate_cells
 from aslam_frontier.core.goal_selection import GoalSelector, SelectionConfig, select_goal
-from aslam_frontier.core.grid import OCCUPIED
 from aslam_frontier.core.visibility import line_of_sight, visible_snap
 
 RES = 0.1

@@ -6,37 +6,9 @@ from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
 import numpy as np
 
-from aslam_planner.core.grid import GridGeometry, ternary_grid
+from aslam_common.ros.conversions import grid_from_msg, set_yaw, yaw_of
 
-
-def yaw_of(q):
-    """Return the yaw [rad] of a geometry_msgs Quaternion (REP 103)."""
-    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
-
-
-def set_yaw(q, yaw):
-    """Write a yaw-only rotation into a geometry_msgs Quaternion."""
-    q.x, q.y, q.z, q.w = 0.0, 0.0, math.sin(yaw / 2.0), math.cos(yaw / 2.0)
-
-
-def grid_from_msg(msg, occupied_thresh=65, free_thresh=25):
-    """Return (0/1/-1 grid (H, W) int8, GridGeometry) of a nav_msgs/OccupancyGrid.
-
-    Raises ValueError for an inconsistent message (size mismatch, rotated origin, bad
-    resolution), which callers count and log instead of crashing.
-    """
-    info = msg.info
-    h, w = int(info.height), int(info.width)
-    if h <= 0 or w <= 0 or len(msg.data) != h * w:
-        raise ValueError(f'map data has {len(msg.data)} cells, expected {w} x {h}')
-    if not info.resolution > 0.0:
-        raise ValueError(f'map resolution {info.resolution} is not positive')
-    if abs(yaw_of(info.origin.orientation)) > 1e-6:
-        raise ValueError('map origin is rotated; only axis-aligned maps are supported')
-    data = np.asarray(msg.data, np.int8).reshape(h, w)
-    geometry = GridGeometry(float(info.resolution),
-                            (float(info.origin.position.x), float(info.origin.position.y)), (h, w))
-    return ternary_grid(data, occupied_thresh, free_thresh), geometry
+__all__ = ['grid_from_msg', 'path_to_msg', 'set_yaw', 'yaw_of']
 
 
 def path_to_msg(xy, frame_id, stamp, final_yaw=None):

@@ -6,10 +6,10 @@ from hypothesis import given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 import numpy as np  # noqa: E402
 
+from aslam_common.grid import GridGeometry  # noqa: E402
 from aslam_planner.core.astar import CARDINAL, DIAGONAL, GridAStar, path_cost, plan  # noqa: E402
 from aslam_planner.core.costmap import CostmapConfig, build_costmap  # noqa: E402
 from aslam_planner.core.dijkstra import dijkstra_cost, grid_graph  # noqa: E402
-from aslam_planner.core.grid import GridGeometry  # noqa: E402
 
 
 def random_grid(seed, h, w, blocked):

@@ -13,9 +13,9 @@ import numpy as np
 from scipy import ndimage
 import yaml
 
+from aslam_common.grid import GridGeometry
 from aslam_planner.core.astar import plan
 from aslam_planner.core.costmap import CostmapConfig, build_costmap
-from aslam_planner.core.grid import GridGeometry
 from aslam_planner.core.path_planner import PathPlanner, PlannerConfig
 from aslam_planner.core.smoothing import line_cells, shortcut
 

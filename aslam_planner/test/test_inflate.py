@@ -5,8 +5,8 @@
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
+from aslam_common.grid import GridGeometry, ternary_grid  # noqa: E402
 from aslam_planner.core.costmap import COST_SCALE, CostmapConfig, build_costmap  # noqa: E402
-from aslam_planner.core.grid import GridGeometry, ternary_grid  # noqa: E402
 from aslam_planner.core.inflate import clearance_m, inflate  # noqa: E402
 
 RES = 0.05

@@ -5,8 +5,8 @@
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
+from aslam_common.grid import GridGeometry  # noqa: E402
 from aslam_planner.core.costmap import CostmapConfig  # noqa: E402
-from aslam_planner.core.grid import GridGeometry  # noqa: E402
 from aslam_planner.core.path_planner import PathPlanner, PlannerConfig  # noqa: E402
 
 RES = 0.05

@@ -6,9 +6,9 @@ from hypothesis import given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 import numpy as np  # noqa: E402
 
+from aslam_common.grid import GridGeometry  # noqa: E402
 from aslam_planner.core.astar import plan  # noqa: E402
 from aslam_planner.core.costmap import CostmapConfig, build_costmap  # noqa: E402
-from aslam_planner.core.grid import GridGeometry  # noqa: E402
 from aslam_planner.core.smoothing import (  # noqa: E402
     path_length_m,
     segment_cells,

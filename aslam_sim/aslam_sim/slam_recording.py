@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from aslam_slam.core import se2
+from aslam_common import se2
 from aslam_slam.datasets.recording import OdometrySample, Recording, Scan
 
 # 30.6 m down the paper corridor (clear of the plant pots) with sideways (mecanum) moves.

@@ -11,7 +11,7 @@ import pathlib
 import numpy as np
 from scipy import ndimage
 
-from aslam_slam import map_io
+from aslam_common import map_io
 
 from . import worlds
 

@@ -9,7 +9,7 @@ from nav_msgs.msg import OccupancyGrid
 import numpy as np
 from tf2_msgs.msg import TFMessage
 
-from aslam_slam.core import se2
+from aslam_common import se2
 
 
 def time_msg(stamp_s):

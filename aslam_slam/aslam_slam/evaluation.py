@@ -9,7 +9,7 @@ import math
 import numpy as np
 from scipy.spatial import cKDTree
 
-from aslam_slam.core import se2
+from aslam_common import se2
 
 
 def associate(t_est, t_ref, max_dt_s=0.05):

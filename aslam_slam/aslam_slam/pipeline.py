@@ -12,7 +12,8 @@ import time
 
 import numpy as np
 
-from aslam_slam import evaluation, map_io
+from aslam_common import map_io
+from aslam_slam import evaluation
 from aslam_slam.core.slam import Slam
 
 

@@ -32,8 +32,9 @@ from sensor_msgs.msg import LaserScan
 from std_msgs.msg import UInt32
 from tf2_msgs.msg import TFMessage
 
+from aslam_common import map_io
 from aslam_msgs.srv import SaveMap
-from aslam_slam import conversions, map_io
+from aslam_slam import conversions
 from aslam_slam.core.slam import Slam
 from aslam_slam.settings import NODE_PARAMETERS, PARAMETERS, ConfigError, convert, slam_config
 

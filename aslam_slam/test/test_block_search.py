@@ -1,18 +1,14 @@
 """Wide correlative search by branch and bound (rank_all=False) against scoring every block."""
 
-import pathlib
-import sys
 
 from hypothesis import given, settings
 from hypothesis import strategies as st
 import numpy as np
 
-from aslam_slam.core import se2
+from aslam_common import se2
 from aslam_slam.core.block_search import best_first, bound_levels, top_first
 from aslam_slam.core.correlative import LikelihoodField, match
-
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
-from slam_test_walls import box, sample  # noqa: E402
+from aslam_testing.slam_walls import box, sample  # noqa: E402
 
 
 def _room(seed):

@@ -8,7 +8,8 @@ import sys
 import numpy as np
 import pytest
 
-from aslam_slam import evaluation, map_io
+from aslam_common import map_io
+from aslam_slam import evaluation
 from aslam_slam.datasets import breezy, carmen, rosbag
 from aslam_testing import executable
 

@@ -177,7 +177,7 @@ def test_normal_pattern_builds_the_csc_matrix_coo_tocsc_builds_to_the_bit(seed, 
 
 
 def test_loop_verify_with_a_kept_submap_index_equals_a_fresh_one():
-    from aslam_slam.core import se2
+    from aslam_common import se2
     from aslam_slam.core.loop_closure import LoopClosureConfig, SubmapIndex, verify
     rng = np.random.default_rng(2)
     t = np.linspace(0.0, 1.0, 200)

@@ -7,7 +7,7 @@ from hypothesis import strategies as st
 import numpy as np
 import pytest
 
-from aslam_slam.core import se2
+from aslam_common import se2
 from aslam_slam.core.odometry import OdometryBuffer, integrate_twist
 from aslam_slam.core.scan_points import beam_angles, scan_to_points, scan_to_rays
 

@@ -1,13 +1,11 @@
 """The global back-end pass: wide loop search and robust (DCS, graduated) optimisation."""
 
 import math
-import pathlib
-import sys
 
 import numpy as np
 import pytest
 
-from aslam_slam.core import se2
+from aslam_common import se2
 from aslam_slam.core.global_pass import (
     GlobalPassConfig,
     blend_broken_intervals,
@@ -20,9 +18,7 @@ from aslam_slam.core.global_pass import (
 )
 from aslam_slam.core.pose_graph import PoseGraph
 from aslam_slam.core.slam import Slam, SlamConfig
-
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
-from slam_test_walls import box, sample  # noqa: E402
+from aslam_testing.slam_walls import box, sample  # noqa: E402
 
 SEQ_INFO = np.diag([400.0, 400.0, 2500.0])
 LOOP_INFO = GlobalPassConfig().information

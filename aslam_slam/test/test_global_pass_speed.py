@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 
-from aslam_slam.core import se2
+from aslam_common import se2
 from aslam_slam.core.global_pass import GlobalPassConfig, _Submap, search, verify
 from aslam_slam.core.pose_graph import PoseGraph
 

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from aslam_slam.core import se2
+from aslam_common import se2
 from aslam_slam.core.correlative import LikelihoodField, gaussian_dilation, match
 from aslam_slam.core.degeneracy import scan_constraint, scan_normals
 from aslam_slam.core.refine import MapIndex, point_to_line

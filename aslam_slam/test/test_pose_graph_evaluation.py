@@ -7,8 +7,8 @@ from hypothesis import strategies as st
 import numpy as np
 import pytest
 
+from aslam_common import se2
 from aslam_slam import evaluation
-from aslam_slam.core import se2
 from aslam_slam.core.pose_graph import PoseGraph
 
 INFO = np.diag([400.0, 400.0, 2500.0])

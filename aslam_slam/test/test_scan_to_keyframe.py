@@ -5,7 +5,7 @@ import math
 import numpy as np
 from scipy.spatial import cKDTree
 
-from aslam_slam.core import se2
+from aslam_common import se2
 from aslam_slam.core.correlative import LikelihoodField, MatchResult, icp_inliers
 from aslam_slam.core.slam import Slam, SlamConfig
 

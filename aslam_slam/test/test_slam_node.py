@@ -18,10 +18,11 @@ from sensor_msgs.msg import LaserScan
 from std_msgs.msg import UInt32
 from tf2_msgs.msg import TFMessage
 
+from aslam_common import map_io
 from aslam_msgs.srv import SaveMap
 from aslam_sim.raycast import Scanner
 from aslam_sim.world import World
-from aslam_slam import conversions, map_io
+from aslam_slam import conversions
 from aslam_testing import wait_for
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,

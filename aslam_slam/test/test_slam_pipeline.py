@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from aslam_slam.core import se2
+from aslam_common import se2
 from aslam_slam.core.rest import RestConfig, RestDetector
 from aslam_slam.core.slam import Slam, SlamConfig
 from aslam_slam.settings import ConfigError, slam_config

@@ -86,16 +86,3 @@ def message_class(type_name):
         return getattr(module, name)
     except AttributeError as exc:
         raise ImportError(f'{package}.{namespace} has no type {name}') from exc
-
-
-def grid_from_msg(msg):
-    """Return (data int8 (H, W) row 0 = bottom, resolution, origin_xy, origin_yaw) of a map."""
-    import math
-
-    import numpy as np
-
-    info = msg.info
-    data = np.asarray(msg.data, dtype=np.int8).reshape(info.height, info.width)
-    q = info.origin.orientation
-    yaw = math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
-    return data, float(info.resolution), (info.origin.position.x, info.origin.position.y), yaw

@@ -2,7 +2,7 @@
 
 Subscribes to the map topic (reliable, transient local, so a map published before we started
 still arrives), waits for one OccupancyGrid, writes ``PREFIX.yaml`` + ``PREFIX.pgm`` in nav2
-map_server format through aslam_slam.map_io.save_map (atomic), and exits 0; exits 1 if no map
+map_server format through aslam_common.map_io.save_map (atomic), and exits 0; exits 1 if no map
 arrives within --timeout seconds.
 """
 
@@ -13,10 +13,10 @@ import time
 from nav_msgs.msg import OccupancyGrid
 import rclpy
 from rclpy.executors import ExternalShutdownException
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.utilities import remove_ros_args
 
-from .conversions import grid_from_msg
+from aslam_common.ros.conversions import occupancy_from_msg
+from aslam_common.ros.qos import MAP_QOS
 
 
 def parse_args(argv):
@@ -44,9 +44,7 @@ def main(args=None):
     rclpy.init(args=argv)
     node = rclpy.create_node('map_saver')
     received = []
-    qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
-    node.create_subscription(OccupancyGrid, options.topic, received.append, qos)
+    node.create_subscription(OccupancyGrid, options.topic, received.append, MAP_QOS)
     code = 1
     try:
         deadline = time.monotonic() + options.timeout
@@ -56,9 +54,9 @@ def main(args=None):
             node.get_logger().error(f'no map on {node.resolve_topic_name(options.topic)} '
                                     f'within {options.timeout:g} s')
         else:
-            from aslam_slam import map_io
-            data, resolution, origin_xy, yaw = grid_from_msg(received[0])
-            path = map_io.save_map(options.file, data, resolution, origin_xy,
+            from aslam_common import map_io
+            data, geometry, yaw = occupancy_from_msg(received[0])
+            path = map_io.save_map(options.file, data, geometry.resolution, geometry.origin_xy,
                                    occupied_thresh=options.occ, free_thresh=options.free,
                                    mode=options.mode, image_format=options.fmt,
                                    origin_yaw=yaw)

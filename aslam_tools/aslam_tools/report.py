@@ -80,7 +80,8 @@ def report_bag(bag, out=None, world=None):
 
 def _write_inputs(out, run, meta, data):
     """Leave a complete run directory (run.json, map, trajectories) beside the report."""
-    from aslam_slam import evaluation, map_io
+    from aslam_common import map_io
+    from aslam_slam import evaluation
 
     if run.map_data is not None:
         data.map_yaml_path = map_io.save_map(str(out / 'map'), run.map_data, run.map_resolution,

@@ -45,7 +45,8 @@ class RunData:
 
 def load_run_dir(run_dir):
     """Read a run directory into RunData; missing map or trajectories stay empty."""
-    from aslam_slam import evaluation, map_io
+    from aslam_common import map_io
+    from aslam_slam import evaluation
 
     run_dir = pathlib.Path(run_dir)
     data = RunData(meta=json.loads((run_dir / 'run.json').read_text()))

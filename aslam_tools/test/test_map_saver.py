@@ -7,7 +7,7 @@ import numpy as np
 import rclpy
 from rclpy.qos import DurabilityPolicy, QoSProfile
 
-from aslam_slam import map_io
+from aslam_common import map_io
 from aslam_testing import NodeProcess, wait_for
 
 

@@ -6,8 +6,9 @@ import numpy as np
 from PIL import Image
 import pytest
 
+from aslam_common import map_io
 from aslam_sim.world import World
-from aslam_slam import evaluation, map_io
+from aslam_slam import evaluation
 from aslam_tools.run_report import (
     REPORT_KEYS,
     build_report,

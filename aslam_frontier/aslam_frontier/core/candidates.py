@@ -7,7 +7,7 @@ Only cells whose whole window lies inside the grid are tested.
 
 import numpy as np
 
-from aslam_frontier.core.grid import FREE, OCCUPIED, UNKNOWN
+from aslam_common.grid import FREE, OCCUPIED, UNKNOWN
 
 WINDOW = 5
 MIN_UNKNOWN = 9  # smallest count >= 25 / 3

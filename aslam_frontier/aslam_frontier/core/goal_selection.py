@@ -29,11 +29,11 @@ import time
 
 import numpy as np
 
+from aslam_common.grid import UNKNOWN, GridGeometry
 from aslam_frontier.core import strategies
 from aslam_frontier.core.blacklist import Blacklist
 from aslam_frontier.core.candidates import candidate_cells, relaxed_candidate_cells
 from aslam_frontier.core.clustering import cluster_candidates
-from aslam_frontier.core.grid import UNKNOWN, GridGeometry
 from aslam_frontier.core.reachability import FreeSpace
 from aslam_frontier.core.visibility import line_of_sight, visible_snap
 from aslam_frontier.core.weights import in_aoi

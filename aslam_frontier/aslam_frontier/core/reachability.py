@@ -8,9 +8,9 @@ import numpy as np
 from scipy import ndimage
 import tcod.path
 
+from aslam_common.grid import UNKNOWN
 from aslam_planner.core.astar import CARDINAL, DIAGONAL
 from aslam_planner.core.costmap import CostmapConfig, build_costmap
-from aslam_planner.core.grid import UNKNOWN
 
 HIDDEN_SIDE_M = 0.4  # unknown cells this close to an occupied one may hide its other side
 

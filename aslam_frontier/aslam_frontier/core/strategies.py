@@ -14,7 +14,7 @@ clusters, so a comparison isolates the scoring rule:
 
 import numpy as np
 
-from aslam_frontier.core.grid import UNKNOWN
+from aslam_common.grid import UNKNOWN
 from aslam_frontier.core.weights import cluster_weights
 
 STRATEGIES = ('paper', 'nearest', 'explore_lite', 'info_gain')

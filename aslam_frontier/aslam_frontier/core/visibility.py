@@ -9,7 +9,7 @@ occupied cell on the segment) to the candidate, or not at all.
 
 import numpy as np
 
-from aslam_frontier.core.grid import OCCUPIED
+from aslam_common.grid import OCCUPIED
 
 
 def _samples(n_cells):

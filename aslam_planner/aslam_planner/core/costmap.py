@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
-from aslam_planner.core.grid import OCCUPIED, UNKNOWN, GridGeometry
+from aslam_common.grid import OCCUPIED, UNKNOWN, GridGeometry
 from aslam_planner.core.inflate import clearance_m, inflate
 
 UNKNOWN_POLICIES = ('free', 'lethal', 'costly')

@@ -16,7 +16,7 @@ No ROS here: the node passes plain arrays.
 
 import numpy as np
 
-from aslam_planner.core.grid import GridGeometry, ternary_grid
+from aslam_common.grid import GridGeometry, ternary_grid
 from aslam_planner.core.inflate import clearance_m
 
 DEEPER_M = 0.01      # inside the inflation, a sample this much nearer a wall than the robot

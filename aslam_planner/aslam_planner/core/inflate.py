@@ -3,7 +3,7 @@
 import numpy as np
 from scipy import ndimage
 
-from aslam_planner.core.grid import OCCUPIED
+from aslam_common.grid import OCCUPIED
 
 
 def clearance_m(grid, resolution):

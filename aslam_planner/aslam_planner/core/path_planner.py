@@ -10,9 +10,9 @@ import time
 import numpy as np
 from scipy import ndimage
 
+from aslam_common.grid import UNKNOWN, GridGeometry
 from aslam_planner.core.astar import GridAStar
 from aslam_planner.core.costmap import CostmapConfig, build_costmap
-from aslam_planner.core.grid import UNKNOWN, GridGeometry
 from aslam_planner.core.inflate import clearance_m
 from aslam_planner.core.smoothing import path_length_m, shortcut, space_waypoints
 

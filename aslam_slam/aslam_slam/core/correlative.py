@@ -16,7 +16,7 @@ import math
 
 import numpy as np
 
-from aslam_slam.core import se2
+from aslam_common import se2
 from aslam_slam.core.block_search import BlockQueue, bound_levels, grow_box, nonzero_box
 
 

@@ -29,7 +29,7 @@ import math
 from kiss_icp.pybind import kiss_icp_pybind as kiss
 import numpy as np
 
-from aslam_slam.core import se2
+from aslam_common import se2
 from aslam_slam.core.correlative import LikelihoodField, match
 from aslam_slam.core.loop_closure import SubmapIndex, information_matrix, nearest_spread
 from aslam_slam.core.pose_graph import PoseGraph

@@ -14,7 +14,7 @@ from kiss_icp.pybind import kiss_icp_pybind as kiss
 import numpy as np
 from scipy.spatial import cKDTree
 
-from aslam_slam.core import se2
+from aslam_common import se2
 from aslam_slam.core.correlative import LikelihoodField, match
 from aslam_slam.core.scan_points import to_xyz
 

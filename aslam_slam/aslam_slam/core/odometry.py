@@ -9,7 +9,7 @@ two samples gets the pose interpolated between them.
 import bisect
 import math
 
-from aslam_slam.core import se2
+from aslam_common import se2
 
 
 def integrate_twist(pose, twist, dt_s):

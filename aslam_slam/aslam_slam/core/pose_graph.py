@@ -13,7 +13,7 @@ import numpy as np
 from scipy.sparse import coo_matrix, csc_matrix
 from scipy.sparse.linalg import splu, spsolve
 
-from aslam_slam.core import se2
+from aslam_common import se2
 
 
 @dataclass

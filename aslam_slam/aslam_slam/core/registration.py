@@ -26,7 +26,7 @@ import math
 from kiss_icp.pybind import kiss_icp_pybind as kiss
 import numpy as np
 
-from aslam_slam.core import se2
+from aslam_common import se2
 from aslam_slam.core.degeneracy import (
     point_to_line_information,
     scan_normals,

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from aslam_slam.core import se2
+from aslam_common import se2
 
 
 def beam_angles(angle_min_rad, angle_increment_rad, n_beams):

@@ -19,7 +19,7 @@ import time
 import numpy as np
 from scipy.spatial import cKDTree
 
-from aslam_slam.core import se2
+from aslam_common import se2
 from aslam_slam.core.correlative import LikelihoodField, icp_inliers, match
 from aslam_slam.core.global_pass import (
     GlobalPassConfig,

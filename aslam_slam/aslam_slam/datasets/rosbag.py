@@ -9,7 +9,7 @@ import pathlib
 
 import numpy as np
 
-from aslam_slam.core import se2
+from aslam_common import se2
 from aslam_slam.datasets.recording import OdometrySample, Recording, Scan
 
 

@@ -1,9 +1,17 @@
-"""Shared pytest fixtures: DDS isolation and running installed nodes as real processes.
+"""pytest plugin of aslam (``-p aslam_testing.plugin``): DDS isolation, nodes as processes.
 
-Helpers for test modules live in tests/aslam_testing.py (``from aslam_testing import wait_for``);
-this file puts tests/ on sys.path so every package's test/ folder can import it.
+Loaded by the workspace's pytest configuration, so every package's test/ folder gets the same
+fixtures: ``ros_domain``, ``rclpy_context``, ``launch``, ``shared_dir``.
+
+Why the imports at load (:data:`INSTALLED`): the workspace keeps each package's sources as
+``<pkg>/<pkg>/`` beside ``<pkg>/test/``, and pytest's importlib mode names a test module after
+its path (``<pkg>.test.test_x``), registering the *folder* ``<pkg>/`` as the package ``<pkg>``
+unless the real one is imported first. The installed aslam packages are found on
+AMENT_PREFIX_PATH (nothing to keep in step by hand) and imported when this plugin loads,
+before any test folder's conftest.
 """
 
+import importlib
 import itertools
 import os
 import pathlib
@@ -11,21 +19,7 @@ import sys
 
 import pytest
 
-ROOT = pathlib.Path(__file__).resolve().parent
-sys.path.insert(0, str(ROOT / 'tests'))
-
-# pytest's importlib mode would otherwise register the source folder /work/main/<pkg> (which
-# holds the package folder <pkg>/<pkg>) as the package itself; importing the installed
-# packages first makes `import aslam_sim.world` in <pkg>/test/ resolve to the real package.
-import aslam_base_lora  # noqa: E402, F401, I001
-import aslam_bringup  # noqa: E402, F401
-import aslam_frontier  # noqa: E402, F401
-import aslam_lidar_driver  # noqa: E402, F401
-import aslam_planner  # noqa: E402, F401
-import aslam_sim  # noqa: E402, F401
-import aslam_slam  # noqa: E402, F401
-from aslam_testing import SHARED, NodeProcess  # noqa: E402
-import aslam_tools  # noqa: E402, F401
+from aslam_testing import SHARED, NodeProcess
 
 # Every pytest process gets its own block of DDS domains so parallel runs never cross-talk;
 # each test that needs ROS takes the next id of the block (domains 100..229 are unused by CI
@@ -91,3 +85,24 @@ def launch(tmp_path, ros_domain):
         if text.strip():
             sys.stdout.write(f'\n----- {node.name} ({" ".join(node.cmd[1:])}) -----\n')
             sys.stdout.write(text[-6000:])
+
+
+def installed_python_packages():
+    """Return the names of installed aslam_* packages that are importable Python packages."""
+    names = set()
+    for prefix in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep):
+        index = pathlib.Path(prefix) / 'share' / 'ament_index' / 'resource_index' / 'packages'
+        if prefix and index.is_dir():
+            names.update(p.name for p in index.iterdir() if p.name.startswith('aslam_'))
+    found = []
+    for name in sorted(names):
+        try:
+            importlib.import_module(name)
+        except ImportError:     # an interface-only package (aslam_msgs) has no top module
+            continue
+        found.append(name)
+    return found
+
+
+# At plugin load, before pytest reads any package's test/conftest.py.
+INSTALLED = installed_python_packages()

@@ -9,14 +9,34 @@ import time
 
 import pytest
 
-ROOT = pathlib.Path(__file__).resolve().parent.parent
-SHARED = ROOT.parent / 'shared'
+
+def _workspace_root():
+    """Return the source checkout: the first folder up from here or cwd with aslam_msgs/."""
+    for start in (pathlib.Path(__file__).resolve(), pathlib.Path.cwd().resolve()):
+        for folder in start.parents if start.is_file() else (start, *start.parents):
+            if (folder / 'aslam_msgs' / 'package.xml').is_file():
+                return folder
+    return pathlib.Path.cwd()
+
+
+ROOT = _workspace_root()
+SHARED = pathlib.Path(os.environ.get('ASLAM_SHARED', ROOT.parent / 'shared'))
 INSTALL = ROOT / 'install'
+
+
+def package_prefix(package):
+    """Return the install prefix of a package from AMENT_PREFIX_PATH, as ros2 pkg prefix does."""
+    for prefix in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep):
+        marker = pathlib.Path(prefix) / 'share' / 'ament_index' / 'resource_index' / 'packages'
+        if prefix and (marker / package).exists():
+            return pathlib.Path(prefix)
+    pytest.fail(f'package {package} not found on AMENT_PREFIX_PATH: run `make setup` and '
+                'source scripts/activate.sh')
 
 
 def executable(package, name):
     """Return the installed path of a console script, as `ros2 run package name` would."""
-    path = INSTALL / package / 'lib' / package / name
+    path = package_prefix(package) / 'lib' / package / name
     if not path.exists():
         pytest.fail(f'{path} not installed: run `make setup` (colcon build) first')
     return path

@@ -1,4 +1,4 @@
-"""Tests for aslam_slam.map_io: nav2 map_server YAML + image read/write."""
+"""Tests for aslam_common.map_io: nav2 map_server YAML + image read/write."""
 
 import pathlib
 
@@ -10,7 +10,7 @@ from PIL import Image
 import pytest
 import yaml
 
-from aslam_slam.map_io import MapFormatError, load_map, save_map
+from aslam_common.map_io import MapFormatError, load_map, save_map
 
 REAL_MAPS = ['turtlebot3_world', 'warehouse', 'three_rooms', 'lse_arena', 'cave', 'maze_small']
 

@@ -1,0 +1,1 @@
+"""Shared plain-Python building blocks of aslam (no rclpy outside aslam_common.ros)."""
