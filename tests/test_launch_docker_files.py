@@ -66,12 +66,20 @@ def _runtime_table(obj):
     return {row[0] for row in obj}
 
 
-def declared_parameters(package, executable):
-    """Names a node declares: its module's parameter tables and declare_parameter literals.
+def declared_parameters(package, executable, node_name=None):
+    """Names a node declares: its config classes (``<pkg>.config.NODES``), else its tables.
 
     Tables defined in the node module are read from its source; tables it imports from its own
     package (core modules, which import no message types) are imported and read.
     """
+    try:
+        nodes = importlib.import_module(f'{package}.config').NODES
+    except (ImportError, AttributeError):
+        nodes = {}
+    if (node_name or executable) in nodes:
+        from aslam_common.params import specs
+        return set(ALWAYS_DECLARED) | {
+            s.name for cls in nodes[node_name or executable] for s in specs(cls)}
     module_name = console_scripts(package)[executable].split(':')[0]
     path = ROOT / package / (module_name.replace('.', '/') + '.py')
     tree = ast.parse(path.read_text())
