@@ -15,6 +15,7 @@
   <exec_depend>aslam_slam</exec_depend>
   <exec_depend>aslam_frontier</exec_depend>
   <exec_depend>aslam_planner</exec_depend>
+  <exec_depend>aslam_explorer</exec_depend>
   <exec_depend>aslam_tools</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>

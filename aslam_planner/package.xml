@@ -3,7 +3,7 @@
 <package format="3">
   <name>aslam_planner</name>
   <version>0.1.0</version>
-  <description>A* path planning on the inflated occupancy grid and the active-SLAM exploration loop.</description>
+  <description>A* path planning on the inflated occupancy grid: costmaps, inflation, smoothing, the planner node (PlanPath service).</description>
   <maintainer email="dev@aslam.invalid">aslam developers</maintainer>
   <license>Apache-2.0</license>
 
@@ -14,8 +14,6 @@
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>tf2_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
-  <exec_depend>sensor_msgs</exec_depend>
-  <exec_depend>std_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
 

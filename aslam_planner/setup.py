@@ -28,14 +28,12 @@ setup(
     zip_safe=True,
     maintainer='aslam developers',
     maintainer_email='dev@aslam.invalid',
-    description=('A* path planning on the inflated occupancy grid and the active-SLAM '
-                 'exploration loop.'),
+    description='A* path planning on the inflated occupancy grid (costmaps, smoothing).',
     license='Apache-2.0',
     extras_require={'test': ['pytest']},
     entry_points={
         'console_scripts': [
             'planner = aslam_planner.planner_node:main',
-            'explorer = aslam_planner.explorer_node:main',
         ],
     },
 )

@@ -30,6 +30,7 @@ COPY aslam_base_lora /aslam/src/aslam_base_lora
 COPY aslam_slam /aslam/src/aslam_slam
 COPY aslam_frontier /aslam/src/aslam_frontier
 COPY aslam_planner /aslam/src/aslam_planner
+COPY aslam_explorer /aslam/src/aslam_explorer
 COPY aslam_sim /aslam/src/aslam_sim
 COPY aslam_bringup /aslam/src/aslam_bringup
 COPY aslam_tools /aslam/src/aslam_tools

@@ -29,7 +29,7 @@ EXECUTABLE_OF_NODE = {'sim': ('aslam_sim', 'sim'),
                       'base_driver': ('aslam_base_lora', 'base_driver'),
                       'slam': ('aslam_slam', 'slam'), 'frontier': ('aslam_frontier', 'frontier'),
                       'planner': ('aslam_planner', 'planner'),
-                      'explorer': ('aslam_planner', 'explorer')}
+                      'explorer': ('aslam_explorer', 'explorer')}
 ALWAYS_DECLARED = {'use_sim_time'}
 
 

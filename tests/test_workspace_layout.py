@@ -10,6 +10,7 @@ import pytest
 from aslam_testing import INSTALL, ROOT
 
 PYTHON_PACKAGES = ['aslam_lidar_driver', 'aslam_slam', 'aslam_frontier', 'aslam_planner',
+                   'aslam_explorer',
                    'aslam_base_lora', 'aslam_sim', 'aslam_bringup', 'aslam_tools']
 ALL_PACKAGES = ['aslam_msgs'] + PYTHON_PACKAGES
 

@@ -29,7 +29,7 @@ STACK = (   # name (= config file stem), package, executable
     ('slam', 'aslam_slam', 'slam'),
     ('frontier', 'aslam_frontier', 'frontier'),
     ('planner', 'aslam_planner', 'planner'),
-    ('explorer', 'aslam_planner', 'explorer'),
+    ('explorer', 'aslam_explorer', 'explorer'),
 )
 DEFAULT_SPEED = 2.0
 REACH_TOLERANCE_M = 0.45        # explorer arrival tolerance (0.3 m) + localisation slack

@@ -1,4 +1,4 @@
-# aslam_planner `explorer`: the exploration loop (Explore action /explore).
+# aslam_explorer `explorer`: the exploration loop (Explore action /explore).
 # An Explore goal overrides aoi, max_iterations and strategy for its run.
 explorer:
   ros__parameters:

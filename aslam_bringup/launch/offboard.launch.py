@@ -42,7 +42,7 @@ def generate_launch_description():
              parameters=[LaunchConfiguration('frontier_params_file'), use_sim_time]),
         Node(package='aslam_planner', executable='planner', name='planner', output='screen',
              parameters=[LaunchConfiguration('planner_params_file'), use_sim_time]),
-        Node(package='aslam_planner', executable='explorer', name='explorer', output='screen',
+        Node(package='aslam_explorer', executable='explorer', name='explorer', output='screen',
              parameters=[LaunchConfiguration('explorer_params_file'), use_sim_time]),
         Node(package='aslam_tools', executable='foxglove_bridge', name='foxglove_bridge',
              output='screen', condition=IfCondition(LaunchConfiguration('foxglove')),

@@ -23,7 +23,7 @@ EXECUTABLES = {   # config stem: (package, executable, extra parameters needed t
     'slam': ('aslam_slam', 'slam', {}),
     'frontier': ('aslam_frontier', 'frontier', {}),
     'planner': ('aslam_planner', 'planner', {}),
-    'explorer': ('aslam_planner', 'explorer', {}),
+    'explorer': ('aslam_explorer', 'explorer', {}),
 }
 
 

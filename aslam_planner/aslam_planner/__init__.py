@@ -1,1 +1,1 @@
-"""A* path planning on the inflated occupancy grid and the active-SLAM exploration loop."""
+"""A* path planning on the inflated occupancy grid: costmaps, inflation, smoothing."""

@@ -1,19 +1,13 @@
 """map→odom from SLAM poses and buffered odometry (no tf2 needed), SE(2) helpers."""
 
 import math
-import pathlib
-import sys
 
 from hypothesis import given, settings
 from hypothesis import strategies as st
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
-
-from test_explorer_harness import unshadow_workspace_packages  # noqa: E402, I001
-unshadow_workspace_packages()
-from aslam_planner.core.explorer_frames import (  # noqa: E402
+from aslam_explorer.core.frames import (
     MapOdomEstimator,
     compose,
     inverse,

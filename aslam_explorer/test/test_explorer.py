@@ -1,21 +1,14 @@
 """The exploration state machine without ROS: the normal loop and every fault it must survive."""
 
 import math
-import pathlib
-import sys
 
 from hypothesis import given, settings
 from hypothesis import strategies as st
 import pytest
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
-
-from test_explorer_harness import unshadow_workspace_packages  # noqa: E402, I001
-unshadow_workspace_packages()
-from test_explorer_harness import Harness  # noqa: E402
-
-from aslam_planner.core.explorer import Explorer  # noqa: E402
-from aslam_planner.core.explorer_types import ExplorerConfig, FollowCode, State  # noqa: E402
+from aslam_explorer.core.explorer import Explorer
+from aslam_explorer.core.types import ExplorerConfig, FollowCode, State
+from aslam_explorer.harness import Harness
 
 
 def test_normal_loop_visits_goals_then_returns_home_and_is_done():
@@ -113,7 +106,7 @@ def test_advance_along_a_detour_is_progress_and_its_end_is_not():
 
 
 def test_distance_along_path_is_the_arc_length_to_the_nearest_point():
-    from aslam_planner.core.explorer_blocked import distance_along_path
+    from aslam_explorer.core.blocked import distance_along_path
     path = [(0.0, 0.0), (4.0, 0.0), (4.0, 3.0)]
     assert distance_along_path(path, (2.0, 0.3)) == pytest.approx(2.0)
     assert distance_along_path(path, (4.5, 1.0)) == pytest.approx(5.0)   # second leg
@@ -548,7 +541,7 @@ def test_drifting_off_the_path_is_re_planned_beyond_the_deviation_limit_only():
 
 
 def test_distance_to_path_measures_to_the_segments_not_the_waypoints():
-    from aslam_planner.core.explorer_blocked import distance_to_path
+    from aslam_explorer.core.blocked import distance_to_path
     path = [(0.0, 0.0), (4.0, 0.0), (4.0, 3.0)]
     assert distance_to_path(path, (2.0, 0.3)) == pytest.approx(0.3)    # mid-segment
     assert distance_to_path(path, (4.5, 1.0)) == pytest.approx(0.5)

@@ -2,39 +2,17 @@
 
 The harness plays the part of the world around the state machine: sensors tick, the base
 drives the robot along a straight line to the dispatched goal, and the frontier and planner
-answer through policy callables a test replaces to inject faults. The explorer tests import it
-(after ``unshadow_workspace_packages``); its own tests check the harness itself.
+answer through policy callables a test replaces to inject faults. Plain Python, no ROS: the
+explorer tests (``from aslam_explorer.harness import Harness``) and anyone trying a change to
+the state machine drive it in simulated time. It lives here, not in aslam_testing, because
+aslam_testing depending on aslam_explorer would close a dependency cycle (aslam_explorer,
+aslam_planner and aslam_common test-depend on aslam_testing), which colcon refuses.
 """
 
-import importlib
 import math
-import sys
 
-
-def unshadow_workspace_packages():
-    """Replace pytest importlib-mode namespace shadows of aslam_* by the installed packages.
-
-    pytest (--import-mode=importlib) registers the source folder <repo>/aslam_planner, which
-    has no __init__.py, as a namespace package and so hides the installed aslam_planner.
-    """
-    for name, module in list(sys.modules.items()):
-        if '.' in name or not name.startswith('aslam_'):
-            continue
-        if getattr(module, '__file__', None) is None and hasattr(module, '__path__'):
-            del sys.modules[name]
-            try:
-                real = importlib.import_module(name)
-            except ImportError:
-                sys.modules[name] = module
-                continue
-            if getattr(real, '__file__', None) is None:
-                sys.modules[name] = module
-
-
-unshadow_workspace_packages()
-
-from aslam_planner.core.explorer import Explorer  # noqa: E402
-from aslam_planner.core.explorer_types import (  # noqa: E402
+from aslam_explorer.core.explorer import Explorer
+from aslam_explorer.core.types import (
     CancelFollow,
     ExplorerConfig,
     Finished,
@@ -167,10 +145,3 @@ class Harness:
                 break
         return self.finished[-1] if self.finished else None
 
-
-def test_the_harness_drives_the_robot_to_the_dispatched_goal():
-    h = Harness(goals=[(1.0, 1.0)], return_home=False)
-    h.start()
-    h.run()
-    assert math.dist(h.robot, (1.0, 1.0)) <= h.ex.config.arrival_tolerance_m
-    assert len(h.follows) == 1 and h.finished and h.t < 10.0

@@ -1,20 +1,14 @@
 """Explorer parameter table and validation; AOI coverage on the explorer's own map."""
 
-import pathlib
-import sys
 
 from hypothesis import given, settings
 from hypothesis import strategies as st
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
-
-from test_explorer_harness import unshadow_workspace_packages  # noqa: E402, I001
-unshadow_workspace_packages()
-from aslam_planner.core.explorer_coverage import map_coverage  # noqa: E402
-from aslam_planner.core.explorer_params import parameter_table, settings_from_values  # noqa: E402
-from aslam_planner.core.explorer_types import ExplorerConfig  # noqa: E402
+from aslam_explorer.config import parameter_table, settings_from_values
+from aslam_explorer.core.coverage import map_coverage
+from aslam_explorer.core.types import ExplorerConfig
 
 
 def test_every_config_field_is_a_parameter_with_a_description():

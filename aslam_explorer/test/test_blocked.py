@@ -1,19 +1,12 @@
 """The check that the rest of the followed path crosses a lethal cell of the latest map."""
 
-import pathlib
-import sys
 
 from hypothesis import given, settings
 from hypothesis import strategies as st
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
-
-from test_explorer_harness import unshadow_workspace_packages  # noqa: E402, I001
-unshadow_workspace_packages()
-
-from aslam_planner.core.explorer_blocked import (  # noqa: E402
+from aslam_explorer.core.blocked import (
     first_blocked_point,
     remaining_path,
     sample_polyline,
@@ -108,7 +101,7 @@ def test_samples_keep_the_ends_and_are_never_farther_apart_than_the_step(points,
 
 
 def test_frontier_seen_counts_unknown_cells_near_the_candidate_in_the_aoi():
-    from aslam_planner.core.explorer_coverage import frontier_seen
+    from aslam_explorer.core.coverage import frontier_seen
     grid = np.zeros((40, 40), np.int8)
     grid[20, 29] = -1                                 # one unknown cell 0.9 m from (2.05, 2.05)
     at = (2.05, 2.05)
@@ -124,7 +117,7 @@ def test_frontier_seen_counts_unknown_cells_near_the_candidate_in_the_aoi():
 
 
 def test_frontier_seen_ignores_unknown_cells_that_walls_enclose():
-    from aslam_planner.core.explorer_coverage import frontier_seen
+    from aslam_explorer.core.coverage import frontier_seen
     grid = np.zeros((40, 40), np.int8)
     grid[18:25, 26:33] = 100                          # a pot 0.6 m from the candidate...
     grid[19:24, 27:32] = -1                           # ... whose inside is never observed

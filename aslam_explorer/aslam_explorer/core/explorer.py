@@ -23,9 +23,9 @@ explorer_monitors (silence, progress), explorer_requests (ids of what is awaited
 
 import math
 
-from aslam_planner.core.explorer_monitors import SENSOR_NAMES, GoalMonitor, SensorWatchdog
-from aslam_planner.core.explorer_requests import Requests
-from aslam_planner.core.explorer_types import (
+from aslam_explorer.core.monitors import SENSOR_NAMES, GoalMonitor, SensorWatchdog
+from aslam_explorer.core.requests import Requests
+from aslam_explorer.core.types import (
     GOAL_FAULT_CODES,
     TERMINAL_STATES,
     CancelFollow,

@@ -1,6 +1,6 @@
 """Node `explorer`: the exploration loop (aslam_msgs/Explore action `explore`).
 
-Thin ROS wiring around aslam_planner.core.explorer.Explorer: it converts messages, calls
+Thin ROS wiring around aslam_explorer.core.explorer.Explorer: it converts messages, calls
 frontier/select_goal, planner/plan_path, the base's follow_path action and slam/save_map as
 the core asks, and publishes exploration/status and goal_pose. Everything runs in one
 single-threaded executor (service and action answers arrive as future callbacks), so the core
@@ -29,23 +29,17 @@ try:
 except ImportError:     # no tf2_msgs wheel on pip installs: the pose then comes from slam/pose
     TFMessage = None
 
-from aslam_msgs.action import Explore
-from aslam_msgs.action import FollowPath as FollowPathAction
-from aslam_msgs.msg import BaseStatus, ExplorationStatus
-from aslam_msgs.srv import PlanPath as PlanPathSrv
-from aslam_msgs.srv import SaveMap as SaveMapSrv
-from aslam_msgs.srv import SelectGoal as SelectGoalSrv
-from aslam_planner.conversions import path_to_msg, yaw_of
-from aslam_planner.core.explorer import Explorer
-from aslam_planner.core.explorer_blocked import (
+from aslam_common.ros.conversions import yaw_of
+from aslam_explorer.config import parameter_table, settings_from_values
+from aslam_explorer.core.blocked import (
     distance_along_path,
     distance_to_path,
     first_blocked_point,
 )
-from aslam_planner.core.explorer_coverage import frontier_seen, map_coverage
-from aslam_planner.core.explorer_frames import MapOdomEstimator, truncate_polyline
-from aslam_planner.core.explorer_params import parameter_table, settings_from_values
-from aslam_planner.core.explorer_types import (
+from aslam_explorer.core.coverage import frontier_seen, map_coverage
+from aslam_explorer.core.explorer import Explorer
+from aslam_explorer.core.frames import MapOdomEstimator, truncate_polyline
+from aslam_explorer.core.types import (
     CancelFollow,
     Finished,
     FollowCode,
@@ -56,6 +50,13 @@ from aslam_planner.core.explorer_types import (
     SelectGoal,
     State,
 )
+from aslam_msgs.action import Explore
+from aslam_msgs.action import FollowPath as FollowPathAction
+from aslam_msgs.msg import BaseStatus, ExplorationStatus
+from aslam_msgs.srv import PlanPath as PlanPathSrv
+from aslam_msgs.srv import SaveMap as SaveMapSrv
+from aslam_msgs.srv import SelectGoal as SelectGoalSrv
+from aslam_planner.conversions import path_to_msg
 
 MAP_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)

@@ -8,7 +8,7 @@ naming the offending parameter.
 from dataclasses import dataclass, fields
 import math
 
-from aslam_planner.core.explorer_types import ExplorerConfig
+from aslam_explorer.core.types import ExplorerConfig
 
 _CONFIG_HELP = {
     'max_iterations': "goals dispatched before returning home (the paper's k)",

@@ -155,7 +155,7 @@ class FakeStack(Node):
 @pytest.fixture
 def explorer(launch):
     """Start the installed explorer with conftest's `launch` (stopped, log shown at teardown)."""
-    return lambda params: launch('aslam_planner', 'explorer', params)
+    return lambda params: launch('aslam_explorer', 'explorer', params)
 
 
 @pytest.mark.timeout(90)

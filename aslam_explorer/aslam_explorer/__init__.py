@@ -1,0 +1,1 @@
+"""The active-SLAM exploration loop: select a goal, plan, follow, repeat, return home."""

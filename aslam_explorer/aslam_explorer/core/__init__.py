@@ -1,0 +1,1 @@
+"""Exploration loop core: no rclpy, timestamps and answers in, command objects out."""
