@@ -5,6 +5,9 @@ frontier/select_goal, planner/plan_path, the base's follow_path action and slam/
 the core asks, and publishes exploration/status and goal_pose. Everything runs in one
 single-threaded executor (service and action answers arrive as future callbacks), so the core
 needs no locks. Coverage is computed from /map alone (known share of the AOI cells).
+
+Parameters (config.py): ``strategy``, ``max_iterations`` and ``max_speed_mps`` are applied
+while running (Explorer.reconfigure for the first two); every other one is read-only.
 """
 
 import math
@@ -13,13 +16,10 @@ import time
 from geometry_msgs.msg import Point, PoseStamped, PoseWithCovarianceStamped
 from nav_msgs.msg import OccupancyGrid, Odometry
 import numpy as np
-from rcl_interfaces.msg import ParameterDescriptor
 import rclpy
 from rclpy.action import ActionClient, ActionServer, CancelResponse, GoalResponse
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rclpy.task import Future
 from sensor_msgs.msg import LaserScan
 from std_msgs.msg import UInt32
@@ -30,7 +30,10 @@ except ImportError:     # no tf2_msgs wheel on pip installs: the pose then comes
     TFMessage = None
 
 from aslam_common.ros.conversions import yaw_of
-from aslam_explorer.config import parameter_table, settings_from_values
+from aslam_common.ros.params import NodeParameters
+from aslam_common.ros.qos import MAP_QOS, SENSOR_QOS, TF_QOS
+from aslam_common.ros.runner import main_for
+from aslam_explorer.config import ExplorerConfig, ExplorerNodeConfig
 from aslam_explorer.core.blocked import (
     distance_along_path,
     distance_to_path,
@@ -45,6 +48,7 @@ from aslam_explorer.core.types import (
     FollowCode,
     FollowPath,
     GoalDispatched,
+    Phase,
     PlanPath,
     SaveMap,
     SelectGoal,
@@ -58,8 +62,6 @@ from aslam_msgs.srv import SaveMap as SaveMapSrv
 from aslam_msgs.srv import SelectGoal as SelectGoalSrv
 from aslam_planner.conversions import path_to_msg
 
-MAP_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
 RESULT_CODES = {State.DONE: 'succeed', State.ABORTED: 'canceled', State.FAILED: 'abort'}
 
 
@@ -77,8 +79,10 @@ class ExplorerNode(Node):
 
     def __init__(self):
         super().__init__('explorer')
-        self.p = self.declare_parameters_from_table()   # raises ValueError naming a bad one
-        self.core = Explorer(self.p.config)
+        self.params = NodeParameters(self, ExplorerConfig, ExplorerNodeConfig,
+                                     on_change=self.on_params)   # ParameterError if bad
+        self.p = self.params[ExplorerNodeConfig]        # read-only but for max_speed_mps
+        self.core = Explorer(self.params[ExplorerConfig])
         self.grid = None                                # (data int8 (H, W), resolution, origin)
         self.coverage = map_coverage(np.zeros((0, 0), np.int8), 1.0, (0.0, 0.0), None)
         self.scans_integrated = 0
@@ -101,10 +105,10 @@ class ExplorerNode(Node):
         self.status_pub = self.create_publisher(ExplorationStatus, 'exploration/status', 10)
         self.goal_pub = self.create_publisher(PoseStamped, 'goal_pose', 10)
         self.create_subscription(OccupancyGrid, 'map', self.on_map, MAP_QOS)
-        self.create_subscription(LaserScan, 'scan', self.on_scan, qos_profile_sensor_data)
+        self.create_subscription(LaserScan, 'scan', self.on_scan, SENSOR_QOS)
         self.create_subscription(Odometry, 'odom', self.on_odom, 10)
         if TFMessage is not None:
-            self.create_subscription(TFMessage, '/tf', self.on_tf, QoSProfile(depth=100))
+            self.create_subscription(TFMessage, '/tf', self.on_tf, TF_QOS)
         self.create_subscription(PoseWithCovarianceStamped, 'slam/pose', self.on_slam_pose, 10)
         self.create_subscription(UInt32, 'slam/scans_integrated', self.on_scans_integrated, 10)
         self.server = ActionServer(self, Explore, 'explore', execute_callback=self.execute,
@@ -114,18 +118,18 @@ class ExplorerNode(Node):
         self.create_timer(self.p.tick_period_s, self.on_tick,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(
-            f'explorer ready: strategy {self.p.config.strategy}, max_iterations '
-            f'{self.p.config.max_iterations}, aoi {self.p.aoi or "whole map"}')
+            f'explorer ready: strategy {self.core.config.strategy}, max_iterations '
+            f'{self.core.config.max_iterations}, aoi {self.p.area or "whole map"}')
         if self.p.autostart:
-            self.run(self.core.start(self.now(), self.p.aoi, 0, '', self.p.save_map_path))
+            self.run(self.core.start(self.now(), self.p.area, 0, '', self.p.save_map_path))
 
-    def declare_parameters_from_table(self):
-        """Declare every parameter (one table, core/explorer_params.py) and validate them."""
-        values = {}
-        for name, default, text in parameter_table():
-            descriptor = ParameterDescriptor(description=text, dynamic_typing=True)
-            values[name] = self.declare_parameter(name, default, descriptor).value
-        return settings_from_values(values)
+    def on_params(self, configs, names):
+        """Apply parameters set at runtime (the runtime ones; rclpy refuses the others)."""
+        self.p = configs[ExplorerNodeConfig]
+        self.run(self.core.reconfigure(self.now(), configs[ExplorerConfig], names))
+        if self.core.running and ('strategy' in names or 'max_iterations' in names):
+            self.get_logger().info(f'running exploration now: strategy {self.core.strategy}, '
+                                   f'max_iterations {self.core.max_iterations}')
 
     def now(self):
         return self.get_clock().now().nanoseconds * 1e-9
@@ -146,7 +150,7 @@ class ExplorerNode(Node):
 
         Or when the SLAM pose has drifted off the path (the base follows it in odom).
         """
-        c = self.p.config
+        c = self.core.config
         if (self.follow is None or self.follow_xy is None
                 or now - self.last_path_check < c.replan_check_period_s):
             return
@@ -169,8 +173,8 @@ class ExplorerNode(Node):
 
     def check_frontier_seen(self, now):
         """Leave a near goal (through the core) once the new map has seen its frontier."""
-        if (self.p.config.seen_stop_m <= 0.0 or self.goal_frontier is None
-                or self.core.state != State.MOVING or self.grid is None):
+        if (self.core.config.seen_stop_m <= 0.0 or self.goal_frontier is None
+                or self.core.phase != Phase.MOVING or self.grid is None):
             return
         data, resolution, origin = self.grid
         if frontier_seen(data, resolution, origin, self.goal_frontier, self.current_aoi()):
@@ -230,12 +234,12 @@ class ExplorerNode(Node):
 
     async def execute(self, goal_handle):
         g = goal_handle.request
-        aoi = (g.aoi_x_min, g.aoi_x_max, g.aoi_y_min, g.aoi_y_max) if g.use_aoi else self.p.aoi
+        aoi = (g.aoi_x_min, g.aoi_x_max, g.aoi_y_min, g.aoi_y_max) if g.use_aoi else self.p.area
         self.goal_handle = goal_handle
         self.finished_future = Future()
         self.get_logger().info(f'exploring: aoi {aoi or "whole map"}, strategy '
-                               f'{g.strategy or self.p.config.strategy}, max_iterations '
-                               f'{g.max_iterations or self.p.config.max_iterations}')
+                               f'{g.strategy or self.core.config.strategy}, max_iterations '
+                               f'{g.max_iterations or self.core.config.max_iterations}')
         self.run(self.core.start(self.now(), aoi, g.max_iterations, g.strategy,
                                  g.save_map_path))
         self.update_coverage()
@@ -255,7 +259,7 @@ class ExplorerNode(Node):
         return r
 
     def current_aoi(self):
-        return self.core.aoi if self.core.active or self.core.state != State.IDLE else self.p.aoi
+        return self.core.aoi if self.core.phase != Phase.IDLE else self.p.area
 
     # ---- the clock ----------------------------------------------------------------------------
 
@@ -284,10 +288,11 @@ class ExplorerNode(Node):
         msg = ExplorationStatus()
         msg.header.stamp = self.get_clock().now().to_msg()
         msg.header.frame_id = self.p.map_frame
-        msg.state, msg.state_name, msg.message = int(core.state), core.state.name, core.message
-        msg.strategy = getattr(core, 'strategy', self.p.config.strategy)
+        state = core.phase.state
+        msg.state, msg.state_name, msg.message = int(state), state.name, core.message
+        msg.strategy = core.strategy
         msg.iteration = prog.iteration
-        msg.max_iterations = getattr(core, 'max_iterations', self.p.config.max_iterations)
+        msg.max_iterations = core.max_iterations
         msg.coverage_pct, msg.aoi_cells = cov.pct, cov.aoi_cells
         msg.unknown_cells = cov.unknown_cells
         msg.distance_m = float(prog.distance_m)
@@ -461,22 +466,4 @@ class ExplorerNode(Node):
             self.finished_future.set_result(cmd)
 
 
-def main(args=None):
-    rclpy.init(args=args)
-    try:
-        node = ExplorerNode()
-    except ValueError as exc:
-        print(f'explorer: {exc}', flush=True)
-        rclpy.try_shutdown()
-        raise SystemExit(2) from None
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except RuntimeError:  # a take racing SIGINT's shutdown (rclpy): a clean stop
-        if rclpy.ok():
-            raise
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-
+main = main_for(ExplorerNode, 'explorer')

@@ -1,6 +1,5 @@
 """The check that the rest of the followed path crosses a lethal cell of the latest map."""
 
-
 from hypothesis import given, settings
 from hypothesis import strategies as st
 import numpy as np

@@ -1,42 +1,49 @@
-"""Explorer parameter table and validation; AOI coverage on the explorer's own map."""
-
+"""Explorer parameters (config.py) and their validation; AOI coverage on its own map."""
 
 from hypothesis import given, settings
 from hypothesis import strategies as st
 import numpy as np
 import pytest
 
-from aslam_explorer.config import parameter_table, settings_from_values
+from aslam_common.params import ParameterError, from_values, spec_map, specs
+from aslam_explorer.config import NODES, ExplorerConfig, ExplorerNodeConfig
 from aslam_explorer.core.coverage import map_coverage
-from aslam_explorer.core.types import ExplorerConfig
 
 
-def test_every_config_field_is_a_parameter_with_a_description():
-    table = {name: (default, text) for name, default, text in parameter_table()}
-    for name, value in ExplorerConfig().__dict__.items():
-        assert table[name][0] == value and table[name][1]
-    for name in ('aoi', 'autostart', 'max_speed_mps', 'tick_period_s'):
-        assert name in table
+def test_every_parameter_has_a_description_and_the_old_defaults():
+    table = {s.name: s for cls in NODES['explorer'] for s in specs(cls)}
+    assert len(table) == 48
+    assert all(s.description for s in table.values())
+    for name, value in {'max_iterations': 50, 'strategy': 'paper', 'segment_m': 6.0,
+                        'aoi': (0.0, 0.0, 0.0, 0.0), 'autostart': False, 'max_speed_mps': 0.0,
+                        'tick_period_s': 0.1, 'path_frame': 'odom'}.items():
+        assert table[name].default == value
+    runtime = {name for name, s in table.items() if s.runtime}
+    assert runtime == {'strategy', 'max_iterations', 'max_speed_mps'}
 
 
 def test_defaults_validate_and_values_convert():
-    s = settings_from_values({})
-    assert s.aoi is None and s.autostart is False and s.config == ExplorerConfig()
-    s = settings_from_values({'aoi': [0, 30, -1.25, 1.25], 'max_iterations': 13,
-                              'arrival_tolerance_m': 1})
-    assert s.aoi == (0.0, 30.0, -1.25, 1.25)
-    assert s.config.max_iterations == 13 and s.config.arrival_tolerance_m == 1.0
+    node = from_values(ExplorerNodeConfig, {})
+    assert node.area is None and node.autostart is False
+    assert from_values(ExplorerConfig, {}) == ExplorerConfig()
+    node = from_values(ExplorerNodeConfig, {'aoi': [0, 30, -1.25, 1.25]})
+    assert node.area == (0.0, 30.0, -1.25, 1.25)
+    cfg = from_values(ExplorerConfig, {'max_iterations': 13, 'arrival_tolerance_m': 1})
+    assert cfg.max_iterations == 13 and cfg.arrival_tolerance_m == 1.0
 
 
 @pytest.mark.parametrize('values, name', [
     ({'aoi': [1.0, 0.0, 0.0, 1.0]}, 'aoi'), ({'aoi': [1.0, 2.0]}, 'aoi'),
     ({'max_iterations': 2.5}, 'max_iterations'), ({'return_home': 'yes'}, 'return_home'),
     ({'tick_period_s': 0.0}, 'tick_period_s'), ({'strategy': ''}, 'strategy'),
+    ({'strategy': 'bogus'}, 'strategy'),
     ({'arrival_timeout_min_s': 50.0, 'arrival_timeout_max_s': 10.0}, 'arrival_timeout_max_s'),
-    ({'max_speed_mps': -0.1}, 'max_speed_mps')])
+    ({'max_speed_mps': -0.1}, 'max_speed_mps'),
+    ({'save_free_thresh': 0.7}, 'save_free_thresh'), ({'path_frame': 'base'}, 'path_frame')])
 def test_bad_values_name_the_parameter(values, name):
-    with pytest.raises(ValueError, match=name):
-        settings_from_values(values)
+    cls = ExplorerConfig if name in spec_map(ExplorerConfig) else ExplorerNodeConfig
+    with pytest.raises(ParameterError, match=name):
+        from_values(cls, values)
 
 
 def test_coverage_counts_aoi_cells_beyond_the_grid_as_unknown():

@@ -1,5 +1,6 @@
 """The exploration state machine without ROS: the normal loop and every fault it must survive."""
 
+import dataclasses
 import math
 
 from hypothesis import given, settings
@@ -610,3 +611,53 @@ def test_frontier_seen_is_ignored_when_off_or_on_the_way_home():
     h.start()
     h.run(until=lambda h: h.ex.state == State.RETURNING_HOME and h.follow is not None)
     assert h.ex.on_frontier_seen(h.t) == [] and h.ex.state == State.RETURNING_HOME
+
+
+def _changed(h, **values):
+    """Apply values to the running explorer as the node does for `ros2 param set`."""
+    config = dataclasses.replace(h.ex.config, **values)
+    h.execute(h.ex.reconfigure(h.t, config, sorted(values)))
+
+
+def test_strategy_set_while_running_goes_into_the_next_select():
+    h = Harness(goals=[(2.0, 0.0), (2.0, 2.0)])
+    h.start(strategy='nearest')
+    h.run(until=lambda h: h.ex.state == State.MOVING)
+    _changed(h, strategy='info_gain')
+    assert h.ex.state == State.MOVING and h.ex.strategy == 'info_gain'
+    assert h.run().state == State.DONE
+    assert [s.strategy for s in h.selects] == ['nearest', 'info_gain', 'info_gain']
+
+
+def test_max_iterations_lowered_while_moving_ends_the_goal_then_goes_home():
+    h = Harness(goals=[(2.0, 0.0), (2.0, 2.0), (0.0, 2.0)])
+    h.start()
+    h.run(until=lambda h: h.ex.state == State.MOVING)
+    _changed(h, max_iterations=1)
+    assert h.ex.state == State.MOVING and h.follow is not None      # the goal is finished
+    result = h.run()
+    assert result.state == State.DONE and 'max_iterations (1) reached' in result.message
+    assert h.ex.progress.iteration == 1 and len(h.selects) == 1
+    assert h.ex.progress.goals[0].reached
+
+
+def test_max_iterations_lowered_between_goals_goes_home_at_once():
+    h = Harness(goals=[(2.0, 0.0), (2.0, 2.0), (0.0, 2.0)])
+    h.start()
+    h.run(until=lambda h: h.ex.progress.iteration == 2 and h.ex.state == State.SELECTING)
+    selects = len(h.selects)
+    _changed(h, max_iterations=1)                     # below the 2 goals dispatched so far
+    assert h.ex.state == State.RETURNING_HOME and h.plans[-1].goal_xy == (0.0, 0.0)
+    result = h.run()
+    assert result.state == State.DONE and 'max_iterations (1) reached' in result.message
+    assert len(h.selects) == selects and h.ex.progress.iteration == 2
+
+
+def test_max_iterations_raised_while_running_lets_the_run_go_on():
+    h = Harness(goals=[(2.0, 0.0), (2.0, 2.0), (0.0, 2.0)])
+    h.start(max_iterations=1)
+    h.run(until=lambda h: h.ex.state == State.MOVING)
+    _changed(h, max_iterations=3)
+    result = h.run()
+    assert result.state == State.DONE and 'max_iterations (3) reached' in result.message
+    assert h.ex.progress.iteration == 3 and len(h.selects) == 3

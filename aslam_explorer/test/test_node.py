@@ -11,13 +11,16 @@ from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
 from nav_msgs.msg import OccupancyGrid, Odometry
 import numpy as np
 import pytest
+from rcl_interfaces.srv import GetParameters, SetParameters
 from rclpy.action import ActionClient, ActionServer, CancelResponse
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.parameter import Parameter
+from rclpy.qos import qos_profile_sensor_data
 from rclpy.task import Future
 from sensor_msgs.msg import LaserScan
 
+from aslam_common.ros.qos import MAP_QOS
 from aslam_msgs.action import Explore, FollowPath
 from aslam_msgs.msg import ExplorationStatus
 from aslam_msgs.srv import PlanPath, SaveMap, SelectGoal
@@ -36,8 +39,6 @@ def _inv(a):
     return (-c * a[0] - s * a[1], s * a[0] - c * a[1], -a[2])
 
 
-MAP_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 class FakeStack(Node):
@@ -48,7 +49,7 @@ class FakeStack(Node):
         self.robot = [0.0, 0.0]
         self.goals = list(goals)
         self.selects, self.plans, self.follows, self.saves = [], [], [], []
-        self.path_frames = []
+        self.path_frames, self.follow_speeds = [], []
         self.status, self.goal_poses = [], []
         self.map_pub = self.create_publisher(OccupancyGrid, 'map', MAP_QOS)
         self.scan_pub = self.create_publisher(LaserScan, 'scan', qos_profile_sensor_data)
@@ -144,6 +145,7 @@ class FakeStack(Node):
             x, y, _ = _se2(MAP_TO_ODOM, (end.x, end.y, 0.0))
             end = type(end)(x=x, y=y)
         self.follows.append((round(end.x, 3), round(end.y, 3)))
+        self.follow_speeds.append(goal_handle.request.max_speed_mps)
         self.target, self.arrived = (end.x, end.y), Future()
         if not await self.arrived:
             goal_handle.canceled()
@@ -239,3 +241,73 @@ def test_cancelling_the_explore_goal_stops_the_base_and_aborts(rclpy_context, ex
     assert stack.target is None and stack.robot[0] < 1.0
     executor.shutdown()
     stack.destroy_node()
+
+
+def set_parameters(node, spin, **values):
+    """Set parameters of /explorer through its SetParameters service, as `ros2 param set` does."""
+    client = node.create_client(SetParameters, '/explorer/set_parameters')
+    assert wait_for(client.service_is_ready, 10, spin=spin)
+    future = client.call_async(SetParameters.Request(
+        parameters=[Parameter(k, value=v).to_parameter_msg() for k, v in values.items()]))
+    assert wait_for(future.done, 10, spin=spin), 'no answer from /explorer/set_parameters'
+    node.destroy_client(client)
+    return future.result().results
+
+
+@pytest.mark.timeout(90)
+def test_runtime_parameters_change_the_running_exploration(rclpy_context, explorer):
+    node = explorer({'arrival_tolerance_m': 0.2, 'map_settle_s': 0.0, 'map_wait_s': 0.3,
+                     'tick_period_s': 0.05, 'segment_m': 0.0})
+    stack = FakeStack(rclpy_context, goals=[(1.5, 0.0), (1.5, 1.0), (0.5, 1.0), (0.5, 0.5)])
+    stack.speed_mps = 0.5
+    executor = SingleThreadedExecutor(context=rclpy_context)
+    executor.add_node(stack)
+    client = ActionClient(stack, Explore, 'explore')
+    spin = lambda t: executor.spin_once(timeout_sec=t)  # noqa: E731
+    assert wait_for(client.server_is_ready, 30, spin=spin), node.output()
+    assert action_answers(client, 20, spin=spin), node.output()
+    sent = client.send_goal_async(Explore.Goal())
+    assert wait_for(sent.done, 10, spin=spin) and sent.result().accepted
+    result_future = sent.result().get_result_async()
+
+    assert wait_for(lambda: stack.follows, 20, spin=spin), node.output()
+    assert all(r.successful for r in set_parameters(stack, spin, strategy='nearest',
+                                                    max_speed_mps=0.3))
+    # the next SelectGoal asks for the new strategy, the next path goes out at the new speed
+    assert wait_for(lambda: len(stack.follows) >= 2, 20, spin=spin), node.output()
+    assert [s.strategy for s in stack.selects[:2]] == ['paper', 'nearest']
+    assert stack.follow_speeds[:2] == [0.0, pytest.approx(0.3)]
+    # a cap at the goals dispatched so far: this goal is the last one, then home
+    assert set_parameters(stack, spin, max_iterations=2)[0].successful
+    assert wait_for(result_future.done, 40, spin=spin), node.output()
+    result = result_future.result().result
+    assert result.status == ExplorationStatus.DONE, result.message
+    assert 'max_iterations (2) reached' in result.message and result.iterations == 2
+    assert len(stack.selects) == 2 and stack.follows[-1] == (0.0, 0.0)
+    assert any(s.max_iterations == 2 and s.strategy == 'nearest' for s in stack.status)
+    executor.shutdown()
+    stack.destroy_node()
+
+
+@pytest.mark.timeout(60)
+def test_read_only_and_bad_parameter_sets_are_refused_with_the_reason(rclpy_context, explorer):
+    node = explorer({})
+    probe = Node('probe', context=rclpy_context)
+    executor = SingleThreadedExecutor(context=rclpy_context)
+    executor.add_node(probe)
+    spin = lambda t: executor.spin_once(timeout_sec=t)  # noqa: E731
+    for values, reason in [({'strategy': 'bogus'}, "'bogus' is not one of paper, nearest"),
+                           ({'max_iterations': 0}, 'must be >= 1'),
+                           ({'segment_m': 1.0}, 'read-only'),
+                           ({'use_sim_time': True}, 'only be set at start-up')]:
+        (result,) = set_parameters(probe, spin, **values)
+        assert not result.successful and reason in result.reason, (values, result.reason)
+    client = probe.create_client(GetParameters, '/explorer/get_parameters')
+    assert wait_for(client.service_is_ready, 10, spin=spin)
+    future = client.call_async(GetParameters.Request(names=['strategy', 'max_iterations',
+                                                            'segment_m']))
+    assert wait_for(future.done, 10, spin=spin), node.output()
+    values = [v.string_value or v.integer_value or v.double_value for v in future.result().values]
+    assert values == ['paper', 50, 6.0]
+    executor.shutdown()
+    probe.destroy_node()

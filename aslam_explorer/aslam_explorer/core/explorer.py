@@ -12,17 +12,21 @@ stopped) and fails it with a clear message after ``silence_limit_s``; services t
 answer are retried, then the run fails naming the service; frontiers left only in blacklisted
 goals get the blacklist cleared (a bounded number of times) before giving up on them; a goal
 reached before (or left once its frontier was seen) and selected again is refused (flip-flop on
-unobservable frontiers); long paths
-go to the base segment by segment, each planned from the fresh SLAM pose; when no path home is
-left, home is planned once more with the robot radius alone (PlanPath.escape) before failing.
+unobservable frontiers); long paths go to the base segment by segment, each planned from the
+fresh SLAM pose; when no path home is left, home is planned once more with the robot radius
+alone (PlanPath.escape) before failing.
 
-The file is long (~600 lines) on purpose: it is one state machine, and every transition reads
-in one place. Its leaves live beside it: explorer_types (states, config, commands),
-explorer_monitors (silence, progress), explorer_requests (ids of what is awaited).
+State: one :class:`Phase` (which also names the published ExplorationStatus state), the goal
+attempt and the home run (``attempts.py``), and ``req``, what is awaited (``requests.py``:
+the service call, the FollowPath goal, a delayed step). Every phase change goes through
+:meth:`Explorer._enter`. The file is long (~650 lines) on purpose: it is one state machine, and
+every transition reads in one place. Its leaves live beside it: types (phases, config,
+commands), monitors (silence, progress), requests, attempts.
 """
 
 import math
 
+from aslam_explorer.core.attempts import GoalAttempt, HomeRun
 from aslam_explorer.core.monitors import SENSOR_NAMES, GoalMonitor, SensorWatchdog
 from aslam_explorer.core.requests import Requests
 from aslam_explorer.core.types import (
@@ -35,6 +39,7 @@ from aslam_explorer.core.types import (
     FollowPath,
     GoalDispatched,
     GoalRecord,
+    Phase,
     PlanPath,
     Progress,
     SaveMap,
@@ -48,6 +53,8 @@ SERVICE_NAMES = {'select': 'frontier goal selection (/frontier/select_goal)',
                  'home_plan': 'planner (/planner/plan_path)',
                  'save': 'map saving (/slam/save_map)'}
 MAX_ODOM_STEP_M = 2.0   # larger odometry jumps are resets, not travel
+DRIVING = (Phase.MOVING, Phase.RETURNING_HOME)
+END_PHASES = {State.DONE: Phase.DONE, State.ABORTED: Phase.ABORTED, State.FAILED: Phase.FAILED}
 
 
 def _dist(a, b):
@@ -59,73 +66,119 @@ class Explorer:
 
     def __init__(self, config=None):
         self.config = (config or ExplorerConfig()).validate()
-        self.state = State.IDLE
+        c = self.config
+        self.phase = Phase.IDLE
         self.message = 'idle'
         self.progress = Progress()
         self.robot_xy = None
         self.home_xy = None
-        c = self.config
         silences = {'scan': c.scan_silence_s, 'odom': c.odom_silence_s,
                     'pose': c.pose_silence_s, 'map': c.map_silence_s}
         self.watchdog = SensorWatchdog({k: v for k, v in silences.items() if v > 0})
-        self._last_odom_xy = None
         self.req = Requests()
-        self._final = None            # (state, message) while the map is being saved
-        self._done = True
+        # the run's goal (Explore action or autostart), set again by start()
+        self.aoi = None
+        self.max_iterations = c.max_iterations
+        self.strategy = c.strategy
+        self.save_map_path = ''
+        # what the loop is in the middle of
+        self.goal = GoalAttempt()                 # the goal (or path home) being driven to
+        self.home = HomeRun()
+        self.started_at = None
+        self.paused_since = None
+        self.settle_from = None                   # SETTLING: select once a map newer arrived
+        self.failed_unsent = []                   # goals failed since the last SelectGoal
+        self.consecutive_failures = 0             # goals failed in a row
+        self.base_failures = 0                    # base faults (link, delivery) in a row
+        self.service_failures = 0                 # unanswered calls in a row
+        self.clears_used = 0                      # blacklist clears since the last success
+        self._last_odom_xy = None
 
     # ---- lifecycle ----------------------------------------------------------------------------
 
     @property
+    def state(self):
+        """The published ExplorationStatus state of the current phase."""
+        return self.phase.state
+
+    @property
+    def running(self):
+        """True from start() until the run's end (DONE, ABORTED or FAILED) was decided."""
+        return self.phase != Phase.IDLE and not self.phase.terminal
+
+    @property
     def active(self):
-        """True from start() until Finished was emitted."""
-        return not self._done
+        """True from start() until Finished was emitted (the map saved after the end)."""
+        return self.running or (self.phase.terminal and self.req.kind == 'save')
+
+    @property
+    def terminal(self):
+        return self.state in TERMINAL_STATES
+
+    def _enter(self, phase, message=None):
+        """Change phase (the one place that does); message, when given, says why."""
+        self.phase = phase
+        if message is not None:
+            self.message = message
 
     def start(self, now, aoi=None, max_iterations=0, strategy='', save_map_path='',
               home_xy=None):
         """Begin an exploration; home defaults to the robot's pose when it begins."""
         if self.active:
             return []
-        self._done = False
         self.progress = Progress()
         self.aoi = tuple(aoi) if aoi is not None else None
         self.max_iterations = int(max_iterations) or self.config.max_iterations
         self.strategy = strategy or self.config.strategy
         self.save_map_path = save_map_path
         self.home_xy = tuple(home_xy) if home_xy is not None else None
-        self._started_at = now
-        self._failed_unsent = []
-        self._consecutive_failures = 0
-        self._base_failures = 0
-        self._service_failures = 0
-        self._clears_used = 0
-        self._home_reason = ''
-        self._home_attempts = 0
-        self._home_exact = False
-        self._escape = False          # planning home with the robot radius only (last resort)
         self.req = Requests()
-        self._final = None
-        self._goal = None
-        self._monitor = None
-        self._segmented = False
-        self._replans = {'blocked': 0, 'drift': 0}      # re-plans of the current goal
-        self._phase = 'startup'
-        self.state = State.PAUSED
-        self.message = 'waiting for the first scan, odometry, map and pose'
-        self._paused_since = now
+        self.goal = GoalAttempt()
+        self.home = HomeRun()
+        self.started_at = now
+        self.paused_since = now
+        self.settle_from = None
+        self.failed_unsent = []
+        self.consecutive_failures = 0
+        self.base_failures = 0
+        self.service_failures = 0
+        self.clears_used = 0
         self._last_odom_xy = None
+        self._enter(Phase.STARTING, 'waiting for the first scan, odometry, map and pose')
         return self.tick(now)
 
     def cancel(self, now):
         """Stop the robot and end the exploration as ABORTED."""
-        if not self.active or self._final is not None:
+        if not self.running:
             return []
         return self._finish(now, State.ABORTED, 'cancelled')
 
     def fail(self, now, message):
         """End the exploration as FAILED for a reason found outside the core."""
-        if not self.active or self._final is not None:
+        if not self.running:
             return []
         return self._finish(now, State.FAILED, message)
+
+    def reconfigure(self, now, config, changed=()):
+        """Take a config changed while running (parameters set at runtime); return commands.
+
+        Every field is read where it is used, so a new timeout or tolerance applies from the
+        next check on. ``strategy`` and ``max_iterations`` (named in ``changed``) also replace
+        the running exploration's own values, those of its Explore goal included: the next
+        SelectGoal asks for the new strategy, and a cap at or below the goals dispatched so
+        far sends the robot home at once unless a goal is being driven to (that one is
+        finished first, as at the normal cap).
+        """
+        self.config = config.validate()
+        if 'strategy' in changed:
+            self.strategy = config.strategy
+        if 'max_iterations' in changed:
+            self.max_iterations = config.max_iterations
+            if (self.phase in (Phase.SETTLING, Phase.SELECTING, Phase.PLANNING)
+                    and self.progress.iteration >= self.max_iterations):
+                self.req.drop()
+                return self._go_home(now, f'max_iterations ({self.max_iterations}) reached')
+        return []
 
     # ---- inputs -------------------------------------------------------------------------------
 
@@ -144,7 +197,7 @@ class Explorer:
         """Wheel odometry position (odom frame); accumulates the distance travelled."""
         self.watchdog.mark('odom', now)
         xy = (float(odom_xy[0]), float(odom_xy[1]))
-        if self.active and self._final is None and self._last_odom_xy is not None:
+        if self.running and self._last_odom_xy is not None:
             step = _dist(xy, self._last_odom_xy)
             if step <= MAX_ODOM_STEP_M:
                 self.progress.distance_m += step
@@ -157,21 +210,21 @@ class Explorer:
         """Answer of SelectGoal."""
         if not self.req.take('select', request_id):
             return []
-        self._service_failures = 0
+        self.service_failures = 0
         if not success:
             return self._retry_select(now, f'goal selection failed: {message}')
-        self._failed_unsent = []
+        self.failed_unsent = []
         if go_home:
-            clears_left = self._clears_used < self.config.max_blacklist_clears
+            clears_left = self.clears_used < self.config.max_blacklist_clears
             if self.progress.goals_blacklisted and clears_left:
-                self._clears_used += 1
+                self.clears_used += 1
                 self.progress.goals_blacklisted = 0
                 self.message = 'only blacklisted goals left: clearing the blacklist'
                 return [self._request_select(now, clear=True)]
             reason = message or 'no frontier left'
             return self._go_home(now, f'{reason} after {self.progress.iteration} iterations')
         goal = (float(goal_xy[0]), float(goal_xy[1]))
-        self._goal = (goal, float(weight))
+        self.goal = GoalAttempt(goal, float(weight))
         if self._near(goal, self.config.arrival_tolerance_m):
             return self._goal_failed(now, 'goal at the robot: nothing new to see there')
         revisit = self._reached_near(goal)
@@ -180,8 +233,7 @@ class Explorer:
                    f'its frontier seen {revisit.seen_from_m:.2f} m from it before')
             return self._goal_failed(now, f'{how} (iteration {revisit.iteration}) and still a '
                                           'frontier: not observable from there')
-        self.state = State.PLANNING
-        self.message = f'planning to ({goal[0]:.2f}, {goal[1]:.2f})'
+        self._enter(Phase.PLANNING, f'planning to ({goal[0]:.2f}, {goal[1]:.2f})')
         return [self._request_plan(now, 'plan', goal)]
 
     def on_path_planned(self, now, request_id, success, path=None, length_m=0.0, message=''):
@@ -189,34 +241,35 @@ class Explorer:
         kind = self.req.kind
         if kind not in ('plan', 'home_plan', 'replan') or not self.req.take(kind, request_id):
             return []
-        self._service_failures = 0
-        if not success and self._home_exact and (kind == 'home_plan' or (
-                kind == 'replan' and self.state == State.RETURNING_HOME)):
+        self.service_failures = 0
+        if not success and self.home.exact and (kind == 'home_plan' or (
+                kind == 'replan' and self.phase == Phase.RETURNING_HOME)):
             # the start pose itself is not reachable (a wall seen later inflates over it):
             # ask again at once, now letting the planner end the path within the tolerance
-            self._home_exact = False
+            self.home.exact = False
             return [self._request_plan(now, kind, self.home_xy, self._home_tolerance())]
         if kind == 'replan':
             return self._continued(now, success, path, length_m, message)
         if kind == 'home_plan':
             if not success:
-                self._home_last_error = f'no path home: {message}'
+                self.home.last_error = f'no path home: {message}'
                 return self._later(now, self._plan_home, self.config.home_retry_s)
             if self._as_close_as_planned(length_m):
                 d = _dist(self.robot_xy, self.home_xy)
-                return self._finish(now, State.DONE, f'{self._home_reason}; back home ({d:.2f} m '
+                return self._finish(now, State.DONE, f'{self.home.reason}; back home ({d:.2f} m '
                                     'from the start pose: as close as the map allows)')
-            cmd = self._dispatch(now, path, length_m, self.home_xy, 0.0, home=True)
-            self.message = f'{self._home_reason}: returning home ({length_m:.1f} m path)'
+            self.goal = GoalAttempt(self.home_xy, 0.0, home=True)
+            cmd = self._dispatch(now, path, length_m)
+            self.message = f'{self.home.reason}: returning home ({length_m:.1f} m path)'
             return [GoalDispatched(self.progress.iteration, self.home_xy, 0.0, True), cmd]
         if not success:
             return self._goal_failed(now, f'no path: {message}')
         self.progress.iteration += 1
-        goal, weight = self._goal
-        cmd = self._dispatch(now, path, length_m, goal, weight, home=False)
-        self.state = State.MOVING
-        self.message = f'moving to goal {self.progress.iteration} ({length_m:.1f} m path)'
-        return [GoalDispatched(self.progress.iteration, goal, weight, False), cmd]
+        cmd = self._dispatch(now, path, length_m)
+        self._enter(Phase.MOVING,
+                    f'moving to goal {self.progress.iteration} ({length_m:.1f} m path)')
+        return [GoalDispatched(self.progress.iteration, self.goal.goal_xy, self.goal.weight,
+                               False), cmd]
 
     def on_path_blocked(self, now, where_xy):
         """Re-plan: the latest map puts a lethal cell at where_xy on the rest of the path.
@@ -244,15 +297,13 @@ class Explorer:
 
     def _replan(self, now, why, kind):
         c = self.config
-        if (self._final is not None or self.req.follow_id is None
-                or self._phase not in ('move', 'home_move')
-                or self._replans[kind] >= c.max_replans_per_goal):
+        if (not self._following() or self.goal.replans[kind] >= c.max_replans_per_goal):
             return []
-        self._replans[kind] += 1
+        self.goal.replans[kind] += 1
         self.progress.replans += 1
-        home = self._phase == 'home_move'
-        target = self.home_xy if home else self._goal[0]
-        self.message = (f'{why}: re-plan {self._replans[kind]}/{c.max_replans_per_goal} to '
+        home = self.phase == Phase.RETURNING_HOME
+        target = self.home_xy if home else self.goal.goal_xy
+        self.message = (f'{why}: re-plan {self.goal.replans[kind]}/{c.max_replans_per_goal} to '
                         f'{"home" if home else "the goal"} ({target[0]:.2f}, {target[1]:.2f}) '
                         f'from ({self.robot_xy[0]:.2f}, {self.robot_xy[1]:.2f})')
         if home:
@@ -261,9 +312,8 @@ class Explorer:
 
     def on_path_progress(self, now, along_m):
         """How far along the path being followed the robot is [m] (progress on a detour)."""
-        if (self._monitor is not None and self.req.follow_id is not None
-                and self._phase in ('move', 'home_move')):
-            self._monitor.advanced(now, self.req.follow_id, along_m)
+        if self.goal.monitor is not None and self._following():
+            self.goal.monitor.advanced(now, self.req.follow_id, along_m)
         return []
 
     def on_frontier_seen(self, now):
@@ -275,10 +325,10 @@ class Explorer:
         hide what only the goal sees, and leaving early there sends the robot back and forth.
         """
         c = self.config
-        if (c.seen_stop_m <= 0.0 or self._final is not None or self._phase != 'move'
-                or self.req.follow_id is None or not self._near(self._goal[0], c.seen_stop_m)):
+        if (c.seen_stop_m <= 0.0 or self.phase != Phase.MOVING or not self._following()
+                or not self._near(self.goal.goal_xy, c.seen_stop_m)):
             return []
-        goal = self._goal[0]
+        goal = self.goal.goal_xy
         d = _dist(self.robot_xy, goal)
         self.progress.goals_seen_early += 1
         # a success, but not "reached"; the revisit guard refuses this goal if it is selected
@@ -295,52 +345,50 @@ class Explorer:
 
     def on_follow_feedback(self, now, request_id, following):
         """FollowPath feedback; the progress clock starts when the base starts following."""
-        if request_id == self.req.follow_id and following and self._monitor is not None:
-            self._monitor.started_following(now)
+        if request_id == self.req.follow_id and following and self.goal.monitor is not None:
+            self.goal.monitor.started_following(now)
 
     def on_follow_result(self, now, request_id, code, message=''):
         """Take the FollowPath result (FollowCode), or REJECTED when the goal was not accepted."""
-        if request_id != self.req.follow_id or self._final is not None:
+        if request_id != self.req.follow_id or not self.running:
             return []
         self.req.follow_id = None
         code = FollowCode(code)
-        if self._phase == 'home_move':
-            if code == FollowCode.SUCCEEDED and self._near(self.home_xy,
-                                                           self.config.home_tolerance_m):
-                return self._finish(now, State.DONE, f'{self._home_reason}; back home')
-            if code == FollowCode.SUCCEEDED and self._segmented:
+        c = self.config
+        if self.phase == Phase.RETURNING_HOME:
+            if code == FollowCode.SUCCEEDED and self._near(self.home_xy, c.home_tolerance_m):
+                return self._finish(now, State.DONE, f'{self.home.reason}; back home')
+            if code == FollowCode.SUCCEEDED and self.goal.segmented:
                 return [self._home_plan_request(now, 'replan')]
-            self._home_last_error = f'base: {code.name} {message}'.strip()
-            return self._later(now, self._plan_home, self.config.home_retry_s)
+            self.home.last_error = f'base: {code.name} {message}'.strip()
+            return self._later(now, self._plan_home, c.home_retry_s)
+        goal = self.goal.goal_xy
         if code == FollowCode.SUCCEEDED:
-            if self._segmented and not self._near(self._goal[0],
-                                                  self.config.arrival_tolerance_m):
-                return [self._request_plan(now, 'replan', self._goal[0])]
+            if self.goal.segmented and not self._near(goal, c.arrival_tolerance_m):
+                return [self._request_plan(now, 'replan', goal)]
             return self._arrived(now, True)
         if code in GOAL_FAULT_CODES:
-            near_m = self.config.arrival_tolerance_m + self.config.goal_tolerance_m
-            if self._near(self._goal[0], near_m):       # stopped just short: as good as there
+            near_m = c.arrival_tolerance_m + c.goal_tolerance_m
+            if self._near(goal, near_m):       # stopped just short: as good as there
                 self.message = f'base {code.name} {near_m:.2f} m from the goal: taken as reached'
                 return self._arrived(now, True)
             return self._goal_failed(now, f'base reported {code.name}: {message}')
-        self._base_failures += 1
-        self._consecutive_failures += 1
-        if self._base_failures >= self.config.max_consecutive_failures:
+        self.base_failures += 1
+        self.consecutive_failures += 1
+        if self.base_failures >= c.max_consecutive_failures:
             return self._finish(now, State.FAILED,
-                                f'base failed {self._base_failures} times: {code.name} {message}')
+                                f'base failed {self.base_failures} times: {code.name} {message}')
         if self.progress.iteration >= self.max_iterations:
             return self._go_home(now, f'max_iterations ({self.max_iterations}) reached')
-        self.state = State.SELECTING
-        self.message = f'base {code.name}: {message}; selecting again'
+        self._enter(Phase.SELECTING, f'base {code.name}: {message}; selecting again')
         return self._later(now, self._select_after_settle)
 
     def on_map_saved(self, now, request_id, success, yaml_path='', message=''):
         if not self.req.take('save', request_id):
             return []
-        state, text = self._final
         if not success:
-            return self._emit_finished(state, f'{text}; map not saved: {message}', '')
-        return self._emit_finished(state, text, yaml_path)
+            return self._emit_finished(f'{self.message}; map not saved: {message}', '')
+        return self._emit_finished(self.message, yaml_path)
 
     def on_request_failed(self, now, request_id, message):
         """Report that the node could not call a service (not available, exception)."""
@@ -358,7 +406,7 @@ class Explorer:
                  else self.config.request_timeout_s)
         if self.req.overdue(now, limit):
             return self._service_failed(now, f'no answer within {limit:g} s')
-        if self._final is not None:
+        if not self.running:
             return []
         cmds = self._check_sensors(now)
         if cmds is not None:
@@ -366,71 +414,69 @@ class Explorer:
         step = self.req.due(now)
         if step is not None:
             return step(now)
-        if self._phase == 'settle':
+        if self.phase == Phase.SETTLING:
             last_map = self.watchdog.seen['map']
             settled = last_map is not None and (
-                last_map >= self._settle_from + self.config.map_settle_s)
-            if settled or now >= self._settle_from + self.config.map_wait_s:
+                last_map >= self.settle_from + self.config.map_settle_s)
+            if settled or now >= self.settle_from + self.config.map_wait_s:
                 return [self._request_select(now)]
-        if self._phase in ('move', 'home_move'):
+        if self._following():
             return self._check_motion(now)
         return []
 
     def _check_sensors(self, now):
         """Pause on silence, fail after the limit, resume when all are back; None = all fine."""
         c = self.config
-        if self._phase == 'startup':
+        if self.phase == Phase.STARTING:
             missing = self.watchdog.missing()
             if not missing:
                 if self.home_xy is None:
                     self.home_xy = self.robot_xy
                 return self._select_after_settle(now)
-            if now - self._started_at > c.startup_timeout_s:
+            if now - self.started_at > c.startup_timeout_s:
                 names = ', '.join(SENSOR_NAMES[k] for k in missing)
                 return self._finish(now, State.FAILED,
                                     f'no {names} within {c.startup_timeout_s:g} s of the start')
             return []
         silent = self.watchdog.silent(now)
-        if self._phase == 'paused':
+        if self.phase == Phase.PAUSED:
             if not silent:
                 self.message = 'sensors back: resuming'
-                if self._resume_home:
+                if self.home.active:
                     return self._resume_going_home(now)
                 if self.progress.iteration >= self.max_iterations:
                     return self._go_home(now, f'max_iterations ({self.max_iterations}) reached')
                 return self._select_after_settle(now)
-            if now - self._paused_since > c.silence_limit_s:
+            if now - self.paused_since > c.silence_limit_s:
                 return self._finish(now, State.FAILED, f'{self.watchdog.describe(silent, now)}: '
                                     f'gave up after {c.silence_limit_s:g} s paused')
             return []
         if not silent:
             return None
         cmds = self._cancel_follow()
-        self._resume_home = self.state == State.RETURNING_HOME
         self.req.drop()
-        self._phase = 'paused'
-        self._paused_since = now
-        self.state = State.PAUSED
-        self.message = 'paused: ' + self.watchdog.describe(silent, now)
+        self.paused_since = now
+        self._enter(Phase.PAUSED, 'paused: ' + self.watchdog.describe(silent, now))
         return cmds
 
     def _check_motion(self, now):
-        verdict, d = self._monitor.update(now, self.robot_xy)
+        verdict, d = self.goal.monitor.update(now, self.robot_xy)
         if verdict is None:
             return []
         cmds = self._cancel_follow()
+        home = self.phase == Phase.RETURNING_HOME
         if verdict == 'arrived':
-            if self._phase == 'home_move':
-                return cmds + self._finish(now, State.DONE, f'{self._home_reason}; back home')
+            if home:
+                return cmds + self._finish(now, State.DONE, f'{self.home.reason}; back home')
             return cmds + self._arrived(now, True)
         if verdict == 'stuck':
             why = f'no progress for {self.config.progress_timeout_s:g} s ({d:.2f} m left)'
-            if self._phase == 'home_move':
-                self._home_last_error = why
+            if home:
+                self.home.last_error = why
                 return cmds + self._plan_home(now)
             return cmds + self._goal_failed(now, why)
-        if self._phase == 'home_move':
-            self._home_last_error = 'arrival timeout'
+        if home:
+            self.home.last_error = 'arrival timeout'
             return cmds + self._plan_home(now)
         self.message = f'arrival timeout ({d:.2f} m left)'
         return cmds + self._arrived(now, False)
@@ -439,59 +485,58 @@ class Explorer:
 
     def _select_after_settle(self, now):
         """Select the next goal once a map newer than now + map_settle_s arrived (bounded)."""
-        if self.state != State.SELECTING:
-            self.message = 'selecting the next goal'
-        self.state = State.SELECTING
-        self._phase = 'settle'
-        self._settle_from = now
+        message = 'selecting the next goal' if self.state != State.SELECTING else None
+        self.settle_from = now
+        self._enter(Phase.SETTLING, message)
         return []
 
     def _request_select(self, now, clear=False):
-        self.state = State.SELECTING
-        self._phase = 'select'
+        self._enter(Phase.SELECTING)
         return SelectGoal(self.req.send('select', now), self.robot_xy, self.home_xy,
-                          self.strategy, self.aoi, tuple(self._failed_unsent), clear)
+                          self.strategy, self.aoi, tuple(self.failed_unsent), clear)
 
     def _retry_select(self, now, why):
-        self._service_failures += 1
-        if self._service_failures > self.config.request_retries:
+        self.service_failures += 1
+        if self.service_failures > self.config.request_retries:
             return self._finish(now, State.FAILED, why)
         self.message = why + '; retrying'
         return self._later(now, lambda t: [self._request_select(t)])
 
     def _request_plan(self, now, kind, goal, tolerance_m=None):
-        self._phase = kind
         tolerance_m = self.config.goal_tolerance_m if tolerance_m is None else tolerance_m
         return PlanPath(self.req.send(kind, now), self.robot_xy, goal, tolerance_m,
-                        self._escape)
+                        self.home.escape)
 
-    def _dispatch(self, now, path, length_m, goal, weight, home):
-        self._monitor = GoalMonitor(now, self.robot_xy, goal, length_m, self.config)
-        self._replans = {'blocked': 0, 'drift': 0}
-        self.progress.goal_xy = goal
-        if not home:
-            self.progress.goals.append(GoalRecord(self.progress.iteration, goal[0], goal[1],
-                                                  weight))
-        return self._follow(path, length_m, goal, home)
+    def _dispatch(self, now, path, length_m):
+        """Send the first path to the current attempt's target and start watching progress."""
+        attempt = self.goal
+        attempt.dispatched_at = now
+        attempt.path_length_m = length_m
+        attempt.monitor = GoalMonitor(now, self.robot_xy, attempt.goal_xy, length_m, self.config)
+        attempt.replans = dict.fromkeys(attempt.replans, 0)
+        self.progress.goal_xy = attempt.goal_xy
+        if not attempt.home:
+            self.progress.goals.append(GoalRecord(self.progress.iteration, *attempt.goal_xy,
+                                                  attempt.weight))
+        return self._follow(path, length_m)
 
-    def _follow(self, path, length_m, goal, home):
+    def _follow(self, path, length_m):
         """Send (the first segment_m of) a path; long paths go out segment by segment."""
-        self._phase = 'home_move' if home else 'move'
         self.req.follow_id = rid = self.req.new_id()
         segment_m = self.config.segment_m
-        self._segmented = segment_m > 0 and length_m > segment_m + self.config.arrival_tolerance_m
-        return FollowPath(rid, path, goal, segment_m if self._segmented else 0.0)
+        self.goal.segmented = (segment_m > 0
+                               and length_m > segment_m + self.config.arrival_tolerance_m)
+        return FollowPath(rid, path, self.goal.goal_xy,
+                          segment_m if self.goal.segmented else 0.0)
 
     def _continued(self, now, success, path, length_m, message):
         """Send the next segment toward the same goal (no new iteration)."""
-        home = self.state == State.RETURNING_HOME
         if not success:
-            if home:
-                self._home_last_error = f'no path home: {message}'
+            if self.phase == Phase.RETURNING_HOME:
+                self.home.last_error = f'no path home: {message}'
                 return self._later(now, self._plan_home, self.config.home_retry_s)
             return self._goal_failed(now, f'no path for the next segment: {message}')
-        target = self.home_xy if home else self._goal[0]
-        return [self._follow(path, length_m, target, home)]
+        return [self._follow(path, length_m)]
 
     def _arrived(self, now, reached, success=None):
         """Select next; reached marks the goal so, success (default: reached) resets failures."""
@@ -500,62 +545,58 @@ class Explorer:
         if reached:
             self.progress.goals[-1].reached = True
         if reached if success is None else success:
-            self._consecutive_failures = 0
-            self._base_failures = 0
-            self._clears_used = 0
+            self.consecutive_failures = 0
+            self.base_failures = 0
+            self.clears_used = 0
         if self.progress.iteration >= self.max_iterations:
             return self._go_home(now, f'max_iterations ({self.max_iterations}) reached')
         return self._select_after_settle(now)
 
     def _goal_failed(self, now, why):
-        goal = self._goal[0]
-        self._failed_unsent.append(goal)
+        goal = self.goal.goal_xy
+        self.failed_unsent.append(goal)
         self.progress.goals_failed += 1
         self.progress.goals_blacklisted += 1
-        self._consecutive_failures += 1
-        if self._consecutive_failures >= self.config.max_consecutive_failures:
-            return self._go_home(now, f'{self._consecutive_failures} goals failed in a row '
+        self.consecutive_failures += 1
+        if self.consecutive_failures >= self.config.max_consecutive_failures:
+            return self._go_home(now, f'{self.consecutive_failures} goals failed in a row '
                                       f'(last: {why})')
-        if self.progress.iteration >= self.max_iterations and self._phase == 'move':
+        if self.progress.iteration >= self.max_iterations:
             return self._go_home(now, f'max_iterations ({self.max_iterations}) reached')
-        self.state = State.SELECTING
-        self.message = f'goal ({goal[0]:.2f}, {goal[1]:.2f}) failed: {why}; selecting again'
-        self._phase = 'settle'
-        self._settle_from = now - self.config.map_wait_s   # the map did not change: no wait
+        self.settle_from = now - self.config.map_wait_s   # the map did not change: no wait
+        self._enter(Phase.SETTLING,
+                    f'goal ({goal[0]:.2f}, {goal[1]:.2f}) failed: {why}; selecting again')
         return []
 
     def _go_home(self, now, why):
-        self._home_reason = why
         if not self.config.return_home:
+            self.home.reason = why
             return self._finish(now, State.DONE, f'{why}; home return disabled')
-        self._home_attempts = 0
-        self._home_last_error = ''
-        self._home_exact = False
-        self._escape = False
+        self.home = HomeRun(active=True, reason=why)
         return self._resume_going_home(now)
 
     def _resume_going_home(self, now):
-        self.state = State.RETURNING_HOME
-        self.message = f'{self._home_reason}: returning home'
+        self._enter(Phase.RETURNING_HOME, f'{self.home.reason}: returning home')
         return self._plan_home(now)
 
     def _plan_home(self, now):
-        self.state = State.RETURNING_HOME
-        if self._near(self.home_xy, self.config.home_tolerance_m):
-            return self._finish(now, State.DONE, f'{self._home_reason}; back home')
-        self._home_attempts += 1
-        if self._home_attempts > self.config.max_home_attempts and not self._escape:
+        self._enter(Phase.RETURNING_HOME)
+        c, home = self.config, self.home
+        if self._near(self.home_xy, c.home_tolerance_m):
+            return self._finish(now, State.DONE, f'{home.reason}; back home')
+        home.attempts += 1
+        if home.attempts > c.max_home_attempts and not home.escape:
             # The robot got here, so there is a way out: an entrance the safety margin closes
             # once its walls are mapped a cell longer. Try it with the robot radius alone.
-            self._escape = True
-            self._home_attempts = self.config.max_home_attempts
-            self.message = (f'{self._home_reason}: no path home with the inflation margin '
-                            f'({self._home_last_error}): planning with the robot radius only')
-        elif self._home_attempts > self.config.max_home_attempts:
+            home.escape = True
+            home.attempts = c.max_home_attempts
+            self.message = (f'{home.reason}: no path home with the inflation margin '
+                            f'({home.last_error}): planning with the robot radius only')
+        elif home.attempts > c.max_home_attempts:
             return self._finish(now, State.FAILED,
-                                f'home unreachable after {self.config.max_home_attempts} '
+                                f'home unreachable after {c.max_home_attempts} '
                                 'attempts and one with the robot radius only: '
-                                f'{self._home_last_error}')
+                                f'{home.last_error}')
         return [self._home_plan_request(now, 'home_plan')]
 
     def _home_plan_request(self, now, kind):
@@ -565,7 +606,7 @@ class Explorer:
         home tolerance; otherwise the robot would stop up to tolerance + arrival tolerance
         from its start.
         """
-        self._home_exact = True
+        self.home.exact = True
         return self._request_plan(now, kind, self.home_xy, 0.0)
 
     def _home_tolerance(self):
@@ -583,48 +624,47 @@ class Explorer:
             self.home_xy, self._home_tolerance() + c.arrival_tolerance_m)
 
     def _finish(self, now, state, message):
+        """End the run as state (DONE, ABORTED, FAILED); Finished follows the map save."""
         cmds = self._cancel_follow()
         self.req.drop()
-        self.state = state
-        self.message = message
-        self._phase = 'finishing'
-        self._final = (state, message)
+        self._enter(END_PHASES[state], message)
         if self.save_map_path:
             return cmds + [SaveMap(self.req.send('save', now), self.save_map_path)]
-        return cmds + self._emit_finished(state, message, '')
+        return cmds + self._emit_finished(message, '')
 
-    def _emit_finished(self, state, message, yaml_path):
-        self._done = True
-        self._phase = 'finished'
-        return [Finished(state, message, yaml_path)]
+    def _emit_finished(self, message, yaml_path):
+        self.req.call = None
+        return [Finished(self.state, message, yaml_path)]
 
     # ---- helpers ------------------------------------------------------------------------------
+
+    def _following(self):
+        """Return True while the base follows a path of the current attempt."""
+        return self.req.follow_id is not None and self.phase in DRIVING
 
     def _service_failed(self, now, message):
         kind = self.req.kind
         self.req.call = None
         if kind == 'save':
-            state, text = self._final
-            return self._emit_finished(state, f'{text}; map not saved: {message}', '')
-        self._service_failures += 1
+            return self._emit_finished(f'{self.message}; map not saved: {message}', '')
+        self.service_failures += 1
         why = f'{SERVICE_NAMES[kind]}: {message}'
-        if self._service_failures > self.config.request_retries:
-            return self._finish(now, State.FAILED, f'{why} (after {self._service_failures} tries)')
+        if self.service_failures > self.config.request_retries:
+            return self._finish(now, State.FAILED, f'{why} (after {self.service_failures} tries)')
         self.message = why + '; retrying'
         if kind == 'select':
             return self._later(now, lambda t: [self._request_select(t)])
         if kind == 'home_plan':
-            self._home_attempts -= 1      # not the path's fault: do not spend an attempt
+            self.home.attempts -= 1      # not the path's fault: do not spend an attempt
             return self._later(now, self._plan_home, self.config.home_retry_s)
-        if kind == 'replan' and self.state == State.RETURNING_HOME:
+        if kind == 'replan' and self.phase == Phase.RETURNING_HOME:
             tolerance_m = self._home_tolerance()
             return self._later(now, lambda t: [self._request_plan(t, kind, self.home_xy,
                                                                   tolerance_m)])
-        goal = self._goal[0]
+        goal = self.goal.goal_xy
         return self._later(now, lambda t: [self._request_plan(t, kind, goal)])
 
     def _later(self, now, fn, delay_s=None):
-        self._phase = 'wait'
         self.req.later(now + (self.config.retry_delay_s if delay_s is None else delay_s), fn)
         return []
 
@@ -646,7 +686,3 @@ class Explorer:
                     and _dist((record.x, record.y), goal) <= radius_m):
                 return record
         return None
-
-    @property
-    def terminal(self):
-        return self.state in TERMINAL_STATES

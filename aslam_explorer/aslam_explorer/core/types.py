@@ -1,13 +1,15 @@
-"""Plain types of the exploration loop: states, configuration, commands out, results in.
+"""Plain types of the exploration loop: phases, configuration, commands out, results in.
 
 The explorer core (``explorer.py``) never talks to ROS. It receives timestamps and results as
 method calls and answers with the command objects below, which the node turns into service
 calls, action goals and publications. State numbers equal aslam_msgs/ExplorationStatus.
 """
 
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 import enum
 import math
+
+from aslam_common.params import check, param, require, specs
 
 
 class State(enum.IntEnum):
@@ -27,6 +29,41 @@ class State(enum.IntEnum):
 TERMINAL_STATES = frozenset({State.DONE, State.ABORTED, State.FAILED})
 
 
+class Phase(enum.Enum):
+    """Where the exploration loop is; ``state`` is what /exploration/status publishes for it."""
+
+    IDLE = 'idle'                         # no exploration started yet
+    STARTING = 'starting'                 # waiting for the first scan, odometry, map and pose
+    SETTLING = 'settling'                 # waiting for a map newer than the stop, then select
+    SELECTING = 'selecting'               # SelectGoal asked (or its retry pending)
+    PLANNING = 'planning'                 # PlanPath to the selected goal asked (or its retry)
+    MOVING = 'moving'                     # the base drives to the goal; or its next piece is
+                                          # planned (segments, re-plans)
+    PAUSED = 'paused'                     # a sensor is silent: the base stopped, waiting
+    RETURNING_HOME = 'returning_home'     # planning and driving back to the start pose
+    DONE = 'done'                         # the run's end; Finished follows the map save
+    ABORTED = 'aborted'
+    FAILED = 'failed'
+
+    @property
+    def state(self):
+        """The ExplorationStatus state published in this phase."""
+        return PUBLISHED_STATE[self]
+
+    @property
+    def terminal(self):
+        return self.state in TERMINAL_STATES
+
+
+PUBLISHED_STATE = {
+    Phase.IDLE: State.IDLE, Phase.STARTING: State.PAUSED, Phase.SETTLING: State.SELECTING,
+    Phase.SELECTING: State.SELECTING, Phase.PLANNING: State.PLANNING,
+    Phase.MOVING: State.MOVING, Phase.PAUSED: State.PAUSED,
+    Phase.RETURNING_HOME: State.RETURNING_HOME, Phase.DONE: State.DONE,
+    Phase.ABORTED: State.ABORTED, Phase.FAILED: State.FAILED,
+}
+
+
 class FollowCode(enum.IntEnum):
     """Result codes of the base's FollowPath action (aslam_msgs/FollowPath result)."""
 
@@ -43,74 +80,120 @@ class FollowCode(enum.IntEnum):
 GOAL_FAULT_CODES = frozenset({FollowCode.BLOCKED, FollowCode.TIMEOUT})
 
 
+STRATEGIES = ('paper', 'nearest', 'explore_lite', 'info_gain')   # aslam_frontier's
+POSITIVE = ('max_iterations', 'arrival_tolerance_m', 'nominal_speed_mps',
+            'arrival_timeout_factor', 'progress_timeout_s', 'scan_silence_s', 'odom_silence_s',
+            'pose_silence_s', 'silence_limit_s', 'startup_timeout_s', 'request_timeout_s',
+            'max_consecutive_failures', 'max_home_attempts', 'save_timeout_s',
+            'home_tolerance_m')
+
+
 @dataclass(frozen=True)
 class ExplorerConfig:
     """Tuning of the loop; times are ROS time (simulated seconds in simulation)."""
 
-    max_iterations: int = 50              # paper's k: goals dispatched before going home
-    strategy: str = 'paper'
-    arrival_tolerance_m: float = 0.3      # odometry this close to the goal = arrived
-    goal_tolerance_m: float = 0.25        # planner may end this close to the goal
-    nominal_speed_mps: float = 0.25       # expected base speed, for the arrival timeout
-    arrival_timeout_factor: float = 3.0   # allowed time = factor * path length / speed ...
-    arrival_timeout_min_s: float = 20.0   # ... but at least this ...
-    arrival_timeout_max_s: float = 300.0  # ... and at most this
-    progress_timeout_s: float = 30.0      # no approach / advance along the path = stuck
-    progress_min_m: float = 0.1           # approach or advance that counts as progress
-    scan_silence_s: float = 3.0           # no /scan for this long: pause
-    odom_silence_s: float = 10.0          # no /odom for this long: pause (LoRa telemetry ~1 Hz)
-    pose_silence_s: float = 5.0           # no robot pose (SLAM) for this long: pause
-    map_silence_s: float = 0.0            # no /map for this long: pause (0 = off: SLAM
-                                          # publishes /map only when it changed)
-    silence_limit_s: float = 60.0         # paused for this long: fail
-    startup_timeout_s: float = 60.0       # first scan/odom/map/pose must arrive within this
-    request_timeout_s: float = 15.0       # a service call or action goal answer
-    request_retries: int = 3              # retries of a service that fails to answer
-    retry_delay_s: float = 1.0            # pause before re-asking after a failure
-    max_consecutive_failures: int = 8     # goals failing in a row before giving up on them
-    max_blacklist_clears: int = 2         # re-select with a cleared blacklist before going home
-    max_home_attempts: int = 3
-    home_tolerance_m: float = 0.35        # this close to the start pose = home
-    home_retry_s: float = 5.0             # wait between attempts home (the map may settle)
-    revisit_radius_m: float = 0.25        # a new goal this close to a reached or seen one: no
-    segment_m: float = 6.0                # longer paths go to the base in pieces this long,
-                                          # re-planned with a fresh pose (odometry drift)
-    return_home: bool = True
-    map_settle_s: float = 1.0             # after arrival, wait for a map this much newer (>= the
-                                          # slam map period: not one of the drive's keyframes,
-                                          # but the view from the stop) ...
-    map_wait_s: float = 3.0               # ... but never longer than this
-    save_timeout_s: float = 30.0
-    replan_on_blocked: bool = True        # re-plan while moving when the map blocks the path
-    max_replans_per_goal: int = 5         # cap of those re-plans per goal (LoRa airtime)
-    replan_check_period_s: float = 1.0    # check the path against /map at most this often
-    replan_deviation_m: float = 0.12      # SLAM pose this far off the path followed (slip
-                                          # drift the base follows blind): re-plan (0 = off)
-    seen_stop_m: float = 1.5              # this close to a goal whose frontier the map has
-                                          # seen: stop and select the next one (0 = off)
-    robot_radius_m: float = 0.25          # as the planner's: lethal = radius + margin
-    inflation_margin_m: float = 0.04
+    max_iterations: int = param(
+        50, "goals dispatched before returning home (the paper's k); a change applies to the "
+        'running exploration too', low=1, runtime=True)
+    strategy: str = param(
+        'paper', 'goal-selection strategy passed to the frontier node; a change applies to the '
+        'next SelectGoal of the running exploration too', choices=STRATEGIES, runtime=True)
+    arrival_tolerance_m: float = param(
+        0.3, 'robot pose (SLAM) this close to the goal counts as arrived', unit='m', low=0.0)
+    goal_tolerance_m: float = param(
+        0.25, 'the planner may end the path this close to the goal', unit='m', low=0.0)
+    nominal_speed_mps: float = param(
+        0.25, 'expected base speed, sets the per-goal arrival timeout', unit='m/s', low=0.0)
+    arrival_timeout_factor: float = param(
+        3.0, 'arrival timeout = factor * path length / nominal speed', low=0.0)
+    arrival_timeout_min_s: float = param(
+        20.0, 'lower bound of the arrival timeout', unit='s', low=0.0)
+    arrival_timeout_max_s: float = param(
+        300.0, 'upper bound of the arrival timeout', unit='s', low=0.0)
+    progress_timeout_s: float = param(
+        30.0, 'no approach to the goal and no advance along the path for this long: goal '
+        'blacklisted', unit='s', low=0.0)
+    progress_min_m: float = param(
+        0.1, 'approach to the goal, or advance along the path, that counts as progress',
+        unit='m', low=0.0)
+    scan_silence_s: float = param(3.0, 'no /scan for this long: pause', unit='s', low=0.0)
+    odom_silence_s: float = param(
+        10.0, 'no /odom for this long: pause (LoRa telemetry is ~1-2 Hz)', unit='s', low=0.0)
+    pose_silence_s: float = param(
+        5.0, 'no robot pose (slam/pose or /tf map→odom with /odom) for this long: pause',
+        unit='s', low=0.0)
+    map_silence_s: float = param(
+        0.0, 'no /map for this long: pause; 0 = off (SLAM publishes /map only when it changed)',
+        unit='s', low=0.0)
+    silence_limit_s: float = param(
+        60.0, 'paused for this long: the exploration fails', unit='s', low=0.0)
+    startup_timeout_s: float = param(
+        60.0, 'first scan, odometry, map and pose must arrive within this', unit='s', low=0.0)
+    request_timeout_s: float = param(
+        15.0, 'answer time allowed to a service call', unit='s', low=0.0)
+    request_retries: int = param(
+        3, 'retries of a service that does not answer before failing', low=0)
+    retry_delay_s: float = param(
+        1.0, 'pause before asking again after a failure', unit='s', low=0.0)
+    max_consecutive_failures: int = param(
+        8, 'goals failing in a row before the robot goes home', low=1)
+    max_blacklist_clears: int = param(
+        2, 'times the blacklist is cleared when only blacklisted goals remain', low=0)
+    max_home_attempts: int = param(3, 'path attempts to the start pose before failing', low=1)
+    home_tolerance_m: float = param(
+        0.35, 'this close to the start pose counts as home', unit='m', low=0.0)
+    home_retry_s: float = param(
+        5.0, 'wait between attempts to plan home, so the map can settle', unit='s', low=0.0)
+    revisit_radius_m: float = param(
+        0.25, 'a new goal this close to a goal reached before (or left once its frontier was '
+        'seen) is refused (it is still a frontier, so not observable from there); 0 = off',
+        unit='m', low=0.0)
+    segment_m: float = param(
+        6.0, 'paths longer than this go to the base in pieces of this length, each planned '
+        'from the fresh SLAM pose, so odometry drift stays small; 0 = off', unit='m', low=0.0)
+    return_home: bool = param(True, 'drive back to the start pose when exploration ends')
+    map_settle_s: float = param(
+        1.0, 'after arrival, wait for a map this much newer before selecting (>= the slam map '
+        "period: the view from the stop, not the drive's last keyframe)", unit='s', low=0.0)
+    map_wait_s: float = param(
+        3.0, 'never wait longer than this for that map', unit='s', low=0.0)
+    save_timeout_s: float = param(
+        30.0, 'answer time allowed to slam/save_map', unit='s', low=0.0)
+    replan_on_blocked: bool = param(
+        True, 'while moving, re-plan to the same goal when the latest /map puts a lethal cell '
+        '(robot radius + inflation margin) on the rest of the path; no path: the goal counts '
+        'as unreachable')
+    max_replans_per_goal: int = param(
+        5, 'cap of those re-plans per goal (each new path costs LoRa airtime)', low=0)
+    replan_check_period_s: float = param(
+        1.0, 'check the rest of the path against /map at most this often', unit='s', low=0.0)
+    replan_deviation_m: float = param(
+        0.12, 'while moving, re-plan to the same goal when the SLAM pose is this far off the '
+        'path the base follows in odom (slip drift; a budget of max_replans_per_goal of its '
+        'own); 0 = off', unit='m', low=0.0)
+    seen_stop_m: float = param(
+        1.5, 'this close to a goal whose frontier the latest /map has seen (at most 5 frontier '
+        'cells left within 1 m of its candidate cell), stop and select the next goal instead '
+        'of driving the last stretch there and back; 0 = off', unit='m', low=0.0)
+    robot_radius_m: float = param(
+        0.25, 'robot radius of the blocked-path check (lethal = radius + margin, as the '
+        "planner's; set from the robot YAML)", unit='m', low=0.0)
+    inflation_margin_m: float = param(
+        0.04, "inflation margin of the blocked-path check (as the planner's; set from the "
+        'robot YAML)', unit='m', low=0.0)
 
     def validate(self):
-        """Raise ValueError naming the first parameter that is out of range."""
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if isinstance(value, bool) or f.name == 'strategy':
-                continue
-            if not math.isfinite(value) or value < 0:
-                raise ValueError(f'parameter {f.name} must be a finite number >= 0, got {value}')
-        positive = ('max_iterations', 'arrival_tolerance_m', 'nominal_speed_mps',
-                    'arrival_timeout_factor', 'progress_timeout_s', 'scan_silence_s',
-                    'odom_silence_s', 'pose_silence_s', 'silence_limit_s', 'startup_timeout_s',
-                    'request_timeout_s', 'max_consecutive_failures', 'max_home_attempts',
-                    'save_timeout_s', 'home_tolerance_m')
-        for name in positive:
-            if getattr(self, name) <= 0:
-                raise ValueError(f'parameter {name} must be > 0, got {getattr(self, name)}')
-        if self.arrival_timeout_max_s < self.arrival_timeout_min_s:
-            raise ValueError('parameter arrival_timeout_max_s must be >= arrival_timeout_min_s')
-        if not self.strategy:
-            raise ValueError('parameter strategy must not be empty')
+        """Raise ParameterError naming the first parameter that is out of range; return self.
+
+        The ranges of every field are checked here too, so a config built in code (tests,
+        the harness) is held to the same rules as one built from ROS parameters.
+        """
+        for spec in specs(type(self)):
+            check(spec, getattr(self, spec.name))
+        for name in POSITIVE:
+            require(getattr(self, name) > 0, name, f'must be > 0, got {getattr(self, name)}')
+        require(self.arrival_timeout_max_s >= self.arrival_timeout_min_s,
+                'arrival_timeout_max_s', 'must be >= arrival_timeout_min_s')
         return self
 
 
