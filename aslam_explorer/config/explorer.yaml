@@ -55,7 +55,7 @@ explorer:
     revisit_radius_m: 0.25
     # paths longer than this go to the base in pieces of this length, each planned from the fresh SLAM pose, so odometry drift stays small; 0 = off (m; >= 0)
     segment_m: 6.0
-    # drive back to the start pose when exploration ends
+    # drive back to the start pose when exploration ends; a change applies when the running exploration next decides to end
     return_home: true
     # after arrival, wait for a map this much newer before selecting (>= the slam map period: the view from the stop, not the drive's last keyframe) (s; >= 0)
     map_settle_s: 1.0

@@ -277,13 +277,15 @@ def test_runtime_parameters_change_the_running_exploration(rclpy_context, explor
     assert wait_for(lambda: len(stack.follows) >= 2, 20, spin=spin), node.output()
     assert [s.strategy for s in stack.selects[:2]] == ['paper', 'nearest']
     assert stack.follow_speeds[:2] == [0.0, pytest.approx(0.3)]
-    # a cap at the goals dispatched so far: this goal is the last one, then home
-    assert set_parameters(stack, spin, max_iterations=2)[0].successful
+    # a cap at the goals dispatched so far: this goal is the last one, and no drive home
+    assert all(r.successful for r in set_parameters(stack, spin, max_iterations=2,
+                                                    return_home=False))
     assert wait_for(result_future.done, 40, spin=spin), node.output()
     result = result_future.result().result
     assert result.status == ExplorationStatus.DONE, result.message
-    assert 'max_iterations (2) reached' in result.message and result.iterations == 2
-    assert len(stack.selects) == 2 and stack.follows[-1] == (0.0, 0.0)
+    assert result.message == 'max_iterations (2) reached; home return disabled'
+    assert result.iterations == 2 and len(stack.selects) == 2
+    assert stack.follows == [(1.5, 0.0), (1.5, 1.0)]
     assert any(s.max_iterations == 2 and s.strategy == 'nearest' for s in stack.status)
     executor.shutdown()
     stack.destroy_node()

@@ -151,7 +151,9 @@ class ExplorerConfig:
     segment_m: float = param(
         6.0, 'paths longer than this go to the base in pieces of this length, each planned '
         'from the fresh SLAM pose, so odometry drift stays small; 0 = off', unit='m', low=0.0)
-    return_home: bool = param(True, 'drive back to the start pose when exploration ends')
+    return_home: bool = param(
+        True, 'drive back to the start pose when exploration ends; a change applies when the '
+        'running exploration next decides to end', runtime=True)
     map_settle_s: float = param(
         1.0, 'after arrival, wait for a map this much newer before selecting (>= the slam map '
         "period: the view from the stop, not the drive's last keyframe)", unit='s', low=0.0)
