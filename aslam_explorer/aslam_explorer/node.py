@@ -6,9 +6,9 @@ the core asks, and publishes exploration/status and goal_pose. Everything runs i
 single-threaded executor (service and action answers arrive as future callbacks), so the core
 needs no locks. Coverage is computed from /map alone (known share of the AOI cells).
 
-Parameters (config.py): ``strategy``, ``max_iterations``, ``return_home`` (through
-Explorer.reconfigure) and ``max_speed_mps`` are applied while running; every other one is
-read-only.
+Parameters (config.py): the loop's runtime ones (strategy, max_iterations, return_home,
+startup_timeout_s, silence_limit_s) go to Explorer.reconfigure, max_speed_mps to the next
+FollowPath goal; every other one is read-only.
 """
 
 import math

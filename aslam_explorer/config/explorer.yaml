@@ -31,9 +31,9 @@ explorer:
     pose_silence_s: 5.0
     # no /map for this long: pause; 0 = off (SLAM publishes /map only when it changed) (s; >= 0)
     map_silence_s: 0.0
-    # paused for this long: the exploration fails (s; >= 0)
+    # paused for this long: the exploration fails; a change applies to a pause under way (s; >= 0)
     silence_limit_s: 60.0
-    # first scan, odometry, map and pose must arrive within this (s; >= 0)
+    # first scan, odometry, map and pose must arrive within this; a change applies to a start under way (s; >= 0)
     startup_timeout_s: 60.0
     # answer time allowed to a service call (s; >= 0)
     request_timeout_s: 15.0

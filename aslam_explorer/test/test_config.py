@@ -19,7 +19,8 @@ def test_every_parameter_has_a_description_and_the_old_defaults():
                         'tick_period_s': 0.1, 'path_frame': 'odom'}.items():
         assert table[name].default == value
     runtime = {name for name, s in table.items() if s.runtime}
-    assert runtime == {'strategy', 'max_iterations', 'return_home', 'max_speed_mps'}
+    assert runtime == {'strategy', 'max_iterations', 'silence_limit_s', 'startup_timeout_s',
+                       'return_home', 'max_speed_mps'}
 
 
 def test_defaults_validate_and_values_convert():

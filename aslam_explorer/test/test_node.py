@@ -50,6 +50,7 @@ class FakeStack(Node):
         self.goals = list(goals)
         self.selects, self.plans, self.follows, self.saves = [], [], [], []
         self.path_frames, self.follow_speeds = [], []
+        self.sensors_on = True
         self.status, self.goal_poses = [], []
         self.map_pub = self.create_publisher(OccupancyGrid, 'map', MAP_QOS)
         self.scan_pub = self.create_publisher(LaserScan, 'scan', qos_profile_sensor_data)
@@ -80,6 +81,8 @@ class FakeStack(Node):
         self.map_pub.publish(grid)
 
     def publish_sensors(self):
+        if not self.sensors_on:
+            return
         if self.target is not None:          # the base drives at 1 m/s toward the path end
             dx, dy = self.target[0] - self.robot[0], self.target[1] - self.robot[1]
             d = math.hypot(dx, dy)
@@ -313,3 +316,54 @@ def test_read_only_and_bad_parameter_sets_are_refused_with_the_reason(rclpy_cont
     assert values == ['paper', 50, 6.0]
     executor.shutdown()
     probe.destroy_node()
+
+
+def status_of(stack, state):
+    return [s for s in stack.status if s.state == state]
+
+
+@pytest.mark.timeout(60)
+def test_startup_timeout_set_while_waiting_ends_the_wait(rclpy_context, explorer):
+    node = explorer({'autostart': True, 'tick_period_s': 0.05})   # no sensors ever come
+    stack = FakeStack(rclpy_context, goals=[])
+    stack.sensors_on = False
+    executor = SingleThreadedExecutor(context=rclpy_context)
+    executor.add_node(stack)
+    spin = lambda t: executor.spin_once(timeout_sec=t)  # noqa: E731
+    assert wait_for(lambda: status_of(stack, ExplorationStatus.PAUSED), 30, spin=spin), \
+        node.output()
+    assert set_parameters(stack, spin, startup_timeout_s=0.5)[0].successful
+    assert wait_for(lambda: status_of(stack, ExplorationStatus.FAILED), 10, spin=spin), \
+        node.output()
+    assert 'within 0.5 s of the start' in status_of(stack, ExplorationStatus.FAILED)[0].message
+    executor.shutdown()
+    stack.destroy_node()
+
+
+@pytest.mark.timeout(60)
+def test_silence_limit_set_while_paused_applies_to_the_pause(rclpy_context, explorer):
+    node = explorer({'tick_period_s': 0.05, 'map_settle_s': 0.0, 'map_wait_s': 0.3,
+                     'scan_silence_s': 0.5, 'segment_m': 0.0})
+    stack = FakeStack(rclpy_context, goals=[(3.0, 0.0)])
+    stack.speed_mps = 0.05
+    executor = SingleThreadedExecutor(context=rclpy_context)
+    executor.add_node(stack)
+    client = ActionClient(stack, Explore, 'explore')
+    spin = lambda t: executor.spin_once(timeout_sec=t)  # noqa: E731
+    assert wait_for(client.server_is_ready, 30, spin=spin), node.output()
+    assert action_answers(client, 20, spin=spin), node.output()
+    sent = client.send_goal_async(Explore.Goal())
+    assert wait_for(sent.done, 10, spin=spin) and sent.result().accepted
+    result_future = sent.result().get_result_async()
+    assert wait_for(lambda: stack.follows, 20, spin=spin), node.output()
+    stack.status.clear()
+    stack.sensors_on = False                           # LiDAR, odometry and pose go silent
+    assert wait_for(lambda: status_of(stack, ExplorationStatus.PAUSED), 10, spin=spin), \
+        node.output()
+    assert set_parameters(stack, spin, silence_limit_s=1.0)[0].successful   # was 60 s
+    assert wait_for(result_future.done, 10, spin=spin), node.output()
+    result = result_future.result().result
+    assert result.status == ExplorationStatus.FAILED
+    assert 'gave up after 1 s paused' in result.message, result.message
+    executor.shutdown()
+    stack.destroy_node()

@@ -162,12 +162,14 @@ class Explorer:
     def reconfigure(self, now, config, changed=()):
         """Take a config changed while running (parameters set at runtime); return commands.
 
-        Every field is read where it is used, so a new timeout or tolerance applies from the
-        next check on. ``strategy`` and ``max_iterations`` (named in ``changed``) also replace
-        the running exploration's own values, those of its Explore goal included: the next
-        SelectGoal asks for the new strategy, and a cap at or below the goals dispatched so
-        far sends the robot home at once unless a goal is being driven to (that one is
-        finished first, as at the normal cap).
+        The fields the node lets change (config.py: runtime) are read at each use here:
+        ``startup_timeout_s``, ``silence_limit_s`` at the next check, ``return_home`` when the
+        run decides to end. (Not so the sensor silences, kept by the watchdog, or what a goal's
+        monitor took at dispatch: those stay read-only.) ``strategy`` and ``max_iterations``
+        (named in ``changed``) also replace the running exploration's own values, those of its
+        Explore goal included: the next SelectGoal asks for the new strategy, and a cap at or
+        below the goals dispatched so far sends the robot home at once unless a goal is being
+        driven to (that one is finished first, as at the normal cap).
         """
         self.config = config.validate()
         if 'strategy' in changed:

@@ -126,9 +126,11 @@ class ExplorerConfig:
         0.0, 'no /map for this long: pause; 0 = off (SLAM publishes /map only when it changed)',
         unit='s', low=0.0)
     silence_limit_s: float = param(
-        60.0, 'paused for this long: the exploration fails', unit='s', low=0.0)
+        60.0, 'paused for this long: the exploration fails; a change applies to a pause under '
+        'way', unit='s', low=0.0, runtime=True)
     startup_timeout_s: float = param(
-        60.0, 'first scan, odometry, map and pose must arrive within this', unit='s', low=0.0)
+        60.0, 'first scan, odometry, map and pose must arrive within this; a change applies to '
+        'a start under way', unit='s', low=0.0, runtime=True)
     request_timeout_s: float = param(
         15.0, 'answer time allowed to a service call', unit='s', low=0.0)
     request_retries: int = param(
