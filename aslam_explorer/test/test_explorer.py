@@ -8,8 +8,21 @@ from hypothesis import strategies as st
 import pytest
 
 from aslam_explorer.core.explorer import Explorer
-from aslam_explorer.core.types import ExplorerConfig, FollowCode, State
+from aslam_explorer.core.types import TRANSITIONS, ExplorerConfig, FollowCode, State
 from aslam_explorer.harness import Harness
+
+
+@pytest.fixture(autouse=True, scope='module')
+def only_listed_transitions():
+    """Every phase change made in these tests is one of core/types.py's TRANSITIONS."""
+    enter = Explorer._enter
+
+    def checked(self, phase, message=None):
+        assert phase in TRANSITIONS[self.phase], f'{self.phase.name} -> {phase.name}'
+        enter(self, phase, message)
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(Explorer, '_enter', checked)
+        yield
 
 
 def test_normal_loop_visits_goals_then_returns_home_and_is_done():

@@ -19,9 +19,10 @@ alone (PlanPath.escape) before failing.
 State: one :class:`Phase` (which also names the published ExplorationStatus state), the goal
 attempt and the home run (``attempts.py``), and ``req``, what is awaited (``requests.py``:
 the service call, the FollowPath goal, a delayed step). Every phase change goes through
-:meth:`Explorer._enter`. The file is long (~650 lines) on purpose: it is one state machine, and
-every transition reads in one place. Its leaves live beside it: types (phases, config,
-commands), monitors (silence, progress), requests, attempts.
+:meth:`Explorer._enter`; ``types.TRANSITIONS`` lists the changes there are (the tests check
+it). The file is long (~700 lines) on purpose: it is one state machine, and every
+transition reads in one place. Its leaves live beside it: types (phases, config, commands),
+monitors (silence, progress), requests, attempts.
 """
 
 import math

@@ -55,6 +55,28 @@ class Phase(enum.Enum):
         return self.state in TERMINAL_STATES
 
 
+_GIVE_UP = frozenset({Phase.ABORTED, Phase.FAILED})   # cancel; a limit or a service given up
+# The phases each phase can go to (every change goes through Explorer._enter). Any running
+# phase can end ABORTED or FAILED; a run that ended (or none) can start again.
+TRANSITIONS = {
+    Phase.IDLE: {Phase.STARTING},
+    Phase.STARTING: {Phase.SETTLING} | _GIVE_UP,
+    Phase.SETTLING: {Phase.SELECTING, Phase.PAUSED, Phase.RETURNING_HOME, Phase.DONE}
+    | _GIVE_UP,
+    Phase.SELECTING: {Phase.SELECTING, Phase.PLANNING, Phase.SETTLING, Phase.PAUSED,
+                      Phase.RETURNING_HOME, Phase.DONE} | _GIVE_UP,
+    Phase.PLANNING: {Phase.MOVING, Phase.SETTLING, Phase.PAUSED, Phase.RETURNING_HOME,
+                     Phase.DONE} | _GIVE_UP,
+    Phase.MOVING: {Phase.SETTLING, Phase.SELECTING, Phase.PAUSED, Phase.RETURNING_HOME,
+                   Phase.DONE} | _GIVE_UP,
+    Phase.PAUSED: {Phase.SETTLING, Phase.RETURNING_HOME, Phase.DONE} | _GIVE_UP,
+    Phase.RETURNING_HOME: {Phase.RETURNING_HOME, Phase.PAUSED, Phase.DONE} | _GIVE_UP,
+    Phase.DONE: {Phase.STARTING},
+    Phase.ABORTED: {Phase.STARTING},
+    Phase.FAILED: {Phase.STARTING},
+}
+
+
 PUBLISHED_STATE = {
     Phase.IDLE: State.IDLE, Phase.STARTING: State.PAUSED, Phase.SETTLING: State.SELECTING,
     Phase.SELECTING: State.SELECTING, Phase.PLANNING: State.PLANNING,
