@@ -31,6 +31,7 @@ EXECUTABLE_OF_NODE = {'sim': ('aslam_sim', 'sim'),
                       'planner': ('aslam_planner', 'planner'),
                       'explorer': ('aslam_planner', 'explorer')}
 ALWAYS_DECLARED = {'use_sim_time'}
+ROBOT_YAML = 'robot.yaml'    # a /** section every node reads before its own YAML
 
 
 def console_scripts(package):
@@ -135,7 +136,39 @@ def test_launch_file_parses_and_names_real_executables_and_parameters(filename):
         undeclared = keys - declared_parameters(package, executable)
         assert not undeclared, f'{filename}: {executable} does not declare {undeclared}'
     for config in re.findall(r"'([a-z_]+\.yaml)'", source):
-        assert config in CONFIGS, f'{filename} uses unknown parameter file {config}'
+        assert config in CONFIGS or config == ROBOT_YAML, \
+            f'{filename} uses unknown parameter file {config}'
+
+
+def _first_parameter_sources(filename):
+    """Yield (executable, LaunchConfiguration name) of each stack Node()'s first parameters."""
+    tree = ast.parse((BRINGUP / 'launch' / filename).read_text())
+    bound = {n.targets[0].id: n.value for n in ast.walk(tree)
+             if isinstance(n, ast.Assign) and isinstance(n.targets[0], ast.Name)}
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Call) and getattr(node.func, 'id', '') == 'Node':
+            kw = {k.arg: k.value for k in node.keywords}
+            if (kw['package'].value, kw['executable'].value) not in EXECUTABLE_OF_NODE.values():
+                continue
+            first = kw['parameters'].elts[0]
+            first = bound.get(first.id, first) if isinstance(first, ast.Name) else first
+            name = first.args[0].value if isinstance(first, ast.Call) and first.args and \
+                getattr(first.func, 'id', '') == 'LaunchConfiguration' else None
+            yield kw['executable'].value, name
+
+
+@pytest.mark.parametrize('filename', LAUNCH_FILES)
+def test_every_stack_node_reads_the_robot_yaml_first(filename):
+    source = (BRINGUP / 'launch' / filename).read_text()
+    assert re.search(r"DeclareLaunchArgument\('robot_params_file', default_value=\w+\("
+                     r"(?:'config', )?'robot\.yaml'\)", source), filename
+    for executable, name in _first_parameter_sources(filename):
+        assert name == 'robot_params_file', f'{filename}: {executable} reads {name} first'
+    robot = yaml.safe_load((BRINGUP / 'config' / ROBOT_YAML).read_text())
+    assert list(robot) == ['/**']
+    declared = set().union(*(declared_parameters(*v) for v in EXECUTABLE_OF_NODE.values()))
+    unused = set(robot['/**']['ros__parameters']) - declared
+    assert not unused, f'{ROBOT_YAML}: no stack node declares {unused}'
 
 
 def test_launch_files_cover_the_robot_offboard_split():

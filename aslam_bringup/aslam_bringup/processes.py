@@ -19,6 +19,7 @@ import time
 
 DOMAIN_RANGE = range(1, 100)        # 0 is everyone's default; tests use 100..229
 KEY_BYTES = 32
+ROBOT_YAML = 'robot.yaml'           # robot geometry for every node, read before its own YAML
 
 
 class ManagedProcess:
@@ -110,14 +111,33 @@ def package_prefix(package, fallback_install_dir=None):
         return pathlib.Path(fallback_install_dir) / package
 
 
+def parameter_files(params_file):
+    """Return the YAML files a node reads, in order: the robot YAML beside params_file, then it.
+
+    The robot's geometry (ROBOT_YAML, a ``/**`` section) is shared by every node, so a node's
+    own file holds only its overrides; later files win, as with repeated ``--params-file``.
+    """
+    if params_file is None:
+        return []
+    params_file = pathlib.Path(params_file)
+    robot = params_file.parent / ROBOT_YAML
+    if params_file.name != ROBOT_YAML and robot.is_file():
+        return [robot, params_file]
+    return [params_file]
+
+
 def node_command(prefix, package, executable, params_file=None, params=None, args=()):
-    """Return the argv that `ros2 run package executable --ros-args ...` would run."""
+    """Return the argv that `ros2 run package executable --ros-args ...` would run.
+
+    params_file is the node's YAML; the robot YAML beside it is passed first
+    (``parameter_files``). params (``-p``) come last and win over both.
+    """
     path = pathlib.Path(prefix) / 'lib' / package / executable
     if not path.exists():
         raise FileNotFoundError(f'{path} is not installed: run `make setup` first')
     cmd = [sys.executable, str(path), *args, '--ros-args']
-    if params_file is not None:
-        cmd += ['--params-file', str(params_file)]
+    for yaml_path in parameter_files(params_file):
+        cmd += ['--params-file', str(yaml_path)]
     for key, value in (params or {}).items():
         cmd += ['-p', f'{key}:={ros_value(value)}']
     return cmd

@@ -21,6 +21,8 @@ def generate_launch_description():
     args = [
         DeclareLaunchArgument('use_sim_time', default_value='false',
                               description='use /clock (simulation or bag replay)'),
+        DeclareLaunchArgument('robot_params_file', default_value=config('robot.yaml'),
+                              description='robot geometry, read by every node first'),
         DeclareLaunchArgument('slam_params_file', default_value=config('slam.yaml')),
         DeclareLaunchArgument('frontier_params_file', default_value=config('frontier.yaml')),
         DeclareLaunchArgument('planner_params_file', default_value=config('planner.yaml')),
@@ -34,16 +36,17 @@ def generate_launch_description():
                               description='record every topic into this bag directory'),
     ]
     use_sim_time = {'use_sim_time': LaunchConfiguration('use_sim_time')}
+    robot = LaunchConfiguration('robot_params_file')
     bag = LaunchConfiguration('bag')
     nodes = [
         Node(package='aslam_slam', executable='slam', name='slam', output='screen',
-             parameters=[LaunchConfiguration('slam_params_file'), use_sim_time]),
+             parameters=[robot, LaunchConfiguration('slam_params_file'), use_sim_time]),
         Node(package='aslam_frontier', executable='frontier', name='frontier', output='screen',
-             parameters=[LaunchConfiguration('frontier_params_file'), use_sim_time]),
+             parameters=[robot, LaunchConfiguration('frontier_params_file'), use_sim_time]),
         Node(package='aslam_planner', executable='planner', name='planner', output='screen',
-             parameters=[LaunchConfiguration('planner_params_file'), use_sim_time]),
+             parameters=[robot, LaunchConfiguration('planner_params_file'), use_sim_time]),
         Node(package='aslam_planner', executable='explorer', name='explorer', output='screen',
-             parameters=[LaunchConfiguration('explorer_params_file'), use_sim_time]),
+             parameters=[robot, LaunchConfiguration('explorer_params_file'), use_sim_time]),
         Node(package='aslam_tools', executable='foxglove_bridge', name='foxglove_bridge',
              output='screen', condition=IfCondition(LaunchConfiguration('foxglove')),
              parameters=[{'host': LaunchConfiguration('foxglove_host'),

@@ -19,6 +19,8 @@ def generate_launch_description():
     args = [
         DeclareLaunchArgument('use_sim_time', default_value='false',
                               description='use /clock (simulation or bag replay)'),
+        DeclareLaunchArgument('robot_params_file', default_value=config('robot.yaml'),
+                              description='robot geometry, read by every node first'),
         DeclareLaunchArgument('lidar_params_file', default_value=config('ld_oem_driver.yaml'),
                               description='ld_oem_driver parameters'),
         DeclareLaunchArgument('base_params_file', default_value=config('base_driver.yaml'),
@@ -33,17 +35,18 @@ def generate_launch_description():
                               description='shared LoRa link key (raw bytes, >= 16)'),
     ]
     use_sim_time = LaunchConfiguration('use_sim_time')
+    robot = LaunchConfiguration('robot_params_file')
     lidar = Node(
         package='aslam_lidar_driver', executable='ld_oem_driver', name='ld_oem_driver',
         output='screen',
-        parameters=[LaunchConfiguration('lidar_params_file'),
+        parameters=[robot, LaunchConfiguration('lidar_params_file'),
                     {'use_sim_time': use_sim_time,
                      'host': LaunchConfiguration('lidar_host'),
                      'port': LaunchConfiguration('lidar_port')}])
     base = Node(
         package='aslam_base_lora', executable='base_driver', name='base_driver',
         output='screen',
-        parameters=[LaunchConfiguration('base_params_file'),
+        parameters=[robot, LaunchConfiguration('base_params_file'),
                     {'use_sim_time': use_sim_time,
                      'port': LaunchConfiguration('base_port'),
                      'key_file': LaunchConfiguration('key_file')}])

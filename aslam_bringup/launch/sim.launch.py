@@ -24,6 +24,8 @@ def generate_launch_description():
         DeclareLaunchArgument('seed', default_value='0'),
         DeclareLaunchArgument('speed', default_value='1.0',
                               description='simulated seconds per wall second'),
+        DeclareLaunchArgument('robot_params_file', default_value=share('config', 'robot.yaml'),
+                              description='robot geometry, read by every node first'),
         DeclareLaunchArgument('sim_params_file', default_value=share('config', 'sim.yaml')),
         DeclareLaunchArgument('lidar_port', default_value='49152',
                               description='TCP port of the LD-OEM emulator'),
@@ -36,7 +38,8 @@ def generate_launch_description():
     ]
     sim = Node(
         package='aslam_sim', executable='sim', name='sim', output='screen',
-        parameters=[LaunchConfiguration('sim_params_file'),
+        parameters=[LaunchConfiguration('robot_params_file'),
+                    LaunchConfiguration('sim_params_file'),
                     {'use_sim_time': True,
                      'world': LaunchConfiguration('world'),
                      'seed': LaunchConfiguration('seed'),
@@ -47,12 +50,14 @@ def generate_launch_description():
     robot = IncludeLaunchDescription(
         PythonLaunchDescriptionSource(share('launch', 'robot.launch.py')),
         launch_arguments={'use_sim_time': 'true', 'lidar_host': '127.0.0.1',
+                          'robot_params_file': LaunchConfiguration('robot_params_file'),
                           'lidar_port': LaunchConfiguration('lidar_port'),
                           'base_port': LaunchConfiguration('base_port'),
                           'key_file': LaunchConfiguration('key_file')}.items())
     offboard = IncludeLaunchDescription(
         PythonLaunchDescriptionSource(share('launch', 'offboard.launch.py')),
         launch_arguments={'use_sim_time': 'true', 'foxglove_host': '127.0.0.1',
+                          'robot_params_file': LaunchConfiguration('robot_params_file'),
                           'foxglove': LaunchConfiguration('foxglove'),
                           'bag': LaunchConfiguration('bag')}.items())
     return LaunchDescription(args + [sim, robot, offboard])

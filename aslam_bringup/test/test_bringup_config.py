@@ -1,7 +1,9 @@
 """Every parameter YAML in aslam_bringup/config names a real node and only declared parameters.
 
-Each node is started with its own YAML (as the demo and the launch files do) and asked over
-DDS for its declared parameters; a key the node does not declare would be silently ignored.
+Each node is started with robot.yaml and then its own YAML (as the demo and the launch files
+do) and asked over DDS for its declared parameters; a key the node does not declare would be
+silently ignored. robot.yaml (a ``/**`` section for every node) holds only keys some stack
+node declares.
 """
 
 import os
@@ -13,6 +15,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 import yaml
 
+from aslam_bringup.processes import ROBOT_YAML, parameter_files
 from aslam_testing import NodeProcess, first_answer, wait_for
 
 CONFIG = pathlib.Path(__file__).resolve().parent.parent / 'config'
@@ -28,7 +31,13 @@ EXECUTABLES = {   # config stem: (package, executable, extra parameters needed t
 
 
 def _configs():
-    return sorted(p for p in CONFIG.glob('*.yaml'))
+    return sorted(p for p in CONFIG.glob('*.yaml') if p.name != ROBOT_YAML)
+
+
+def _robot_keys():
+    doc = yaml.safe_load((CONFIG / ROBOT_YAML).read_text())
+    assert list(doc) == ['/**'], f'{ROBOT_YAML}: one /** section for every node'
+    return set(doc['/**']['ros__parameters'])
 
 
 def test_every_config_belongs_to_a_stack_node():
@@ -51,8 +60,11 @@ def test_config_keys_are_parameters_the_nodes_declare(tmp_path, rclpy_context):
         extra = dict(extra)
         if path.stem == 'base_driver':
             extra.update(key_file=str(key), port='socket://127.0.0.1:9')
+        files = [a for f in parameter_files(path) for a in ('--params-file', str(f))]
+        assert files[1] == str(CONFIG / ROBOT_YAML), 'robot.yaml comes first'
         nodes[path.stem] = NodeProcess(package, exe, extra, log_dir=tmp_path,
-                                       args=['--ros-args', '--params-file', str(path)])
+                                       args=['--ros-args', *files])
+    robot_keys, robot_declared = _robot_keys(), set()
     probe = Node('config_probe', context=rclpy_context)
     executor = SingleThreadedExecutor(context=rclpy_context)
     executor.add_node(probe)
@@ -69,6 +81,9 @@ def test_config_keys_are_parameters_the_nodes_declare(tmp_path, rclpy_context):
             assert answer is not None, f'{name} did not answer list_parameters'
             declared = set(answer.result.names)
             assert keys <= declared, f'{name}.yaml: not declared by the node: {keys - declared}'
+            robot_declared |= robot_keys & declared
+        assert robot_keys == robot_declared, f'{ROBOT_YAML}: no node declares ' \
+            f'{robot_keys - robot_declared}'
     finally:
         executor.shutdown()
         probe.destroy_node()

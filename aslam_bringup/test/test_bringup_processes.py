@@ -122,3 +122,16 @@ def test_node_command_runs_the_installed_script(tmp_path):
                    str(tmp_path / 'p.yaml'), '-p', 'a:=1']
     with pytest.raises(FileNotFoundError):
         processes.node_command(tmp_path, 'pkg', 'missing')
+
+
+def test_node_command_passes_the_robot_yaml_before_the_nodes_own(tmp_path):
+    exe = tmp_path / 'lib' / 'pkg' / 'tool'
+    exe.parent.mkdir(parents=True)
+    exe.write_text('')
+    (tmp_path / 'robot.yaml').write_text('/**:\n  ros__parameters: {robot_radius_m: 0.3}\n')
+    cmd = processes.node_command(tmp_path, 'pkg', 'tool', tmp_path / 'p.yaml', {'a': 1})
+    assert cmd[cmd.index('--ros-args'):] == [
+        '--ros-args', '--params-file', str(tmp_path / 'robot.yaml'),
+        '--params-file', str(tmp_path / 'p.yaml'), '-p', 'a:=1']
+    assert processes.parameter_files(tmp_path / 'robot.yaml') == [tmp_path / 'robot.yaml']
+    assert processes.parameter_files(None) == []

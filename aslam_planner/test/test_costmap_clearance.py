@@ -5,6 +5,7 @@ hard margin (0.25 + 0.18 m) closed 0.6 m doors; the wall cost, not the margin, k
 off walls.
 """
 
+import dataclasses
 import pathlib
 
 from hypothesis import given, settings
@@ -25,12 +26,22 @@ UP = 5                                  # supersampling of the exact surface dis
 
 
 def shipped(node):
-    """Return the ros__parameters of one node from the shipped config YAML."""
-    return yaml.safe_load((CONFIG / f'{node}.yaml').read_text())[node]['ros__parameters']
+    """Return the ros__parameters a node gets from the shipped robot.yaml, then its own YAML."""
+    params = {}
+    for name, section in (('robot', '/**'), (node, node)):
+        doc = yaml.safe_load((CONFIG / f'{name}.yaml').read_text())
+        params.update(doc[section]['ros__parameters'] or {})
+    return params
+
+
+def planner_params():
+    """Return the planner's costmap and smoothing settings: code defaults, then shipped YAML."""
+    return {**dataclasses.asdict(CostmapConfig()), 'smoothing': PlannerConfig().smoothing,
+            **shipped('planner')}
 
 
 def shipped_planner():
-    p = shipped('planner')
+    p = planner_params()
     costmap = CostmapConfig(p['robot_radius_m'], p['inflation_margin_m'], p['unknown_policy'],
                             wall_cost_weight=p['wall_cost_weight'],
                             wall_cost_distance_m=p['wall_cost_distance_m'])
@@ -59,7 +70,7 @@ def door_world(gap_m=0.6, thickness_cells=1):
 
 
 def test_shipped_lethal_radius_is_radius_plus_small_safety():
-    planner, frontier = shipped('planner'), shipped('frontier')
+    planner, frontier = planner_params(), shipped('frontier')
     assert planner['robot_radius_m'] == frontier['robot_radius_m']
     assert planner['inflation_margin_m'] == frontier['inflation_margin_m']   # same lethal radius
     assert 0.0 < planner['inflation_margin_m'] <= 0.05
