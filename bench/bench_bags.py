@@ -404,6 +404,18 @@ def main():
     print('|---|---:|---:|---:|---|')
     for row in replay_rows:
         print('| {} | {} | {} | {} | {} |'.format(*row))
+    from results import write as write_results
+    rows = [{'table': '1. record', 'case': c, 'sent': s, 'plain subscriber got': g,
+             'recorded': r, 'dropped': d} for c, s, g, r, d in rec_rows]
+    rows += [{'table': '2. Foxglove bridge', 'case': name, 'median': round(float(med), 1),
+              'p95': round(float(p95), 1), 'samples': n} for name, med, p95, n in bridge_rows]
+    rows += [{'table': '3. replay', 'case': c, 'in bag': b, 'received': g, 'dropped': d,
+              'notes': note} for c, b, g, d, note in replay_rows]
+    write_results('bench_bags', rows,
+                  baseline={'record': 'a plain raw subscriber process counting the same stream',
+                            'bridge': 'a direct DDS subscriber (added latency = difference)'},
+                  notes=f'record {args.record_s:g} s{tf_note}; bag '
+                        f'{" / ".join(f"{x:.1f}" for x in sizes)} MB; recorder exit {codes}.')
 
 
 if __name__ == '__main__':

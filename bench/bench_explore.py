@@ -110,39 +110,53 @@ def _fmt(value, spec='.1f'):
     return '-' if value is None else format(value, spec)
 
 
-def table(rows):
-    """Return the results table: one line per world × strategy (means over seeds)."""
+def summary(rows):
+    """Return one dict per world × strategy: counts and means over seeds (None = no data)."""
     groups = {}
     for r in rows:
         groups.setdefault((r['world_label'], r['strategy']), []).append(r)
     p95 = {key: _mean([r.get('path_length_to_95pct_m') for r in g]) for key, g in groups.items()}
+    out = []
+    for (w, s), g in groups.items():
+        cov = [r.get('coverage_pct') for r in g]
+        base = p95.get((w, BASELINE))
+        out.append({
+            'world': w, 'strategy': s, 'runs': len(g),
+            'done': sum(r.get('status') == 'DONE' for r in g),
+            'home': sum(bool(r.get('finished_at_home')) for r in g),
+            'cov %': _mean(cov), 'min %': min((c for c in cov if c is not None), default=None),
+            'reach %': _mean([r.get('reachable_coverage_pct') for r in g]),
+            'iter': _mean([r.get('iterations') for r in g]),
+            'expl m': _mean([r.get('exploration_path_m') for r in g]),
+            'path m': _mean([r.get('path_length_m') for r in g]), 'path95': p95[(w, s)],
+            '/nearest': p95[(w, s)] / base if p95[(w, s)] and base else None,
+            'sim s': _mean([r.get('sim_duration_s') for r in g]),
+            'wall s': _mean([r.get('bench_wall_s') for r in g]),
+            'coll': sum(r.get('collisions') or 0 for r in g)})
+    return out
+
+
+def table(rows):
+    """Return the results table: one line per world × strategy (means over seeds)."""
+    lines_in = summary(rows)
+    p95 = {(x['world'], x['strategy']): x['path95'] for x in lines_in}
     head = (f"{'world':<18} {'strategy':<12} {'runs':>4} {'done':>4} {'home':>4} "
             f"{'cov %':>7} {'min %':>7} {'reach %':>7} {'iter':>5} {'expl m':>7} "
             f"{'path m':>7} {'path95':>7} {'/nearest':>8} {'sim s':>7} {'wall s':>7} "
             f"{'coll':>4}")
     lines = [head, '-' * len(head)]
-    for (w, s), g in groups.items():
-        cov = [r.get('coverage_pct') for r in g]
-        base = p95.get((w, BASELINE))
-        ratio = p95[(w, s)] / base if p95[(w, s)] and base else None
+    for x in lines_in:
         lines.append(
-            f"{w:<18} {s:<12} {len(g):>4} {sum(r.get('status') == 'DONE' for r in g):>4} "
-            f"{sum(bool(r.get('finished_at_home')) for r in g):>4} "
-            f"{_fmt(_mean(cov), '.2f'):>7} "
-            f"{_fmt(min((c for c in cov if c is not None), default=None), '.2f'):>7} "
-            f"{_fmt(_mean([r.get('reachable_coverage_pct') for r in g]), '.2f'):>7} "
-            f"{_fmt(_mean([r.get('iterations') for r in g])):>5} "
-            f"{_fmt(_mean([r.get('exploration_path_m') for r in g])):>7} "
-            f"{_fmt(_mean([r.get('path_length_m') for r in g])):>7} {_fmt(p95[(w, s)]):>7} "
-            f"{_fmt(ratio, '.2f'):>8} "
-            f"{_fmt(_mean([r.get('sim_duration_s') for r in g]), '.0f'):>7} "
-            f"{_fmt(_mean([r.get('bench_wall_s') for r in g]), '.0f'):>7} "
-            f"{sum(r.get('collisions') or 0 for r in g):>4}")
-    if any(w == 'paper_corridor' for w, _ in groups):
+            f"{x['world']:<18} {x['strategy']:<12} {x['runs']:>4} {x['done']:>4} "
+            f"{x['home']:>4} {_fmt(x['cov %'], '.2f'):>7} {_fmt(x['min %'], '.2f'):>7} "
+            f"{_fmt(x['reach %'], '.2f'):>7} {_fmt(x['iter']):>5} {_fmt(x['expl m']):>7} "
+            f"{_fmt(x['path m']):>7} {_fmt(x['path95']):>7} {_fmt(x['/nearest'], '.2f'):>8} "
+            f"{_fmt(x['sim s'], '.0f'):>7} {_fmt(x['wall s'], '.0f'):>7} {x['coll']:>4}")
+    if any(w == 'paper_corridor' for w, _ in p95):
         lines.append(f"{'(Mihalik 2022)':<18} {'paper':<12} {1:>4} {'':>4} {'':>4} "
                      f"{99.55:>7.2f} {'':>7} {'':>7} {13:>5.1f} {30.3:>7.1f}")
     lines.append('')
-    for w in dict.fromkeys(w for w, _ in groups):
+    for w in dict.fromkeys(w for w, _ in p95):
         paper, nearest = p95.get((w, 'paper')), p95.get((w, BASELINE))
         if paper is not None and nearest is not None:
             verdict = 'no worse' if paper <= nearest else 'WORSE'
@@ -179,6 +193,15 @@ def main(argv=None):
     print(f'exploration benchmark, speed {args.speed:g}, max_iterations {args.max_iterations} '
           f'(paper on paper_corridor: 99.55 % in 13 iterations, 30.3 m); baseline: {BASELINE}')
     print(table(rows))
+    from results import write as write_results
+    write_results('bench_explore', summary(rows),
+                  baseline={BASELINE: 'the nearest-frontier strategy in the same run '
+                            '(/nearest = path to 95 % over its)',
+                            'Mihalik et al. 2022, paper_corridor': '99.55 % in 13 iterations, '
+                            '30.3 m'},
+                  notes=f'speed {args.speed:g}, max_iterations {args.max_iterations}, seeds '
+                        f'{" ".join(map(str, args.seeds))}; means over seeds; runs in '
+                        f'{out_root.name}/.')
     return 0
 
 

@@ -15,6 +15,7 @@ import time
 
 import numpy as np
 from PIL import Image
+from results import write as write_results
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 SHARED = ROOT.parent / 'shared'
@@ -161,6 +162,15 @@ def main():
     print(f'{"paper, Matlab (Mihalik et al. 2022, quoted)":46s} {"-":>5s} {360.0:9.1f}')
     print(f'\nspeed-up vectorised vs per-cell loop: {loop_cpu / rows[1][3]:.0f}x (CPU); '
           f'total bench time {time.perf_counter() - began:.0f} s')
+    columns = ('method', 'runs', 'wall ms', 'CPU ms', 'candidates', 'same goal')
+    write_results('bench_goal_selection',
+                  [dict(zip(columns, (name, runs, round(ms, 1), round(cpu, 1), cands, same)))
+                   for name, runs, ms, cpu, cands, same in rows],
+                  baseline={'per-cell Python loop, same run': f'{loop_cpu:.0f} ms CPU',
+                            'paper, Matlab (Mihalik et al. 2022, quoted)': '360 ms',
+                            'speed-up vectorised vs loop (CPU)': f'{loop_cpu / rows[1][3]:.0f}x'},
+                  notes=f'grid {grid.shape[1]} x {grid.shape[0]} cells at {res} m, '
+                        f'{(grid == -1).mean():.0%} unknown; target median <= 10 ms.')
     return 0
 
 

@@ -297,6 +297,12 @@ def main():
     load = ', '.join(f'{v:.1f}' for v in os.getloadavg())
     print(f'(bench_lidar finished in {time.monotonic() - start:.0f} s; load average {load} '
           f'on {os.cpu_count()} cores)')
+    from results import write as write_results
+    write_results('bench_lidar', [dict(zip(('metric', 'value', 'unit', 'target'), r))
+                                  for r in ROWS],
+                  baseline={'decode': 'naive decoder (struct.unpack per point), same run'},
+                  notes='Full-resolution range+echo profiles (2881 points); latency from the '
+                        "emulator's last written byte; targets from the driver's issue.")
 
 
 if __name__ == '__main__':

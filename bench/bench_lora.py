@@ -28,6 +28,7 @@ KEY = os.urandom(32)
 N_FRAMES = 20000
 SEEDS = 40
 SETTLE_S = 20.0      # link running before the path is sent (loss estimate settles)
+RESULT_ROWS = []     # every printed line, for bench/results/bench_lora.json
 
 
 def _baseline_encode(key, msg_type, counter, payload):
@@ -87,6 +88,8 @@ def codec_table():
     print(f'{"operation":46} {"frames/s":>12}')
     for name, rate in rows:
         print(f'{name:46} {rate:12,.0f}')
+        RESULT_ROWS.append({'table': '1. codec, ODOM frames', 'case': name,
+                            'frames/s': round(rate)})
     print(f'{"MAC speed-up of the key context":46} {rows[1][1] / rows[0][1]:11.2f}x')
     print(f'{"seal speed-up of the key context":46} {rows[3][1] / rows[2][1]:11.2f}x')
 
@@ -119,6 +122,12 @@ def budget_table():
             sfbw = f'{sf}/{bw / 1000:g}'
             print(f'{region:6} {band.label:32} {sfbw:>7} {odom_hz:8.3f} {per_path[240]:10.1f} '
                   f'{per_path[58]:10.1f} {ka:8.0f}% {vel:9.3f}')
+            RESULT_ROWS.append({
+                'table': '2. what the airtime budget allows', 'region': region,
+                'sub-band': band.label, 'SF/BW': sfbw, 'ODOM Hz (70 %)': round(odom_hz, 3),
+                'paths/min 240 B': round(per_path[240], 1),
+                'paths/min 58 B': round(per_path[58], 1),
+                'keepalive % budget': round(ka), 'VELOCITY Hz (50 %)': round(vel, 3)})
     print('  keepalive: one 11 B frame per 0.45 s while moving (deadman 1 s); > 100 % means')
     print('  the deadman cannot be fed continuously on that band/SF.')
 
@@ -151,6 +160,11 @@ def delivery_table():
             p90 = sorted(times)[int(0.9 * len(times))]
             print(f'{size:5d} B {label:24} {mean:7.2f} {statistics.median(times):7.2f} '
                   f'{p90:7.2f} {mean / base_mean:5.2f}x {retries / SEEDS:8.2f}')
+            RESULT_ROWS.append({
+                'table': f'3. path delivery, 40 waypoints, sim time ({SEEDS} seeds)',
+                'packet': f'{size} B', 'link': label, 'mean s': round(mean, 2),
+                'median s': round(statistics.median(times), 2), 'p90 s': round(p90, 2),
+                'ratio': f'{mean / base_mean:.2f}x', 'retries': round(retries / SEEDS, 2)})
 
 
 def main():
@@ -159,6 +173,13 @@ def main():
     budget_table()
     delivery_table()
     print(f'\n(bench took {time.monotonic() - t0:.1f} s)')
+    from results import write as write_results
+    write_results('bench_lora', RESULT_ROWS,
+                  baseline={'codec': 'hmac.new() per frame, same run',
+                            'path delivery': 'the loss-free link, same seeds (ratio 1.00x)'},
+                  notes='Budget: CR 4/5, 240 B = E22 and 58 B = E32 packets; keepalive one '
+                        '11 B frame per 0.45 s while moving (over 100 % = a 1 s deadman '
+                        'cannot be fed on that band/SF). Delivery target: <= 3x loss-free.')
     return 0
 
 

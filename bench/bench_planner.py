@@ -14,6 +14,7 @@ import sys
 import time
 
 import numpy as np
+from results import write as write_results
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 from bench_goal_selection import bench_map  # noqa: E402
@@ -170,6 +171,19 @@ def main():
           f'{statistics.median(plan_times):8.1f} {statistics.median(plan_cpu):7.1f} '
           f'{max(plan_cpu):8.1f} {"-":>12s}')
     print('(wall ms suffer from other load on a shared machine; CPU ms is this process alone)')
+    table = [{'implementation': name, 'queries': n, 'wall ms': round(median, 1),
+              'CPU ms': round(cpu, 1), 'max CPU ms': round(worst, 1),
+              'cost / optimum': round(ratio, 4)}
+             for name, (n, median, cpu, worst, ratio) in timings.items()]
+    table.append({'implementation': 'PathPlanner.plan (A* + shortcut + checks)',
+                  'queries': N_QUERIES, 'wall ms': round(statistics.median(plan_times), 1),
+                  'CPU ms': round(statistics.median(plan_cpu), 1),
+                  'max CPU ms': round(max(plan_cpu), 1), 'cost / optimum': '-'})
+    write_results('bench_planner', table,
+                  baseline={'optimum': 'scipy csgraph Dijkstra (cost / optimum = 1)'},
+                  notes=f'grid {grid.shape[1]} x {grid.shape[0]} at {res} m, {N_QUERIES} random '
+                        f'pairs, median path {statistics.median(cells)} cells; costmap build '
+                        f'{costmap_ms:.0f} ms; target median <= 20 ms.')
     print(f'\ntotal bench time {time.perf_counter() - began:.0f} s')
     return 0
 

@@ -11,6 +11,7 @@ import pathlib
 import time
 
 import numpy as np
+from results import write as write_results
 
 from aslam_sim.raycast import Scanner, cast_rays, cast_rays_naive
 from aslam_sim.world import World
@@ -84,6 +85,11 @@ def main():
     for name, method, rate, speedup, agree in rows:
         print('  '.join([name.ljust(widths[0]), method.ljust(widths[1]),
                          f'{rate:10.1f}', speedup.rjust(widths[3]), agree]))
+    write_results('bench_raycast', [dict(zip(header, (n, m, round(r, 1), s, a)))
+                                    for n, m, r, s, a in rows],
+                  baseline={'naive per-beam loop': 'cast_rays_naive, same poses, same run'},
+                  notes=f'{N_BEAMS} beams per scan, {RANGE_M:g} m range, one core; '
+                        'target >= 200 scans/s.')
 
 
 if __name__ == '__main__':

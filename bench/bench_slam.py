@@ -327,6 +327,13 @@ def main(argv=None):
         good = [t for t, v in csail.items() if v['revisit'] < 0.3]
         print(f'revisit median under 0.3 m at {len(good)} of {len(THRESHOLDS)}: {good} '
               f'(odometry {r["csail"]["baseline"]:.3f})')
+    from results import write as write_results
+    write_results('bench_slam', [dict(zip(head, row)) for row in table[1:]],
+                  baseline={'baseline (same run)': 'per row: the previous design, the '
+                            'odometry alone or plain KISS-ICP on the same data'},
+                  notes='Real logs from ../shared/data/logs (Intel, MIT CSAIL, BreezySLAM '
+                        'exp1) and aslam_sim corridors; the Intel real-time factors are '
+                        'timed one job at a time after the others.')
     loops = {k: v.get('loops') for k, v in r.items() if 'loops' in v}
     print(f'\nloop closures: {loops}; bench wall time {time.perf_counter() - t0:.0f} s; '
           f'load average {load0[0]:.1f} at start, {os.getloadavg()[0]:.1f} at the end')
