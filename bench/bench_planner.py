@@ -8,16 +8,13 @@ pyastar2d, scikit-image's MCP_Geometric and scipy.sparse.csgraph's Dijkstra (the
 """
 
 import heapq
-import pathlib
 import statistics
 import sys
 import time
 
+from bench_goal_selection import bench_map  # the script's folder is on sys.path
 import numpy as np
 from results import write as write_results
-
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
-from bench_goal_selection import bench_map  # noqa: E402
 
 N_QUERIES = 20
 N_SLOW = 4  # queries for the slow implementations
