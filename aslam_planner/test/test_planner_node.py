@@ -12,6 +12,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E
 
 from aslam_msgs.srv import PlanPath  # noqa: E402
 from aslam_testing import first_answer, wait_for  # noqa: E402
+from aslam_testing.param_client import ParameterClient  # noqa: E402
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -123,3 +124,31 @@ def test_bad_parameter_is_a_startup_error(processes):
     planner = processes('aslam_planner', 'planner', {'unknown_policy': 'maybe'})
     assert wait_for(lambda: not planner.alive(), 30.0)
     assert planner.proc.returncode != 0 and 'unknown_policy' in planner.output()
+
+
+def test_robot_radius_is_applied_at_runtime_and_bad_sets_are_refused(processes, client):
+    planner = processes('aslam_planner', 'planner')
+    params = ParameterClient(client, 'planner', client.spin)
+    assert wait_for(client.plan_client.service_is_ready, 30.0, spin=client.spin), \
+        planner.output()
+    client.map_pub.publish(office_msg())
+    through_door = PlanPath.Request(start=pose(0.0, -1.0), goal=pose(4.0, 0.5))
+    assert wait_for(lambda: call(client, through_door).success, 20.0, period=0.2,
+                    spin=client.spin), planner.output()
+    # the door is 0.8 m wide: a lethal radius of 0.45 + 0.04 m closes it for the next plan
+    assert params.set_one('robot_radius_m', 0.45).successful
+    closed = call(client, through_door)
+    assert not closed.success and 'unreachable' in closed.message, closed.message
+    assert params.set_one('robot_radius_m', 0.25).successful
+    assert call(client, through_door).success
+    assert params.set_one('inflation_margin_m', 0.2).successful
+    assert not call(client, through_door).success
+    assert params.set_one('inflation_margin_m', 0.04).successful
+    assert call(client, through_door).success
+    for name, value, reason in (('robot_radius_m', -1.0, 'must be >= 0'),
+                                ('occupied_thresh', 50, 'read-only'),
+                                ('use_sim_time', True, 'only be set at start-up')):
+        result = params.set_one(name, value)
+        assert not result.successful and reason in result.reason, (name, result.reason)
+    assert call(client, through_door).success
+    assert planner.alive()

@@ -17,6 +17,7 @@ import numpy as np
 from scipy import ndimage
 
 from aslam_common.grid import OCCUPIED, UNKNOWN, GridGeometry
+from aslam_common.params import param, require
 from aslam_planner.core.inflate import clearance_m, inflate
 
 UNKNOWN_POLICIES = ('free', 'lethal', 'costly')
@@ -26,14 +27,22 @@ EIGHT_CONNECTED = np.ones((3, 3), bool)
 
 @dataclass(frozen=True)
 class CostmapConfig:
-    """Costmap parameters; ``validate()`` raises ValueError naming the bad one."""
+    """Costmap parameters; ``validate()`` raises ParameterError naming the bad one."""
 
-    robot_radius_m: float = 0.25
-    inflation_margin_m: float = 0.04
-    unknown_policy: str = 'lethal'
-    unknown_cost: float = 10.0
-    wall_cost_weight: float = 5.0
-    wall_cost_distance_m: float = 0.5
+    robot_radius_m: float = param(
+        0.25, 'robot radius: cells closer to an obstacle are lethal', unit='m', low=0.0,
+        runtime=True)
+    inflation_margin_m: float = param(
+        0.04, 'safety added to robot_radius_m for the lethal radius (keep small: the wall cost '
+        'keeps paths off walls)', unit='m', low=0.0, runtime=True)
+    unknown_policy: str = param('lethal', 'how unknown cells are planned through',
+                                choices=UNKNOWN_POLICIES)
+    unknown_cost: float = param(10.0, 'extra cost of an unknown cell under costly (free cell = 1)',
+                                low=0.0)
+    wall_cost_weight: float = param(
+        5.0, 'extra cost next to the lethal radius, decaying to 0 (0 = off)', low=0.0)
+    wall_cost_distance_m: float = param(
+        0.5, 'distance beyond the lethal radius where the wall cost ends', unit='m', low=0.0)
 
     @property
     def lethal_radius_m(self):
@@ -46,18 +55,12 @@ class CostmapConfig:
         return self.lethal_radius_m + self.wall_cost_distance_m
 
     def validate(self):
-        """Raise ValueError naming the first parameter out of range."""
-        checks = [('robot_radius_m', self.robot_radius_m >= 0.0),
-                  ('inflation_margin_m', self.inflation_margin_m >= 0.0),
-                  ('unknown_policy', self.unknown_policy in UNKNOWN_POLICIES),
-                  ('unknown_cost', self.unknown_cost >= 0.0),
-                  ('wall_cost_weight', self.wall_cost_weight >= 0.0),
-                  ('wall_cost_distance_m', self.wall_cost_distance_m >= 0.0)]
-        for name, ok in checks:
-            if not ok:
-                raise ValueError(f'invalid {name}: {getattr(self, name)!r}'
-                                 + (f' (expected one of {UNKNOWN_POLICIES})'
-                                    if name == 'unknown_policy' else ' (must be >= 0)'))
+        """Raise ParameterError naming the first parameter out of range; return self."""
+        require(self.unknown_policy in UNKNOWN_POLICIES, 'unknown_policy',
+                f'{self.unknown_policy!r} is not one of {", ".join(UNKNOWN_POLICIES)}')
+        for name in ('robot_radius_m', 'inflation_margin_m', 'unknown_cost', 'wall_cost_weight',
+                     'wall_cost_distance_m'):
+            require(getattr(self, name) >= 0.0, name, f'must be >= 0, got {getattr(self, name)!r}')
         return self
 
 

@@ -11,6 +11,7 @@ import numpy as np
 from scipy import ndimage
 
 from aslam_common.grid import UNKNOWN, GridGeometry
+from aslam_common.params import nested, param, require
 from aslam_planner.core.astar import GridAStar
 from aslam_planner.core.costmap import CostmapConfig, build_costmap
 from aslam_planner.core.inflate import clearance_m
@@ -21,20 +22,27 @@ from aslam_planner.core.smoothing import path_length_m, shortcut, space_waypoint
 class PlannerConfig:
     """Planner parameters (costmap ones in ``costmap``); ``validate()`` names a bad one."""
 
-    costmap: CostmapConfig = field(default_factory=CostmapConfig)
-    smoothing: bool = True
-    shortcut_tolerance: float = 0.02
-    waypoint_spacing_m: float = 0.0
-    start_escape_m: float = 0.5
-    centre_goals: bool = True
-    goals_avoid_unknown: bool = True
+    costmap: CostmapConfig = nested(CostmapConfig)
+    smoothing: bool = param(
+        True, 'shortcut the A* path by line of sight, never closer to walls than the A* path')
+    shortcut_tolerance: float = param(
+        0.02, 'a shortcut may cost this fraction more than the A* path', low=0.0)
+    waypoint_spacing_m: float = param(
+        0.0, 'max distance between waypoints (0 = corners only)', unit='m', low=0.0)
+    start_escape_m: float = param(
+        0.5, 'a start in the inflation moves to a free cell this close', unit='m', low=0.0)
+    centre_goals: bool = param(
+        True, 'move a goal within its tolerance to the cell with the most room from walls (and '
+        'unknown cells, with goals_avoid_unknown)')
+    goals_avoid_unknown: bool = param(
+        True, 'centre_goals also keeps goals off unknown cells, where walls may not be mapped '
+        'yet (safer; sees less through doors)')
 
     def validate(self):
-        """Raise ValueError naming the first parameter out of range."""
+        """Raise ParameterError naming the first parameter out of range; return self."""
         self.costmap.validate()
         for name in ('shortcut_tolerance', 'waypoint_spacing_m', 'start_escape_m'):
-            if not getattr(self, name) >= 0.0:
-                raise ValueError(f'invalid {name}: {getattr(self, name)!r} (must be >= 0)')
+            require(getattr(self, name) >= 0.0, name, f'must be >= 0, got {getattr(self, name)!r}')
         return self
 
 
@@ -113,6 +121,11 @@ class PathPlanner:
         self.grid = None
         self.geometry = None
         self._clearance = None
+        self._searches = {}
+
+    def configure(self, config):
+        """Use a new PlannerConfig for all next plans (costmaps are rebuilt on first use)."""
+        self.config = config.validate()
         self._searches = {}
 
     def set_map(self, grid, geometry):
