@@ -14,6 +14,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 from aslam_msgs.msg import FrontierArray
 from aslam_msgs.srv import SelectGoal
 from aslam_testing import first_answer, wait_for
+from aslam_testing.param_client import ParameterClient
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -118,3 +119,24 @@ def test_bad_parameter_is_a_startup_error(processes):
     frontier = processes('aslam_frontier', 'frontier', {'strategy': 'bogus'})
     assert wait_for(lambda: not frontier.alive(), 30.0)
     assert frontier.proc.returncode != 0 and 'strategy' in frontier.output()
+
+
+def test_strategy_is_applied_at_runtime_and_bad_sets_are_refused(processes, client):
+    frontier = processes('aslam_frontier', 'frontier')
+    params = ParameterClient(client, 'frontier', client.spin)
+    assert wait_for(client.select.service_is_ready, 30.0, spin=client.spin), frontier.output()
+    client.map_pub.publish(grid_msg(two_frontiers()))
+    assert wait_for(lambda: call(client, request()).success, 20.0, period=0.2,
+                    spin=client.spin), frontier.output()
+    assert call(client, request()).frontiers.strategy == 'paper'
+    assert params.set_one('strategy', 'nearest').successful
+    assert call(client, request()).frontiers.strategy == 'nearest'
+    for name, value, reason in (
+            ('strategy', 'bogus', "'bogus' is not one of paper, nearest, explore_lite, info_gain"),
+            ('k', 3, 'read-only'),
+            ('robot_radius_m', 0.3, 'read-only'),
+            ('use_sim_time', True, 'only be set at start-up')):
+        result = params.set_one(name, value)
+        assert not result.successful and reason in result.reason, (name, result.reason)
+    assert call(client, request()).frontiers.strategy == 'nearest'
+    assert frontier.alive()

@@ -30,6 +30,7 @@ import time
 import numpy as np
 
 from aslam_common.grid import UNKNOWN, GridGeometry
+from aslam_common.params import param, require
 from aslam_frontier.core import strategies
 from aslam_frontier.core.blacklist import Blacklist
 from aslam_frontier.core.candidates import candidate_cells, relaxed_candidate_cells
@@ -44,32 +45,55 @@ MAX_VISITED = 64       # goals remembered for the flip-flop guard
 
 @dataclass(frozen=True)
 class SelectionConfig:
-    """Goal-selection parameters; ``validate()`` raises ValueError naming a bad one."""
+    """Goal-selection parameters; ``validate()`` raises ParameterError naming a bad one.
 
-    strategy: str = 'paper'
-    k: int = 7
-    seed: int = 0
-    snap_goals: bool = True
+    ``goal_clearance_m`` and ``escape_m`` are not node parameters: the frontier node sets the
+    clearance from robot_radius_m + inflation_margin_m.
+    """
+
+    strategy: str = param('paper', 'default strategy (a request may name another)',
+                          choices=strategies.STRATEGIES, runtime=True)
+    k: int = param(7, 'number of k-means++ clusters (fewer candidates: one cluster each)',
+                   low=1)
+    seed: int = param(0, 'k-means++ seed', low=0)
+    snap_goals: bool = param(True, 'move goals without room for the robot to its nearest free '
+                             'space')
     goal_clearance_m: float = 0.30
-    goals_avoid_unknown: bool = True   # snapped goals keep goal_clearance_m from the unknown
-                                       # cells near obstacles too (hidden sides)
-    snap_max_m: float = 1.0
+    goals_avoid_unknown: bool = param(
+        True, 'snapped goals keep the robot radius + margin from unknown cells next to '
+        'obstacles too (a side not yet mapped)')
+    snap_max_m: float = param(1.0, 'farthest a goal may move when snapped', unit='m', low=0.0)
     escape_m: float = 0.5
-    frontier_fallback: bool = True
-    hysteresis: bool = True
-    hysteresis_margin: float = 0.25
-    hysteresis_radius_m: float = 0.5
-    reached_radius_m: float = 0.5
-    flip_guard: bool = True
-    flip_distance_m: float = 8.0
-    flip_radius_m: float = 3.0
-    blacklist_radius_m: float = 1.0
-    blacklist_expiry_s: float = 600.0  # longer than a trip across the map: no ping-pong
-    max_reachability_checks: int = 5
-    potential_scale: float = 3.0
-    gain_scale: float = 1.0
-    info_radius_m: float = 3.0
-    info_lambda: float = 0.2
+    frontier_fallback: bool = param(True, 'try straight frontier edges before going home')
+    hysteresis: bool = param(True, 'keep an unreached goal unless a new one beats it by the '
+                             'margin')
+    hysteresis_margin: float = param(0.25, 'relative score margin a new goal needs to replace '
+                                     'one', low=0.0)
+    hysteresis_radius_m: float = param(0.5, 'candidates this close to the previous goal count '
+                                       'as it', unit='m', low=0.0)
+    reached_radius_m: float = param(0.5, 'robot this close to the previous goal: it was '
+                                    'reached', unit='m', low=0.0)
+    flip_guard: bool = param(True, 'finish the frontier near the robot before turning back to '
+                             'a region left earlier (no shuttling between distant clusters)')
+    flip_distance_m: float = param(8.0, 'flip-flop guard: goals farther than this mean turning '
+                                   'back; candidates within it count as local', unit='m',
+                                   low=0.0)
+    flip_radius_m: float = param(3.0, 'flip-flop guard: a goal this close to an earlier goal is '
+                                 'in a region visited before', unit='m', low=0.0)
+    blacklist_radius_m: float = param(1.0, 'candidates this close to a failed goal are skipped',
+                                      unit='m', low=0.0)
+    blacklist_expiry_s: float = param(
+        600.0, 'a failed goal is forgiven after this long (0 = never); longer than a trip '
+        'across the map, or goals ping-pong', unit='s')
+    max_reachability_checks: int = param(5, 'planner checks per selection before giving up',
+                                         low=0)
+    potential_scale: float = param(3.0, 'explore_lite: weight of the distance', unit='1/m',
+                                   low=0.0)
+    gain_scale: float = param(1.0, 'explore_lite: weight of the frontier size', unit='1/m',
+                              low=0.0)
+    info_radius_m: float = param(3.0, 'info_gain: sensor range counted for unknown cells',
+                                 unit='m', low=0.0)
+    info_lambda: float = param(0.2, 'info_gain: path-length decay', unit='1/m', low=0.0)
 
     @property
     def unknown_clearance_m(self):
@@ -83,18 +107,16 @@ class SelectionConfig:
                       'flip_guard': False, 'max_reachability_checks': 0, **overrides})
 
     def validate(self):
-        """Raise ValueError naming the first parameter out of range."""
-        if self.strategy not in strategies.STRATEGIES:
-            raise ValueError(f'invalid strategy: {self.strategy!r} '
-                             f'(expected one of {strategies.STRATEGIES})')
-        if self.k < 1:
-            raise ValueError(f'invalid k: {self.k!r} (must be >= 1)')
+        """Raise ParameterError naming the first parameter out of range; return self."""
+        require(self.strategy in strategies.STRATEGIES, 'strategy',
+                f'{self.strategy!r} is not one of {", ".join(strategies.STRATEGIES)}')
+        require(self.k >= 1, 'k', f'must be >= 1, got {self.k!r}')
         for f in fields(self):
             value = getattr(self, f.name)
-            if f.type is float and not (value >= 0.0 or f.name == 'blacklist_expiry_s'):
-                raise ValueError(f'invalid {f.name}: {value!r} (must be >= 0)')
-        if self.max_reachability_checks < 0:
-            raise ValueError('invalid max_reachability_checks: must be >= 0')
+            if f.type is float and f.name != 'blacklist_expiry_s':
+                require(value >= 0.0, f.name, f'must be >= 0, got {value!r}')
+        require(self.max_reachability_checks >= 0, 'max_reachability_checks',
+                f'must be >= 0, got {self.max_reachability_checks!r}')
         return self
 
 
