@@ -16,33 +16,58 @@ import math
 
 import numpy as np
 
+from aslam_common.params import param, require
+
 CONTACT_MARGIN_M = 0.02   # a contact ends once the body is this far clear of every wall
 
 
 @dataclass
 class RobotLimits:
-    max_vx_mps: float = 0.5
-    max_vy_mps: float = 0.5
-    max_wz_radps: float = 1.5
-    max_lin_acc_mps2: float = 1.0
-    max_ang_acc_radps2: float = 3.0
+    """Body speed and acceleration limits (the sim node's max_* parameters)."""
+
+    max_vx_mps: float = param(0.5, 'body x speed limit (> 0)', unit='m/s')
+    max_vy_mps: float = param(0.5, 'body y speed limit (> 0)', unit='m/s')
+    max_wz_radps: float = param(1.5, 'yaw rate limit (> 0)', unit='rad/s')
+    max_lin_acc_mps2: float = param(1.0, 'linear acceleration limit (> 0)', unit='m/s^2')
+    max_ang_acc_radps2: float = param(3.0, 'angular acceleration limit (> 0)', unit='rad/s^2')
+
+    def validate(self):
+        """Raise ParameterError unless every limit is > 0."""
+        _require_positive(self, ('max_vx_mps', 'max_vy_mps', 'max_wz_radps', 'max_lin_acc_mps2',
+                                 'max_ang_acc_radps2'))
 
 
 @dataclass
 class WheelGeometry:
-    radius_m: float = 0.05
-    lx_m: float = 0.2      # half wheelbase: centre to axle along x (paper's l)
-    ly_m: float = 0.2      # half track: centre to wheel along y (paper's b)
+    """Mecanum wheel radius r and half-dimensions l, b (the sim node's wheel_* parameters)."""
+
+    radius_m: float = param(0.05, 'mecanum wheel radius r (> 0)', unit='m')
+    lx_m: float = param(0.2, 'half wheelbase l: centre to axle along x (> 0)', unit='m')
+    ly_m: float = param(0.2, 'half track b: centre to wheel along y (> 0)', unit='m')
 
     @property
     def sum_lx_ly_m(self):
         return self.lx_m + self.ly_m
 
+    def validate(self):
+        """Raise ParameterError unless every dimension is > 0."""
+        _require_positive(self, ('radius_m', 'lx_m', 'ly_m'), 'wheel_')
+
 
 @dataclass
 class SlipModel:
-    noise_std: float = 0.02     # multiplicative white noise on each wheel's true speed
-    bias_std: float = 0.01      # per-wheel constant scale error, drawn once from the seed
+    """Wheel slip (the sim node's slip_* parameters)."""
+
+    noise_std: float = param(0.02, "multiplicative white noise on each wheel's true speed",
+                             unit='fraction', low=0.0)
+    bias_std: float = param(0.01, 'per-wheel constant scale error std, drawn once from the seed',
+                            unit='fraction', low=0.0)
+
+
+def _require_positive(config, names, prefix=''):
+    for name in names:
+        value = getattr(config, name)
+        require(value > 0, prefix + name, f'must be > 0, got {value!r}')
 
 
 def wheel_speeds(vx, vy, wz, geometry):

@@ -13,6 +13,7 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import UInt32
 
 from aslam_testing import NodeProcess, wait_for
+from aslam_testing.param_client import ParameterClient
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -52,14 +53,22 @@ def listener(rclpy_context):
     node.destroy_node()
 
 
+def clock_rate(listener, wall_s=2.0):
+    """Return sim seconds per wall second of /clock over about wall_s of wall time."""
+    assert wait_for(lambda: listener.clock, 10.0, spin=listener.spin)
+    start = listener.clock[-1]
+    wait_for(lambda: listener.clock[-1][0] - start[0] > wall_s, wall_s + 10.0,
+             spin=listener.spin)
+    end = listener.clock[-1]
+    return (end[1] - start[1]) / (end[0] - start[0])
+
+
 def test_clock_runs_speed_times_faster_and_ground_truth_at_start(start_sim, listener):
     sim = start_sim({'world': 'small_rooms', 'speed': 4.0, 'start_pose': [1.0, 2.0, 0.5]})
     assert wait_for(lambda: len(listener.clock) > 5, 30.0, spin=listener.spin), sim.output()
-    # measure over about 2 s of wall time
     start = listener.clock[-1]
-    wait_for(lambda: listener.clock[-1][0] - start[0] > 2.0, 10.0, spin=listener.spin)
+    rate = clock_rate(listener)
     end = listener.clock[-1]
-    rate = (end[1] - start[1]) / (end[0] - start[0])
     assert 2.5 < rate < 5.5, rate
     # /clock comes every clock_period_s (0.02 s) of wall time: ~50 per second
     per_s = len([c for c in listener.clock if c[0] >= start[0]]) / (end[0] - start[0])
@@ -90,6 +99,24 @@ def test_default_world_starts_at_the_paper_origin(start_sim, listener):
     assert sim.stop() == 0
 
 
+def test_speed_is_applied_at_runtime_and_bad_sets_are_refused(start_sim, listener):
+    sim = start_sim({'world': 'small_rooms'})
+    params = ParameterClient(listener, 'sim', listener.spin)
+    assert wait_for(lambda: len(listener.clock) > 5, 30.0, spin=listener.spin), sim.output()
+    assert 0.6 < clock_rate(listener) < 1.4
+    assert params.set_one('speed', 4.0).successful
+    listener.spin(0.5)                  # let /clock messages sent before the change arrive
+    assert 2.5 < clock_rate(listener) < 5.5
+    for name, value, reason in (('speed', -1.0, "'speed': must be > 0"),
+                                ('world', 'paper_corridor', 'read-only'),
+                                ('robot_radius_m', 0.3, 'read-only'),
+                                ('use_sim_time', True, 'only be set at start-up')):
+        result = params.set_one(name, value)
+        assert not result.successful and reason in result.reason, (name, result.reason)
+    assert 2.5 < clock_rate(listener, 1.0) < 5.5
+    assert sim.stop() == 0
+
+
 @pytest.mark.parametrize('params, name', [
     ({'speed': -2.0}, 'speed'),
     ({'world': 'atlantis'}, 'world'),
@@ -104,8 +131,8 @@ def test_bad_parameter_exits_nonzero_naming_it(tmp_path, ros_domain, params, nam
         time.sleep(0.1)
     code = proc.stop()
     out = proc.log_path.read_text()
-    assert code not in (0, None), out
-    assert f"'{name}'" in out, out
+    assert code == 2, out
+    assert name in out and 'invalid configuration' in out, out
 
 
 def test_short_key_file_is_rejected(tmp_path, ros_domain):
@@ -132,5 +159,5 @@ def test_lidar_port_in_use_is_a_clear_error(tmp_path, ros_domain):
             time.sleep(0.1)
         code = proc.stop()
     out = proc.log_path.read_text()
-    assert code not in (0, None), out
-    assert 'lidar_port' in out, out
+    assert code == 2, out
+    assert "'lidar_port'" in out and 'cannot serve' in out, out
