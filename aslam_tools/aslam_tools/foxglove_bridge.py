@@ -12,18 +12,18 @@ broadcasts /clock to the clients).
 import collections
 import queue
 import re
-import sys
 
 import foxglove
 from foxglove import Channel, Schema
 from foxglove.websocket import Capability
-from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
-import rclpy
 from rclpy.clock import Clock, ClockType
-from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
+from aslam_common.params import ParameterError
+from aslam_common.ros.params import NodeParameters
+from aslam_common.ros.runner import main_for
+
+from .config import FoxgloveBridgeConfig
 from .conversions import message_class, offered_qos, to_rclpy_qos
 from .core import qos_yaml
 from .core.recording import is_hidden
@@ -64,16 +64,13 @@ class FoxgloveBridge(Node):
 
     def __init__(self):
         super().__init__('foxglove_bridge')
-        self._declare_parameters()
-        self.host = self.get_parameter('host').value
-        self.port = self.get_parameter('port').value
-        patterns = list(self.get_parameter('topic_whitelist').value)
-        try:
-            self._whitelist = [re.compile(p) for p in patterns]
-        except re.error as exc:
-            raise ValueError(f'parameter topic_whitelist: bad regular expression: {exc}') from exc
-        self._include_hidden = self.get_parameter('include_hidden').value
-        self._depth = self.get_parameter('max_qos_depth').value
+        self.params = NodeParameters(self, FoxgloveBridgeConfig)
+        cfg = self.params[FoxgloveBridgeConfig]
+        self.host = cfg.host
+        self.port = cfg.port
+        self._whitelist = [re.compile(p) for p in cfg.topic_whitelist]
+        self._include_hidden = cfg.include_hidden
+        self._depth = cfg.max_qos_depth
         self._use_sim_time = self.get_parameter('use_sim_time').value
         self._topics = {}
         self._unavailable = set()
@@ -82,43 +79,22 @@ class FoxgloveBridge(Node):
         self.forwarded = 0
         self._fox_context = foxglove.Context()
         capabilities = [Capability.Time] if self._use_sim_time else []
-        self.server = foxglove.start_server(
-            name='aslam', host=self.host, port=self.port, capabilities=capabilities,
-            server_listener=_Listener(self._requests, self._guard.trigger),
-            context=self._fox_context,
-            message_backlog_size=self.get_parameter('send_buffer_limit').value)
+        try:
+            self.server = foxglove.start_server(
+                name='aslam', host=self.host, port=self.port, capabilities=capabilities,
+                server_listener=_Listener(self._requests, self._guard.trigger),
+                context=self._fox_context, message_backlog_size=cfg.send_buffer_limit)
+        except (OSError, RuntimeError) as exc:
+            self.destroy_node()
+            raise ParameterError('port', f'cannot serve ws://{self.host}:{self.port}: '
+                                 f'{exc}') from exc
         self._discover()
         steady = Clock(clock_type=ClockType.STEADY_TIME)   # fires without /clock too
-        self._timer = self.create_timer(self.get_parameter('discovery_period_s').value,
-                                        self._discover, clock=steady)
+        self._timer = self.create_timer(cfg.discovery_period_s, self._discover, clock=steady)
         if self._use_sim_time:
             self._time_timer = self.create_timer(0.1, self._broadcast_time, clock=steady)
         self.get_logger().info(f'Foxglove WebSocket on ws://{self.host}:{self.server.port} '
                                f'(subprotocol foxglove.sdk.v1); open {self.server.app_url()}')
-
-    def _declare_parameters(self):
-        text = ParameterDescriptor
-        self.declare_parameter('host', '127.0.0.1', text(
-            description='address to bind; 0.0.0.0 serves other machines (no authentication!)'))
-        self.declare_parameter('port', 8765, text(
-            description='WebSocket port (0 = any free port)',
-            integer_range=[IntegerRange(from_value=0, to_value=65535, step=1)]))
-        self.declare_parameter('topic_whitelist', ['.*'], text(
-            description='regular expressions; only matching topics are advertised'))
-        self.declare_parameter('include_hidden', False, text(
-            description='also advertise hidden topics (/_action/..., service events)'))
-        self.declare_parameter('max_qos_depth', 10, text(
-            description='queue depth of the ROS subscriptions and of the latched cache',
-            integer_range=[IntegerRange(from_value=1, to_value=1000, step=1)]))
-        self.declare_parameter('discovery_period_s', 0.5, text(
-            description='seconds between ROS graph scans for new or vanished topics'))
-        self.declare_parameter('send_buffer_limit', 1024, text(
-            description='messages buffered per client before the oldest is dropped',
-            integer_range=[IntegerRange(from_value=1, to_value=100000, step=1)]))
-        period = self.get_parameter('discovery_period_s').value
-        if not 0.01 <= period <= 60.0:
-            raise ValueError(f'parameter discovery_period_s must be within [0.01, 60], '
-                             f'got {period}')
 
     # -- graph -> channels -------------------------------------------------------------
     def _wanted(self, topic):
@@ -209,33 +185,11 @@ class FoxgloveBridge(Node):
     def _broadcast_time(self):
         self.server.broadcast_time(self.get_clock().now().nanoseconds)
 
-    def close(self):
+    def shutdown(self):
+        """Stop the WebSocket server and close every channel (the runner calls this)."""
         self.server.stop()
         for topic in list(self._topics):
             self._unadvertise(topic)
 
 
-def main(args=None):
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = FoxgloveBridge()
-        rclpy.spin(node)
-    except (ValueError, OSError, RuntimeError, ParameterException) as exc:
-        if isinstance(exc, RuntimeError) and node is not None and not rclpy.ok():
-            return 0    # the rclpy shutdown race (a take during SIGINT): a clean stop
-        print(f'foxglove_bridge: {exc}', file=sys.stderr)
-        rclpy.try_shutdown()
-        return 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.close()
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
-
-
-if __name__ == '__main__':
-    sys.exit(main())
+main = main_for(FoxgloveBridge, 'foxglove_bridge')
