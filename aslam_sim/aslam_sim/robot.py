@@ -25,11 +25,11 @@ CONTACT_MARGIN_M = 0.02   # a contact ends once the body is this far clear of ev
 class RobotLimits:
     """Body speed and acceleration limits (the sim node's max_* parameters)."""
 
-    max_vx_mps: float = param(0.5, 'body x speed limit (> 0)', unit='m/s')
-    max_vy_mps: float = param(0.5, 'body y speed limit (> 0)', unit='m/s')
-    max_wz_radps: float = param(1.5, 'yaw rate limit (> 0)', unit='rad/s')
-    max_lin_acc_mps2: float = param(1.0, 'linear acceleration limit (> 0)', unit='m/s^2')
-    max_ang_acc_radps2: float = param(3.0, 'angular acceleration limit (> 0)', unit='rad/s^2')
+    max_vx_mps: float = param(0.5, 'body x speed limit, > 0', unit='m/s')
+    max_vy_mps: float = param(0.5, 'body y speed limit, > 0', unit='m/s')
+    max_wz_radps: float = param(1.5, 'yaw rate limit, > 0', unit='rad/s')
+    max_lin_acc_mps2: float = param(1.0, 'linear acceleration limit, > 0', unit='m/s^2')
+    max_ang_acc_radps2: float = param(3.0, 'angular acceleration limit, > 0', unit='rad/s^2')
 
     def validate(self):
         """Raise ParameterError unless every limit is > 0."""
@@ -41,9 +41,9 @@ class RobotLimits:
 class WheelGeometry:
     """Mecanum wheel radius r and half-dimensions l, b (the sim node's wheel_* parameters)."""
 
-    radius_m: float = param(0.05, 'mecanum wheel radius r (> 0)', unit='m')
-    lx_m: float = param(0.2, 'half wheelbase l: centre to axle along x (> 0)', unit='m')
-    ly_m: float = param(0.2, 'half track b: centre to wheel along y (> 0)', unit='m')
+    radius_m: float = param(0.05, 'mecanum wheel radius r, > 0', unit='m')
+    lx_m: float = param(0.2, 'half wheelbase l: centre to axle along x, > 0', unit='m')
+    ly_m: float = param(0.2, 'half track b: centre to wheel along y, > 0', unit='m')
 
     @property
     def sum_lx_ly_m(self):
