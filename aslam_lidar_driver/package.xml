@@ -3,11 +3,12 @@
 <package format="3">
   <name>aslam_lidar_driver</name>
   <version>0.1.0</version>
-  <description>SICK LD-OEM 1000 TCP driver publishing sensor_msgs/LaserScan.</description>
+  <description>SICK LD-OEM 1000 TCP driver publishing sensor_msgs/LaserScan (the protocol itself is aslam_usp).</description>
   <maintainer email="dev@aslam.invalid">aslam developers</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>aslam_usp</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
@@ -17,6 +18,7 @@
   <exec_depend>python3-numpy</exec_depend>
 
   <test_depend>aslam_testing</test_depend>
+  <test_depend>aslam_sim</test_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

@@ -10,7 +10,7 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>aslam_common</exec_depend>
   <exec_depend>aslam_msgs</exec_depend>
-  <exec_depend>aslam_lidar_driver</exec_depend>
+  <exec_depend>aslam_usp</exec_depend>
   <exec_depend>aslam_base_lora</exec_depend>
   <exec_depend>aslam_slam</exec_depend>
   <exec_depend>nav_msgs</exec_depend>

@@ -9,6 +9,7 @@
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>unique_identifier_msgs</exec_depend>
+  <exec_depend>aslam_usp</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-pytest</exec_depend>
 

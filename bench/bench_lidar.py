@@ -7,8 +7,9 @@ through the stream decoder and profile parser, against a naive baseline (byte-wi
 search and XOR, one struct.unpack per word) measured in the same run. Latency: from the
 emulator's last written byte of a profile to the LaserScan, in process (core path) and through
 the ld_oem_driver node and DDS. Reconnect: from a dropped link, and from the device coming
-back after a power-off, to the next scan. Fuzz: mutated and random streams (aslam_lidar_driver
-test/fuzz_streams.py) through decoder and parsers; anything but UspError counts.
+back after a power-off, to the next scan. Fuzz: mutated and random streams
+(aslam_testing/usp_streams.py) through decoder, parsers and scan conversion; anything but
+UspError counts.
 Targets (issue 3): >= 2000 profiles/s, p99 <= 2 ms, reconnect <= 2 s, 1e5 fuzz cases, 0 errors.
 """
 
@@ -25,16 +26,17 @@ import time
 
 import numpy as np
 
-ROOT = pathlib.Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT / 'aslam_lidar_driver' / 'test'))
+from aslam_lidar_driver.core.config import DriverConfig
+from aslam_lidar_driver.core.driver_loop import DriverLoop
+from aslam_lidar_driver.core.scan import profile_to_scan
+from aslam_sim.ld_oem.device import LdOemDevice
+from aslam_sim.ld_oem_emulator import LdOemEmulator, WallClock
+from aslam_testing.usp_streams import StreamFuzzer, parse_reply
+from aslam_usp.codec import StreamDecoder, encode_telegram
+from aslam_usp.profile import Profile, Sector, build_profile, parse_profile
+from aslam_usp.replies import plausible_reply
 
-from aslam_lidar_driver.core.config import DriverConfig  # noqa: E402
-from aslam_lidar_driver.core.driver_loop import DriverLoop  # noqa: E402
-from aslam_lidar_driver.core.profile import Profile, Sector, build_profile, parse_profile  # noqa: E402
-from aslam_lidar_driver.core.scan import profile_to_scan  # noqa: E402
-from aslam_lidar_driver.core.session import plausible_reply  # noqa: E402
-from aslam_lidar_driver.core.usp_codec import StreamDecoder, encode_telegram  # noqa: E402
-from aslam_sim.ld_oem_emulator import LdOemEmulator, WallClock  # noqa: E402
+ROOT = pathlib.Path(__file__).resolve().parent.parent
 
 FULL_POINTS = 2881
 FUZZ_CASES = 100_000
@@ -250,18 +252,24 @@ def bench_reconnect():
         f'{statistics.median(comebacks):.2f} / {max(comebacks):.2f}', 's median / max', '<= 2')
 
 
+def _driver_consume(payload):
+    """Parse a payload as the driver does, converting profiles to scan fields."""
+    parsed = parse_reply(payload)
+    if isinstance(parsed, Profile):
+        profile_to_scan(parsed, 8, 10, 250.0, echo=True)
+
+
 def _fuzz_worker(args):
     seed, cases, budget_s = args
     import random
 
-    import fuzz_streams
-
+    fuzzer = StreamFuzzer(LdOemDevice, _driver_consume)
     rng = random.Random(seed)
-    pool = fuzz_streams._pool(seed)
+    pool = fuzzer.pool(seed)
     unexpected, largest, done = 0, 0, 0
     deadline = time.monotonic() + budget_s
     while done < cases and time.monotonic() < deadline:
-        errors, buffered = fuzz_streams.run_case(fuzz_streams.make_case(rng, pool), rng)
+        errors, buffered = fuzzer.run_case(fuzzer.make_case(rng, pool), rng)
         unexpected += len(errors)
         largest = max(largest, buffered)
         done += 1

@@ -9,7 +9,7 @@ from geometry_msgs.msg import TransformStamped
 import numpy as np
 from sensor_msgs.msg import LaserScan
 
-from .core.services import MotorMode, SensorMode
+from aslam_usp.services import MotorMode, SensorMode
 
 try:
     from tf2_msgs.msg import TFMessage

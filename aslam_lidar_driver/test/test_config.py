@@ -3,7 +3,7 @@
 import pytest
 
 from aslam_lidar_driver.core.config import ConfigError, DriverConfig
-from aslam_lidar_driver.core.services import SectorFunction
+from aslam_usp.services import SectorFunction
 
 MEASURE, BLANK = SectorFunction.NORMAL_MEASUREMENT, SectorFunction.NO_MEASUREMENT
 

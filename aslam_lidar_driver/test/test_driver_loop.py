@@ -8,9 +8,9 @@ import pytest
 
 from aslam_lidar_driver.core.config import DriverConfig
 from aslam_lidar_driver.core.driver_loop import DriverLoop
-from aslam_lidar_driver.core.services import SensorMode, Service
 from aslam_sim.ld_oem_emulator import LdOemEmulator
 from aslam_testing import wait_for
+from aslam_usp.services import SensorMode, Service
 
 
 class Recorder:

@@ -14,7 +14,6 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profi
 from sensor_msgs.msg import LaserScan
 
 from aslam_lidar_driver import conversions
-from aslam_lidar_driver.core.services import SensorMode, Service
 from aslam_sim.clock import SimClock
 from aslam_sim.ld_oem_emulator import LdOemEmulator
 from aslam_sim.raycast import Scanner, cast_rays
@@ -22,6 +21,7 @@ from aslam_sim.robot import RobotBody
 from aslam_sim.simulation import Simulation
 from aslam_sim.world import World
 from aslam_testing import wait_for
+from aslam_usp.services import SensorMode, Service
 
 NOISE_STD_M = 0.01
 

@@ -7,9 +7,9 @@ from hypothesis import strategies as st
 import numpy as np
 import pytest
 
-from aslam_lidar_driver.core.angles import device_to_laser_ticks, laser_to_device_ticks
-from aslam_lidar_driver.core.profile import Profile, Sector
 from aslam_lidar_driver.core.scan import profile_to_scan
+from aslam_usp.angles import device_to_laser_ticks, laser_to_device_ticks
+from aslam_usp.profile import Profile, Sector
 
 STEP = 8  # 0.5 deg
 

@@ -7,12 +7,12 @@ import time
 import numpy as np
 import pytest
 
-from aslam_lidar_driver.core import services as svc
 from aslam_lidar_driver.core.config import DriverConfig
 from aslam_lidar_driver.core.scan import profile_to_scan
-from aslam_lidar_driver.core.services import SensorMode, Service
 from aslam_lidar_driver.core.session import DeviceError, LdOemSession, LinkError
 from aslam_sim.ld_oem_emulator import LdOemEmulator
+from aslam_usp import services as svc
+from aslam_usp.services import SensorMode, Service
 
 
 def scene(angles_rad):

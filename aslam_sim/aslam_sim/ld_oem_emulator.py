@@ -25,8 +25,8 @@ import socket
 import threading
 import time
 
-from aslam_lidar_driver.core import services as svc
-from aslam_lidar_driver.core.usp_codec import StreamDecoder, encode_telegram
+from aslam_usp import services as svc
+from aslam_usp.codec import StreamDecoder, encode_telegram
 
 from .ld_oem.device import LdOemDevice
 

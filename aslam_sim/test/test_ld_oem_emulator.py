@@ -1,30 +1,103 @@
-"""LD-OEM 1000 emulator: protocol rules, result codes, sim-time streaming, clients, faults."""
+"""LD-OEM 1000 emulator: protocol rules, result codes, sim-time streaming, clients, faults.
 
-import importlib
+The emulator is checked through a small client written on aslam_usp alone, not through the
+driver's session: both sides meet only in the protocol package and its golden vectors.
+"""
+
+import select
 import socket
-import sys
 import threading
 import time
 
-# pytest's importlib mode may have registered the source folder as a namespace 'aslam_sim'
-if getattr(sys.modules.get('aslam_sim'), '__file__', 1) is None:
-    del sys.modules['aslam_sim']
-importlib.import_module('aslam_sim')
+import numpy as np
+import pytest
 
-import numpy as np  # noqa: E402
-import pytest  # noqa: E402
+from aslam_sim.clock import SimClock
+from aslam_sim.ld_oem_emulator import LdOemEmulator
+from aslam_sim.raycast import Scanner, cast_rays
+from aslam_sim.robot import RobotBody
+from aslam_sim.simulation import Simulation
+from aslam_sim.world import World
+from aslam_usp import services as svc
+from aslam_usp.angles import TICKS_PER_REV, device_to_laser_rad
+from aslam_usp.codec import StreamDecoder, encode_telegram
+from aslam_usp.profile import PROFILE_REPLY, RANGE_ECHO_FORMAT, RANGE_FORMAT, parse_profile
+from aslam_usp.replies import plausible_reply
+from aslam_usp.services import MotorMode, SensorMode
 
-from aslam_lidar_driver.core import services as svc  # noqa: E402
-from aslam_lidar_driver.core.config import DriverConfig  # noqa: E402
-from aslam_lidar_driver.core.scan import profile_to_scan  # noqa: E402
-from aslam_lidar_driver.core.services import MotorMode, SensorMode  # noqa: E402
-from aslam_lidar_driver.core.session import LdOemSession, LinkError  # noqa: E402
-from aslam_sim.clock import SimClock  # noqa: E402
-from aslam_sim.ld_oem_emulator import LdOemEmulator  # noqa: E402
-from aslam_sim.raycast import Scanner, cast_rays  # noqa: E402
-from aslam_sim.robot import RobotBody  # noqa: E402
-from aslam_sim.simulation import Simulation  # noqa: E402
-from aslam_sim.world import World  # noqa: E402
+NO_ECHO_RAW = 250 * 256  # at or beyond 250 m: no return
+
+
+class LinkError(Exception):
+    """No reply in time, or the emulator closed or refused the connection."""
+
+
+class UspClient:
+    """A minimal host: send requests, match replies (code | 0x80), read streamed profiles."""
+
+    def __init__(self, port, reply_timeout_s=0.5):
+        self.reply_timeout_s = reply_timeout_s
+        self._decoder = StreamDecoder(validator=plausible_reply)
+        self._pending = []
+        try:
+            self._sock = socket.create_connection(('127.0.0.1', port), timeout=2.0)
+        except OSError as exc:
+            raise LinkError(f'connect failed: {exc}') from None
+
+    def request(self, payload, timeout_s=None):
+        """Send payload and return the reply to it, skipping profiles in between."""
+        try:
+            self._sock.sendall(encode_telegram(payload))
+        except OSError as exc:
+            raise LinkError(f'send failed: {exc}') from None
+        want = svc.reply_service(svc.service_of(payload))
+        return self._next(lambda p: svc.service_of(p) == want,
+                          self.reply_timeout_s if timeout_s is None else timeout_s)
+
+    def read_profile(self, timeout_s=2.0):
+        """Return the next streamed profile, parsed."""
+        return parse_profile(self._next(lambda p: svc.service_of(p) == PROFILE_REPLY
+                                        and len(p) > 4, timeout_s))
+
+    def start(self, motor_hz=10, echo=False):
+        """Go IDLE -> ROTATE -> MEASURE at motor_hz (flash sectors) and start the stream."""
+        self.request(svc.trans_idle())
+        assert svc.first_word(self.request(svc.set_config_global(1, motor_hz, 8))) == 0
+        assert svc.parse_status(self.request(svc.trans_rotate(motor_hz)))[0] == SensorMode.ROTATE
+        assert svc.parse_trans_measure(self.request(svc.trans_measure()))[2] == 0
+        fmt = RANGE_ECHO_FORMAT if echo else RANGE_FORMAT
+        first = parse_profile(self.request(svc.get_profile(0, fmt)))
+        assert first.profile_format == fmt
+
+    def close(self, graceful=True):
+        """Park the device (CANCEL_PROFILE, ROTATE, IDLE) unless not graceful, then close."""
+        try:
+            if graceful:
+                for request in (svc.cancel_profile(), svc.trans_rotate(0), svc.trans_idle()):
+                    self.request(request)
+        except (LinkError, OSError):
+            pass
+        finally:
+            self._sock.close()
+
+    def _next(self, wanted, timeout_s):
+        deadline = time.monotonic() + timeout_s
+        while True:
+            while self._pending:
+                payload = self._pending.pop(0)
+                if wanted(payload):
+                    return payload
+            remaining = deadline - time.monotonic()
+            if remaining <= 0:
+                raise LinkError(f'nothing matching within {timeout_s:.2f} s')
+            try:
+                ready, _, _ = select.select([self._sock], [], [], min(remaining, 0.05))
+                data = self._sock.recv(65536) if ready else b''
+            except OSError as exc:
+                raise LinkError(f'receive failed: {exc}') from None
+            if ready and not data:
+                raise LinkError('the emulator closed the connection')
+            self._pending += self._decoder.feed(data)
 
 
 @pytest.fixture(scope='module')
@@ -56,10 +129,7 @@ def running_sim(corridor):
 
 
 def _session(emu, **kwargs):
-    kwargs.setdefault('reply_timeout_s', 0.5)
-    session = LdOemSession(DriverConfig(host='127.0.0.1', port=emu.port, **kwargs))
-    session.connect()
-    return session
+    return UspClient(emu.port, **kwargs)
 
 
 def _mode(session, request):
@@ -110,29 +180,31 @@ def test_trans_measure_result_codes(running_sim, step, motor_hz, sectors, code):
 
 def test_profiles_stream_at_motor_hz_in_sim_time_with_ray_caster_ranges(running_sim, corridor):
     sim, emu = running_sim(speed=4.0)
-    cfg = DriverConfig(host='127.0.0.1', port=emu.port, motor_hz=8, echo=True)
-    s = LdOemSession(cfg)
-    s.connect()
-    s.initialize()
+    s = _session(emu)
+    s.start(motor_hz=8, echo=True)
     profiles = [s.read_profile() for _ in range(9)]
     starts = [p.sectors[0].t_start_ms for p in profiles]
     assert np.diff(starts).tolist() == [125] * 8  # 8 Hz in sim time, whatever the speed
     x, y, yaw = sim.true_pose
-    fields = profile_to_scan(profiles[-1], cfg.step_ticks, cfg.motor_hz, 250.0, echo=True)
-    angles = fields.angle_min_rad + np.arange(len(fields.ranges)) * fields.angle_increment_rad
-    truth = cast_rays(corridor, x, y, angles + yaw, sim.scanner.range_max_m)
+    (sector,) = profiles[-1].sectors  # the factory sector: 0.5 .. 360 deg, 720 points
+    assert (sector.start_dir_ticks, sector.step_ticks, sector.n_points) == (8, 8, 720)
+    ticks = (sector.start_dir_ticks + sector.step_ticks * np.arange(720)) % TICKS_PER_REV
+    truth = cast_rays(corridor, x, y, device_to_laser_rad(ticks) + yaw,
+                      sim.scanner.range_max_m)
     both = np.isfinite(truth)
+    raw = sector.distance_raw.astype(int)
+    returned = (raw > 0) & (raw < NO_ECHO_RAW)
     assert both.mean() > 0.9
-    assert np.array_equal(np.isfinite(fields.ranges), both)
-    assert np.abs(fields.ranges[both] - truth[both]).max() <= 1 / 256
-    assert (fields.intensities[both] > 0).all() and (fields.intensities[~both] == 0).all()
+    assert np.array_equal(returned, both)
+    assert np.abs(raw[both] / 256.0 - truth[both]).max() <= 1 / 256
+    assert (sector.echo_raw[both] > 0).all() and (sector.echo_raw[~both] == 0).all()
     s.close()
 
 
 def test_get_profile_with_a_count_sends_that_many(running_sim):
     _, emu = running_sim(speed=4.0)
     s = _session(emu)
-    s.initialize()  # streaming (count 0) ...
+    s.start()  # streaming (count 0) ...
     s.request(svc.cancel_profile())  # ... stopped, then exactly two single profiles
     s.request(svc.get_profile(2, 0x39FF), timeout_s=2.0)  # the first profile is the reply
     assert s.read_profile(timeout_s=2.0).profile_format == 0x39FF
@@ -160,8 +232,8 @@ def test_new_client_replaces_the_old_and_later_clients_are_served(running_sim):
 def test_drop_after_profiles_and_power_cycle(running_sim):
     _, emu = running_sim(speed=4.0, drop_after_profiles=3)
     s = _session(emu)
-    s.initialize()
-    for _ in range(3):
+    s.start()
+    for _ in range(2):  # the reply to GET_PROFILE was the first
         s.read_profile()
     with pytest.raises(LinkError):
         s.read_profile(timeout_s=2.0)

@@ -8,19 +8,20 @@ in a reconnect loop.
 import dataclasses
 import math
 
-from .angles import TICKS_PER_DEG, TICKS_PER_REV, laser_to_device_ticks
-from .profile import RANGE_ECHO_FORMAT, RANGE_FORMAT
-from .services import SectorFunction
-
-MIN_MOTOR_HZ = 5
-MAX_MOTOR_HZ = 20
-MAX_PULSE_HZ = 14400.0
-MAX_MEAN_PULSE_HZ = 10800.0
-MAX_SECTORS = 8
-MAX_MEASURING_SECTORS = 4
-STEP_QUANTUM_TICKS = 2  # 0.125 deg
-MAX_STEP_TICKS = 16  # 1.0 deg
-RANGE_CEILING_M = 65535 / 256.0
+from aslam_usp.angles import TICKS_PER_DEG, TICKS_PER_REV, laser_to_device_ticks
+from aslam_usp.limits import (
+    MAX_MEAN_PULSE_HZ,
+    MAX_MEASURING_SECTORS,
+    MAX_MOTOR_HZ,
+    MAX_PULSE_HZ,
+    MAX_SECTORS,
+    MAX_STEP_TICKS,
+    MIN_MOTOR_HZ,
+    RANGE_CEILING_M,
+    STEP_QUANTUM_TICKS,
+)
+from aslam_usp.profile import RANGE_ECHO_FORMAT, RANGE_FORMAT
+from aslam_usp.services import SectorFunction
 
 
 class ConfigError(ValueError):

@@ -12,10 +12,11 @@ import dataclasses
 import threading
 import time
 
+from aslam_usp.codec import UspError
+
 from .clock_mapping import DeviceClockMapping
 from .scan import profile_to_scan
 from .session import DeviceError, LdOemSession, LinkError, SessionStoppedError
-from .usp_codec import UspError
 
 RATE_WINDOW_S = 2.0
 LOG_EVERY_REPEAT = 20  # a device that stays away is reported once, then every 20th retry

@@ -15,10 +15,10 @@ import math
 
 import numpy as np
 
-from .angles import TICKS_PER_DEG, TICKS_PER_REV, device_to_laser_ticks
-from .usp_codec import UspError
+from aslam_usp.angles import TICKS_PER_DEG, TICKS_PER_REV, device_to_laser_ticks
+from aslam_usp.codec import UspError
+from aslam_usp.limits import RANGE_UNIT_M
 
-RANGE_UNIT_M = 1.0 / 256.0
 INVALID_RANGE_M = 250.0  # [MIRO] discards >= 250 m; 0 is taken as "no echo"
 _INVALID_RAW = int(INVALID_RANGE_M * 256)
 

@@ -13,9 +13,10 @@ import select
 import socket
 import time
 
-from . import services as svc
-from .profile import PROFILE_REPLY, ProfileError, expected_length, parse_profile
-from .usp_codec import StreamDecoder, UspError, encode_telegram
+from aslam_usp import services as svc
+from aslam_usp.codec import StreamDecoder, UspError, encode_telegram
+from aslam_usp.profile import PROFILE_REPLY, ProfileError, parse_profile
+from aslam_usp.replies import plausible_reply
 
 IDENTITY_ITEMS = (0x0000, 0x0001, 0x0002, 0x0003, 0x0012)
 POLL_S = 0.05
@@ -43,16 +44,6 @@ class DeviceInfo:
     mode_at_connect: int
     flash_config: tuple
     reconfigured: bool
-
-
-def plausible_reply(payload):
-    """Return whether a payload can be a device reply (decoder validator)."""
-    if len(payload) < 2 or not payload[0] & 0x80 or not 1 <= (payload[0] & 0x7F) <= 8:
-        return False
-    if svc.service_of(payload) == PROFILE_REPLY and len(payload) > 4:
-        length = expected_length(payload)
-        return length is None or length == len(payload)
-    return True
 
 
 class LdOemSession:

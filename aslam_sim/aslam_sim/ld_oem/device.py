@@ -13,14 +13,13 @@ import math
 
 import numpy as np
 
-from aslam_lidar_driver.core import services as svc
-from aslam_lidar_driver.core.angles import TICKS_PER_REV, device_to_laser_rad
-from aslam_lidar_driver.core.profile import KNOWN_BITS, Profile, Sector, build_profile
-from aslam_lidar_driver.core.services import MotorMode, SectorFunction, SensorMode, Service
-from aslam_lidar_driver.core.usp_codec import UspError
+from aslam_usp import services as svc
+from aslam_usp.angles import TICKS_PER_REV, device_to_laser_rad
+from aslam_usp.codec import UspError
+from aslam_usp.limits import MAX_MEAN_PULSE_HZ, MAX_PULSE_HZ
+from aslam_usp.profile import KNOWN_BITS, Profile, Sector, build_profile
+from aslam_usp.services import MotorMode, SectorFunction, SensorMode, Service
 
-MAX_PULSE_HZ = 14400.0
-MAX_MEAN_PULSE_HZ = 10800.0
 IDENTITY = {
     0x0000: '1018066', 0x0001: 'LD-OEM1000', 0x0002: 'EMU-1.0', 0x0003: 'EMU00001',
     0x0004: 'EDM00001', 0x0010: '2029256', 0x0011: 'LD-OEM FW', 0x0012: '1.10',

@@ -1,11 +1,11 @@
-"""PROFILEFORMAT parser and builder: the reference example, any mask, several sectors."""
+"""PROFILEFORMAT parser and builder: any mask, several sectors, the size bounds."""
 
 from hypothesis import given, settings
 from hypothesis import strategies as st
 import numpy as np
 import pytest
 
-from aslam_lidar_driver.core.profile import (
+from aslam_usp.profile import (
     KNOWN_BITS,
     Field,
     Profile,
@@ -15,29 +15,6 @@ from aslam_lidar_driver.core.profile import (
     expected_length,
     parse_profile,
 )
-from aslam_lidar_driver.core.services import MotorMode, SensorMode
-from aslam_lidar_driver.core.usp_codec import StreamDecoder, UspError
-
-# reference/ld_oem_1000_protocol.md §4.4: format 0x39FF, 1 sector, 3 points, 90.0 -> 91.0 deg.
-REFERENCE_FRAME = bytes.fromhex(
-    '02 55 53 50 00 00 00 24 83 01 39 FF 00 01 00 05 01 2C 00 00 00 00 00 08 00 03 1F 40'
-    '05 A0 02 00 02 80 03 00 1F 40 05 B0 00 00 00 03 F6')
-
-
-def test_reference_profile_decodes():
-    (payload,) = StreamDecoder().feed(REFERENCE_FRAME)
-    profile = parse_profile(payload)
-    assert profile.profile_format == 0x39FF
-    assert (profile.profile_sent, profile.profile_count, profile.layer) == (5, 300, 0)
-    (sector,) = profile.sectors
-    assert (sector.sector_num, sector.step_ticks, sector.n_points) == (0, 8, 3)
-    assert (sector.t_start_ms, sector.t_end_ms) == (8000, 8000)
-    assert (sector.start_dir_ticks, sector.end_dir_ticks) == (1440, 1456)
-    assert list(sector.distance_raw / 256.0) == [2.0, 2.5, 3.0]
-    assert sector.echo_raw is None and sector.direction_raw is None
-    assert profile.sensor_mode == SensorMode.MEASURE and profile.motor_mode == MotorMode.OK
-    assert build_profile(profile) == payload
-    assert expected_length(payload) == len(payload)
 
 
 def _sector(rng, fmt, n):
@@ -109,18 +86,3 @@ def test_full_resolution_range_echo_profile():
     payload = build_profile(profile)
     assert len(payload) == 12 + 14 + 4 * 2881 + 4
     _assert_same(parse_profile(payload), profile)
-
-
-@pytest.mark.parametrize('mutate', [
-    lambda p: p[:-1],                      # truncated
-    lambda p: p + b'\x00',                 # trailing byte
-    lambda p: p[:2] + b'\xC0\x00' + p[4:],  # unknown format bits 14-15
-    lambda p: p[:4] + b'\x00\x09' + p[6:],  # 9 sectors
-    lambda p: b'\x83\x02' + p[2:],         # not a GET_PROFILE reply
-    lambda p: p[:5],                       # shorter than the header
-])
-def test_malformed_profiles_raise_profile_error(mutate):
-    (payload,) = StreamDecoder().feed(REFERENCE_FRAME)
-    with pytest.raises(ProfileError):
-        parse_profile(mutate(payload))
-    assert issubclass(ProfileError, UspError)

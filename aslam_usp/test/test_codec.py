@@ -1,14 +1,15 @@
-"""USP framing and the stream decoder: worked examples, identity, corruption, resync, bounds."""
+"""USP framing and the stream decoder: identity, corruption, resync, bounds.
+
+The documented example frames are in test_golden_vectors.py.
+"""
 
 from hypothesis import given, settings
 from hypothesis import strategies as st
 import numpy as np
 import pytest
 
-from aslam_lidar_driver.core import services as svc
-from aslam_lidar_driver.core.profile import Profile, Sector, build_profile, parse_profile
-from aslam_lidar_driver.core.session import plausible_reply
-from aslam_lidar_driver.core.usp_codec import (
+from aslam_usp import services as svc
+from aslam_usp.codec import (
     HEADER,
     MAX_PAYLOAD,
     StreamDecoder,
@@ -16,41 +17,8 @@ from aslam_lidar_driver.core.usp_codec import (
     encode_telegram,
     xor_checksum,
 )
-
-# Full frames from reference/ld_oem_1000_protocol.md §2.5 (computed there from the framing).
-WORKED_REQUESTS = [
-    (svc.get_status(), '02 55 53 50 00 00 00 02 01 02 03'),
-    (svc.get_identification(0x0001), '02 55 53 50 00 00 00 04 01 01 00 01 01'),
-    (svc.get_config(0x0010), '02 55 53 50 00 00 00 04 02 02 00 10 10'),
-    (svc.get_config(0x0005), '02 55 53 50 00 00 00 04 02 02 00 05 05'),
-    (svc.set_config_global(1, 10, 8),
-     '02 55 53 50 00 00 00 0A 02 01 00 10 00 01 00 0A 00 08 10'),
-    (svc.get_function(0), '02 55 53 50 00 00 00 04 02 0B 00 00 09'),
-    (svc.set_function(0, 3, 0x10E0, flash=False),
-     '02 55 53 50 00 00 00 0A 02 0A 00 00 00 03 10 E0 00 00 FB'),
-    (svc.trans_idle(), '02 55 53 50 00 00 00 02 04 02 06'),
-    (svc.trans_rotate(0), '02 55 53 50 00 00 00 04 04 03 00 00 07'),
-    (svc.trans_measure(), '02 55 53 50 00 00 00 02 04 04 00'),
-    (svc.get_profile(0, 0x39FF), '02 55 53 50 00 00 00 06 03 01 00 00 39 FF C4'),
-    (svc.get_profile(1, 0x3DFF), '02 55 53 50 00 00 00 06 03 01 00 01 3D FF C1'),
-    (svc.cancel_profile(), '02 55 53 50 00 00 00 02 03 02 01'),
-    (svc.set_signal(0), '02 55 53 50 00 00 00 04 01 05 00 00 04'),
-    (svc.get_sync_clock(), '02 55 53 50 00 00 00 02 02 05 07'),
-    (svc.do_reset(2), '02 55 53 50 00 00 00 04 04 01 00 02 07'),
-]
-
-
-@pytest.mark.parametrize('payload, frame_hex', WORKED_REQUESTS)
-def test_requests_match_the_reference_frames(payload, frame_hex):
-    frame = bytes.fromhex(frame_hex)
-    assert encode_telegram(payload) == frame
-    assert StreamDecoder().feed(frame) == [payload]
-
-
-def test_reference_global_config_reply_parses():
-    frame = bytes.fromhex('02 55 53 50 00 00 00 0A 82 02 00 10 00 01 00 0A 00 08 93')
-    (payload,) = StreamDecoder().feed(frame)
-    assert svc.parse_global_config(payload) == (1, 10, 8)
+from aslam_usp.profile import Profile, Sector, build_profile, parse_profile
+from aslam_usp.replies import plausible_reply
 
 
 def test_checksum_is_xor_not_sum():

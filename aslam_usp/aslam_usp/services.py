@@ -9,7 +9,7 @@ these helpers, so the wire layout is written down once.
 import enum
 import struct
 
-from .usp_codec import UspError
+from .codec import UspError
 
 REPLY_BIT = 0x8000
 

@@ -13,11 +13,11 @@ import struct
 
 import numpy as np
 
+from .codec import UspError
+from .limits import MAX_SECTORS
 from .services import REPLY_BIT, Service, parse_mode_byte
-from .usp_codec import UspError
 
 PROFILE_REPLY = REPLY_BIT | Service.GET_PROFILE
-MAX_SECTORS = 8
 
 
 class Field(enum.IntFlag):
