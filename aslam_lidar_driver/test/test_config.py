@@ -2,14 +2,20 @@
 
 import pytest
 
-from aslam_lidar_driver.core.config import ConfigError, DriverConfig
+from aslam_common.params import ParameterError, from_values
+from aslam_lidar_driver.core.config import DriverConfig
 from aslam_usp.services import SectorFunction
 
 MEASURE, BLANK = SectorFunction.NORMAL_MEASUREMENT, SectorFunction.NO_MEASUREMENT
 
 
+def checked(**values):
+    """Return DriverConfig built as the node builds it (types, ranges, validate())."""
+    return from_values(DriverConfig, values)
+
+
 def test_defaults_are_a_valid_full_circle():
-    cfg = DriverConfig()
+    cfg = checked()
     (sector,) = cfg.device_sectors()
     assert (sector.function, sector.start_ticks, sector.stop_ticks, sector.n_points) == (
         MEASURE, 8, 0, 720)
@@ -44,25 +50,25 @@ def test_defaults_are_a_valid_full_circle():
     ({'reconnect_backoff_s': 2.0, 'reconnect_backoff_max_s': 1.0}, 'reconnect_backoff_max_s'),
 ])
 def test_bad_values_name_their_parameter(kwargs, parameter):
-    with pytest.raises(ConfigError) as info:
-        DriverConfig(**kwargs)
-    assert info.value.parameter == parameter
+    with pytest.raises(ParameterError) as info:
+        checked(**kwargs)
+    assert info.value.name == parameter
     assert repr(parameter) in str(info.value)
 
 
 def test_pulse_limits_allow_the_documented_corners():
     # active area = points x step (the device counts stop - start + step) <= 270 deg
-    DriverConfig(motor_hz=5, angle_step_deg=0.125, sectors_deg=(-135.0, 134.875))
-    DriverConfig(motor_hz=10, angle_step_deg=0.25, sectors_deg=(-135.0, 134.75))
-    DriverConfig(motor_hz=20, angle_step_deg=0.5, sectors_deg=(-135.0, 134.5))
+    checked(motor_hz=5, angle_step_deg=0.125, sectors_deg=(-135.0, 134.875))
+    checked(motor_hz=10, angle_step_deg=0.25, sectors_deg=(-135.0, 134.75))
+    checked(motor_hz=20, angle_step_deg=0.5, sectors_deg=(-135.0, 134.5))
     for hz, step, sectors in ((5, 0.125, (-135.0, 135.0)), (10, 0.25, (-135.0, 135.0)),
                               (5, 0.125, ())):
-        with pytest.raises(ConfigError):
-            DriverConfig(motor_hz=hz, angle_step_deg=step, sectors_deg=sectors)
+        with pytest.raises(ParameterError):
+            checked(motor_hz=hz, angle_step_deg=step, sectors_deg=sectors)
 
 
 def test_front_sector_becomes_blank_plus_measuring_device_sectors():
-    cfg = DriverConfig(sectors_deg=(-135.0, 135.0))
+    cfg = checked(sectors_deg=(-135.0, 135.0))
     assert [(s.function, s.start_ticks, s.stop_ticks, s.n_points)
             for s in cfg.device_sectors()] == [
         (BLANK, 5048, 712, 0),        # 315.5 .. 44.5 deg (behind the robot), wraps over 0
@@ -70,16 +76,16 @@ def test_front_sector_becomes_blank_plus_measuring_device_sectors():
 
 
 def test_sector_behind_the_robot_wraps_over_device_zero():
-    cfg = DriverConfig(sectors_deg=(170.0, 190.0))
+    cfg = checked(sectors_deg=(170.0, 190.0))
     assert [(s.function, s.start_ticks, s.stop_ticks) for s in cfg.device_sectors()] == [
         (MEASURE, 5600, 160), (BLANK, 168, 5592)]
 
 
 def test_two_sectors_and_inverted_mounting():
-    cfg = DriverConfig(sectors_deg=(-90.0, -10.0, 10.0, 90.0))
+    cfg = checked(sectors_deg=(-90.0, -10.0, 10.0, 90.0))
     sectors = cfg.device_sectors()
     assert [s.function for s in sectors] == [BLANK, MEASURE, BLANK, MEASURE]
     assert sum(s.n_points for s in sectors) == 2 * 161
-    inverted = DriverConfig(sectors_deg=(-90.0, -10.0), inverted=True)
+    inverted = checked(sectors_deg=(-90.0, -10.0), inverted=True)
     measuring = [s for s in inverted.device_sectors() if s.function == MEASURE]
     assert [(s.start_ticks, s.stop_ticks) for s in measuring] == [(1440, 2720)]

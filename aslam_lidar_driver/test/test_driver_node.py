@@ -8,8 +8,10 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
 import pytest
+from rcl_interfaces.srv import GetParameters, SetParameters
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import LaserScan
 
@@ -195,6 +197,50 @@ def test_ten_forced_disconnects_give_ten_reconnects_and_nothing_stale(
     assert emu.services_received()[-3:] == [Service.CANCEL_PROFILE, Service.TRANS_ROTATE,
                                             Service.TRANS_IDLE]
     assert emu.device.state.mode == SensorMode.IDLE
+
+
+def _call(node, srv_type, name, request, spin, timeout_s=10.0):
+    client = node.create_client(srv_type, name)
+    assert wait_for(client.service_is_ready, timeout_s, spin=spin), f'no {name}'
+    future = client.call_async(request)
+    assert wait_for(future.done, timeout_s, spin=spin), f'no answer from {name}'
+    node.destroy_client(client)
+    return future.result()
+
+
+def test_parameter_sets_at_runtime_are_refused_with_a_reason(start_node, listener,
+                                                             sim_with_emulator):
+    """What `ros2 param set /ld_oem_driver ...` does: refused, and the scans go on unchanged.
+
+    use_sim_time used to be accepted and then froze every stamp; every other parameter is
+    read-only (the device is configured from them at start-up).
+    """
+    _, emu = sim_with_emulator
+    driver = start_node('aslam_lidar_driver', 'ld_oem_driver', {
+        'host': '127.0.0.1', 'port': emu.port})
+    assert wait_for(lambda: len(listener.scans) >= 3, 30.0, spin=listener.spin), driver.output()
+    for name, value, reason in (('use_sim_time', True, 'can only be set at start-up'),
+                                ('motor_hz', 5, 'read-only'),
+                                ('motor_hz', 25, 'read-only'),
+                                ('range_max_m', -1.0, 'read-only')):
+        request = SetParameters.Request(
+            parameters=[Parameter(name, value=value).to_parameter_msg()])
+        (result,) = _call(listener, SetParameters, '/ld_oem_driver/set_parameters', request,
+                          listener.spin).results
+        assert not result.successful, (name, value)
+        assert reason in result.reason, result.reason
+    values = _call(listener, GetParameters, '/ld_oem_driver/get_parameters',
+                   GetParameters.Request(names=['use_sim_time', 'motor_hz', 'range_max_m']),
+                   listener.spin).values
+    assert (values[0].bool_value, values[1].integer_value, values[2].double_value) == (
+        False, 10, 250.0)
+    refused_at = time.time()
+    count = len(listener.scans)
+    assert wait_for(lambda: len(listener.scans) >= count + 5, 10.0, spin=listener.spin)
+    stamps = [_stamp(m) for _, m in listener.scans[count:]]
+    assert all(b > a for a, b in zip(stamps, stamps[1:]))  # still wall time, not frozen
+    assert stamps[-1] > refused_at
+    assert driver.stop() == 0
 
 
 @pytest.mark.parametrize('params, parameter', [
