@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from aslam_sim.clock import SimClock
+from aslam_sim.ld_oem.device import LdOemDevice
 from aslam_sim.ld_oem_emulator import LdOemEmulator
 from aslam_sim.raycast import Scanner, cast_rays
 from aslam_sim.robot import RobotBody
@@ -270,3 +271,10 @@ def test_bad_options_are_rejected():
         LdOemEmulator(corrupt_prob=2.0)
     with pytest.raises(ValueError):
         LdOemEmulator(ranges_fn=None).start()
+
+
+def test_factory_global_config_reply_is_the_documented_telegram():
+    """reference/ld_oem_1000_protocol.md §4.4: GET_CONFIG(global) reply, ID 1, 10 Hz, 0.5 deg."""
+    reply = LdOemDevice().handle(svc.get_config(), 0.0)
+    assert encode_telegram(reply) == bytes.fromhex(
+        '02 55 53 50 00 00 00 0A 82 02 00 10 00 01 00 0A 00 08 93')

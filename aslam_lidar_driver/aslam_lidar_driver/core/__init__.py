@@ -1,1 +1,1 @@
-"""LD-OEM 1000 protocol and driver core: plain Python and numpy, no rclpy."""
+"""The driver core: session, driver loop, clock mapping, scan conversion (no rclpy)."""
