@@ -9,9 +9,17 @@ import pytest
 
 from aslam_testing import INSTALL, ROOT
 
-PYTHON_PACKAGES = ['aslam_lidar_driver', 'aslam_slam', 'aslam_frontier', 'aslam_planner',
-                   'aslam_base_lora', 'aslam_sim', 'aslam_bringup', 'aslam_tools']
-ALL_PACKAGES = ['aslam_msgs'] + PYTHON_PACKAGES
+ALL_PACKAGES = sorted(p.parent.name for p in ROOT.glob('aslam_*/package.xml'))
+PYTHON_PACKAGES = [p for p in ALL_PACKAGES if p != 'aslam_msgs']
+# `ros2 run <package> <executable>` names users rely on (the explorer moved to aslam_explorer);
+# the other packages are libraries with no executable.
+EXECUTABLES = {
+    'aslam_lidar_driver': {'ld_oem_driver'}, 'aslam_base_lora': {'base_driver'},
+    'aslam_slam': {'slam', 'offline_slam'}, 'aslam_frontier': {'frontier'},
+    'aslam_planner': {'planner'}, 'aslam_explorer': {'explorer'}, 'aslam_sim': {'sim'},
+    'aslam_bringup': {'demo'},
+    'aslam_tools': {'record', 'play', 'foxglove_bridge', 'report', 'map_saver'},
+}
 
 
 def console_scripts(package):
@@ -55,7 +63,7 @@ def test_colcon_installed_executables_and_index(package):
     assert marker.is_file(), f'missing ament index marker {marker}'
     assert (prefix / 'share' / package / 'package.xml').is_file()
     scripts = console_scripts(package)
-    assert scripts, f'{package} declares no console_scripts'
+    assert set(scripts) >= EXECUTABLES.get(package, set()), f'{package} lost an executable'
     for exe, target in scripts.items():
         path = prefix / 'lib' / package / exe
         assert path.is_file() and os.access(path, os.X_OK), f'{path} not installed'
