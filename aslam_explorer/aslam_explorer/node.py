@@ -35,6 +35,7 @@ from aslam_common.ros.params import NodeParameters
 from aslam_common.ros.qos import MAP_QOS, SENSOR_QOS, TF_QOS
 from aslam_common.ros.runner import main_for
 from aslam_explorer.config import ExplorerConfig, ExplorerNodeConfig
+from aslam_explorer.conversions import path_to_msg
 from aslam_explorer.core.blocked import (
     distance_along_path,
     distance_to_path,
@@ -61,7 +62,6 @@ from aslam_msgs.msg import BaseStatus, ExplorationStatus
 from aslam_msgs.srv import PlanPath as PlanPathSrv
 from aslam_msgs.srv import SaveMap as SaveMapSrv
 from aslam_msgs.srv import SelectGoal as SelectGoalSrv
-from aslam_planner.conversions import path_to_msg
 
 RESULT_CODES = {State.DONE: 'succeed', State.ABORTED: 'canceled', State.FAILED: 'abort'}
 
