@@ -1,21 +1,28 @@
 """The exploration state machine without ROS: the normal loop and every fault it must survive."""
 
+import dataclasses
 import math
-import pathlib
-import sys
 
 from hypothesis import given, settings
 from hypothesis import strategies as st
 import pytest
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+from aslam_explorer.core.explorer import Explorer
+from aslam_explorer.core.types import TRANSITIONS, ExplorerConfig, FollowCode, State
+from aslam_explorer.harness import Harness
 
-from test_explorer_harness import unshadow_workspace_packages  # noqa: E402, I001
-unshadow_workspace_packages()
-from test_explorer_harness import Harness  # noqa: E402
 
-from aslam_planner.core.explorer import Explorer  # noqa: E402
-from aslam_planner.core.explorer_types import ExplorerConfig, FollowCode, State  # noqa: E402
+@pytest.fixture(autouse=True, scope='module')
+def only_listed_transitions():
+    """Every phase change made in these tests is one of core/types.py's TRANSITIONS."""
+    enter = Explorer._enter
+
+    def checked(self, phase, message=None):
+        assert phase in TRANSITIONS[self.phase], f'{self.phase.name} -> {phase.name}'
+        enter(self, phase, message)
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(Explorer, '_enter', checked)
+        yield
 
 
 def test_normal_loop_visits_goals_then_returns_home_and_is_done():
@@ -113,7 +120,7 @@ def test_advance_along_a_detour_is_progress_and_its_end_is_not():
 
 
 def test_distance_along_path_is_the_arc_length_to_the_nearest_point():
-    from aslam_planner.core.explorer_blocked import distance_along_path
+    from aslam_explorer.core.blocked import distance_along_path
     path = [(0.0, 0.0), (4.0, 0.0), (4.0, 3.0)]
     assert distance_along_path(path, (2.0, 0.3)) == pytest.approx(2.0)
     assert distance_along_path(path, (4.5, 1.0)) == pytest.approx(5.0)   # second leg
@@ -548,7 +555,7 @@ def test_drifting_off_the_path_is_re_planned_beyond_the_deviation_limit_only():
 
 
 def test_distance_to_path_measures_to_the_segments_not_the_waypoints():
-    from aslam_planner.core.explorer_blocked import distance_to_path
+    from aslam_explorer.core.blocked import distance_to_path
     path = [(0.0, 0.0), (4.0, 0.0), (4.0, 3.0)]
     assert distance_to_path(path, (2.0, 0.3)) == pytest.approx(0.3)    # mid-segment
     assert distance_to_path(path, (4.5, 1.0)) == pytest.approx(0.5)
@@ -617,3 +624,53 @@ def test_frontier_seen_is_ignored_when_off_or_on_the_way_home():
     h.start()
     h.run(until=lambda h: h.ex.state == State.RETURNING_HOME and h.follow is not None)
     assert h.ex.on_frontier_seen(h.t) == [] and h.ex.state == State.RETURNING_HOME
+
+
+def _changed(h, **values):
+    """Apply values to the running explorer as the node does for `ros2 param set`."""
+    config = dataclasses.replace(h.ex.config, **values)
+    h.execute(h.ex.reconfigure(h.t, config, sorted(values)))
+
+
+def test_strategy_set_while_running_goes_into_the_next_select():
+    h = Harness(goals=[(2.0, 0.0), (2.0, 2.0)])
+    h.start(strategy='nearest')
+    h.run(until=lambda h: h.ex.state == State.MOVING)
+    _changed(h, strategy='info_gain')
+    assert h.ex.state == State.MOVING and h.ex.strategy == 'info_gain'
+    assert h.run().state == State.DONE
+    assert [s.strategy for s in h.selects] == ['nearest', 'info_gain', 'info_gain']
+
+
+def test_max_iterations_lowered_while_moving_ends_the_goal_then_goes_home():
+    h = Harness(goals=[(2.0, 0.0), (2.0, 2.0), (0.0, 2.0)])
+    h.start()
+    h.run(until=lambda h: h.ex.state == State.MOVING)
+    _changed(h, max_iterations=1)
+    assert h.ex.state == State.MOVING and h.follow is not None      # the goal is finished
+    result = h.run()
+    assert result.state == State.DONE and 'max_iterations (1) reached' in result.message
+    assert h.ex.progress.iteration == 1 and len(h.selects) == 1
+    assert h.ex.progress.goals[0].reached
+
+
+def test_max_iterations_lowered_between_goals_goes_home_at_once():
+    h = Harness(goals=[(2.0, 0.0), (2.0, 2.0), (0.0, 2.0)])
+    h.start()
+    h.run(until=lambda h: h.ex.progress.iteration == 2 and h.ex.state == State.SELECTING)
+    selects = len(h.selects)
+    _changed(h, max_iterations=1)                     # below the 2 goals dispatched so far
+    assert h.ex.state == State.RETURNING_HOME and h.plans[-1].goal_xy == (0.0, 0.0)
+    result = h.run()
+    assert result.state == State.DONE and 'max_iterations (1) reached' in result.message
+    assert len(h.selects) == selects and h.ex.progress.iteration == 2
+
+
+def test_max_iterations_raised_while_running_lets_the_run_go_on():
+    h = Harness(goals=[(2.0, 0.0), (2.0, 2.0), (0.0, 2.0)])
+    h.start(max_iterations=1)
+    h.run(until=lambda h: h.ex.state == State.MOVING)
+    _changed(h, max_iterations=3)
+    result = h.run()
+    assert result.state == State.DONE and 'max_iterations (3) reached' in result.message
+    assert h.ex.progress.iteration == 3 and len(h.selects) == 3
