@@ -8,6 +8,8 @@
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>aslam_common</exec_depend>
+  <exec_depend>aslam_lora_protocol</exec_depend>
   <exec_depend>aslam_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
@@ -20,6 +22,7 @@
   <exec_depend>python3-serial</exec_depend>
 
   <test_depend>aslam_testing</test_depend>
+  <test_depend>aslam_sim</test_depend>
   <test_depend>python3-pytest</test_depend>
   <test_depend>rosgraph_msgs</test_depend>
 

@@ -22,7 +22,6 @@ setup(
         ('share/' + package_name, ['package.xml']),
         share('launch'),
         share('config'),
-        share('docs'),
     ],
     install_requires=['setuptools'],
     zip_safe=True,

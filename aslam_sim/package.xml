@@ -11,7 +11,7 @@
   <exec_depend>aslam_common</exec_depend>
   <exec_depend>aslam_msgs</exec_depend>
   <exec_depend>aslam_lidar_driver</exec_depend>
-  <exec_depend>aslam_base_lora</exec_depend>
+  <exec_depend>aslam_lora_protocol</exec_depend>
   <exec_depend>aslam_slam</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>

@@ -17,12 +17,12 @@ import statistics
 import sys
 import time
 
-from aslam_base_lora.core import messages as m
-from aslam_base_lora.core.airtime import RadioConfig, time_on_air
-from aslam_base_lora.core.duty_cycle import SUB_BANDS, DutyCycleBudget
-from aslam_base_lora.core.frames import MAC_LEN, OVERHEAD, MacKey, encode_frame
-from aslam_base_lora.core.path_chunks import path_chunks
-from aslam_base_lora.core.session import SecureEndpoint
+from aslam_lora_protocol import messages as m
+from aslam_lora_protocol.airtime import RadioConfig, time_on_air
+from aslam_lora_protocol.duty_cycle import SUB_BANDS, DutyCycleBudget
+from aslam_lora_protocol.frames import MAC_LEN, OVERHEAD, MacKey, encode_frame
+from aslam_lora_protocol.path_chunks import path_chunks
+from aslam_lora_protocol.session import SecureEndpoint
 
 KEY = os.urandom(32)
 N_FRAMES = 20000

@@ -25,6 +25,7 @@ RUN grep -E '^(kiss-icp|tcod|pyastar2d|mcap|mcap-ros2-support|rosbags|foxglove-s
 COPY aslam_msgs /aslam/src/aslam_msgs
 COPY aslam_common /aslam/src/aslam_common
 COPY aslam_testing /aslam/src/aslam_testing
+COPY aslam_lora_protocol /aslam/src/aslam_lora_protocol
 COPY aslam_lidar_driver /aslam/src/aslam_lidar_driver
 COPY aslam_base_lora /aslam/src/aslam_base_lora
 COPY aslam_slam /aslam/src/aslam_slam

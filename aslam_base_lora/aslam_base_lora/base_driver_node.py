@@ -26,16 +26,16 @@ from rclpy.task import Future
 from rclpy.time import Time
 import serial
 
+from aslam_lora_protocol import messages as m
+from aslam_lora_protocol.duty_cycle import DutyCycleBudget
+from aslam_lora_protocol.host_link import TERMINAL_STATES, HostLink
+from aslam_lora_protocol.kinematics import limit_twist
+from aslam_lora_protocol.odometry import interpolate_pose
 from aslam_msgs.action import FollowPath
 from aslam_msgs.msg import BaseStatus
 
 from . import conversions as conv
-from .core import messages as m
 from .core.driver_config import PARAMETERS, settings_from_values
-from .core.duty_cycle import DutyCycleBudget
-from .core.kinematics import limit_twist
-from .core.link import TERMINAL_STATES, HostLink
-from .core.odometry import interpolate_pose
 from .core.path_refresh import drift_m, mean_pose, points_ahead, to_odom
 from .core.path_simplify import simplify_path
 

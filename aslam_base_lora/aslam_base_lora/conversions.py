@@ -12,9 +12,8 @@ try:
 except ImportError:     # no tf2_msgs wheel for pip installs; a full ROS 2 install has it
     TFMessage = None
 
+from aslam_lora_protocol import messages as m
 from aslam_msgs.msg import BaseStatus
-
-from .core import messages as m
 
 
 def yaw_of(q):

@@ -9,7 +9,7 @@ import math
 
 import pytest
 
-from aslam_base_lora.core import messages as m
+from aslam_lora_protocol import messages as m
 from aslam_sim.base_firmware.loopback import DT_S as DT
 from aslam_sim.base_firmware.loopback import LinkLoopback
 

@@ -24,10 +24,10 @@ import time
 import tty
 from urllib.parse import urlparse
 
-from aslam_base_lora.core.airtime import RadioConfig
-from aslam_base_lora.core.channel import LoraChannel, UartPacketizer
-from aslam_base_lora.core.duty_cycle import DutyCycleBudget, sub_band
-from aslam_base_lora.core.kinematics import MecanumGeometry
+from aslam_lora_protocol.airtime import RadioConfig
+from aslam_lora_protocol.channel import LoraChannel, UartPacketizer
+from aslam_lora_protocol.duty_cycle import DutyCycleBudget, sub_band
+from aslam_lora_protocol.kinematics import MecanumGeometry
 
 from .base_firmware.firmware import BaseFirmware, FirmwareConfig
 

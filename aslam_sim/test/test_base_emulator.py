@@ -1,4 +1,8 @@
-"""BaseFirmwareEmulator over a real pty (or TCP) with the real Simulation and the host link."""
+"""BaseFirmwareEmulator over a real pty (or TCP) with the real Simulation and the host link.
+
+The host side is aslam_lora_protocol's HostLink, the reference host of the protocol, so the
+emulator is tested without the base_driver package.
+"""
 
 import math
 import os
@@ -8,12 +12,17 @@ import time
 import pytest
 import serial
 
-from aslam_base_lora.core import messages as m
-from aslam_base_lora.core.airtime import RadioConfig
-from aslam_base_lora.core.duty_cycle import DutyCycleBudget, sub_band
-from aslam_base_lora.core.link import HostLink, LinkConfig
-from aslam_sim.base_emulator import BaseFirmwareEmulator
+from aslam_lora_protocol import messages as m
+from aslam_lora_protocol.airtime import RadioConfig
+from aslam_lora_protocol.duty_cycle import DutyCycleBudget, sub_band
+from aslam_lora_protocol.host_link import HostLink, LinkConfig
+from aslam_lora_protocol.kinematics import MecanumGeometry, body_velocity, wheel_speeds
+from aslam_lora_protocol.odometry import WheelOdometry
+from aslam_sim.base_emulator import BaseFirmwareEmulator, _SimRobotIO
+from aslam_sim.base_firmware.firmware import BaseFirmware
 from aslam_sim.clock import SimClock
+from aslam_sim.robot import RobotBody, SlipModel, WheelGeometry, body_twist
+from aslam_sim.robot import wheel_speeds as sim_wheel_speeds
 from aslam_sim.simulation import Simulation
 from aslam_sim.world import World
 
@@ -153,10 +162,6 @@ def test_firmware_odometry_twist_is_right_when_physics_runs_on_while_it_waits():
     up to several times that (seen under load as a 1.26 m/s twist, which SLAM extrapolated
     into a 1.3 m jump). The reading's own sim time must be used.
     """
-    from aslam_base_lora.core.kinematics import MecanumGeometry
-    from aslam_sim.base_emulator import _SimRobotIO
-    from aslam_sim.base_firmware.firmware import BaseFirmware
-
     sim = Simulation(World.builtin('paper_corridor'))
     fw = BaseFirmware(KEY, _SimRobotIO(sim), RadioConfig(),
                       DutyCycleBudget(sub_band('EU868', 'g3')), MecanumGeometry())
@@ -175,3 +180,31 @@ def test_firmware_odometry_twist_is_right_when_physics_runs_on_while_it_waits():
     assert max(abs(v - 0.3) for v in speeds) < 0.01, speeds
     # the odometry is stamped with the reading's time: base time = sim time - firmware start
     assert stamps[-1] == pytest.approx(sim.clock.now() - 0.05 - fw.t0_s, abs=1e-9)
+
+
+# -- the firmware's kinematics and odometry (aslam_lora_protocol) against the simulated body --
+
+def test_protocol_kinematics_match_the_simulated_robot():
+    """Paper eq. 1-2 as the base firmware computes them = the sim's wheel model."""
+    g = MecanumGeometry(0.05, 0.2, 0.15)
+    sim_g = WheelGeometry(radius_m=0.05, lx_m=0.2, ly_m=0.15)
+    assert wheel_speeds(0.3, -0.2, 0.7, g) == pytest.approx(sim_wheel_speeds(0.3, -0.2, 0.7,
+                                                                             sim_g))
+    assert body_velocity([1, 2, 3, 4], g) == pytest.approx(body_twist([1, 2, 3, 4], sim_g))
+
+
+def test_slip_shows_up_as_drift():
+    """Against the simulated body: encoder odometry drifts from the true pose with slip."""
+    world = World.builtin('paper_corridor')
+    body = RobotBody(world, start_pose=(0.0, 0.5, 0.0), slip=SlipModel(0.05, 0.05), seed=3)
+    g = body.geometry
+    odo = WheelOdometry(MecanumGeometry(g.radius_m, g.lx_m, g.ly_m))
+    odo.update(body.wheel_angles_rad, 0.0)
+    body.set_body_velocity(0.4, 0.0, 0.0)
+    for k in range(1, 1001):
+        body.step(0.01)
+        odo.update(body.wheel_angles_rad, 0.01 * k)
+    ox, oy, _ = odo.pose
+    tx, ty, _ = body.true_pose
+    assert ox == pytest.approx(body.odom_pose[0], abs=1e-6)     # same encoder integration
+    assert math.hypot(ox - (tx - 0.0), oy - (ty - 0.5)) > 0.01

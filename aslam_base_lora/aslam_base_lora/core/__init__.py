@@ -1,1 +1,1 @@
-"""LoRa link core: codec, MAC, airtime, duty-cycle budget, kinematics, odometry (no rclpy)."""
+"""base_driver helpers with no rclpy: path thinning and map->odom path refresh."""

@@ -8,11 +8,11 @@ from dataclasses import dataclass
 import math
 import os
 
-from .airtime import BANDWIDTHS_HZ, RadioConfig, time_on_air
-from .duty_cycle import SubBand, sub_band
-from .frames import OVERHEAD
-from .kinematics import MecanumGeometry
-from .link import LinkConfig
+from aslam_lora_protocol.airtime import BANDWIDTHS_HZ, RadioConfig, time_on_air
+from aslam_lora_protocol.duty_cycle import SubBand, sub_band
+from aslam_lora_protocol.frames import OVERHEAD
+from aslam_lora_protocol.kinematics import MecanumGeometry
+from aslam_lora_protocol.link_state import LinkConfig
 
 INSECURE_TEST_KEY = b'aslam-insecure-test-key-000000000'
 

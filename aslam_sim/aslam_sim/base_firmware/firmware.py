@@ -5,19 +5,19 @@ runs the control loop and returns the frames to put on air. The robot is reached
 ``io`` (``read_encoders()``, ``set_velocity(vx, vy, wz)``, ``bumper_count()``; optionally
 ``read_encoders_stamped()`` -> (angles, time read)), so the same code
 would sit on a microcontroller behind real motor drivers. Behaviour is specified in
-aslam_base_lora/docs/lora_protocol.md section 6.
+aslam_lora_protocol/docs/lora_protocol.md section 6.
 """
 
 from dataclasses import dataclass
 import math
 import os
 
-from aslam_base_lora.core import messages as m
-from aslam_base_lora.core.airtime import time_on_air
-from aslam_base_lora.core.frames import OVERHEAD
-from aslam_base_lora.core.odometry import WheelOdometry
-from aslam_base_lora.core.path_chunks import PathAssembler
-from aslam_base_lora.core.session import SecureEndpoint
+from aslam_lora_protocol import messages as m
+from aslam_lora_protocol.airtime import time_on_air
+from aslam_lora_protocol.frames import OVERHEAD
+from aslam_lora_protocol.odometry import WheelOdometry
+from aslam_lora_protocol.path_chunks import PathAssembler
+from aslam_lora_protocol.session import SecureEndpoint
 
 from .tracker import PathTracker, TrackerConfig
 

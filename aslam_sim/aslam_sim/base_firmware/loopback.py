@@ -6,11 +6,11 @@ deterministic for a given seed and takes milliseconds. The same pieces run over 
 the emulator.
 """
 
-from aslam_base_lora.core.airtime import RadioConfig
-from aslam_base_lora.core.channel import LoraChannel, UartPacketizer
-from aslam_base_lora.core.duty_cycle import DutyCycleBudget, sub_band
-from aslam_base_lora.core.kinematics import MecanumGeometry
-from aslam_base_lora.core.link import HostLink, LinkConfig
+from aslam_lora_protocol.airtime import RadioConfig
+from aslam_lora_protocol.channel import LoraChannel, UartPacketizer
+from aslam_lora_protocol.duty_cycle import DutyCycleBudget, sub_band
+from aslam_lora_protocol.host_link import HostLink, LinkConfig
+from aslam_lora_protocol.kinematics import MecanumGeometry
 
 from ..robot import RobotBody, SlipModel
 from ..world import World

@@ -4,8 +4,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 import pytest
 
-from aslam_base_lora.core.airtime import RadioConfig, time_on_air
-from aslam_base_lora.core.duty_cycle import SUB_BANDS, DutyCycleBudget, sub_band
+from aslam_lora_protocol.airtime import RadioConfig, time_on_air
+from aslam_lora_protocol.duty_cycle import SUB_BANDS, DutyCycleBudget, sub_band
 
 
 def max_window_use(intervals, window_s):

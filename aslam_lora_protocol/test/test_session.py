@@ -1,7 +1,7 @@
 """Session handshake: fresh nonces, pending session on the base, replayed HELLO harmless."""
 
-from aslam_base_lora.core import messages as m
-from aslam_base_lora.core.session import SecureEndpoint
+from aslam_lora_protocol import messages as m
+from aslam_lora_protocol.session import SecureEndpoint
 
 KEY = b'k' * 16
 LIMITS = {'telemetry_period_ms': 1000, 'command_timeout_ms': 1000, 'max_speed_mm_s': 500,

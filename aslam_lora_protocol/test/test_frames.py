@@ -6,8 +6,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 import pytest
 
-from aslam_base_lora.core import messages as m
-from aslam_base_lora.core.frames import (
+from aslam_lora_protocol import messages as m
+from aslam_lora_protocol.frames import (
     MAC_LEN,
     OVERHEAD,
     SYNC,
@@ -18,7 +18,7 @@ from aslam_base_lora.core.frames import (
     encode_frame,
     expand_counter,
 )
-from aslam_base_lora.core.session import SecureEndpoint
+from aslam_lora_protocol.session import SecureEndpoint
 
 KEY = bytes(range(32))
 
@@ -37,7 +37,7 @@ def linked_pair(key=KEY):
 def test_layout_and_worked_example():
     """The byte layout of docs/lora_protocol.md section 2 (STOP, counter 1).
 
-    The bytes themselves are pinned by test_protocol_doc.py.
+    The bytes themselves are pinned by test_golden_vectors.py.
     """
     mk = MacKey(bytes(16))
     frame = encode_frame(mk, m.STOP, 1, m.Stop(0x1234).encode())

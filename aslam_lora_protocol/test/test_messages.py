@@ -6,9 +6,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 import pytest
 
-from aslam_base_lora.core import messages as m
-from aslam_base_lora.core import path_chunks as pc
-from aslam_base_lora.core.frames import OVERHEAD
+from aslam_lora_protocol import messages as m
+from aslam_lora_protocol import path_chunks as pc
+from aslam_lora_protocol.frames import OVERHEAD
 
 u16 = st.integers(0, 0xFFFF)
 i16 = st.integers(-32768, 32767)

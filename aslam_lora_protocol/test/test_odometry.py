@@ -7,8 +7,8 @@ from hypothesis import strategies as st
 import numpy as np
 import pytest
 
-from aslam_base_lora.core.kinematics import MecanumGeometry, wheel_speeds
-from aslam_base_lora.core.odometry import WheelOdometry, integrate_twist, interpolate_pose
+from aslam_lora_protocol.kinematics import MecanumGeometry, wheel_speeds
+from aslam_lora_protocol.odometry import WheelOdometry, integrate_twist, interpolate_pose
 
 G = MecanumGeometry(0.05, 0.2, 0.2)
 
@@ -44,25 +44,6 @@ def test_wheel_odometry_follows_encoders():
     assert odo.twist == pytest.approx((0.2, 0.1, 0.3))
     assert odo.wheel_radps == pytest.approx(w)
     assert odo.last_update_s == pytest.approx(5.0)
-
-
-def test_slip_shows_up_as_drift():
-    """Against the simulated body: encoder odometry drifts from the true pose with slip."""
-    from aslam_sim.robot import RobotBody, SlipModel
-    from aslam_sim.world import World
-    world = World.builtin('paper_corridor')
-    body = RobotBody(world, start_pose=(0.0, 0.5, 0.0), slip=SlipModel(0.05, 0.05), seed=3)
-    g = body.geometry
-    odo = WheelOdometry(MecanumGeometry(g.radius_m, g.lx_m, g.ly_m))
-    odo.update(body.wheel_angles_rad, 0.0)
-    body.set_body_velocity(0.4, 0.0, 0.0)
-    for k in range(1, 1001):
-        body.step(0.01)
-        odo.update(body.wheel_angles_rad, 0.01 * k)
-    ox, oy, _ = odo.pose
-    tx, ty, _ = body.true_pose
-    assert ox == pytest.approx(body.odom_pose[0], abs=1e-6)     # same encoder integration
-    assert math.hypot(ox - (tx - 0.0), oy - (ty - 0.5)) > 0.01
 
 
 def test_interpolate_pose():

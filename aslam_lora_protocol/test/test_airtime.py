@@ -2,7 +2,7 @@
 
 import pytest
 
-from aslam_base_lora.core.airtime import RadioConfig, payload_symbols, time_on_air
+from aslam_lora_protocol.airtime import RadioConfig, payload_symbols, time_on_air
 
 # (sf, bw_hz, payload bytes, ms) from the reference table (CR 4/5, 8 symbols, header, CRC).
 REFERENCE_MS = [

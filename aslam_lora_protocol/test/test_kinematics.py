@@ -5,7 +5,7 @@ from hypothesis import strategies as st
 import numpy as np
 import pytest
 
-from aslam_base_lora.core.kinematics import (
+from aslam_lora_protocol.kinematics import (
     FL,
     FR,
     RL,
@@ -49,15 +49,6 @@ def test_forward_is_the_pseudo_inverse(w):
     """Eq. (2) = pinv(eq. 1): slipping wheel sets map to the least-squares body twist."""
     expected = np.linalg.pinv(G.inverse_matrix()) @ np.array(w)
     assert body_velocity(w, G) == pytest.approx(tuple(expected), abs=1e-9)
-
-
-def test_matches_the_simulated_robot():
-    from aslam_sim.robot import WheelGeometry, body_twist
-    from aslam_sim.robot import wheel_speeds as sim_wheel_speeds
-    sim_g = WheelGeometry(radius_m=0.05, lx_m=0.2, ly_m=0.15)
-    assert wheel_speeds(0.3, -0.2, 0.7, G) == pytest.approx(sim_wheel_speeds(0.3, -0.2, 0.7,
-                                                                             sim_g))
-    assert body_velocity([1, 2, 3, 4], G) == pytest.approx(body_twist([1, 2, 3, 4], sim_g))
 
 
 def test_limit_twist_scales_uniformly():

@@ -3,10 +3,10 @@
 import pathlib
 import re
 
-from aslam_base_lora.core import messages as m
-from aslam_base_lora.core import path_chunks as pc
-from aslam_base_lora.core.frames import SESSION_LABEL, MacKey
-from aslam_base_lora.core.session import SecureEndpoint
+from aslam_lora_protocol import messages as m
+from aslam_lora_protocol import path_chunks as pc
+from aslam_lora_protocol.frames import SESSION_LABEL, MacKey
+from aslam_lora_protocol.session import SecureEndpoint
 
 DOC = pathlib.Path(__file__).resolve().parent.parent / 'docs' / 'lora_protocol.md'
 K = bytes(range(16))

@@ -2,9 +2,9 @@
 
 import pytest
 
-from aslam_base_lora.core.airtime import RadioConfig, time_on_air
-from aslam_base_lora.core.channel import LoraChannel, UartPacketizer
-from aslam_base_lora.core.frames import SYNC
+from aslam_lora_protocol.airtime import RadioConfig, time_on_air
+from aslam_lora_protocol.channel import LoraChannel, UartPacketizer
+from aslam_lora_protocol.frames import SYNC
 
 RADIO = RadioConfig()
 

@@ -4,7 +4,7 @@ import random
 
 import pytest
 
-from aslam_base_lora.core.timesync import BaseClockMapper
+from aslam_lora_protocol.timesync import BaseClockMapper
 
 
 def test_stamps_are_measurement_times():

@@ -1,0 +1,1 @@
+"""The aslam LoRa base link protocol (docs/lora_protocol.md), plain Python, no rclpy."""
