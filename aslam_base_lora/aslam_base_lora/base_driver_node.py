@@ -1,31 +1,29 @@
 """Node `base_driver`: the mecanum base over an authenticated LoRa serial link.
 
-Thin ROS wiring around core.link.HostLink: paths from the follow_path action (or /plan) are
-moved from map to odom with the latest map->odom, thinned and sent to the base, which follows
-them on board; /cmd_vel becomes budget-paced VELOCITY frames; every ODOM telemetry frame
+Thin ROS wiring around aslam_lora_protocol's HostLink: paths from the follow_path action (or
+/plan) are moved from map to odom with the latest map->odom, thinned and sent to the base, which
+follows them on board; /cmd_vel becomes budget-paced VELOCITY frames; every ODOM telemetry frame
 becomes /odom and /tf odom->base_link stamped with the base's measurement time. Serial IO and
 the link run from a steady (wall) timer with the node clock (sim time in simulation) as `now`.
 """
 
 from collections import deque
 import math
-import sys
 import termios
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseWithCovarianceStamped, Twist
 from nav_msgs.msg import Odometry, Path
-from rcl_interfaces.msg import ParameterDescriptor
-import rclpy
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
 from rclpy.time import Time
 import serial
 
+from aslam_common.ros.params import NodeParameters
+from aslam_common.ros.qos import LATCHED_QOS, TF_QOS
+from aslam_common.ros.runner import main_for
 from aslam_lora_protocol import messages as m
 from aslam_lora_protocol.duty_cycle import DutyCycleBudget
 from aslam_lora_protocol.host_link import TERMINAL_STATES, HostLink
@@ -35,13 +33,10 @@ from aslam_msgs.action import FollowPath
 from aslam_msgs.msg import BaseStatus
 
 from . import conversions as conv
-from .core.driver_config import PARAMETERS, settings_from_values
+from .config import FRAME_PARAMETERS, BaseDriverConfig
 from .core.path_refresh import drift_m, mean_pose, points_ahead, to_odom
 from .core.path_simplify import simplify_path
 
-TF_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
-PLAN_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 REOPEN_PERIOD_S = 1.0
 R = FollowPath.Result
 
@@ -90,15 +85,20 @@ class BaseDriverNode(Node):
 
     def __init__(self):
         super().__init__('base_driver')
-        values = {}
-        for name, default, text in PARAMETERS:
-            desc = ParameterDescriptor(description=text, dynamic_typing=True)
-            values[name] = self.declare_parameter(name, default, desc).value
-        self.s = settings_from_values(values)       # ValueError names the bad parameter
-        if self.s.insecure:
+        self.params = NodeParameters(self, BaseDriverConfig, on_change=self._on_params)
+        cfg = self.cfg = self.params[BaseDriverConfig]
+        key = cfg.key()                     # ParameterError names key_file, never the key
+        if cfg.insecure_no_key and not cfg.key_file:
             self.get_logger().warning('insecure_no_key: the link uses a PUBLIC test key')
-        budget = DutyCycleBudget(self.s.band, self.s.duty_window_s)
-        self.link = HostLink(self.s.key, self.s.radio, budget, self.s.link)
+        self.port = cfg.port.strip()
+        self.band = cfg.band()
+        self.geometry = cfg.geometry()
+        self.link_cfg = cfg.link_config()
+        self.map_frame, self.odom_frame, self.base_frame = (
+            cfg.frame_id(name) for name in FRAME_PARAMETERS)
+        self.max_wheel_radps = cfg.max_wheel_radps or None
+        budget = DutyCycleBudget(self.band, cfg.duty_window())
+        self.link = HostLink(key, cfg.radio(), budget, self.link_cfg)
         self.serial = None
         self._next_open_wall = 0.0
         self.goal = None
@@ -110,9 +110,9 @@ class BaseDriverNode(Node):
 
         self.odom_pub = self.create_publisher(Odometry, 'odom', 10)
         self.tf_pub = None
-        if self.s.publish_tf and conv.TFMessage is not None:
+        if cfg.publish_tf and conv.TFMessage is not None:
             self.tf_pub = self.create_publisher(conv.TFMessage, '/tf', TF_QOS)
-        elif self.s.publish_tf:
+        elif cfg.publish_tf:
             self.get_logger().warning('tf2_msgs is not installed: no odom->base_link on /tf')
         self.status_pub = self.create_publisher(BaseStatus, 'base/status', 10)
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
@@ -120,26 +120,30 @@ class BaseDriverNode(Node):
             self.create_subscription(conv.TFMessage, '/tf', self.on_tf, TF_QOS)
         self.create_subscription(PoseWithCovarianceStamped, 'slam/pose', self.on_slam_pose, 10)
         self.create_subscription(Twist, 'cmd_vel', self.on_cmd_vel, 10)
-        if self.s.follow_plan_topic:
-            self.create_subscription(Path, 'plan', self.on_plan, PLAN_QOS)
+        if cfg.follow_plan_topic:
+            self.create_subscription(Path, 'plan', self.on_plan, LATCHED_QOS)
         self.server = ActionServer(self, FollowPath, 'follow_path', execute_callback=self.execute,
                                    goal_callback=lambda _: GoalResponse.ACCEPT,
                                    cancel_callback=lambda _: CancelResponse.ACCEPT)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._steady = steady
         self._clock_wait_logged = False
-        self.create_timer(self.s.poll_period_s, self.on_poll, clock=steady)
-        self.create_timer(self.s.status_period_s, self.on_status, clock=steady)
-        share = self.link.frame_toa(0) / self.s.link.keepalive_period_s / self.s.band.duty_limit
+        self.create_timer(cfg.poll_period, self.on_poll, clock=steady)
+        self.create_timer(cfg.status_period, self.on_status, clock=steady)
+        share = self.link.frame_toa(0) / self.link_cfg.keepalive_period_s / self.band.duty_limit
         if share > 0.5:
             self.get_logger().warning(
-                f'keepalives every {self.s.link.keepalive_period_s:.2f} s use {share:.0%} of the '
-                f'{self.s.band.label} budget while the base moves: expect deadman pauses on '
+                f'keepalives every {self.link_cfg.keepalive_period_s:.2f} s use {share:.0%} of '
+                f'the {self.band.label} budget while the base moves: expect deadman pauses on '
                 f'long runs (raise command_timeout/keepalive_period, or bw_khz, or lower sf)')
         self.get_logger().info(
-            f'base_driver on {self.s.port}: {self.s.radio.describe()}, {self.s.band.region} '
-            f'{self.s.band.label}, max_packet {self.s.link.max_packet} B, '
+            f'base_driver on {self.port}: {self.link.radio.describe()}, {self.band.region} '
+            f'{self.band.label}, max_packet {self.link_cfg.max_packet} B, '
             f'VELOCITY at most every {self.link.velocity_interval_s:.2f} s')
+
+    def _on_params(self, configs, names):
+        """Apply a runtime change (only path_simplify_tolerance_m is not read-only)."""
+        self.cfg = configs[BaseDriverConfig]
 
     # -- time ----------------------------------------------------------------------------------
     def now_s(self):
@@ -155,13 +159,13 @@ class BaseDriverNode(Node):
             return
         self._next_open_wall = wall + REOPEN_PERIOD_S
         try:
-            self.serial = serial.serial_for_url(self.s.port, baudrate=self.s.baud, timeout=0,
+            self.serial = serial.serial_for_url(self.port, baudrate=self.cfg.baud, timeout=0,
                                                 write_timeout=0.5)
             self.serial.reset_input_buffer()
-            self.get_logger().info(f'opened {self.s.port}')
+            self.get_logger().info(f'opened {self.port}')
         except (serial.SerialException, OSError, ValueError) as exc:
             self.serial = None
-            self.get_logger().warning(f'cannot open {self.s.port}: {exc}',
+            self.get_logger().warning(f'cannot open {self.port}: {exc}',
                                       throttle_duration_sec=10.0)
 
     def on_poll(self):
@@ -188,7 +192,7 @@ class BaseDriverNode(Node):
                 for frame in frames:
                     self.serial.write(frame)
         except (serial.SerialException, OSError) as exc:
-            self.get_logger().error(f'serial link {self.s.port} failed: {exc}; reopening')
+            self.get_logger().error(f'serial link {self.port} failed: {exc}; reopening')
             self._close()
         self._handle_events(now)
         self._check_goal(now)
@@ -228,23 +232,23 @@ class BaseDriverNode(Node):
 
     def _publish_odom(self, odom, stamp_s):
         stamp = self.stamp(stamp_s)
-        s = self.s
+        cfg = self.cfg
         self.odom_history.append((stamp_s, odom.pose))
-        self.odom_pub.publish(conv.odometry_msg(odom, stamp, s.odom_frame, s.base_frame,
-                                                s.pose_covariance_diagonal,
-                                                s.twist_covariance_diagonal))
+        self.odom_pub.publish(conv.odometry_msg(odom, stamp, self.odom_frame, self.base_frame,
+                                                cfg.pose_covariance_diagonal,
+                                                cfg.twist_covariance_diagonal))
         if self.tf_pub is not None:
-            self.tf_pub.publish(conv.tf_msg(odom, stamp, s.odom_frame, s.base_frame))
+            self.tf_pub.publish(conv.tf_msg(odom, stamp, self.odom_frame, self.base_frame))
 
     def on_status(self):
         now = self.now_s()
         stamp = self.stamp(now)
-        self.status_pub.publish(conv.status_msg(self.link, self.s, now, stamp))
-        self.diag_pub.publish(conv.diagnostics_msg(self.link, self.s, now, stamp))
+        self.status_pub.publish(conv.status_msg(self.link, now, stamp))
+        self.diag_pub.publish(conv.diagnostics_msg(self.link, self.port, now, stamp))
 
     # -- map -> odom ---------------------------------------------------------------------------
     def on_tf(self, msg):
-        pose = conv.find_transform(msg, self.s.map_frame, self.s.odom_frame)
+        pose = conv.find_transform(msg, self.map_frame, self.odom_frame)
         if pose is not None:
             self._set_map_odom(pose, 'tf')
 
@@ -264,27 +268,27 @@ class BaseDriverNode(Node):
     def _set_map_odom(self, pose, source):
         now = self.now_s()
         self.map_odom = (pose, source, now)
-        if self.s.path_refresh_m <= 0.0:
+        if self.cfg.path_refresh_m <= 0.0:
             return                          # the mean is only for path_refresh
         recent = self.map_odom_recent
         recent.append((now, pose))
-        while recent and (now - recent[0][0] > self.s.path_refresh_smoothing_s
+        while recent and (now - recent[0][0] > self.cfg.path_refresh_smoothing_s
                           or now < recent[0][0]):    # sim time restarted
             recent.popleft()
 
     def path_in_odom(self, path_msg):
         """Return the path's points in the odom frame, or raise ValueError why not."""
-        frame = path_msg.header.frame_id.lstrip('/') or self.s.odom_frame
+        frame = path_msg.header.frame_id.lstrip('/') or self.odom_frame
         pts = conv.path_points(path_msg)
         if not pts:
             raise ValueError('empty path')
-        if frame == self.s.odom_frame:
+        if frame == self.odom_frame:
             return pts
-        if frame != self.s.map_frame:
-            raise ValueError(f'path frame {frame!r} is neither {self.s.map_frame!r} nor '
-                             f'{self.s.odom_frame!r}')
+        if frame != self.map_frame:
+            raise ValueError(f'path frame {frame!r} is neither {self.map_frame!r} nor '
+                             f'{self.odom_frame!r}')
         if self.map_odom is None:
-            if not self.s.assume_identity_map_odom:
+            if not self.cfg.assume_identity_map_odom:
                 raise ValueError('no map->odom transform seen yet')
             if not self._identity_warned:
                 self._identity_warned = True
@@ -295,16 +299,16 @@ class BaseDriverNode(Node):
     # -- paths and goals -----------------------------------------------------------------------
     def start_path(self, path_msg, speed_mps, handle=None):
         """Send a path to the base; return the new _Goal (raises ValueError if impossible)."""
-        pts = simplify_path(self.path_in_odom(path_msg), self.s.path_simplify_tolerance_m)
+        pts = simplify_path(self.path_in_odom(path_msg), self.cfg.path_simplify_tolerance_m)
         now = self.now_s()
         if self.goal is not None:
             self._finish(self.goal, R.CANCELLED, 'preempted by a new path')
         transfer = self.link.send_path([tuple(p) for p in pts], speed_mps, now)
         length = float(sum(math.dist(a, b) for a, b in zip(pts, pts[1:])))
-        timeout = self.s.path_timeout_s or 3.0 * length / transfer.speed_mps + 30.0
+        timeout = self.cfg.path_timeout_s or 3.0 * length / transfer.speed_mps + 30.0
         map_points = sent = None
-        frame = path_msg.header.frame_id.lstrip('/') or self.s.odom_frame
-        if frame == self.s.map_frame and self.map_odom is not None:
+        frame = path_msg.header.frame_id.lstrip('/') or self.odom_frame
+        if frame == self.map_frame and self.map_odom is not None:
             sent = self.map_odom[0]
             map_points = conv.transform_points([tuple(p) for p in pts], sent)
         self.goal = _Goal(handle, transfer, timeout, map_points, sent)
@@ -365,7 +369,7 @@ class BaseDriverNode(Node):
         self._refresh_path(goal, now)
         p = goal.path
         goal.silent_since = None if self.link.link_up else (goal.silent_since or now)
-        lost_after = max(10.0, 3.0 * self.s.link.link_timeout_s)
+        lost_after = max(10.0, 3.0 * self.link_cfg.link_timeout_s)
         if goal.silent_since is not None and now - goal.silent_since > lost_after:
             self.link.cancel_path(now)
             self._finish(goal, R.LINK_LOST, f'no telemetry for {lost_after:.0f} s')
@@ -390,9 +394,9 @@ class BaseDriverNode(Node):
     def _refresh_path(self, goal, now):
         """Send the rest of a map-frame path again when map->odom has moved it (slip drift)."""
         p = goal.path
-        if (goal.map_points is None or self.s.path_refresh_m <= 0.0
+        if (goal.map_points is None or self.cfg.path_refresh_m <= 0.0
                 or p.state != m.PATH_FOLLOWING or goal.cancel_sent
-                or now - goal.refreshed_s < self.s.path_refresh_period_s):
+                or now - goal.refreshed_s < self.cfg.path_refresh_period_s):
             return
         start = goal.offset + p.waypoint_index
         rest = goal.map_points[start:]
@@ -402,34 +406,34 @@ class BaseDriverNode(Node):
             return
         current = mean_pose(self.map_odom_recent)
         robot = conv.compose(current, self.odom_history[-1][1])[:2]
-        ahead = points_ahead(robot, rest, self.s.path_refresh_horizon_m)
+        ahead = points_ahead(robot, rest, self.cfg.path_refresh_horizon_m)
         moved = drift_m(ahead, goal.sent_map_odom, current)
-        if moved <= self.s.path_refresh_m:
+        if moved <= self.cfg.path_refresh_m:
             return
         pts = [tuple(q) for q in to_odom(rest, current)]
         transfer = self.link.send_path(pts, p.speed_mps, now)
         goal.path, goal.offset, goal.sent_map_odom = transfer, start, current
         goal.refreshed_s, goal.refreshes = now, goal.refreshes + 1
         self.get_logger().info(
-            f'path {p.path_id}: map->odom moved the next {self.s.path_refresh_horizon_m:.1f} m '
+            f'path {p.path_id}: map->odom moved the next {self.cfg.path_refresh_horizon_m:.1f} m '
             f'of it by {moved:.2f} m: its {len(rest)} waypoint(s) left sent again as path '
             f'{transfer.path_id} (refresh {goal.refreshes})')
 
     # -- manual driving ------------------------------------------------------------------------
     def on_cmd_vel(self, msg):
-        s = self.s
-        vx, vy, wz = limit_twist(msg.linear.x, msg.linear.y, msg.angular.z, s.geometry,
-                                 s.max_vx_mps, s.max_vy_mps, s.link.max_wz_radps,
-                                 s.max_wheel_radps)
+        cfg = self.cfg
+        vx, vy, wz = limit_twist(msg.linear.x, msg.linear.y, msg.angular.z, self.geometry,
+                                 cfg.max_vx_mps, cfg.max_vy_mps, cfg.max_wz_radps,
+                                 self.max_wheel_radps)
         now = self.now_s()
         if not self.link.set_velocity(vx, vy, wz, now) and now - self._throttle_warned_s > 5.0:
             self._throttle_warned_s = now
             self.get_logger().warning(
-                f'cmd_vel throttled: the {s.band.label} budget allows one VELOCITY frame every '
+                f'cmd_vel throttled: the {self.band.label} budget allows one VELOCITY frame every '
                 f'{self.link.velocity_interval_s:.2f} s')
 
-    def stop_base(self):
-        """Best effort on shutdown: one STOP frame if the budget allows it."""
+    def shutdown(self):
+        """Best effort on shutdown: one STOP frame if the budget allows it (node runner)."""
         if self.serial is None or not self.link.endpoint.has_session:
             return
         self.link.stop(self.now_s())
@@ -444,25 +448,7 @@ class BaseDriverNode(Node):
         self._close()
 
 
-def main(args=None):
-    rclpy.init(args=args)
-    try:
-        node = BaseDriverNode()
-    except ValueError as exc:
-        rclpy.logging.get_logger('base_driver').fatal(f'bad parameter: {exc}')
-        rclpy.try_shutdown()
-        sys.exit(2)
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except RuntimeError:  # a take racing SIGINT's shutdown (rclpy): a clean stop
-        if rclpy.ok():
-            raise
-    finally:
-        node.stop_base()
-        node.destroy_node()
-        rclpy.try_shutdown()
+main = main_for(BaseDriverNode, 'base_driver')
 
 
 if __name__ == '__main__':

@@ -98,7 +98,7 @@ def find_transform(tf_message, parent, child):
     return None
 
 
-def status_msg(link, settings, now_s, stamp):
+def status_msg(link, now_s, stamp):
     """Return aslam_msgs/BaseStatus from the host link's state."""
     msg = BaseStatus()
     msg.header.stamp = stamp
@@ -106,7 +106,7 @@ def status_msg(link, settings, now_s, stamp):
     msg.last_rx_age_s = float(min(link.rx_age_s(now_s), 1e9))
     msg.rssi_dbm = math.nan
     msg.snr_db = math.nan
-    band = settings.band
+    band = link.budget.band
     msg.region, msg.sub_band = band.region, band.label
     msg.duty_cycle_limit = band.duty_limit
     budget = link.budget
@@ -129,9 +129,9 @@ def status_msg(link, settings, now_s, stamp):
     return msg
 
 
-def diagnostics_msg(link, settings, now_s, stamp, name='base_driver: LoRa link'):
+def diagnostics_msg(link, port, now_s, stamp, name='base_driver: LoRa link'):
     """Return a DiagnosticArray summarising link health and budget use."""
-    st = DiagnosticStatus(name=name, hardware_id=settings.port)
+    st = DiagnosticStatus(name=name, hardware_id=port)
     age = link.rx_age_s(now_s)
     left = link.budget.left_s(now_s)
     if not link.link_up:
@@ -143,7 +143,7 @@ def diagnostics_msg(link, settings, now_s, stamp, name='base_driver: LoRa link')
     else:
         st.level, st.message = DiagnosticStatus.OK, 'link up'
     c = link.counters()
-    values = {'radio': settings.radio.describe(), 'band': settings.band.label,
+    values = {'radio': link.radio.describe(), 'band': link.budget.band.label,
               'last_rx_age_s': f'{age:.2f}', 'airtime_left_s': f'{left:.2f}',
               'loss_estimate': f'{link.loss_estimate:.2f}',
               'telemetry_period_s': f'{link.telemetry_period_s:.2f}',

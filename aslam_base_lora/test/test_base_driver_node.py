@@ -1,19 +1,22 @@
 """base_driver as a real process over a real pty to the base emulator and a real Simulation."""
 
 import math
+import re
 import time
 
 from action_msgs.msg import GoalStatus
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry, Path
 import pytest
+from rcl_interfaces.srv import SetParameters
 import rclpy
 from rclpy.action import ActionClient
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
 
 from aslam_msgs.action import FollowPath
 from aslam_msgs.msg import BaseStatus
-from aslam_testing import action_answers, wait_for
+from aslam_testing import action_answers, first_answer, wait_for
 
 R = FollowPath.Result
 
@@ -190,8 +193,9 @@ def test_bad_parameter_is_a_startup_error(launch, key_file, bad, name):
     params = {'port': '/tmp/nonexistent_tty', 'key_file': str(key_file), **bad}
     node = launch('aslam_base_lora', 'base_driver', params)
     assert wait_for(lambda: not node.alive(), 20)
-    assert node.proc.returncode not in (0, None)
-    assert f"'{name}'" in node.output()
+    assert node.proc.returncode == 2
+    # a range in the parameter's descriptor is checked by rclpy, the rest by the config
+    assert re.search(rf"'{name}'|Parameter {name} out of range", node.output()), node.output()
 
 
 def test_missing_or_short_key_refused(launch, tmp_path):
@@ -315,3 +319,51 @@ def test_map_frame_path_follows_map_to_odom_corrections(launch, sim_base, client
     assert abs(x - 3.2) < 0.2 and abs(y - 0.55) < 0.1, (x, y)
     fb = client.feedback[-1].feedback       # counted over the whole (thinned: 2 ends) path
     assert fb.waypoint_count == 2 and fb.path_id != client.feedback[0].feedback.path_id
+
+
+def set_parameters(client, timeout=20.0, **values):
+    """Set parameters of the running base_driver over DDS, as `ros2 param set` does."""
+    srv = client.node.create_client(SetParameters, '/base_driver/set_parameters')
+    assert wait_for(srv.service_is_ready, timeout, spin=client.spin)
+    request = SetParameters.Request(
+        parameters=[Parameter(k, value=v).to_parameter_msg() for k, v in values.items()])
+    answer = first_answer(srv, request, timeout, spin=client.spin)
+    assert answer is not None, 'no answer from /base_driver/set_parameters'
+    client.node.destroy_client(srv)
+    return answer.results
+
+
+@pytest.mark.parametrize('values, reason', [
+    ({'baud': 115200}, 'read-only'),
+    ({'sf': 9}, 'read-only'),
+    ({'use_sim_time': True}, 'only be set at start-up'),
+    ({'path_simplify_tolerance_m': -1.0}, "'path_simplify_tolerance_m': must be >= 0"),
+])
+def test_parameter_sets_that_are_refused_say_why(launch, client, key_file, values, reason):
+    """A read-only parameter, use_sim_time and a bad value: refused with the reason."""
+    driver = launch('aslam_base_lora', 'base_driver',
+                    {'port': '/tmp/nonexistent_tty', 'key_file': str(key_file)})
+    (result,) = set_parameters(client, **values)
+    assert not result.successful, driver.output()[-2000:]
+    assert reason in result.reason
+    assert 'parameters changed' not in driver.output()
+
+
+def test_path_simplify_tolerance_applies_to_the_next_path(launch, client, key_file):
+    """path_simplify_tolerance_m set over DDS thins the next path with the new value."""
+    launch('aslam_base_lora', 'base_driver',
+           {'port': '/tmp/nonexistent_tty', 'key_file': str(key_file)})
+    path = zigzag_path(16)
+    for p in path.poses:                                 # a straight line: 2 ends at 0.02 m
+        p.pose.position.y = 0.75
+
+    def waypoint_count():
+        n = len(client.feedback)
+        client.send(path)
+        assert wait_for(lambda: len(client.feedback) > n, 10, spin=client.spin)
+        return client.feedback[-1].feedback.waypoint_count
+
+    assert waypoint_count() == 2
+    (result,) = set_parameters(client, path_simplify_tolerance_m=0.0)
+    assert result.successful, result.reason
+    assert waypoint_count() == 16
