@@ -21,6 +21,8 @@ from rclpy.task import Future
 from rclpy.time import Time
 import serial
 
+from aslam_common import se2
+from aslam_common.ros.conversions import yaw_of
 from aslam_common.ros.params import NodeParameters
 from aslam_common.ros.qos import LATCHED_QOS, TF_QOS
 from aslam_common.ros.runner import main_for
@@ -262,8 +264,8 @@ class BaseDriverNode(Node):
         if odom_pose is None:
             return
         p = msg.pose.pose
-        map_base = (p.position.x, p.position.y, conv.yaw_of(p.orientation))
-        self._set_map_odom(conv.compose(map_base, conv.invert(odom_pose)), 'slam/pose')
+        map_base = (p.position.x, p.position.y, yaw_of(p.orientation))
+        self._set_map_odom(se2.compose(map_base, se2.inverse(odom_pose)), 'slam/pose')
 
     def _set_map_odom(self, pose, source):
         now = self.now_s()
@@ -294,7 +296,7 @@ class BaseDriverNode(Node):
                 self._identity_warned = True
                 self.get_logger().warning('no map->odom seen yet: assuming identity')
             return pts
-        return conv.transform_points(pts, conv.invert(self.map_odom[0]))
+        return conv.transform_points(pts, se2.inverse(self.map_odom[0]))
 
     # -- paths and goals -----------------------------------------------------------------------
     def start_path(self, path_msg, speed_mps, handle=None):
@@ -405,7 +407,7 @@ class BaseDriverNode(Node):
         if not self.odom_history or not self.map_odom_recent:
             return
         current = mean_pose(self.map_odom_recent)
-        robot = conv.compose(current, self.odom_history[-1][1])[:2]
+        robot = se2.compose(current, self.odom_history[-1][1])[:2]
         ahead = points_ahead(robot, rest, self.cfg.path_refresh_horizon_m)
         moved = drift_m(ahead, goal.sent_map_odom, current)
         if moved <= self.cfg.path_refresh_m:

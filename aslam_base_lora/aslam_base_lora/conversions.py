@@ -3,7 +3,7 @@
 import math
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import Quaternion, TransformStamped
+from geometry_msgs.msg import TransformStamped
 from nav_msgs.msg import Odometry
 from std_msgs.msg import Header
 
@@ -12,32 +12,9 @@ try:
 except ImportError:     # no tf2_msgs wheel for pip installs; a full ROS 2 install has it
     TFMessage = None
 
+from aslam_common.ros.conversions import set_yaw, yaw_of
 from aslam_lora_protocol import messages as m
 from aslam_msgs.msg import BaseStatus
-
-
-def yaw_of(q):
-    """Return the yaw [rad] of a geometry_msgs quaternion (planar robots)."""
-    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
-
-
-def quaternion(yaw):
-    return Quaternion(x=0.0, y=0.0, z=math.sin(yaw / 2.0), w=math.cos(yaw / 2.0))
-
-
-def compose(a, b):
-    """Return the SE(2) pose a * b (b expressed in a's frame)."""
-    ax, ay, ath = a
-    bx, by, bth = b
-    c, s = math.cos(ath), math.sin(ath)
-    th = math.atan2(math.sin(ath + bth), math.cos(ath + bth))
-    return ax + c * bx - s * by, ay + s * bx + c * by, th
-
-
-def invert(a):
-    x, y, th = a
-    c, s = math.cos(th), math.sin(th)
-    return -c * x - s * y, s * x - c * y, -th
 
 
 def path_points(path_msg):
@@ -67,7 +44,7 @@ def odometry_msg(odom, stamp, odom_frame, base_frame, pose_diag, twist_diag):
     msg.child_frame_id = base_frame
     x, y, yaw = odom.pose
     msg.pose.pose.position.x, msg.pose.pose.position.y = x, y
-    msg.pose.pose.orientation = quaternion(yaw)
+    set_yaw(msg.pose.pose.orientation, yaw)
     msg.pose.covariance = _diag(pose_diag)
     vx, vy, wz = odom.twist
     msg.twist.twist.linear.x, msg.twist.twist.linear.y, msg.twist.twist.angular.z = vx, vy, wz
@@ -85,7 +62,7 @@ def tf_msg(odom, stamp, odom_frame, base_frame):
     t.child_frame_id = base_frame
     x, y, yaw = odom.pose
     t.transform.translation.x, t.transform.translation.y = x, y
-    t.transform.rotation = quaternion(yaw)
+    set_yaw(t.transform.rotation, yaw)
     return TFMessage(transforms=[t])
 
 
