@@ -3,7 +3,7 @@
 import math
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import Quaternion, TransformStamped
+from geometry_msgs.msg import TransformStamped
 from nav_msgs.msg import Odometry
 from std_msgs.msg import Header
 
@@ -12,33 +12,9 @@ try:
 except ImportError:     # no tf2_msgs wheel for pip installs; a full ROS 2 install has it
     TFMessage = None
 
+from aslam_common.ros.conversions import set_yaw, yaw_of
+from aslam_lora_protocol import messages as m
 from aslam_msgs.msg import BaseStatus
-
-from .core import messages as m
-
-
-def yaw_of(q):
-    """Return the yaw [rad] of a geometry_msgs quaternion (planar robots)."""
-    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
-
-
-def quaternion(yaw):
-    return Quaternion(x=0.0, y=0.0, z=math.sin(yaw / 2.0), w=math.cos(yaw / 2.0))
-
-
-def compose(a, b):
-    """Return the SE(2) pose a * b (b expressed in a's frame)."""
-    ax, ay, ath = a
-    bx, by, bth = b
-    c, s = math.cos(ath), math.sin(ath)
-    th = math.atan2(math.sin(ath + bth), math.cos(ath + bth))
-    return ax + c * bx - s * by, ay + s * bx + c * by, th
-
-
-def invert(a):
-    x, y, th = a
-    c, s = math.cos(th), math.sin(th)
-    return -c * x - s * y, s * x - c * y, -th
 
 
 def path_points(path_msg):
@@ -68,7 +44,7 @@ def odometry_msg(odom, stamp, odom_frame, base_frame, pose_diag, twist_diag):
     msg.child_frame_id = base_frame
     x, y, yaw = odom.pose
     msg.pose.pose.position.x, msg.pose.pose.position.y = x, y
-    msg.pose.pose.orientation = quaternion(yaw)
+    set_yaw(msg.pose.pose.orientation, yaw)
     msg.pose.covariance = _diag(pose_diag)
     vx, vy, wz = odom.twist
     msg.twist.twist.linear.x, msg.twist.twist.linear.y, msg.twist.twist.angular.z = vx, vy, wz
@@ -86,7 +62,7 @@ def tf_msg(odom, stamp, odom_frame, base_frame):
     t.child_frame_id = base_frame
     x, y, yaw = odom.pose
     t.transform.translation.x, t.transform.translation.y = x, y
-    t.transform.rotation = quaternion(yaw)
+    set_yaw(t.transform.rotation, yaw)
     return TFMessage(transforms=[t])
 
 
@@ -99,7 +75,7 @@ def find_transform(tf_message, parent, child):
     return None
 
 
-def status_msg(link, settings, now_s, stamp):
+def status_msg(link, now_s, stamp):
     """Return aslam_msgs/BaseStatus from the host link's state."""
     msg = BaseStatus()
     msg.header.stamp = stamp
@@ -107,7 +83,7 @@ def status_msg(link, settings, now_s, stamp):
     msg.last_rx_age_s = float(min(link.rx_age_s(now_s), 1e9))
     msg.rssi_dbm = math.nan
     msg.snr_db = math.nan
-    band = settings.band
+    band = link.budget.band
     msg.region, msg.sub_band = band.region, band.label
     msg.duty_cycle_limit = band.duty_limit
     budget = link.budget
@@ -130,9 +106,9 @@ def status_msg(link, settings, now_s, stamp):
     return msg
 
 
-def diagnostics_msg(link, settings, now_s, stamp, name='base_driver: LoRa link'):
+def diagnostics_msg(link, port, now_s, stamp, name='base_driver: LoRa link'):
     """Return a DiagnosticArray summarising link health and budget use."""
-    st = DiagnosticStatus(name=name, hardware_id=settings.port)
+    st = DiagnosticStatus(name=name, hardware_id=port)
     age = link.rx_age_s(now_s)
     left = link.budget.left_s(now_s)
     if not link.link_up:
@@ -144,7 +120,7 @@ def diagnostics_msg(link, settings, now_s, stamp, name='base_driver: LoRa link')
     else:
         st.level, st.message = DiagnosticStatus.OK, 'link up'
     c = link.counters()
-    values = {'radio': settings.radio.describe(), 'band': settings.band.label,
+    values = {'radio': link.radio.describe(), 'band': link.budget.band.label,
               'last_rx_age_s': f'{age:.2f}', 'airtime_left_s': f'{left:.2f}',
               'loss_estimate': f'{link.loss_estimate:.2f}',
               'telemetry_period_s': f'{link.telemetry_period_s:.2f}',
