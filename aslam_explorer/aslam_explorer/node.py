@@ -30,12 +30,11 @@ try:
 except ImportError:     # no tf2_msgs wheel on pip installs: the pose then comes from slam/pose
     TFMessage = None
 
-from aslam_common.ros.conversions import yaw_of
+from aslam_common.ros.conversions import path_to_msg, yaw_of
 from aslam_common.ros.params import NodeParameters
 from aslam_common.ros.qos import MAP_QOS, SENSOR_QOS, TF_QOS
 from aslam_common.ros.runner import main_for
 from aslam_explorer.config import ExplorerConfig, ExplorerNodeConfig
-from aslam_explorer.conversions import path_to_msg
 from aslam_explorer.core.blocked import (
     distance_along_path,
     distance_to_path,

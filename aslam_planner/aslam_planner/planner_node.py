@@ -21,8 +21,8 @@ try:
 except ImportError:  # no tf2_msgs wheel on pip installs: the pose then comes from slam/pose
     TFMessage = None
 
+from aslam_common.ros.conversions import grid_from_msg, path_to_msg, yaw_of
 from aslam_planner.config import PlannerNodeConfig
-from aslam_planner.conversions import grid_from_msg, path_to_msg, yaw_of
 from aslam_planner.core.path_planner import PathPlanner, PlannerConfig
 
 
