@@ -17,11 +17,10 @@ import sys
 
 import yaml
 
+from aslam_common.params import ParameterError
+from aslam_common.ros.params import values_from_yaml
 from aslam_slam import pipeline
-from aslam_slam.settings import NODE_PARAMETERS, PARAMETERS, ConfigError, convert, slam_config
-
-KINDS = {name: kind for name, _, kind, _ in PARAMETERS}
-NODE_ONLY = {name for name, _, _, _ in NODE_PARAMETERS}
+from aslam_slam.config import NODES, slam_config
 
 
 def _parse_args(argv):
@@ -45,21 +44,12 @@ def _parse_args(argv):
 
 
 def _load_params(args):
-    values = {}
-    if args.params:
-        with open(args.params) as f:
-            doc = yaml.safe_load(f) or {}
-        node = next((v for k, v in doc.items() if k.strip('/').endswith('slam')), doc)
-        values.update((node or {}).get('ros__parameters', node or {}))
-    for name in NODE_ONLY | {'use_sim_time'}:
-        values.pop(name, None)              # live-node settings: no meaning offline
+    """Return {name: value} from --params (the node's YAML) and --set, checked by name."""
+    values = values_from_yaml(args.params, 'slam', NODES['slam']) if args.params else {}
     for item in args.set:
         name, _, text = item.partition('=')
         values[name.strip()] = yaml.safe_load(text)
-    unknown = sorted(set(values) - set(KINDS))
-    if unknown:
-        raise ConfigError(unknown[0], 'unknown parameter')
-    return {k: convert(k, KINDS[k], v) for k, v in values.items()}
+    return values
 
 
 def _read(args):
@@ -77,8 +67,8 @@ def main(argv=None):
     args = _parse_args(sys.argv[1:] if argv is None else argv)
     try:
         values = _load_params(args)
-        config = slam_config(values)
-    except (ConfigError, OSError, yaml.YAMLError) as exc:
+        config = slam_config(values)        # the live node's own settings are ignored here
+    except (ParameterError, yaml.YAMLError) as exc:
         print(f'offline_slam: invalid configuration: {exc}', file=sys.stderr)
         return 2
     try:
@@ -91,7 +81,7 @@ def main(argv=None):
     if not recording.scans:
         print('offline_slam: the recording has no scans', file=sys.stderr)
         return 1
-    initial = values.get('initial_pose')
+    initial = config.initial_pose if 'initial_pose' in values else None
     result = pipeline.run(recording, config, use_odometry=not args.no_odom,
                           initial_pose=initial, finalize=not args.no_global_pass,
                           progress=lambda line: print(f'offline_slam: {line}', file=sys.stderr,

@@ -92,8 +92,9 @@ def test_far_rays_are_clipped_so_memory_stays_bounded():
 
 
 def test_mixed_evidence_is_occupied_on_the_default_map_and_unknown_in_a_trinary_band():
-    from aslam_slam.settings import PARAMETERS
-    defaults = {name: default for name, default, _, _ in PARAMETERS}
+    from aslam_slam.config import SlamNodeConfig
+    defaults = {'occupied_thresh': SlamNodeConfig().occupied_thresh,
+                'free_thresh': SlamNodeConfig().free_thresh}
     g = OccupancyGrid(GridConfig(resolution_m=0.1, hit_free_margin_m=0.0))
     g.integrate((0.05, 0.05), np.array([[1.05, 0.05]]), np.array([True]))   # one hit ...
     for _ in range(2):                                                       # ... two passes

@@ -1,4 +1,4 @@
-"""The `slam` node as a real process over DDS: map, map→odom TF, pose, save_map, bad params.
+"""The `slam` node as a real process over DDS: map, map→odom TF, pose, save_map, parameters.
 
 Scans are ray-cast in aslam_sim's small_rooms world from a robot driving 2 m, odometry comes
 at the LoRa rate (2 Hz, with twist), the laser sits 0.1 m ahead of base_link on /tf_static.
@@ -11,8 +11,10 @@ from geometry_msgs.msg import PoseWithCovarianceStamped, TransformStamped
 from nav_msgs.msg import OccupancyGrid, Odometry
 import numpy as np
 import pytest
+from rcl_interfaces.srv import SetParameters
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import LaserScan
 from std_msgs.msg import UInt32
@@ -52,6 +54,15 @@ class Rig(Node):
                                                  self.poses.append, 50)
         self.create_subscription(UInt32, '/slam/scans_integrated', self.counts.append, LATCHED)
         self.save = self.create_client(SaveMap, '/slam/save_map')
+        self.set_client = self.create_client(SetParameters, '/slam/set_parameters')
+
+    def set_params(self, **values):
+        """Set slam's parameters through its service (as ros2 param set); return the results."""
+        assert self.set_client.wait_for_service(timeout_sec=10.0)
+        future = self.set_client.call_async(SetParameters.Request(parameters=[
+            Parameter(k, value=v).to_parameter_msg() for k, v in values.items()]))
+        assert wait_for(future.done, 10.0, spin=self.spin), 'no answer from set_parameters'
+        return future.result().results
 
     def _on_tf(self, msg):
         for tf in msg.transforms:
@@ -200,3 +211,71 @@ def test_bad_parameters_stop_the_node_naming_the_parameter(start_slam, params, n
     assert wait_for(lambda: not slam.alive(), 20.0), slam.output()
     assert slam.proc.returncode != 0
     assert name in slam.output()
+
+
+def _tf_rate(rig, window_s=1.5):
+    """Return the map→odom rate (Hz) seen over the next window_s."""
+    start = time.monotonic()
+    wait_for(lambda: False, window_s, spin=rig.spin)
+    seen = [e for e in rig.tf if e[0] >= start]
+    return (len(seen) - 1) / (seen[-1][0] - seen[0][0]) if len(seen) > 1 else 0.0
+
+
+def test_runtime_parameters_are_applied_and_the_others_refused(start_slam, rig):
+    world = World.load('small_rooms')
+    scanner = Scanner(world, n_beams=720, range_max_m=20.0, noise_std_m=0.0, seed=1)
+    slam = start_slam({'initial_pose': list(START), 'map_publish_period_s': 0.2})
+    rig.static_pub.publish(_mount())
+    assert wait_for(lambda: rig.scan_pub.get_subscription_count() > 0
+                    and rig.pose_sub.get_publisher_count() > 0, 20.0, spin=rig.spin), \
+        slam.output()
+    time.sleep(0.5)
+    rig.subscribe_map()
+    t0 = time.time()
+    ranges = scanner.scan(START[0] + MOUNT_X, START[1], 0.0)
+    for k in range(8):                           # standing still: one keyframe, then a map
+        rig.odom_pub.publish(_odom_msg(0.0, t0 + 0.1 * k))
+        rig.scan_pub.publish(_scan_msg(ranges, float(scanner.angles_rad[0]),
+                                       2 * math.pi / scanner.n_beams, t0 + 0.1 * k + 0.03))
+        wait_for(lambda: False, 0.1, spin=rig.spin)
+    assert wait_for(lambda: rig.maps and len(rig.tf) > 5, 10.0, spin=rig.spin), slam.output()
+
+    def map_after(**values):
+        """Set values; return the /map republished after the change."""
+        count = len(rig.maps)
+        assert all(r.successful for r in rig.set_params(**values)), values
+        wait_for(lambda: False, 0.5, spin=rig.spin)     # (one set call per parameter)
+        assert wait_for(lambda: len(rig.maps) > count, 5.0, spin=rig.spin), slam.output()
+        return conversions.grid_values(rig.maps[-1])
+
+    # /map style: graded values, then thresholds; each change republishes the same grid
+    default = conversions.grid_values(rig.maps[-1])
+    assert set(np.unique(default)) <= {-1, 0, 100}
+    assert not set(np.unique(map_after(map_trinary=False))) <= {-1, 0, 100}
+    values = map_after(map_trinary=True, occupied_thresh=0.95)
+    assert (values == 0).any() and not (values == 100).any()    # one hit (p 0.88) < 0.95
+    values = map_after(occupied_thresh=0.65, free_thresh=0.2)
+    assert (values == 100).any()       # one pass (p 0.25) > 0.2: free floor becomes unknown
+    assert (values == 0).sum() < 0.2 * (default == 0).sum()
+
+    # map→odom: the period and the post-dating apply at once
+    assert _tf_rate(rig) >= 15.0
+    assert all(r.successful for r in rig.set_params(transform_publish_period_s=0.25))
+    wait_for(lambda: False, 0.5, spin=rig.spin)
+    assert 2.5 <= _tf_rate(rig, 2.0) <= 5.5
+    assert all(r.successful for r in rig.set_params(transform_timeout_s=3.0))
+    wait_for(lambda: False, 0.6, spin=rig.spin)
+    assert rig.tf[-1][1] - time.time() > 2.0
+
+    # read-only, start-up-only and bad values are refused with a reason, and change nothing
+    for values, reason in (({'resolution': 0.1}, 'read-only'),
+                           ({'map_publish_period_s': 2.0}, 'read-only'),
+                           ({'use_sim_time': True}, 'start-up'),
+                           ({'free_thresh': 0.9}, 'occupied_thresh'),
+                           ({'transform_publish_period_s': 0.0}, '> 0')):
+        result, = rig.set_params(**values)
+        assert not result.successful and reason in result.reason, (values, result.reason)
+    count = len(rig.tf)
+    wait_for(lambda: False, 1.0, spin=rig.spin)
+    assert 2 <= len(rig.tf) - count <= 6           # still 4 Hz
+    assert slam.alive()

@@ -6,9 +6,10 @@ import numpy as np
 import pytest
 
 from aslam_common import se2
+from aslam_common.params import ParameterError
+from aslam_slam.config import slam_config
 from aslam_slam.core.rest import RestConfig, RestDetector
 from aslam_slam.core.slam import Slam, SlamConfig
-from aslam_slam.settings import ConfigError, slam_config
 
 
 def _room_scan(pose, n=360):
@@ -173,7 +174,7 @@ def test_rest_parameters_reach_the_core_and_bad_values_name_the_parameter():
     config = slam_config({'map_update_rest_distance': 0.1, 'map_update_rest_angle': 0.3})
     assert (config.rest.distance_m, config.rest.angle_rad) == (0.1, 0.3)
     assert slam_config({}).rest.distance_m == 0.0      # off unless asked for
-    with pytest.raises(ConfigError, match='map_update_rest_distance'):
+    with pytest.raises(ParameterError, match='map_update_rest_distance'):
         slam_config({'map_update_rest_distance': -0.1})
     assert np.isfinite(config.rest.step_m)
 

@@ -15,6 +15,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from aslam_common import se2
+from aslam_common.params import check, param, specs
 from aslam_slam.core.correlative import LikelihoodField, match
 from aslam_slam.core.scan_points import to_xyz
 
@@ -23,9 +24,10 @@ from aslam_slam.core.scan_points import to_xyz
 class LoopClosureConfig:
     """Loop search and verification settings."""
 
-    enabled: bool = True
-    search_radius_m: float = 4.0
-    min_travel_m: float = 10.0
+    enabled: bool = param(True, 'detect loops and optimise the pose graph')
+    search_radius_m: float = param(4.0, 'look for loop candidates this close, > 0', unit='m')
+    min_travel_m: float = param(10.0, 'candidates were passed at least this path ago',
+                                unit='m', low=0.0)
     submap_keyframes: int = 5          # neighbours on each side of the candidate
     window_xy_m: float = 0.3            # search window right after a closure, growing by
     window_xy_per_m: float = 0.05       # this per metre travelled since the last closure
@@ -37,7 +39,8 @@ class LoopClosureConfig:
     field_sigma_m: float = 0.06
     min_score: float = 0.45            # correlative score (mean likelihood) to try ICP
     inlier_distance_m: float = 0.10
-    min_inlier_fraction: float = 0.65
+    min_inlier_fraction: float = param(0.65, 'share of scan points a closure must fit, > 0',
+                                       low=0.0, high=1.0)
     min_points: int = 40
     max_candidates: int = 2
     attempt_every: int = 1             # try closures on every n-th keyframe
@@ -45,9 +48,11 @@ class LoopClosureConfig:
     sigma_yaw_rad: float = 0.02
 
     def validate(self):
+        """Raise ValueError (ParameterError for a parameter) naming the bad settings."""
+        for spec in specs(LoopClosureConfig):
+            check(spec, getattr(self, spec.name))
         checks = {
             'search_radius_m': self.search_radius_m > 0.0,
-            'min_travel_m': self.min_travel_m >= 0.0,
             'submap_keyframes': self.submap_keyframes >= 0,
             'window_xy_m': 0.0 < self.window_xy_m <= self.max_window_xy_m,
             'window_yaw_rad': 0.0 < self.window_yaw_rad <= self.max_window_yaw_rad,
@@ -55,7 +60,7 @@ class LoopClosureConfig:
             'window_yaw_per_m': self.window_yaw_per_m >= 0.0,
             'field_resolution_m': self.field_resolution_m > 0.0,
             'field_sigma_m': self.field_sigma_m > 0.0,
-            'min_inlier_fraction': 0.0 < self.min_inlier_fraction <= 1.0,
+            'min_inlier_fraction': self.min_inlier_fraction > 0.0,
             'attempt_every': self.attempt_every >= 1,
             'max_candidates': self.max_candidates >= 1,
         }

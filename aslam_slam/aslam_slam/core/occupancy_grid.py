@@ -14,6 +14,8 @@ import math
 
 import numpy as np
 
+from aslam_common.params import check, param, require, specs
+
 
 def probability_to_logodds(p):
     """Return log(p / (1 − p))."""
@@ -24,27 +26,38 @@ def probability_to_logodds(p):
 class GridConfig:
     """Occupancy grid settings; the defaults make one observation decide a cell's state."""
 
-    resolution_m: float = 0.05
+    resolution_m: float = param(0.05, 'occupancy grid cell size, > 0', unit='m')
     hit_logodds: float = 2.0        # p = 0.88 after one hit (occupied at the 0.65 threshold)
     miss_logodds: float = -1.1      # p = 0.25 after one pass (free at the 0.25 threshold)
     min_logodds: float = -2.5
     max_logodds: float = 4.0
-    hit_free_margin_m: float = 0.05  # hit rays clear space only up to this short of the hit
-    hit_depth_m: float = 0.02       # the hit marks the cell this far behind the measured point
-    hit_vote: bool = True           # a cell is hit only if more beams end in it than pass it
+    hit_free_margin_m: float = param(
+        0.05, 'a beam that hits clears cells only up to this far short of the hit (pose noise '
+        'along the beam must not erode walls)', unit='m', low=0.0)
+    hit_depth_m: float = param(
+        0.02, 'a hit marks the cell this far behind the measured point, below the resolution: '
+        'a surface on a cell border then marks one cell, not also the free one in front',
+        unit='m', low=0.0)
+    hit_vote: bool = param(
+        True, 'a cell is hit in a scan only if more of its beams end in it than pass through '
+        'it (within hit_free_margin_m of their ends): a few short returns do not thicken a wall')
     grow_margin_m: float = 4.0      # extra room added on each growth, so growth is rare
-    max_side_m: float = 400.0       # hard bound on either side: memory stays bounded
+    max_side_m: float = param(400.0, 'hard bound of the grid side: memory stays bounded, > 0',
+                              unit='m')
     ray_step_fraction: float = 0.5  # ray sampling step as a fraction of the resolution
 
     def validate(self):
-        if not self.resolution_m > 0.0:
-            raise ValueError(f'resolution must be > 0, got {self.resolution_m}')
+        """Raise ValueError (ParameterError for a parameter) naming the bad setting."""
+        for spec in specs(GridConfig):
+            check(spec, getattr(self, spec.name))
+        require(self.resolution_m > 0.0, 'resolution_m', f'must be > 0, got {self.resolution_m}')
+        require(self.max_side_m > 0.0, 'max_side_m', f'must be > 0, got {self.max_side_m}')
+        require(self.hit_depth_m < self.resolution_m, 'hit_depth_m',
+                f'must be below the resolution {self.resolution_m}, got {self.hit_depth_m}')
         if not (self.hit_logodds > 0.0 > self.miss_logodds):
             raise ValueError('hit_logodds must be > 0 and miss_logodds < 0')
         if not self.min_logodds < 0.0 < self.max_logodds:
             raise ValueError('min_logodds must be < 0 < max_logodds')
-        if not 0.0 <= self.hit_depth_m < self.resolution_m:
-            raise ValueError(f'hit_depth_m must be in [0, resolution), got {self.hit_depth_m}')
         if not 0.0 < self.ray_step_fraction <= 1.0:
             raise ValueError('ray_step_fraction must be in (0, 1]')
 

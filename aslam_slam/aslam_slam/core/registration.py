@@ -27,6 +27,7 @@ from kiss_icp.pybind import kiss_icp_pybind as kiss
 import numpy as np
 
 from aslam_common import se2
+from aslam_common.params import check, param, require, specs
 from aslam_slam.core.degeneracy import (
     point_to_line_information,
     scan_normals,
@@ -40,46 +41,45 @@ from aslam_slam.core.scan_points import to_xyz
 class RegistrationConfig:
     """KISS-ICP settings for a 2D indoor LiDAR (peer_systems.md §4.3) plus degeneracy limits."""
 
-    max_range_m: float = 30.0         # local map radius and adaptive-threshold range
-    voxel_size_m: float = 0.15
+    max_range_m: float = param(30.0, 'KISS-ICP local map radius, > 0', unit='m')
+    voxel_size_m: float = param(0.15, 'KISS-ICP voxel size, > 0', unit='m')
     source_voxel_factor: float = 1.0  # KISS uses 1.5; sparse 2D scans need denser sources
-    max_points_per_voxel: int = 20
-    max_iterations: int = 100
+    max_points_per_voxel: int = param(20, 'KISS-ICP points kept per voxel', low=1)
+    max_iterations: int = param(100, 'KISS-ICP ICP iteration limit', low=1)
     convergence: float = 1e-4
-    threads: int = 1
-    initial_threshold_m: float = 1.0
-    min_motion_m: float = 0.05
-    fixed_threshold_m: float = 0.0    # > 0 disables the adaptive threshold
-    degenerate_ratio_low: float = 0.02   # at or below: the weak direction follows the prior
-    degenerate_ratio_high: float = 0.08  # at or above: ICP is trusted fully
+    threads: int = param(1, 'KISS-ICP threads (0 = all cores)', low=0)
+    initial_threshold_m: float = param(1.0, 'KISS-ICP adaptive threshold start value, > 0',
+                                       unit='m')
+    min_motion_m: float = param(0.05, 'KISS-ICP motion below which the threshold holds',
+                                unit='m', low=0.0)
+    fixed_threshold_m: float = param(0.0, '> 0: fixed correspondence threshold (no adaptive '
+                                     'one)', unit='m', low=0.0)
+    degenerate_ratio_low: float = param(
+        0.02, 'constraint ratio at or below which the weak direction follows odometry',
+        low=0.0, high=1.0)
+    degenerate_ratio_high: float = param(
+        0.08, 'constraint ratio at or above which ICP is trusted fully (>= '
+        'degenerate_ratio_low)', low=0.0, high=1.0)
     line_sigma_m: float = 0.05
     refine_iterations: int = 6        # point-to-line steps after KISS-ICP (0 = off)
     refine_max_distance_m: float = 0.3
     refine_every: int = 1             # rebuild the refinement's map index every n scans
     refine_below_ratio: float = 0.25  # refine only scans constrained less than this ...
-    refine_warmup_m: float = 0.0      # ... or taken within this much travel of the start
+    refine_warmup_m: float = param(
+        0.0, 'polish every scan of the first metres of travel with point-to-line ICP (removes a '
+        'start-up yaw bias with 360° scans; 0 = off)', unit='m', low=0.0)
 
     def validate(self):
-        checks = {
-            'max_range_m': self.max_range_m > 0.0,
-            'voxel_size_m': self.voxel_size_m > 0.0,
-            'source_voxel_factor': self.source_voxel_factor >= 0.5,
-            'max_points_per_voxel': self.max_points_per_voxel >= 1,
-            'max_iterations': self.max_iterations >= 1,
-            'convergence': self.convergence > 0.0,
-            'threads': self.threads >= 0,
-            'initial_threshold_m': self.initial_threshold_m > 0.0,
-            'min_motion_m': self.min_motion_m >= 0.0,
-            'fixed_threshold_m': self.fixed_threshold_m >= 0.0,
-            'refine_iterations': self.refine_iterations >= 0,
-            'refine_every': self.refine_every >= 1,
-            'refine_warmup_m': self.refine_warmup_m >= 0.0,
-            'degenerate_ratio_high': 0.0 <= self.degenerate_ratio_low
-            <= self.degenerate_ratio_high <= 1.0,
-        }
-        bad = [k for k, ok in checks.items() if not ok]
-        if bad:
-            raise ValueError(f'invalid registration setting(s): {", ".join(bad)}')
+        """Raise ParameterError naming the first setting out of range."""
+        for spec in specs(RegistrationConfig):
+            check(spec, getattr(self, spec.name))
+        for name in ('max_range_m', 'voxel_size_m', 'initial_threshold_m', 'convergence'):
+            require(getattr(self, name) > 0.0, name, f'must be > 0, got {getattr(self, name)}')
+        require(self.source_voxel_factor >= 0.5, 'source_voxel_factor', 'must be >= 0.5')
+        require(self.refine_iterations >= 0, 'refine_iterations', 'must be >= 0')
+        require(self.refine_every >= 1, 'refine_every', 'must be >= 1')
+        require(self.degenerate_ratio_low <= self.degenerate_ratio_high, 'degenerate_ratio_high',
+                f'must be >= degenerate_ratio_low {self.degenerate_ratio_low}')
 
 
 @dataclass(frozen=True)

@@ -10,19 +10,26 @@ robot stands at least ``distance_m`` (or ``angle_rad``) from the last keyframe. 
 from dataclasses import dataclass, fields
 import math
 
+from aslam_common.params import check, param, specs
+
 
 @dataclass(frozen=True)
 class RestConfig:
     """When a stop earns a keyframe; distance_m = 0 turns rest keyframes off."""
 
-    distance_m: float = 0.0       # stop this far from the last keyframe: a keyframe (0 = off)
-    angle_rad: float = 0.2        # ... or turned this far from it
+    distance_m: float = param(
+        0.0, 'also integrate the scan where the robot comes to rest (still for 2 scans) at '
+        'least this far from the last integrated one: the view from each goal (0 = off)',
+        unit='m', low=0.0)
+    angle_rad: float = param(0.2, '... or turned at least this far', unit='rad', low=0.0)
     step_m: float = 0.01          # a scan moved less than this from the previous one ...
     step_rad: float = 0.01        # ... and turned less than this is still
     scans: int = 2                # this many still scans in a row: the robot is at rest
 
     def validate(self):
         """Raise ValueError naming the first setting out of range."""
+        for spec in specs(RestConfig):
+            check(spec, getattr(self, spec.name))
         for f in fields(self):
             value = getattr(self, f.name)
             if not (math.isfinite(value) and value >= 0):

@@ -20,6 +20,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from aslam_common import se2
+from aslam_common.params import check, param, require, specs
 from aslam_slam.core.correlative import LikelihoodField, icp_inliers, match
 from aslam_slam.core.global_pass import (
     GlobalPassConfig,
@@ -48,16 +49,24 @@ PRIOR_TAKEBACK_MAX_M = 0.5
 class SlamConfig:
     """Every setting of the pipeline; the defaults are the paper's and slam_toolbox's."""
 
-    initial_pose: tuple = (0.0, 0.0, 0.0)     # map pose of the first scan's base_link
-    range_min_m: float = 0.1
-    range_max_m: float = 30.0
-    no_return_clear_m: float = 4.0            # no-return beams clear free space this far
-    map_update_distance_m: float = 0.5        # paper: a scan into the map every 0.5 m
-    map_update_angle_rad: float = 0.5
-    use_odometry: bool = True
-    odom_timeout_s: float = 2.0               # older odometry is not used as a prior
-    max_extrapolation_s: float = 1.5
-    coarse_search: str = 'auto'               # auto: only when there is no odometry prior
+    initial_pose: tuple = param((0.0, 0.0, 0.0), 'map-frame pose [x, y, yaw] of base_frame at '
+                                'the first scan', unit='m, m, rad', length=3)
+    range_min_m: float = param(0.1, 'ignore returns closer than this (chassis hits)', unit='m',
+                               low=0.0)
+    range_max_m: float = param(30.0, 'ignore returns farther than this (treated as no return; '
+                               '> range_min_m)', unit='m')
+    no_return_clear_m: float = param(4.0, 'no-return beams mark free space up to this range '
+                                     '(0 = never)', unit='m', low=0.0)
+    map_update_distance_m: float = param(0.5, 'integrate a scan into the grid after this '
+                                         'travel (paper: 0.5)', unit='m', low=0.0)
+    map_update_angle_rad: float = param(0.5, '... or after this rotation', unit='rad', low=0.0)
+    use_odometry: bool = param(True, 'use /odom as the registration motion prior')
+    odom_timeout_s: float = param(2.0, 'odometry older than this (vs the scan) is not used, '
+                                  '> 0', unit='s')
+    max_extrapolation_s: float = param(1.5, 'longest constant-velocity extrapolation past the '
+                                       'latest /odom', unit='s', low=0.0)
+    coarse_search: str = param('auto', 'correlative pre-alignment: auto (only without '
+                               'odometry), always, never', choices=COARSE_MODES)
     coarse_window_xy_m: float = 1.3
     coarse_window_yaw_rad: float = 0.7
     coarse_max_range_m: float = 10.0
@@ -85,17 +94,14 @@ class SlamConfig:
     global_pass: GlobalPassConfig = field(default_factory=GlobalPassConfig)  # Slam.finalize
 
     def validate(self):
+        """Raise ValueError (ParameterError for a parameter) naming the bad setting."""
+        for spec in specs(SlamConfig):
+            check(spec, getattr(self, spec.name))
+        require(self.range_max_m > self.range_min_m, 'range_max_m',
+                f'must be above range_min_m {self.range_min_m}, got {self.range_max_m}')
+        require(self.odom_timeout_s > 0.0, 'odom_timeout_s',
+                f'must be > 0, got {self.odom_timeout_s}')
         checks = {
-            'initial_pose': len(self.initial_pose) == 3
-            and all(math.isfinite(v) for v in self.initial_pose),
-            'range_min_m': self.range_min_m >= 0.0,
-            'range_max_m': self.range_max_m > self.range_min_m,
-            'no_return_clear_m': self.no_return_clear_m >= 0.0,
-            'map_update_distance_m': self.map_update_distance_m >= 0.0,
-            'map_update_angle_rad': self.map_update_angle_rad >= 0.0,
-            'odom_timeout_s': self.odom_timeout_s > 0.0,
-            'max_extrapolation_s': self.max_extrapolation_s >= 0.0,
-            'coarse_search': self.coarse_search in COARSE_MODES,
             'coarse_window_xy_m': self.coarse_window_xy_m > 0.0,
             'coarse_window_yaw_rad': self.coarse_window_yaw_rad > 0.0,
             'coarse_max_range_m': self.coarse_max_range_m > 0.0,
