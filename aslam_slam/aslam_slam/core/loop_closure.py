@@ -15,7 +15,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from aslam_common import se2
-from aslam_common.params import check, param, specs
+from aslam_common.params import check, param, require, specs
 from aslam_slam.core.correlative import LikelihoodField, match
 from aslam_slam.core.scan_points import to_xyz
 
@@ -51,8 +51,9 @@ class LoopClosureConfig:
         """Raise ValueError (ParameterError for a parameter) naming the bad settings."""
         for spec in specs(LoopClosureConfig):
             check(spec, getattr(self, spec.name))
+        for name in ('search_radius_m', 'min_inlier_fraction'):
+            require(getattr(self, name) > 0.0, name, f'must be > 0, got {getattr(self, name)}')
         checks = {
-            'search_radius_m': self.search_radius_m > 0.0,
             'submap_keyframes': self.submap_keyframes >= 0,
             'window_xy_m': 0.0 < self.window_xy_m <= self.max_window_xy_m,
             'window_yaw_rad': 0.0 < self.window_yaw_rad <= self.max_window_yaw_rad,
@@ -60,7 +61,6 @@ class LoopClosureConfig:
             'window_yaw_per_m': self.window_yaw_per_m >= 0.0,
             'field_resolution_m': self.field_resolution_m > 0.0,
             'field_sigma_m': self.field_sigma_m > 0.0,
-            'min_inlier_fraction': self.min_inlier_fraction > 0.0,
             'attempt_every': self.attempt_every >= 1,
             'max_candidates': self.max_candidates >= 1,
         }
