@@ -16,12 +16,13 @@ Prints a table and writes bench/results/bench_slam_latency.json.
 """
 
 import argparse
-import json
+import contextlib
 import os
 import pathlib
-import platform
 import random
 import re
+import subprocess
+import sys
 import tempfile
 import threading
 import time
@@ -37,6 +38,7 @@ from nav_msgs.msg import Odometry  # noqa: E402
 import numpy as np  # noqa: E402
 import rclpy  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+import results  # noqa: E402, I001 - bench/results.py, beside this script
 from sensor_msgs.msg import LaserScan  # noqa: E402
 
 from aslam_common import se2  # noqa: E402
@@ -51,7 +53,6 @@ from aslam_testing import NodeProcess, wait_for  # noqa: E402
 RATES_HZ = (10.0, 20.0)
 ROUTE = ((0.0, 0.0), (2.0, 0.4), (6.0, 0.4))     # the first 6 m of the paper corridor
 SPEED_MPS = 0.4
-RESULTS = ROOT / 'bench' / 'results' / 'bench_slam_latency.json'
 
 
 def recordings(seconds):
@@ -106,6 +107,19 @@ def _odom_msg(sample, stamp):
     vx, vy, wz = sample.twist
     msg.twist.twist.linear.x, msg.twist.twist.linear.y, msg.twist.twist.angular.z = vx, vy, wz
     return msg
+
+
+@contextlib.contextmanager
+def busy_loops(count):
+    """Run count CPU-bound processes (a loaded machine) while the block runs."""
+    procs = [subprocess.Popen([sys.executable, '-c', 'while True: pass'])
+             for _ in range(count)]
+    try:
+        yield
+    finally:
+        for proc in procs:
+            proc.kill()
+            proc.wait()
 
 
 def live(rec, rate_hz, log_dir):
@@ -166,18 +180,6 @@ def live(rec, rate_hz, log_dir):
             'node_exit_code': code}
 
 
-def machine():
-    """Return what the figures depend on: cores, load, CPU, Python."""
-    cpu = ''
-    try:
-        cpu = next((line.split(':', 1)[1].strip() for line in
-                    open('/proc/cpuinfo', encoding='utf-8') if line.startswith('model name')), '')
-    except OSError:
-        pass
-    return {'cpus': os.cpu_count(), 'cpu': cpu, 'load_avg_1m': os.getloadavg()[0],
-            'python': platform.python_version(), 'platform': platform.platform()}
-
-
 def _fmt(value, spec='.1f'):
     return '-' if value is None else format(value, spec)
 
@@ -186,13 +188,19 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--seconds', type=float, default=12.0,
                         help='seconds of scans per rate (default 12)')
+    parser.add_argument('--hogs', type=int, default=2,
+                        help='also run each rate with this many busy-loop processes beside the '
+                             'node, as on a loaded 2-core machine (default 2; 0 = quiet only)')
     args = parser.parse_args(argv)
-    load_start = machine()
+    load_start = results.machine()
     rows, offline = [], {}
     with tempfile.TemporaryDirectory(prefix='bench_slam_latency_') as tmp:
         for rate, rec in recordings(args.seconds).items():
             offline[rate] = offline_ms(rec)
-            rows.append(live(rec, rate, tmp))
+            for hogs in sorted({0, args.hogs}):
+                with busy_loops(hogs):
+                    row = live(rec, rate, tmp)
+                rows.append({'rate_hz': row.pop('rate_hz'), 'hogs': hogs, **row})
     base = np.concatenate(list(offline.values()))
     baseline = {'what': 'Slam.process_scan alone, offline, same scans',
                 'scans': int(base.size),
@@ -204,23 +212,22 @@ def main(argv=None):
         row['offline_ms_p50'] = float(np.percentile(ms, 50))
         row['offline_ms_p99'] = float(np.percentile(ms, 99))
     print(f'slam scan-to-pose latency over DDS ({args.seconds:g} s of 720-beam scans per rate; '
-          f'load {load_start["load_avg_1m"]:.1f} on {load_start["cpus"]} cores)')
-    print('| rate | scans | poses | dropped (node busy) | latency p50 / p99 / max ms '
+          f'load {load_start["load_average_1min"]:.1f} on {load_start["cores"]} cores)')
+    print('| rate | busy loops | scans | poses | dropped (node busy) | latency p50 / p99 / max ms '
           '| offline per-scan p50 / p99 ms |')
-    print('|---|---|---|---|---|---|')
+    print('|---|---|---|---|---|---|---|')
     for r in rows:
-        print(f'| {r["rate_hz"]:g} Hz | {r["scans"]} | {r["poses"]} | {r["dropped"]} '
+        print(f'| {r["rate_hz"]:g} Hz | {r["hogs"]} | {r["scans"]} | {r["poses"]} '
+              f'| {r["dropped"]} '
               f'({_fmt(r["dropped_busy_node"], "d")}) | {_fmt(r["latency_ms_p50"])} / '
               f'{_fmt(r["latency_ms_p99"])} / {_fmt(r["latency_ms_max"])} | '
               f'{r["offline_ms_p50"]:.1f} / {r["offline_ms_p99"]:.1f} |')
     print(f'baseline (core alone, offline, {baseline["scans"]} scans): per scan p50 '
           f'{baseline["per_scan_ms_p50"]:.1f} ms, p99 {baseline["per_scan_ms_p99"]:.1f} ms')
-    RESULTS.parent.mkdir(parents=True, exist_ok=True)
-    data = {'bench': 'bench_slam_latency', 'rows': rows, 'baseline': baseline,
-            'machine': machine(), 'seconds_per_rate': args.seconds,
-            'route': [list(p) for p in ROUTE], 'speed_mps': SPEED_MPS}
-    RESULTS.write_text(json.dumps(data, indent=2) + '\n', encoding='utf-8')
-    print(f'wrote {RESULTS.relative_to(ROOT)}')
+    results.write('bench_slam_latency', rows, baseline, notes=(
+        f'{args.seconds:g} s of 720-beam scans per rate along a simulated paper_corridor drive '
+        f'({SPEED_MPS} m/s), published to a real slam node over DDS; latency = scan publish to '
+        'the /slam/pose of that stamp; the baseline is the SLAM core alone on the same scans.'))
     return 0 if all(r['poses'] for r in rows) else 1
 
 

@@ -40,7 +40,7 @@ def cell(value):
     if isinstance(value, float):
         if value != value or value in (float('inf'), float('-inf')):
             return str(value)
-        text = f'{value:.0f}' if abs(value) >= 1e5 else format(value, '.6g')
+        text = f'{value:.0f}' if abs(value) >= 1e3 else format(value, '.4g')
     elif isinstance(value, (list, tuple)):
         text = ', '.join(cell(v) for v in value)
     else:
