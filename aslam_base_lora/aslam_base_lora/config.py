@@ -21,12 +21,6 @@ INSECURE_TEST_KEY = b'aslam-insecure-test-key-000000000'
 FRAME_PARAMETERS = ('map_frame', 'odom_frame', 'base_frame')
 _COVARIANCE = (0.001, 0.001, 1e6, 1e6, 1e6, 0.01)
 # Checked in validate(): > 0 (param() bounds are inclusive).
-_POSITIVE = ('wheel_radius', 'l', 'b', 'max_speed_mps', 'max_vx_mps', 'max_vy_mps',
-             'max_wz_radps', 'goal_tolerance_m', 'telemetry_period', 'command_timeout',
-             'keepalive_period', 'link_timeout', 'path_refresh_horizon_m', 'status_period',
-             'poll_period')
-
-
 @dataclass(frozen=True)
 class BaseDriverConfig:
     """Every parameter of the base_driver node."""
@@ -49,26 +43,26 @@ class BaseDriverConfig:
                             unit='bytes', low=40, high=255)
     key_file: str = param('', 'file with the raw link key (>= 16 bytes; shared with the base)')
     insecure_no_key: bool = param(False, 'tests only: run with a fixed, public key')
-    wheel_radius: float = param(0.05, 'wheel radius r (paper eq. 1-2), > 0', unit='m')
-    l: float = param(0.2, 'half wheelbase l: centre to axle along x, > 0', unit='m')  # noqa: E741
-    b: float = param(0.2, 'half track b: centre to wheel along y, > 0', unit='m')
+    wheel_radius: float = param(0.05, 'wheel radius r (paper eq. 1-2)', unit='m', gt=0.0)
+    l: float = param(0.2, 'half wheelbase l: centre to axle along x', unit='m', gt=0.0)  # noqa: E741
+    b: float = param(0.2, 'half track b: centre to wheel along y', unit='m', gt=0.0)
     max_speed_mps: float = param(0.4, 'path speed when a goal does not ask for one, and its '
-                                 'cap, > 0', unit='m/s')
-    max_vx_mps: float = param(0.5, 'manual (cmd_vel) limit along x, > 0', unit='m/s')
-    max_vy_mps: float = param(0.5, 'manual (cmd_vel) limit along y, > 0', unit='m/s')
-    max_wz_radps: float = param(1.0, 'yaw rate limit, > 0', unit='rad/s')
+                                 'cap', unit='m/s', gt=0.0)
+    max_vx_mps: float = param(0.5, 'manual (cmd_vel) limit along x', unit='m/s', gt=0.0)
+    max_vy_mps: float = param(0.5, 'manual (cmd_vel) limit along y', unit='m/s', gt=0.0)
+    max_wz_radps: float = param(1.0, 'yaw rate limit', unit='rad/s', gt=0.0)
     max_wheel_radps: float = param(0.0, 'wheel speed limit for cmd_vel; 0 = off',
                                    unit='rad/s', low=0.0)
     goal_tolerance_m: float = param(0.05, 'distance at which the base considers the last '
-                                    'waypoint reached, > 0', unit='m')
+                                    'waypoint reached', unit='m', gt=0.0)
     telemetry_period: float = param(1.0, 'ODOM period asked of the base (the budget may '
-                                    'lengthen it), > 0', unit='s')
+                                    'lengthen it)', unit='s', gt=0.0)
     command_timeout: float = param(1.0, 'deadman: the base stops after this long without a '
-                                   'frame, > 0', unit='s')
+                                   'frame', unit='s', gt=0.0)
     keepalive_period: float = param(0.45, 'keepalive spacing while the base moves, > 0 and < '
-                                    'command_timeout', unit='s')
+                                    'command_timeout', unit='s', gt=0.0)
     link_timeout: float = param(3.0, 'link reported down after this long without telemetry, '
-                                '> 0', unit='s')
+                                '> 0', unit='s', gt=0.0)
     ack_timeout: float = param(0.0, 'first acknowledgement timeout; 0 = from the time on air',
                                unit='s', low=0.0)
     max_retries: int = param(12, 'retransmissions before a command or path delivery fails',
@@ -89,7 +83,7 @@ class BaseDriverConfig:
     path_refresh_period_s: float = param(2.0, 'at most one such refresh per this many seconds '
                                          '(air time)', unit='s', low=0.0)
     path_refresh_horizon_m: float = param(2.0, 'path_refresh measures the drift over this much '
-                                          'path ahead of the robot, > 0', unit='m')
+                                          'path ahead of the robot', unit='m', gt=0.0)
     path_refresh_smoothing_s: float = param(3.0, 'path_refresh uses the mean map->odom of this '
                                             'many seconds (SLAM jitters from scan to scan)',
                                             unit='s', low=0.0)
@@ -108,14 +102,11 @@ class BaseDriverConfig:
         low=0.0, length=6)
     wheel_every: int = param(0, 'ask the base to append wheel speeds to every n-th ODOM; '
                              '0 = never', low=0, high=255)
-    status_period: float = param(1.0, '/base/status and /diagnostics period, > 0', unit='s')
-    poll_period: float = param(0.01, 'serial polling period (wall clock), > 0', unit='s')
+    status_period: float = param(1.0, '/base/status and /diagnostics period', unit='s', gt=0.0)
+    poll_period: float = param(0.01, 'serial polling period (wall clock)', unit='s', gt=0.0)
 
     def validate(self):
         require(self.port.strip(), 'port', 'must name a serial device or pyserial URL')
-        for name in _POSITIVE:
-            value = getattr(self, name)
-            require(value > 0, name, f'must be > 0, got {value!r}')
         require(self.velocity_share > 0, 'velocity_share',
                 f'must be in (0, 1], got {self.velocity_share!r}')
         require(self.keepalive_period < self.command_timeout, 'keepalive_period',

@@ -27,31 +27,31 @@ base_driver:
     key_file: ''
     # tests only: run with a fixed, public key
     insecure_no_key: false
-    # wheel radius r (paper eq. 1-2), > 0 (m)
+    # wheel radius r (paper eq. 1-2) (m; > 0)
     wheel_radius: 0.05
-    # half wheelbase l: centre to axle along x, > 0 (m)
+    # half wheelbase l: centre to axle along x (m; > 0)
     l: 0.2
-    # half track b: centre to wheel along y, > 0 (m)
+    # half track b: centre to wheel along y (m; > 0)
     b: 0.2
-    # path speed when a goal does not ask for one, and its cap, > 0 (m/s)
+    # path speed when a goal does not ask for one, and its cap (m/s; > 0)
     max_speed_mps: 0.4
-    # manual (cmd_vel) limit along x, > 0 (m/s)
+    # manual (cmd_vel) limit along x (m/s; > 0)
     max_vx_mps: 0.5
-    # manual (cmd_vel) limit along y, > 0 (m/s)
+    # manual (cmd_vel) limit along y (m/s; > 0)
     max_vy_mps: 0.5
-    # yaw rate limit, > 0 (rad/s)
+    # yaw rate limit (rad/s; > 0)
     max_wz_radps: 1.0
     # wheel speed limit for cmd_vel; 0 = off (rad/s; >= 0)
     max_wheel_radps: 0.0
-    # distance at which the base considers the last waypoint reached, > 0 (m)
+    # distance at which the base considers the last waypoint reached (m; > 0)
     goal_tolerance_m: 0.05
-    # ODOM period asked of the base (the budget may lengthen it), > 0 (s)
+    # ODOM period asked of the base (the budget may lengthen it) (s; > 0)
     telemetry_period: 1.0
-    # deadman: the base stops after this long without a frame, > 0 (s)
+    # deadman: the base stops after this long without a frame (s; > 0)
     command_timeout: 1.0
-    # keepalive spacing while the base moves, > 0 and < command_timeout (s)
+    # keepalive spacing while the base moves, > 0 and < command_timeout (s; > 0)
     keepalive_period: 0.45
-    # link reported down after this long without telemetry, > 0 (s)
+    # link reported down after this long without telemetry, > 0 (s; > 0)
     link_timeout: 3.0
     # first acknowledgement timeout; 0 = from the time on air (s; >= 0)
     ack_timeout: 0.0
@@ -71,7 +71,7 @@ base_driver:
     path_refresh_m: 0.0
     # at most one such refresh per this many seconds (air time) (s; >= 0)
     path_refresh_period_s: 2.0
-    # path_refresh measures the drift over this much path ahead of the robot, > 0 (m)
+    # path_refresh measures the drift over this much path ahead of the robot (m; > 0)
     path_refresh_horizon_m: 2.0
     # path_refresh uses the mean map->odom of this many seconds (SLAM jitters from scan to scan) (s; >= 0)
     path_refresh_smoothing_s: 3.0
@@ -93,7 +93,7 @@ base_driver:
     twist_covariance_diagonal: [0.001, 0.001, 1000000.0, 1000000.0, 1000000.0, 0.01]
     # ask the base to append wheel speeds to every n-th ODOM; 0 = never (range [0, 255])
     wheel_every: 0
-    # /base/status and /diagnostics period, > 0 (s)
+    # /base/status and /diagnostics period (s; > 0)
     status_period: 1.0
-    # serial polling period (wall clock), > 0 (s)
+    # serial polling period (wall clock) (s; > 0)
     poll_period: 0.01

@@ -40,6 +40,7 @@ class ParamSpec:
     unit: str = ''
     low: float = None         # inclusive bounds (None = open)
     high: float = None
+    gt: float = None          # exclusive lower bound (a period or a size: > 0)
     choices: tuple = ()
     runtime: bool = False     # the node applies a change while running
     length: int = None        # fixed array length
@@ -50,7 +51,10 @@ class ParamSpec:
         extra = []
         if self.unit:
             extra.append(self.unit)
-        if self.low is not None or self.high is not None:
+        if self.gt is not None:
+            extra.append(f'> {_fmt(self.gt)}' + (
+                f', <= {_fmt(self.high)}' if self.high is not None else ''))
+        elif self.low is not None or self.high is not None:
             lo = '' if self.low is None else _fmt(self.low)
             hi = '' if self.high is None else _fmt(self.high)
             extra.append(f'range [{lo}, {hi}]' if lo and hi else
@@ -85,17 +89,21 @@ def _infer_type(default):
     raise TypeError(f'cannot infer a parameter type from {default!r}: pass type=')
 
 
-def param(default, description, *, unit='', low=None, high=None, choices=(), runtime=False,
-          type=None, length=None):
-    """Return a dataclass field that is one parameter (arrays default to tuples)."""
+def param(default, description, *, unit='', low=None, high=None, gt=None, choices=(),
+          runtime=False, type=None, length=None):
+    """Return a dataclass field that is one parameter (arrays default to tuples).
+
+    low/high are inclusive bounds, gt an exclusive lower bound (``gt=0`` for periods, sizes and
+    rates that must be positive); arrays of numbers are bounded item by item.
+    """
     kind = type or _infer_type(default)
     if kind not in TYPES:
         raise TypeError(f'unknown parameter type {kind!r}')
     if isinstance(default, list):
         default = tuple(default)
     meta = {'aslam_param': {'type': kind, 'description': description, 'unit': unit, 'low': low,
-                                'high': high, 'choices': tuple(choices), 'runtime': runtime,
-                                'length': length}}
+                            'high': high, 'gt': gt, 'choices': tuple(choices),
+                            'runtime': runtime, 'length': length}}
     return field(default=default, metadata=meta)
 
 
@@ -160,6 +168,8 @@ def check(spec, value):
         raise ParameterError(name, f'needs {spec.length} values, got {len(value)}')
     items = value if kind in ('floats', 'ints') else (value,) if kind in ('int', 'float') else ()
     for v in items:
+        if spec.gt is not None and not v > spec.gt:
+            raise ParameterError(name, f'must be > {_fmt(spec.gt)}, got {_fmt(v)}')
         if spec.low is not None and v < spec.low:
             raise ParameterError(name, f'must be >= {_fmt(spec.low)}, got {_fmt(v)}')
         if spec.high is not None and v > spec.high:
@@ -169,6 +179,19 @@ def check(spec, value):
             if v not in spec.choices:
                 raise ParameterError(name, f'{v!r} is not one of {", ".join(spec.choices)}')
     return value
+
+
+def check_fields(obj):
+    """Check every parameter field of a config object (not its nested ones) against its spec.
+
+    For a config built in code (tests, offline tools), so it is held to the ranges a config
+    built from parameters is; call it first in ``validate()``.
+    """
+    for f in fields(obj):
+        if 'aslam_param' in f.metadata:
+            spec = ParamSpec(name=f.name, path=(f.name,), default=f.default,
+                             **f.metadata['aslam_param'])
+            check(spec, getattr(obj, f.name))
 
 
 def _build(cls, flat, path=()):
@@ -277,6 +300,6 @@ def is_config(cls):
         'aslam_param' in f.metadata or 'aslam_nested' in f.metadata for f in fields(cls))
 
 
-__all__ = ['ParamSpec', 'ParameterError', 'check', 'from_values', 'is_config',
+__all__ = ['ParamSpec', 'ParameterError', 'check', 'check_fields', 'from_values', 'is_config',
            'markdown_table', 'nested', 'param', 'replace', 'require', 'spec_map', 'specs',
            'to_values', 'yaml_text']

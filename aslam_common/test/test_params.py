@@ -7,6 +7,7 @@ import yaml
 
 from aslam_common.params import (
     ParameterError,
+    check_fields,
     from_values,
     markdown_table,
     nested,
@@ -33,6 +34,7 @@ class Outer:
     sectors: tuple = param((), 'sectors', type='floats')
     low_m: float = param(0.1, 'near limit', unit='m', low=0.0)
     high_m: float = param(30.0, 'far limit', unit='m', low=0.0)
+    period_s: float = param(1.0, 'period', unit='s', gt=0.0)
     kiss: Inner = nested(Inner, prefix='kiss_')
 
     def validate(self):
@@ -41,8 +43,8 @@ class Outer:
 
 def test_defaults_and_flattened_names():
     names = [s.name for s in specs(Outer)]
-    assert names == ['name', 'mode', 'pose', 'sectors', 'low_m', 'high_m', 'kiss_voxel_m',
-                     'kiss_threads']
+    assert names == ['name', 'mode', 'pose', 'sectors', 'low_m', 'high_m', 'period_s',
+                     'kiss_voxel_m', 'kiss_threads']
     cfg = from_values(Outer)
     assert cfg.kiss.voxel_m == 0.15 and cfg.pose == (0.0, 0.0, 0.0)
     assert to_values(cfg)['kiss_threads'] == 1
@@ -57,6 +59,7 @@ def test_defaults_and_flattened_names():
     ({'low_m': float('nan')}, 'low_m', 'must be finite'),
     ({'low_m': 40.0}, 'low_m', 'must be below high_m'),
     ({'nope': 1}, 'nope', 'not a parameter'),
+    ({'period_s': 0.0}, 'period_s', 'must be > 0, got 0'),
     ({'name': True}, 'name', 'not a str value'),
 ])
 def test_bad_values_name_the_parameter(values, name, text):
@@ -91,3 +94,17 @@ def test_markdown_table_has_one_row_per_parameter():
     assert len(table) == 2 + len(specs(Outer))
     assert '| `mode` | str | `auto` | yes | search mode (one of auto, always, never) |' in table
     assert '`kiss_voxel_m` | float | `0.15` | no | voxel size (m; range [0.01, 2])' in table[-2]
+
+
+def test_code_built_configs_are_held_to_the_same_ranges():
+    @dataclass(frozen=True)
+    class Checked:
+        period_s: float = param(1.0, 'period', unit='s', gt=0.0)
+
+        def validate(self):
+            check_fields(self)
+
+    Checked(period_s=2.0).validate()
+    with pytest.raises(ParameterError, match='must be > 0'):
+        Checked(period_s=-1.0).validate()
+    assert specs(Checked)[0].help() == 'period (s; > 0)'

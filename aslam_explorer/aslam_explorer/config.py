@@ -29,10 +29,10 @@ class ExplorerNodeConfig:
         'from the next path sent', unit='m/s', low=0.0, runtime=True)
     tick_period_s: float = param(
         0.1, "period of the loop's timeout checks and status publication (wall clock)",
-        unit='s', low=0.0)
+        unit='s', gt=0.0)
     clock_stall_timeout_s: float = param(
         30.0, 'ROS time not advancing for this many wall seconds during a run: fail '
-        '(simulator gone)', unit='s', low=0.0)
+        '(simulator gone)', unit='s', gt=0.0)
     path_frame: str = param(
         'odom', 'frame of the paths sent to the base: odom (transformed with map→odom from '
         '/tf, or estimated from slam/pose and /odom) or map (the base driver moves it)',
@@ -41,8 +41,6 @@ class ExplorerNodeConfig:
     odom_frame: str = param('odom', 'odometry frame (child of map_frame on /tf)')
 
     def validate(self):
-        for name in ('tick_period_s', 'clock_stall_timeout_s'):
-            require(getattr(self, name) > 0, name, f'must be > 0, got {getattr(self, name)}')
         require(self.save_free_thresh < self.save_occupied_thresh, 'save_free_thresh',
                 f'must be < save_occupied_thresh ({self.save_occupied_thresh}), got '
                 f'{self.save_free_thresh}')

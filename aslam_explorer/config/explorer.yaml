@@ -7,35 +7,35 @@ explorer:
     max_iterations: 50
     # goal-selection strategy passed to the frontier node; a change applies to the next SelectGoal of the running exploration too (one of paper, nearest, explore_lite, info_gain)
     strategy: paper
-    # robot pose (SLAM) this close to the goal counts as arrived (m; >= 0)
+    # robot pose (SLAM) this close to the goal counts as arrived (m; > 0)
     arrival_tolerance_m: 0.3
     # the planner may end the path this close to the goal (m; >= 0)
     goal_tolerance_m: 0.25
-    # expected base speed, sets the per-goal arrival timeout (m/s; >= 0)
+    # expected base speed, sets the per-goal arrival timeout (m/s; > 0)
     nominal_speed_mps: 0.25
-    # arrival timeout = factor * path length / nominal speed (>= 0)
+    # arrival timeout = factor * path length / nominal speed (> 0)
     arrival_timeout_factor: 3.0
     # lower bound of the arrival timeout (s; >= 0)
     arrival_timeout_min_s: 20.0
     # upper bound of the arrival timeout (s; >= 0)
     arrival_timeout_max_s: 300.0
-    # no approach to the goal and no advance along the path for this long: goal blacklisted (s; >= 0)
+    # no approach to the goal and no advance along the path for this long: goal blacklisted (s; > 0)
     progress_timeout_s: 30.0
     # approach to the goal, or advance along the path, that counts as progress (m; >= 0)
     progress_min_m: 0.1
-    # no /scan for this long: pause (s; >= 0)
+    # no /scan for this long: pause (s; > 0)
     scan_silence_s: 3.0
-    # no /odom for this long: pause (LoRa telemetry is ~1-2 Hz) (s; >= 0)
+    # no /odom for this long: pause (LoRa telemetry is ~1-2 Hz) (s; > 0)
     odom_silence_s: 10.0
-    # no robot pose (slam/pose or /tf map→odom with /odom) for this long: pause (s; >= 0)
+    # no robot pose (slam/pose or /tf map→odom with /odom) for this long: pause (s; > 0)
     pose_silence_s: 5.0
     # no /map for this long: pause; 0 = off (SLAM publishes /map only when it changed) (s; >= 0)
     map_silence_s: 0.0
-    # paused for this long: the exploration fails; a change applies to a pause under way (s; >= 0)
+    # paused for this long: the exploration fails; a change applies to a pause under way (s; > 0)
     silence_limit_s: 60.0
-    # first scan, odometry, map and pose must arrive within this; a change applies to a start under way (s; >= 0)
+    # first scan, odometry, map and pose must arrive within this; a change applies to a start under way (s; > 0)
     startup_timeout_s: 60.0
-    # answer time allowed to a service call (s; >= 0)
+    # answer time allowed to a service call (s; > 0)
     request_timeout_s: 15.0
     # retries of a service that does not answer before failing (>= 0)
     request_retries: 3
@@ -47,7 +47,7 @@ explorer:
     max_blacklist_clears: 2
     # path attempts to the start pose before failing (>= 1)
     max_home_attempts: 3
-    # this close to the start pose counts as home (m; >= 0)
+    # this close to the start pose counts as home (m; > 0)
     home_tolerance_m: 0.35
     # wait between attempts to plan home, so the map can settle (s; >= 0)
     home_retry_s: 5.0
@@ -61,7 +61,7 @@ explorer:
     map_settle_s: 1.0
     # never wait longer than this for that map (s; >= 0)
     map_wait_s: 3.0
-    # answer time allowed to slam/save_map (s; >= 0)
+    # answer time allowed to slam/save_map (s; > 0)
     save_timeout_s: 30.0
     # while moving, re-plan to the same goal when the latest /map puts a lethal cell (robot radius + inflation margin) on the rest of the path; no path: the goal counts as unreachable
     replan_on_blocked: true
@@ -89,9 +89,9 @@ explorer:
     save_free_thresh: 0.25
     # FollowPath max_speed_mps sent to the base (0 = driver default); a change applies from the next path sent (m/s; >= 0)
     max_speed_mps: 0.0
-    # period of the loop's timeout checks and status publication (wall clock) (s; >= 0)
+    # period of the loop's timeout checks and status publication (wall clock) (s; > 0)
     tick_period_s: 0.1
-    # ROS time not advancing for this many wall seconds during a run: fail (simulator gone) (s; >= 0)
+    # ROS time not advancing for this many wall seconds during a run: fail (simulator gone) (s; > 0)
     clock_stall_timeout_s: 30.0
     # frame of the paths sent to the base: odom (transformed with map→odom from /tf, or estimated from slam/pose and /odom) or map (the base driver moves it) (one of odom, map)
     path_frame: odom

@@ -9,7 +9,7 @@ while streaming. They are therefore read-only (``ros2 param set`` is refused).
 
 import dataclasses
 
-from aslam_common.params import param, require
+from aslam_common.params import param
 
 from .core.config import DriverConfig
 
@@ -23,12 +23,8 @@ class PublishConfig:
     mount_x: float = param(0.0, 'laser position in base_frame_id, x', unit='m')
     mount_y: float = param(0.0, 'laser position in base_frame_id, y', unit='m')
     mount_yaw: float = param(0.0, 'laser yaw in base_frame_id', unit='rad')
-    diagnostics_period_s: float = param(1.0, 'period of /diagnostics, wall time, > 0',
-                                        unit='s')
-
-    def validate(self):
-        """Check what a range cannot say."""
-        require(self.diagnostics_period_s > 0, 'diagnostics_period_s', 'must be > 0')
+    diagnostics_period_s: float = param(1.0, 'period of /diagnostics, wall time',
+                                        unit='s', gt=0.0)
 
 
 NODES = {'ld_oem_driver': (DriverConfig, PublishConfig)}

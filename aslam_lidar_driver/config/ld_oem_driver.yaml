@@ -25,15 +25,15 @@ ld_oem_driver:
     range_max_m: 250.0
     # request echo amplitudes and publish them as intensities
     echo: false
-    # TCP connect timeout, > 0 (s)
+    # TCP connect timeout (s; > 0)
     connect_timeout_s: 2.0
-    # timeout of each command reply, also the motor spin-up limit, > 0 (s)
+    # timeout of each command reply, also the motor spin-up limit (s; > 0)
     reply_timeout_s: 2.0
-    # no profile for this long = link lost, reconnect, > 0 (s)
+    # no profile for this long = link lost, reconnect, (s; > 0)
     stream_timeout_s: 1.0
-    # first wait before a reconnect, doubled per failure, > 0 (s)
+    # first wait before a reconnect, doubled per failure (s; > 0)
     reconnect_backoff_s: 0.1
-    # longest wait between reconnects (s)
+    # longest wait between reconnects (s; > 0)
     reconnect_backoff_max_s: 1.0
     # parent frame of the mounting transform
     base_frame_id: base_link
@@ -45,5 +45,5 @@ ld_oem_driver:
     mount_y: 0.0
     # laser yaw in base_frame_id (rad)
     mount_yaw: 0.0
-    # period of /diagnostics, wall time, > 0 (s)
+    # period of /diagnostics, wall time (s; > 0)
     diagnostics_period_s: 1.0

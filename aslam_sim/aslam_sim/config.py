@@ -18,18 +18,18 @@ class SimConfig:
     world: str = param('paper_corridor', 'built-in world name or a nav2 map yaml path')
     seed: int = param(0, 'random seed for slip, scan noise, dropout and glass', low=0)
     speed: float = param(1.0, 'sim seconds per wall second, > 0; a change applies at once',
-                         runtime=True)
+                         runtime=True, gt=0.0)
     start_time_s: float = param(0.0, 'sim time at start', unit='s', low=0.0)
     start_pose: tuple = param((), "[x, y, yaw] start pose in map; empty = the world's own",
                               unit='m, m, rad', type='floats')
-    clock_period_s: float = param(0.02, 'wall period of /clock messages, > 0', unit='s')
+    clock_period_s: float = param(0.02, 'wall period of /clock messages', unit='s', gt=0.0)
     ground_truth_rate_hz: float = param(
-        20.0, 'rate of /sim/ground_truth and its TF, in sim time, > 0', unit='Hz')
+        20.0, 'rate of /sim/ground_truth and its TF, in sim time', unit='Hz', gt=0.0)
     lidar_port: int = param(0, 'TCP port of the LD-OEM emulator; 0 = off', low=0, high=65535)
     lidar_host: str = param('127.0.0.1', 'address the LD-OEM emulator listens on')
     base_port: str = param('', "path where the base emulator's pty end is linked; empty = off")
     key_file: str = param('', 'file with the raw link key (>= 16 bytes); needed with base_port')
-    robot_radius_m: float = param(0.25, 'disc footprint radius, > 0', unit='m')
+    robot_radius_m: float = param(0.25, 'disc footprint radius', unit='m', gt=0.0)
     limits: RobotLimits = nested(RobotLimits)
     wheel: WheelGeometry = nested(WheelGeometry, prefix='wheel_')
     slip: SlipModel = nested(SlipModel, prefix='slip_')
@@ -46,9 +46,6 @@ class SimConfig:
 
     def validate(self):
         """Raise ParameterError naming the first value the simulation cannot run with."""
-        for name in ('speed', 'clock_period_s', 'ground_truth_rate_hz', 'robot_radius_m'):
-            value = getattr(self, name)
-            require(value > 0, name, f'must be > 0, got {value!r}')
         require(self.scan_range_min_m < self.scan_range_max_m, 'scan_range_min_m',
                 f'must be < scan_range_max_m ({self.scan_range_max_m}), got '
                 f'{self.scan_range_min_m}')

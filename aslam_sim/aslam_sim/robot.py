@@ -16,7 +16,7 @@ import math
 
 import numpy as np
 
-from aslam_common.params import param, require
+from aslam_common.params import check_fields, param
 
 CONTACT_MARGIN_M = 0.02   # a contact ends once the body is this far clear of every wall
 
@@ -25,25 +25,24 @@ CONTACT_MARGIN_M = 0.02   # a contact ends once the body is this far clear of ev
 class RobotLimits:
     """Body speed and acceleration limits (the sim node's max_* parameters)."""
 
-    max_vx_mps: float = param(0.5, 'body x speed limit, > 0', unit='m/s')
-    max_vy_mps: float = param(0.5, 'body y speed limit, > 0', unit='m/s')
-    max_wz_radps: float = param(1.5, 'yaw rate limit, > 0', unit='rad/s')
-    max_lin_acc_mps2: float = param(1.0, 'linear acceleration limit, > 0', unit='m/s^2')
-    max_ang_acc_radps2: float = param(3.0, 'angular acceleration limit, > 0', unit='rad/s^2')
+    max_vx_mps: float = param(0.5, 'body x speed limit', unit='m/s', gt=0.0)
+    max_vy_mps: float = param(0.5, 'body y speed limit', unit='m/s', gt=0.0)
+    max_wz_radps: float = param(1.5, 'yaw rate limit', unit='rad/s', gt=0.0)
+    max_lin_acc_mps2: float = param(1.0, 'linear acceleration limit', unit='m/s^2', gt=0.0)
+    max_ang_acc_radps2: float = param(3.0, 'angular acceleration limit', unit='rad/s^2', gt=0.0)
 
     def validate(self):
-        """Raise ParameterError unless every limit is > 0."""
-        _require_positive(self, ('max_vx_mps', 'max_vy_mps', 'max_wz_radps', 'max_lin_acc_mps2',
-                                 'max_ang_acc_radps2'))
+        """Raise ParameterError unless every limit is in range (> 0)."""
+        check_fields(self)
 
 
 @dataclass
 class WheelGeometry:
     """Mecanum wheel radius r and half-dimensions l, b (the sim node's wheel_* parameters)."""
 
-    radius_m: float = param(0.05, 'mecanum wheel radius r, > 0', unit='m')
-    lx_m: float = param(0.2, 'half wheelbase l: centre to axle along x, > 0', unit='m')
-    ly_m: float = param(0.2, 'half track b: centre to wheel along y, > 0', unit='m')
+    radius_m: float = param(0.05, 'mecanum wheel radius r', unit='m', gt=0.0)
+    lx_m: float = param(0.2, 'half wheelbase l: centre to axle along x', unit='m', gt=0.0)
+    ly_m: float = param(0.2, 'half track b: centre to wheel along y', unit='m', gt=0.0)
 
     @property
     def sum_lx_ly_m(self):
@@ -51,7 +50,7 @@ class WheelGeometry:
 
     def validate(self):
         """Raise ParameterError unless every dimension is > 0."""
-        _require_positive(self, ('radius_m', 'lx_m', 'ly_m'), 'wheel_')
+        check_fields(self)
 
 
 @dataclass
@@ -62,12 +61,6 @@ class SlipModel:
                              unit='fraction', low=0.0)
     bias_std: float = param(0.01, 'per-wheel constant scale error std, drawn once from the seed',
                             unit='fraction', low=0.0)
-
-
-def _require_positive(config, names, prefix=''):
-    for name in names:
-        value = getattr(config, name)
-        require(value > 0, prefix + name, f'must be > 0, got {value!r}')
 
 
 def wheel_speeds(vx, vy, wz, geometry):

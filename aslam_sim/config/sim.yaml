@@ -7,15 +7,15 @@ sim:
     world: paper_corridor
     # random seed for slip, scan noise, dropout and glass (>= 0)
     seed: 0
-    # sim seconds per wall second, > 0; a change applies at once
+    # sim seconds per wall second, > 0; a change applies at once (> 0)
     speed: 1.0
     # sim time at start (s; >= 0)
     start_time_s: 0.0
     # [x, y, yaw] start pose in map; empty = the world's own (m, m, rad)
     start_pose: []
-    # wall period of /clock messages, > 0 (s)
+    # wall period of /clock messages (s; > 0)
     clock_period_s: 0.02
-    # rate of /sim/ground_truth and its TF, in sim time, > 0 (Hz)
+    # rate of /sim/ground_truth and its TF, in sim time (Hz; > 0)
     ground_truth_rate_hz: 20.0
     # TCP port of the LD-OEM emulator; 0 = off (range [0, 65535])
     lidar_port: 0
@@ -25,23 +25,23 @@ sim:
     base_port: ''
     # file with the raw link key (>= 16 bytes); needed with base_port
     key_file: ''
-    # disc footprint radius, > 0 (m)
+    # disc footprint radius (m; > 0)
     robot_radius_m: 0.25
-    # body x speed limit, > 0 (m/s)
+    # body x speed limit (m/s; > 0)
     max_vx_mps: 0.5
-    # body y speed limit, > 0 (m/s)
+    # body y speed limit (m/s; > 0)
     max_vy_mps: 0.5
-    # yaw rate limit, > 0 (rad/s)
+    # yaw rate limit (rad/s; > 0)
     max_wz_radps: 1.5
-    # linear acceleration limit, > 0 (m/s^2)
+    # linear acceleration limit (m/s^2; > 0)
     max_lin_acc_mps2: 1.0
-    # angular acceleration limit, > 0 (rad/s^2)
+    # angular acceleration limit (rad/s^2; > 0)
     max_ang_acc_radps2: 3.0
-    # mecanum wheel radius r, > 0 (m)
+    # mecanum wheel radius r (m; > 0)
     wheel_radius_m: 0.05
-    # half wheelbase l: centre to axle along x, > 0 (m)
+    # half wheelbase l: centre to axle along x (m; > 0)
     wheel_lx_m: 0.2
-    # half track b: centre to wheel along y, > 0 (m)
+    # half track b: centre to wheel along y (m; > 0)
     wheel_ly_m: 0.2
     # multiplicative white noise on each wheel's true speed (fraction; >= 0)
     slip_noise_std: 0.02

@@ -105,14 +105,14 @@ class SlamNodeConfig:
                                low=0.0, high=1.0, runtime=True)
     map_trinary: bool = param(True, 'publish 0/100/-1 only (else graded 0..100)', runtime=True)
     map_publish_period_s: float = param(1.0, 'period of /map (published when changed; > 0)',
-                                        unit='s')
-    transform_publish_period_s: float = param(0.05, 'period of map→odom on /tf, > 0',
-                                              unit='s', runtime=True)
+                                        unit='s', gt=0.0)
+    transform_publish_period_s: float = param(0.05, 'period of map→odom on /tf',
+                                              unit='s', runtime=True, gt=0.0)
     transform_timeout_s: float = param(
         0.1, 'map→odom is post-dated by this much (as slam_toolbox does) so lookups at now '
         'succeed', unit='s', low=0.0, runtime=True)
     tf_wait_s: float = param(2.0, 'wait this long (wall time) for base_frame→laser on '
-                             '/tf_static, then assume identity, > 0', unit='s')
+                             '/tf_static, then assume identity', unit='s', gt=0.0)
 
     def validate(self):
         """Check the frames, the map thresholds' order and the periods."""
@@ -120,8 +120,6 @@ class SlamNodeConfig:
             require(getattr(self, name).strip('/'), name, 'must not be empty')
         require(self.free_thresh <= self.occupied_thresh, 'free_thresh',
                 f'must be <= occupied_thresh {self.occupied_thresh}, got {self.free_thresh}')
-        for name in ('map_publish_period_s', 'transform_publish_period_s', 'tf_wait_s'):
-            require(getattr(self, name) > 0.0, name, f'must be > 0, got {getattr(self, name)}')
 
 
 NODES = {'slam': (SlamParameters, SlamNodeConfig)}

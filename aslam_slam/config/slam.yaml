@@ -5,7 +5,7 @@ slam:
   ros__parameters:
     # map-frame pose [x, y, yaw] of base_frame at the first scan (m, m, rad)
     initial_pose: [0.0, 0.0, 0.0]
-    # occupancy grid cell size, > 0 (m)
+    # occupancy grid cell size (m; > 0)
     resolution: 0.05
     # integrate a scan into the grid after this travel (paper: 0.5) (m; >= 0)
     map_update_distance: 0.5
@@ -29,21 +29,21 @@ slam:
     hit_vote: true
     # use /odom as the registration motion prior
     use_odometry: true
-    # odometry older than this (vs the scan) is not used, > 0 (s)
+    # odometry older than this (vs the scan) is not used, > 0 (s; > 0)
     odom_timeout_s: 2.0
     # longest constant-velocity extrapolation past the latest /odom (s; >= 0)
     odom_max_extrapolation_s: 1.5
     # correlative pre-alignment: auto (only without odometry), always, never (one of auto, always, never)
     coarse_search: auto
-    # KISS-ICP voxel size, > 0 (m)
+    # KISS-ICP voxel size (m; > 0)
     kiss_voxel_size_m: 0.15
-    # KISS-ICP local map radius, > 0 (m)
+    # KISS-ICP local map radius (m; > 0)
     kiss_max_range_m: 30.0
     # KISS-ICP points kept per voxel (>= 1)
     kiss_max_points_per_voxel: 20
     # KISS-ICP ICP iteration limit (>= 1)
     kiss_max_iterations: 100
-    # KISS-ICP adaptive threshold start value, > 0 (m)
+    # KISS-ICP adaptive threshold start value (m; > 0)
     kiss_initial_threshold_m: 1.0
     # KISS-ICP motion below which the threshold holds (m; >= 0)
     kiss_min_motion_m: 0.05
@@ -59,13 +59,13 @@ slam:
     degenerate_ratio_high: 0.08
     # detect loops and optimise the pose graph
     loop_closure: true
-    # look for loop candidates this close, > 0 (m)
+    # look for loop candidates this close (m; > 0)
     loop_search_radius_m: 4.0
     # candidates were passed at least this path ago (m; >= 0)
     loop_min_travel_m: 10.0
-    # share of scan points a closure must fit, > 0 (range [0, 1])
+    # share of scan points a closure must fit (> 0, <= 1)
     loop_min_inlier_fraction: 0.65
-    # hard bound of the grid side: memory stays bounded, > 0 (m)
+    # hard bound of the grid side: memory stays bounded (m; > 0)
     max_map_side_m: 400.0
     # fixed frame of the map and of /slam/pose
     map_frame: map
@@ -79,11 +79,11 @@ slam:
     free_thresh: 0.25
     # publish 0/100/-1 only (else graded 0..100)
     map_trinary: true
-    # period of /map (published when changed; > 0) (s)
+    # period of /map (published when changed; > 0) (s; > 0)
     map_publish_period_s: 1.0
-    # period of map→odom on /tf, > 0 (s)
+    # period of map→odom on /tf (s; > 0)
     transform_publish_period_s: 0.05
     # map→odom is post-dated by this much (as slam_toolbox does) so lookups at now succeed (s; >= 0)
     transform_timeout_s: 0.1
-    # wait this long (wall time) for base_frame→laser on /tf_static, then assume identity, > 0 (s)
+    # wait this long (wall time) for base_frame→laser on /tf_static, then assume identity (s; > 0)
     tf_wait_s: 2.0

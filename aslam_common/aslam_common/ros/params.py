@@ -36,6 +36,7 @@ _EMPTY = {'floats': Parameter.Type.DOUBLE_ARRAY, 'ints': Parameter.Type.INTEGER_
           'strs': Parameter.Type.STRING_ARRAY}
 STARTUP_ONLY = ('use_sim_time',)
 
+
 def descriptor(spec):
     """Return the ParameterDescriptor of a ParamSpec."""
     d = ParameterDescriptor(name=spec.name, description=spec.help(),
@@ -52,9 +53,14 @@ def descriptor(spec):
         if spec.type == 'int' and spec.low is not None and spec.high is not None:
             d.integer_range = [IntegerRange(from_value=int(spec.low), to_value=int(spec.high),
                                             step=0)]
+    constraints = []
+    if spec.gt is not None:
+        constraints.append(f'> {spec.gt:g}')
     if spec.choices:
-        d.additional_constraints = 'one of: ' + ', '.join(spec.choices)
+        constraints.append('one of: ' + ', '.join(spec.choices))
+    d.additional_constraints = '; '.join(constraints)
     return d
+
 
 def _plain(value):
     if value is None:
@@ -62,6 +68,7 @@ def _plain(value):
     if type(value).__name__ == 'array' or isinstance(value, list):
         return tuple(value)
     return value
+
 
 class NodeParameters:
     """The declared parameters of one node, as validated config objects."""
@@ -123,6 +130,7 @@ class NodeParameters:
             'parameters changed: ' + ', '.join(
                 f'{n}={v!r}' for vals in changes.values() for n, v in vals.items()))
         return SetParametersResult(successful=True)
+
 
 def values_from_yaml(path, node_name, config_classes):
     """Return {name: value} for the configs from a ROS parameter YAML's node section.

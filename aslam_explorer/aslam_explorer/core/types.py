@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 import enum
 import math
 
-from aslam_common.params import check, param, require, specs
+from aslam_common.params import check_fields, param, require
 
 
 class State(enum.IntEnum):
@@ -103,13 +103,6 @@ GOAL_FAULT_CODES = frozenset({FollowCode.BLOCKED, FollowCode.TIMEOUT})
 
 
 STRATEGIES = ('paper', 'nearest', 'explore_lite', 'info_gain')   # aslam_frontier's
-POSITIVE = ('max_iterations', 'arrival_tolerance_m', 'nominal_speed_mps',
-            'arrival_timeout_factor', 'progress_timeout_s', 'scan_silence_s', 'odom_silence_s',
-            'pose_silence_s', 'silence_limit_s', 'startup_timeout_s', 'request_timeout_s',
-            'max_consecutive_failures', 'max_home_attempts', 'save_timeout_s',
-            'home_tolerance_m')
-
-
 @dataclass(frozen=True)
 class ExplorerConfig:
     """Tuning of the loop; times are ROS time (simulated seconds in simulation)."""
@@ -121,40 +114,40 @@ class ExplorerConfig:
         'paper', 'goal-selection strategy passed to the frontier node; a change applies to the '
         'next SelectGoal of the running exploration too', choices=STRATEGIES, runtime=True)
     arrival_tolerance_m: float = param(
-        0.3, 'robot pose (SLAM) this close to the goal counts as arrived', unit='m', low=0.0)
+        0.3, 'robot pose (SLAM) this close to the goal counts as arrived', unit='m', gt=0.0)
     goal_tolerance_m: float = param(
         0.25, 'the planner may end the path this close to the goal', unit='m', low=0.0)
     nominal_speed_mps: float = param(
-        0.25, 'expected base speed, sets the per-goal arrival timeout', unit='m/s', low=0.0)
+        0.25, 'expected base speed, sets the per-goal arrival timeout', unit='m/s', gt=0.0)
     arrival_timeout_factor: float = param(
-        3.0, 'arrival timeout = factor * path length / nominal speed', low=0.0)
+        3.0, 'arrival timeout = factor * path length / nominal speed', gt=0.0)
     arrival_timeout_min_s: float = param(
         20.0, 'lower bound of the arrival timeout', unit='s', low=0.0)
     arrival_timeout_max_s: float = param(
         300.0, 'upper bound of the arrival timeout', unit='s', low=0.0)
     progress_timeout_s: float = param(
         30.0, 'no approach to the goal and no advance along the path for this long: goal '
-        'blacklisted', unit='s', low=0.0)
+        'blacklisted', unit='s', gt=0.0)
     progress_min_m: float = param(
         0.1, 'approach to the goal, or advance along the path, that counts as progress',
         unit='m', low=0.0)
-    scan_silence_s: float = param(3.0, 'no /scan for this long: pause', unit='s', low=0.0)
+    scan_silence_s: float = param(3.0, 'no /scan for this long: pause', unit='s', gt=0.0)
     odom_silence_s: float = param(
-        10.0, 'no /odom for this long: pause (LoRa telemetry is ~1-2 Hz)', unit='s', low=0.0)
+        10.0, 'no /odom for this long: pause (LoRa telemetry is ~1-2 Hz)', unit='s', gt=0.0)
     pose_silence_s: float = param(
         5.0, 'no robot pose (slam/pose or /tf map→odom with /odom) for this long: pause',
-        unit='s', low=0.0)
+        unit='s', gt=0.0)
     map_silence_s: float = param(
         0.0, 'no /map for this long: pause; 0 = off (SLAM publishes /map only when it changed)',
         unit='s', low=0.0)
     silence_limit_s: float = param(
         60.0, 'paused for this long: the exploration fails; a change applies to a pause under '
-        'way', unit='s', low=0.0, runtime=True)
+        'way', unit='s', low=0.0, runtime=True, gt=0.0)
     startup_timeout_s: float = param(
         60.0, 'first scan, odometry, map and pose must arrive within this; a change applies to '
-        'a start under way', unit='s', low=0.0, runtime=True)
+        'a start under way', unit='s', low=0.0, runtime=True, gt=0.0)
     request_timeout_s: float = param(
-        15.0, 'answer time allowed to a service call', unit='s', low=0.0)
+        15.0, 'answer time allowed to a service call', unit='s', gt=0.0)
     request_retries: int = param(
         3, 'retries of a service that does not answer before failing', low=0)
     retry_delay_s: float = param(
@@ -165,7 +158,7 @@ class ExplorerConfig:
         2, 'times the blacklist is cleared when only blacklisted goals remain', low=0)
     max_home_attempts: int = param(3, 'path attempts to the start pose before failing', low=1)
     home_tolerance_m: float = param(
-        0.35, 'this close to the start pose counts as home', unit='m', low=0.0)
+        0.35, 'this close to the start pose counts as home', unit='m', gt=0.0)
     home_retry_s: float = param(
         5.0, 'wait between attempts to plan home, so the map can settle', unit='s', low=0.0)
     revisit_radius_m: float = param(
@@ -184,7 +177,7 @@ class ExplorerConfig:
     map_wait_s: float = param(
         3.0, 'never wait longer than this for that map', unit='s', low=0.0)
     save_timeout_s: float = param(
-        30.0, 'answer time allowed to slam/save_map', unit='s', low=0.0)
+        30.0, 'answer time allowed to slam/save_map', unit='s', gt=0.0)
     replan_on_blocked: bool = param(
         True, 'while moving, re-plan to the same goal when the latest /map puts a lethal cell '
         '(robot radius + inflation margin) on the rest of the path; no path: the goal counts '
@@ -214,10 +207,7 @@ class ExplorerConfig:
         The ranges of every field are checked here too, so a config built in code (tests,
         the harness) is held to the same rules as one built from ROS parameters.
         """
-        for spec in specs(type(self)):
-            check(spec, getattr(self, spec.name))
-        for name in POSITIVE:
-            require(getattr(self, name) > 0, name, f'must be > 0, got {getattr(self, name)}')
+        check_fields(self)
         require(self.arrival_timeout_max_s >= self.arrival_timeout_min_s,
                 'arrival_timeout_max_s', 'must be >= arrival_timeout_min_s')
         return self

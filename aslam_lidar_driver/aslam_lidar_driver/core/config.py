@@ -26,9 +26,6 @@ from aslam_usp.limits import (
 from aslam_usp.profile import RANGE_ECHO_FORMAT, RANGE_FORMAT
 from aslam_usp.services import SectorFunction
 
-TIMEOUTS = ('connect_timeout_s', 'reply_timeout_s', 'stream_timeout_s', 'reconnect_backoff_s',
-            'reconnect_backoff_max_s')
-
 
 @dataclasses.dataclass(frozen=True)
 class DeviceSector:
@@ -62,23 +59,20 @@ class DriverConfig:
     range_max_m: float = param(250.0, 'LaserScan range_max; farther points become +inf',
                                unit='m', high=RANGE_CEILING_M)
     echo: bool = param(False, 'request echo amplitudes and publish them as intensities')
-    connect_timeout_s: float = param(2.0, 'TCP connect timeout, > 0', unit='s')
+    connect_timeout_s: float = param(2.0, 'TCP connect timeout', unit='s', gt=0.0)
     reply_timeout_s: float = param(2.0, 'timeout of each command reply, also the motor '
-                                   'spin-up limit, > 0', unit='s')
+                                   'spin-up limit', unit='s', gt=0.0)
     stream_timeout_s: float = param(1.0, 'no profile for this long = link lost, reconnect,'
-                                    ' > 0', unit='s')
+                                    '', unit='s', gt=0.0)
     reconnect_backoff_s: float = param(0.1, 'first wait before a reconnect, doubled per '
-                                       'failure, > 0', unit='s')
-    reconnect_backoff_max_s: float = param(1.0, 'longest wait between reconnects', unit='s')
+                                       'failure', unit='s', gt=0.0)
+    reconnect_backoff_max_s: float = param(1.0, 'longest wait between reconnects', unit='s',
+                                           gt=0.0)
 
     def validate(self):
         """Check the cross-field rules and everything the device would refuse."""
         require(str(self.host).strip(), 'host', 'must not be empty')
         require(str(self.frame_id).strip(), 'frame_id', 'must not be empty')
-        for name in TIMEOUTS:
-            value = getattr(self, name)
-            require(math.isfinite(value) and value > 0, name,
-                    f'{value} must be a positive number of seconds')
         require(self.reconnect_backoff_max_s >= self.reconnect_backoff_s,
                 'reconnect_backoff_max_s',
                 f'{self.reconnect_backoff_max_s} is below reconnect_backoff_s')

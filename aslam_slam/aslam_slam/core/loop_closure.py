@@ -15,7 +15,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from aslam_common import se2
-from aslam_common.params import check, param, require, specs
+from aslam_common.params import check_fields, param
 from aslam_slam.core.correlative import LikelihoodField, match
 from aslam_slam.core.scan_points import to_xyz
 
@@ -25,7 +25,7 @@ class LoopClosureConfig:
     """Loop search and verification settings."""
 
     enabled: bool = param(True, 'detect loops and optimise the pose graph')
-    search_radius_m: float = param(4.0, 'look for loop candidates this close, > 0', unit='m')
+    search_radius_m: float = param(4.0, 'look for loop candidates this close', unit='m', gt=0.0)
     min_travel_m: float = param(10.0, 'candidates were passed at least this path ago',
                                 unit='m', low=0.0)
     submap_keyframes: int = 5          # neighbours on each side of the candidate
@@ -39,8 +39,8 @@ class LoopClosureConfig:
     field_sigma_m: float = 0.06
     min_score: float = 0.45            # correlative score (mean likelihood) to try ICP
     inlier_distance_m: float = 0.10
-    min_inlier_fraction: float = param(0.65, 'share of scan points a closure must fit, > 0',
-                                       low=0.0, high=1.0)
+    min_inlier_fraction: float = param(0.65, 'share of scan points a closure must fit',
+                                       low=0.0, high=1.0, gt=0.0)
     min_points: int = 40
     max_candidates: int = 2
     attempt_every: int = 1             # try closures on every n-th keyframe
@@ -49,10 +49,7 @@ class LoopClosureConfig:
 
     def validate(self):
         """Raise ValueError (ParameterError for a parameter) naming the bad settings."""
-        for spec in specs(LoopClosureConfig):
-            check(spec, getattr(self, spec.name))
-        for name in ('search_radius_m', 'min_inlier_fraction'):
-            require(getattr(self, name) > 0.0, name, f'must be > 0, got {getattr(self, name)}')
+        check_fields(self)
         checks = {
             'submap_keyframes': self.submap_keyframes >= 0,
             'window_xy_m': 0.0 < self.window_xy_m <= self.max_window_xy_m,

@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-from aslam_common.params import check, param, require, specs
+from aslam_common.params import check_fields, param, require
 
 
 def probability_to_logodds(p):
@@ -26,7 +26,7 @@ def probability_to_logodds(p):
 class GridConfig:
     """Occupancy grid settings; the defaults make one observation decide a cell's state."""
 
-    resolution_m: float = param(0.05, 'occupancy grid cell size, > 0', unit='m')
+    resolution_m: float = param(0.05, 'occupancy grid cell size', unit='m', gt=0.0)
     hit_logodds: float = 2.0        # p = 0.88 after one hit (occupied at the 0.65 threshold)
     miss_logodds: float = -1.1      # p = 0.25 after one pass (free at the 0.25 threshold)
     min_logodds: float = -2.5
@@ -42,16 +42,13 @@ class GridConfig:
         True, 'a cell is hit in a scan only if more of its beams end in it than pass through '
         'it (within hit_free_margin_m of their ends): a few short returns do not thicken a wall')
     grow_margin_m: float = 4.0      # extra room added on each growth, so growth is rare
-    max_side_m: float = param(400.0, 'hard bound of the grid side: memory stays bounded, > 0',
-                              unit='m')
+    max_side_m: float = param(400.0, 'hard bound of the grid side: memory stays bounded',
+                              unit='m', gt=0.0)
     ray_step_fraction: float = 0.5  # ray sampling step as a fraction of the resolution
 
     def validate(self):
         """Raise ValueError (ParameterError for a parameter) naming the bad setting."""
-        for spec in specs(GridConfig):
-            check(spec, getattr(self, spec.name))
-        require(self.resolution_m > 0.0, 'resolution_m', f'must be > 0, got {self.resolution_m}')
-        require(self.max_side_m > 0.0, 'max_side_m', f'must be > 0, got {self.max_side_m}')
+        check_fields(self)
         require(self.hit_depth_m < self.resolution_m, 'hit_depth_m',
                 f'must be below the resolution {self.resolution_m}, got {self.hit_depth_m}')
         if not (self.hit_logodds > 0.0 > self.miss_logodds):

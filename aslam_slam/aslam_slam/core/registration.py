@@ -27,7 +27,7 @@ from kiss_icp.pybind import kiss_icp_pybind as kiss
 import numpy as np
 
 from aslam_common import se2
-from aslam_common.params import check, param, require, specs
+from aslam_common.params import check_fields, param, require
 from aslam_slam.core.degeneracy import (
     point_to_line_information,
     scan_normals,
@@ -41,15 +41,15 @@ from aslam_slam.core.scan_points import to_xyz
 class RegistrationConfig:
     """KISS-ICP settings for a 2D indoor LiDAR (peer_systems.md §4.3) plus degeneracy limits."""
 
-    max_range_m: float = param(30.0, 'KISS-ICP local map radius, > 0', unit='m')
-    voxel_size_m: float = param(0.15, 'KISS-ICP voxel size, > 0', unit='m')
+    max_range_m: float = param(30.0, 'KISS-ICP local map radius', unit='m', gt=0.0)
+    voxel_size_m: float = param(0.15, 'KISS-ICP voxel size', unit='m', gt=0.0)
     source_voxel_factor: float = 1.0  # KISS uses 1.5; sparse 2D scans need denser sources
     max_points_per_voxel: int = param(20, 'KISS-ICP points kept per voxel', low=1)
     max_iterations: int = param(100, 'KISS-ICP ICP iteration limit', low=1)
     convergence: float = 1e-4
     threads: int = param(1, 'KISS-ICP threads (0 = all cores)', low=0)
-    initial_threshold_m: float = param(1.0, 'KISS-ICP adaptive threshold start value, > 0',
-                                       unit='m')
+    initial_threshold_m: float = param(1.0, 'KISS-ICP adaptive threshold start value',
+                                       unit='m', gt=0.0)
     min_motion_m: float = param(0.05, 'KISS-ICP motion below which the threshold holds',
                                 unit='m', low=0.0)
     fixed_threshold_m: float = param(0.0, '> 0: fixed correspondence threshold (no adaptive '
@@ -71,10 +71,8 @@ class RegistrationConfig:
 
     def validate(self):
         """Raise ParameterError naming the first setting out of range."""
-        for spec in specs(RegistrationConfig):
-            check(spec, getattr(self, spec.name))
-        for name in ('max_range_m', 'voxel_size_m', 'initial_threshold_m', 'convergence'):
-            require(getattr(self, name) > 0.0, name, f'must be > 0, got {getattr(self, name)}')
+        check_fields(self)
+        require(self.convergence > 0.0, 'convergence', f'must be > 0, got {self.convergence}')
         require(self.source_voxel_factor >= 0.5, 'source_voxel_factor', 'must be >= 0.5')
         require(self.refine_iterations >= 0, 'refine_iterations', 'must be >= 0')
         require(self.refine_every >= 1, 'refine_every', 'must be >= 1')

@@ -10,7 +10,7 @@ robot stands at least ``distance_m`` (or ``angle_rad``) from the last keyframe. 
 from dataclasses import dataclass, fields
 import math
 
-from aslam_common.params import check, param, specs
+from aslam_common.params import check_fields, param
 
 
 @dataclass(frozen=True)
@@ -28,8 +28,7 @@ class RestConfig:
 
     def validate(self):
         """Raise ValueError naming the first setting out of range."""
-        for spec in specs(RestConfig):
-            check(spec, getattr(self, spec.name))
+        check_fields(self)
         for f in fields(self):
             value = getattr(self, f.name)
             if not (math.isfinite(value) and value >= 0):

@@ -20,7 +20,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from aslam_common import se2
-from aslam_common.params import check, param, require, specs
+from aslam_common.params import check_fields, param, require
 from aslam_slam.core.correlative import LikelihoodField, icp_inliers, match
 from aslam_slam.core.global_pass import (
     GlobalPassConfig,
@@ -62,7 +62,7 @@ class SlamConfig:
     map_update_angle_rad: float = param(0.5, '... or after this rotation', unit='rad', low=0.0)
     use_odometry: bool = param(True, 'use /odom as the registration motion prior')
     odom_timeout_s: float = param(2.0, 'odometry older than this (vs the scan) is not used, '
-                                  '> 0', unit='s')
+                                  '> 0', unit='s', gt=0.0)
     max_extrapolation_s: float = param(1.5, 'longest constant-velocity extrapolation past the '
                                        'latest /odom', unit='s', low=0.0)
     coarse_search: str = param('auto', 'correlative pre-alignment: auto (only without '
@@ -95,12 +95,9 @@ class SlamConfig:
 
     def validate(self):
         """Raise ValueError (ParameterError for a parameter) naming the bad setting."""
-        for spec in specs(SlamConfig):
-            check(spec, getattr(self, spec.name))
+        check_fields(self)
         require(self.range_max_m > self.range_min_m, 'range_max_m',
                 f'must be above range_min_m {self.range_min_m}, got {self.range_max_m}')
-        require(self.odom_timeout_s > 0.0, 'odom_timeout_s',
-                f'must be > 0, got {self.odom_timeout_s}')
         checks = {
             'coarse_window_xy_m': self.coarse_window_xy_m > 0.0,
             'coarse_window_yaw_rad': self.coarse_window_yaw_rad > 0.0,
