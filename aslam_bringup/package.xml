@@ -8,6 +8,7 @@
   <license>Apache-2.0</license>
 
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>aslam_common</exec_depend>
   <exec_depend>aslam_msgs</exec_depend>
   <exec_depend>aslam_sim</exec_depend>
   <exec_depend>aslam_lidar_driver</exec_depend>

@@ -14,15 +14,12 @@ from nav_msgs.msg import OccupancyGrid, Odometry
 import numpy as np
 from rclpy.action import ActionClient
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import UInt32
 
+from aslam_common.ros.qos import LATCHED_QOS
 from aslam_msgs.action import Explore
 from aslam_msgs.msg import ExplorationStatus, FrontierArray
-
-LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 def _t(stamp):
@@ -58,9 +55,9 @@ class RunMonitor(Node):
         self.create_subscription(PoseWithCovarianceStamped, 'slam/pose', self.on_slam_pose, 50)
         self.create_subscription(ExplorationStatus, 'exploration/status', self.on_status, 10)
         self.create_subscription(FrontierArray, 'frontiers', self.on_frontiers, 10)
-        self.create_subscription(UInt32, 'sim/collisions', self.on_collisions, LATCHED)
+        self.create_subscription(UInt32, 'sim/collisions', self.on_collisions, LATCHED_QOS)
         self.create_subscription(Clock, '/clock', self.on_clock, 10)
-        self.create_subscription(OccupancyGrid, 'map', self.on_map, LATCHED)
+        self.create_subscription(OccupancyGrid, 'map', self.on_map, LATCHED_QOS)
 
     def on_map(self, msg):
         self.map_msg = msg          # decoded only when coverage is sampled
