@@ -8,15 +8,13 @@ from action_msgs.msg import GoalStatus
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry, Path
 import pytest
-from rcl_interfaces.srv import SetParameters
 import rclpy
 from rclpy.action import ActionClient
 from rclpy.executors import SingleThreadedExecutor
-from rclpy.parameter import Parameter
 
 from aslam_msgs.action import FollowPath
 from aslam_msgs.msg import BaseStatus
-from aslam_testing import action_answers, first_answer, wait_for
+from aslam_testing import action_answers, param_client, wait_for
 
 R = FollowPath.Result
 
@@ -323,14 +321,8 @@ def test_map_frame_path_follows_map_to_odom_corrections(launch, sim_base, client
 
 def set_parameters(client, timeout=20.0, **values):
     """Set parameters of the running base_driver over DDS, as `ros2 param set` does."""
-    srv = client.node.create_client(SetParameters, '/base_driver/set_parameters')
-    assert wait_for(srv.service_is_ready, timeout, spin=client.spin)
-    request = SetParameters.Request(
-        parameters=[Parameter(k, value=v).to_parameter_msg() for k, v in values.items()])
-    answer = first_answer(srv, request, timeout, spin=client.spin)
-    assert answer is not None, 'no answer from /base_driver/set_parameters'
-    client.node.destroy_client(srv)
-    return answer.results
+    return param_client.set_parameters(client.node, 'base_driver', client.spin, timeout,
+                                       **values)
 
 
 @pytest.mark.parametrize('values, reason', [

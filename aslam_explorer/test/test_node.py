@@ -11,11 +11,10 @@ from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
 from nav_msgs.msg import OccupancyGrid, Odometry
 import numpy as np
 import pytest
-from rcl_interfaces.srv import GetParameters, SetParameters
+from rcl_interfaces.srv import GetParameters
 from rclpy.action import ActionClient, ActionServer, CancelResponse
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data
 from rclpy.task import Future
 from sensor_msgs.msg import LaserScan
@@ -24,7 +23,7 @@ from aslam_common.ros.qos import MAP_QOS
 from aslam_msgs.action import Explore, FollowPath
 from aslam_msgs.msg import ExplorationStatus
 from aslam_msgs.srv import PlanPath, SaveMap, SelectGoal
-from aslam_testing import action_answers, wait_for
+from aslam_testing import action_answers, param_client, wait_for
 
 MAP_TO_ODOM = (0.5, -0.3, 0.2)       # the fake SLAM's correction: odom differs from map
 
@@ -248,13 +247,7 @@ def test_cancelling_the_explore_goal_stops_the_base_and_aborts(rclpy_context, ex
 
 def set_parameters(node, spin, **values):
     """Set parameters of /explorer through its SetParameters service, as `ros2 param set` does."""
-    client = node.create_client(SetParameters, '/explorer/set_parameters')
-    assert wait_for(client.service_is_ready, 10, spin=spin)
-    future = client.call_async(SetParameters.Request(
-        parameters=[Parameter(k, value=v).to_parameter_msg() for k, v in values.items()]))
-    assert wait_for(future.done, 10, spin=spin), 'no answer from /explorer/set_parameters'
-    node.destroy_client(client)
-    return future.result().results
+    return param_client.set_parameters(node, 'explorer', spin, **values)
 
 
 @pytest.mark.timeout(90)

@@ -8,10 +8,9 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
 import pytest
-from rcl_interfaces.srv import GetParameters, SetParameters
+from rcl_interfaces.srv import GetParameters
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import LaserScan
 
@@ -22,7 +21,7 @@ from aslam_sim.raycast import Scanner, cast_rays
 from aslam_sim.robot import RobotBody
 from aslam_sim.simulation import Simulation
 from aslam_sim.world import World
-from aslam_testing import wait_for
+from aslam_testing import param_client, wait_for
 from aslam_usp.services import SensorMode, Service
 
 NOISE_STD_M = 0.01
@@ -223,10 +222,8 @@ def test_parameter_sets_at_runtime_are_refused_with_a_reason(start_node, listene
                                 ('motor_hz', 5, 'read-only'),
                                 ('motor_hz', 25, 'read-only'),
                                 ('range_max_m', -1.0, 'read-only')):
-        request = SetParameters.Request(
-            parameters=[Parameter(name, value=value).to_parameter_msg()])
-        (result,) = _call(listener, SetParameters, '/ld_oem_driver/set_parameters', request,
-                          listener.spin).results
+        (result,) = param_client.set_parameters(listener, 'ld_oem_driver', listener.spin,
+                                                **{name: value})
         assert not result.successful, (name, value)
         assert reason in result.reason, result.reason
     values = _call(listener, GetParameters, '/ld_oem_driver/get_parameters',

@@ -11,10 +11,8 @@ from geometry_msgs.msg import PoseWithCovarianceStamped, TransformStamped
 from nav_msgs.msg import OccupancyGrid, Odometry
 import numpy as np
 import pytest
-from rcl_interfaces.srv import SetParameters
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import LaserScan
 from std_msgs.msg import UInt32
@@ -25,7 +23,7 @@ from aslam_msgs.srv import SaveMap
 from aslam_sim.raycast import Scanner
 from aslam_sim.world import World
 from aslam_slam import conversions
-from aslam_testing import wait_for
+from aslam_testing import param_client, wait_for
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -54,15 +52,10 @@ class Rig(Node):
                                                  self.poses.append, 50)
         self.create_subscription(UInt32, '/slam/scans_integrated', self.counts.append, LATCHED)
         self.save = self.create_client(SaveMap, '/slam/save_map')
-        self.set_client = self.create_client(SetParameters, '/slam/set_parameters')
 
     def set_params(self, **values):
         """Set slam's parameters through its service (as ros2 param set); return the results."""
-        assert self.set_client.wait_for_service(timeout_sec=10.0)
-        future = self.set_client.call_async(SetParameters.Request(parameters=[
-            Parameter(k, value=v).to_parameter_msg() for k, v in values.items()]))
-        assert wait_for(future.done, 10.0, spin=self.spin), 'no answer from set_parameters'
-        return future.result().results
+        return param_client.set_parameters(self, 'slam', self.spin, **values)
 
     def _on_tf(self, msg):
         for tf in msg.transforms:
