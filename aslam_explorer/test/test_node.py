@@ -162,18 +162,24 @@ def explorer(launch):
     return lambda params: launch('aslam_explorer', 'explorer', params)
 
 
+def explore_client(stack, explorer_process):
+    """Spin the fake stack; return (executor, Explore client, spin) once the server answers."""
+    executor = SingleThreadedExecutor(context=stack.context)
+    executor.add_node(stack)
+    client = ActionClient(stack, Explore, 'explore')
+    spin = lambda t: executor.spin_once(timeout_sec=t)  # noqa: E731
+    assert wait_for(client.server_is_ready, 30, spin=spin), explorer_process.output()
+    assert action_answers(client, 20, spin=spin), explorer_process.output()
+    return executor, client, spin
+
+
 @pytest.mark.timeout(90)
 def test_explore_action_runs_the_loop_against_the_services(rclpy_context, explorer):
     explorer = explorer({
         'arrival_tolerance_m': 0.2, 'map_settle_s': 0.0, 'map_wait_s': 0.3,
         'request_timeout_s': 5.0, 'tick_period_s': 0.05})
     stack = FakeStack(rclpy_context, goals=[(9.0, 0.0), (1.5, 0.0), (1.5, 1.0)])
-    executor = SingleThreadedExecutor(context=rclpy_context)
-    executor.add_node(stack)
-    client = ActionClient(stack, Explore, 'explore')
-    spin = lambda t: executor.spin_once(timeout_sec=t)  # noqa: E731
-    assert wait_for(client.server_is_ready, 30, spin=spin), explorer.output()
-    assert action_answers(client, 20, spin=spin), explorer.output()
+    executor, client, spin = explore_client(stack, explorer)
 
     feedback = []
     goal = Explore.Goal(use_aoi=True, aoi_x_min=-1.0, aoi_x_max=1.0, aoi_y_min=-1.0,
@@ -223,12 +229,7 @@ def test_cancelling_the_explore_goal_stops_the_base_and_aborts(rclpy_context, ex
                      'segment_m': 0.0})
     stack = FakeStack(rclpy_context, goals=[(3.0, 0.0)])
     stack.speed_mps = 0.05                           # slow enough to be cancelled on the way
-    executor = SingleThreadedExecutor(context=rclpy_context)
-    executor.add_node(stack)
-    client = ActionClient(stack, Explore, 'explore')
-    spin = lambda t: executor.spin_once(timeout_sec=t)  # noqa: E731
-    assert wait_for(client.server_is_ready, 30, spin=spin), node.output()
-    assert action_answers(client, 20, spin=spin), node.output()
+    executor, client, spin = explore_client(stack, node)
     sent = client.send_goal_async(Explore.Goal())
     assert wait_for(sent.done, 10, spin=spin) and sent.result().accepted
     handle = sent.result()
@@ -256,12 +257,7 @@ def test_runtime_parameters_change_the_running_exploration(rclpy_context, explor
                      'tick_period_s': 0.05, 'segment_m': 0.0})
     stack = FakeStack(rclpy_context, goals=[(1.5, 0.0), (1.5, 1.0), (0.5, 1.0), (0.5, 0.5)])
     stack.speed_mps = 0.5
-    executor = SingleThreadedExecutor(context=rclpy_context)
-    executor.add_node(stack)
-    client = ActionClient(stack, Explore, 'explore')
-    spin = lambda t: executor.spin_once(timeout_sec=t)  # noqa: E731
-    assert wait_for(client.server_is_ready, 30, spin=spin), node.output()
-    assert action_answers(client, 20, spin=spin), node.output()
+    executor, client, spin = explore_client(stack, node)
     sent = client.send_goal_async(Explore.Goal())
     assert wait_for(sent.done, 10, spin=spin) and sent.result().accepted
     result_future = sent.result().get_result_async()
@@ -339,12 +335,7 @@ def test_silence_limit_set_while_paused_applies_to_the_pause(rclpy_context, expl
                      'scan_silence_s': 0.5, 'segment_m': 0.0})
     stack = FakeStack(rclpy_context, goals=[(3.0, 0.0)])
     stack.speed_mps = 0.05
-    executor = SingleThreadedExecutor(context=rclpy_context)
-    executor.add_node(stack)
-    client = ActionClient(stack, Explore, 'explore')
-    spin = lambda t: executor.spin_once(timeout_sec=t)  # noqa: E731
-    assert wait_for(client.server_is_ready, 30, spin=spin), node.output()
-    assert action_answers(client, 20, spin=spin), node.output()
+    executor, client, spin = explore_client(stack, node)
     sent = client.send_goal_async(Explore.Goal())
     assert wait_for(sent.done, 10, spin=spin) and sent.result().accepted
     result_future = sent.result().get_result_async()
