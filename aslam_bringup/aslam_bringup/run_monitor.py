@@ -17,17 +17,10 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import UInt32
 
+from aslam_common.ros.conversions import stamp_s, yaw_of
 from aslam_common.ros.qos import LATCHED_QOS
 from aslam_msgs.action import Explore
 from aslam_msgs.msg import ExplorationStatus, FrontierArray
-
-
-def _t(stamp):
-    return stamp.sec + stamp.nanosec * 1e-9
-
-
-def _yaw(q):
-    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
 
 
 class RunMonitor(Node):
@@ -90,28 +83,28 @@ class RunMonitor(Node):
         cov = coverage(world, data, info.width, info.height, info.resolution,
                        (info.origin.position.x, info.origin.position.y), aoi=aoi,
                        start_xy=start_xy, robot_radius_m=robot_radius_m)
-        stamp = _t(msg.header.stamp)
+        stamp = stamp_s(msg.header.stamp)
         self.truth_coverage_timeline.append((stamp, round(cov.aoi_pct, 3),
                                              round(self.path_at(stamp), 3)))
         return cov
 
     def on_clock(self, msg):
-        self.sim_time = _t(msg.clock)
+        self.sim_time = stamp_s(msg.clock)
 
     def on_ground_truth(self, msg):
         p, q = msg.pose.pose.position, msg.pose.pose.orientation
         if self.ground_truth:
             _, x0, y0, _ = self.ground_truth[-1]
             self.path_m += math.hypot(p.x - x0, p.y - y0)
-        t = _t(msg.header.stamp)
-        self.ground_truth.append((t, p.x, p.y, _yaw(q)))
+        t = stamp_s(msg.header.stamp)
+        self.ground_truth.append((t, p.x, p.y, yaw_of(q)))
         if not self.path_log[0] or t > self.path_log[0][-1]:
             self.path_log[0].append(t)
             self.path_log[1].append(self.path_m)
 
     def on_slam_pose(self, msg):
         p, q = msg.pose.pose.position, msg.pose.pose.orientation
-        self.trajectory.append((_t(msg.header.stamp), p.x, p.y, _yaw(q)))
+        self.trajectory.append((stamp_s(msg.header.stamp), p.x, p.y, yaw_of(q)))
 
     def on_collisions(self, msg):
         self.collisions = int(msg.data)
@@ -124,7 +117,7 @@ class RunMonitor(Node):
     def on_status(self, msg):
         self.status = msg
         self.status_wall = time.monotonic()
-        t = _t(msg.header.stamp)
+        t = stamp_s(msg.header.stamp)
         if not self.coverage_timeline or t - self.coverage_timeline[-1][0] >= 1.0:
             self.coverage_timeline.append((t, float(msg.coverage_pct)))
         if msg.state == ExplorationStatus.RETURNING_HOME and self.exploration_path_m is None:

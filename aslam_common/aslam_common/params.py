@@ -13,7 +13,7 @@ behind a name prefix). Everything else reads that one source:
 No rclpy here: the same configs serve the nodes, the offline tools and the tests.
 """
 
-from dataclasses import dataclass, field, fields, is_dataclass
+from dataclasses import dataclass, field, fields
 import math
 
 TYPES = ('bool', 'int', 'float', 'str', 'floats', 'ints', 'strs')
@@ -294,12 +294,7 @@ def markdown_table(config_classes):
     return '\n'.join(rows) + '\n'
 
 
-def is_config(cls):
-    """Return True when cls is a dataclass made of param()/nested() fields."""
-    return is_dataclass(cls) and any(
-        'aslam_param' in f.metadata or 'aslam_nested' in f.metadata for f in fields(cls))
 
-
-__all__ = ['ParamSpec', 'ParameterError', 'check', 'check_fields', 'from_values', 'is_config',
+__all__ = ['ParamSpec', 'ParameterError', 'check', 'check_fields', 'from_values',
            'markdown_table', 'nested', 'param', 'replace', 'require', 'spec_map', 'specs',
            'to_values', 'yaml_text']

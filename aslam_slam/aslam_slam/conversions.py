@@ -10,6 +10,7 @@ import numpy as np
 from tf2_msgs.msg import TFMessage
 
 from aslam_common import se2
+from aslam_common.ros.conversions import stamp_s
 
 
 def time_msg(stamp_s):
@@ -19,11 +20,6 @@ def time_msg(stamp_s):
     if nanosec >= 1_000_000_000:
         sec, nanosec = sec + 1, nanosec - 1_000_000_000
     return Time(sec=int(sec), nanosec=nanosec)
-
-
-def stamp_s(stamp):
-    """Convert builtin_interfaces/Time to float seconds."""
-    return stamp.sec + stamp.nanosec * 1e-9
 
 
 def scan_arrays(msg):

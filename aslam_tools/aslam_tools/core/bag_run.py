@@ -8,12 +8,13 @@ definitions stored in the bag, so aslam_msgs need not be installed to read it.
 """
 
 from dataclasses import dataclass, field
-import math
 import pathlib
 
 import numpy as np
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
+
+from aslam_common import se2
 
 MAP_TOPIC = '/map'
 POSE_TOPICS = ('/slam/pose', '/odom')
@@ -36,7 +37,7 @@ class BagRun:
 
 
 def _yaw(q):
-    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+    return se2.quaternion_to_yaw(q.x, q.y, q.z, q.w)
 
 
 def _stamp_s(header):
