@@ -36,6 +36,7 @@ COPY aslam_explorer /aslam/src/aslam_explorer
 COPY aslam_sim /aslam/src/aslam_sim
 COPY aslam_bringup /aslam/src/aslam_bringup
 COPY aslam_tools /aslam/src/aslam_tools
+COPY aslam_eval /aslam/src/aslam_eval
 RUN source /opt/ros/jazzy/setup.bash && colcon build --base-paths src
 
 COPY docker/entrypoint.sh /entrypoint.sh

@@ -1,0 +1,1 @@
+"""Evaluation at scale: headless lockstep explorations, generated buildings, oracle tours, sweeps."""
