@@ -47,6 +47,7 @@ class World:
         self.resolution = float(resolution)
         self.origin_xy = (float(origin_xy[0]), float(origin_xy[1]))
         self.name = str(name)
+        self.meta = {}          # free-form facts about the world (a generator's kind, seed...)
         self.aoi = tuple(float(v) for v in aoi) if aoi is not None else self.bounds()
         self._clearance_cells = None
         self._reachable_cache = {}
@@ -81,7 +82,8 @@ class World:
         """Read a nav2 map; unknown (between-threshold) cells count as wall for ground truth.
 
         Optional extra keys written by save_yaml: ``aslam_start_pose``, ``aslam_aoi``,
-        ``aslam_glass_map`` (a second map yaml whose occupied cells are glass).
+        ``aslam_glass_map`` (a second map yaml whose occupied cells are glass), ``aslam_meta``
+        (a mapping, read into ``meta``).
         """
         path = pathlib.Path(path)
         try:
@@ -105,8 +107,13 @@ class World:
         for key, value, size in (('aslam_start_pose', start, 3), ('aslam_aoi', aoi, 4)):
             if value is not None and (not isinstance(value, list) or len(value) != size):
                 raise WorldError(f'{path}: {key} must be a list of {size} numbers')
-        return cls(m.data != map_io.FREE, m.resolution, m.origin_xy, start, aoi, glass,
-                   m.extra.get('aslam_name', path.stem))
+        meta = m.extra.get('aslam_meta') or {}
+        if not isinstance(meta, dict):
+            raise WorldError(f'{path}: aslam_meta must be a mapping')
+        world = cls(m.data != map_io.FREE, m.resolution, m.origin_xy, start, aoi, glass,
+                    m.extra.get('aslam_name', path.stem))
+        world.meta = meta
+        return world
 
     def save_yaml(self, path):
         """Write the world as a nav2 map (+ glass map); World.from_yaml reads it back exactly."""
@@ -120,6 +127,8 @@ class World:
             map_io.save_map(glass_prefix, np.where(self.glass, 100, 0).astype(np.int8),
                             self.resolution, self.origin_xy)
             extra['aslam_glass_map'] = glass_prefix.name + '.yaml'
+        if self.meta:
+            extra['aslam_meta'] = dict(self.meta)
         data = np.where(self.occupied, map_io.OCCUPIED, map_io.FREE).astype(np.int8)
         return map_io.save_map(prefix, data, self.resolution, self.origin_xy, extra=extra)
 
