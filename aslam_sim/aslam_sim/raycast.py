@@ -154,6 +154,29 @@ def cast_rays(world, x, y, world_angles_rad, max_range_m, glass_transmit_prob=0.
     return ranges
 
 
+def cast_discs(x, y, world_angles_rad, discs):
+    """Return per angle the distance (m) from (x, y) to the nearest disc it hits, inf if none.
+
+    discs: (N, 3) x, y, radius. A ray starting inside a disc hits it at distance 0.
+    """
+    angles = np.asarray(world_angles_rad, dtype=np.float64).ravel()
+    discs = np.asarray(discs, dtype=np.float64).reshape(-1, 3)
+    out = np.full(angles.size, np.inf)
+    if not discs.size:
+        return out
+    c, s = np.cos(angles)[:, None], np.sin(angles)[:, None]
+    px, py = discs[:, 0] - x, discs[:, 1] - y
+    along = c * px[None, :] + s * py[None, :]                   # (beams, discs)
+    # squared distance from each disc centre to each ray's line, against the radius squared
+    gap2 = discs[:, 2] ** 2 - (px * px + py * py)[None, :] + along * along
+    with np.errstate(invalid='ignore'):
+        half = np.sqrt(gap2)
+    t = np.where(gap2 >= 0.0, along - half, np.inf)
+    far = along + half
+    t = np.where(t < 0.0, np.where(far >= 0.0, 0.0, np.inf), t)
+    return np.min(t, axis=1, initial=np.inf)
+
+
 def cast_rays_naive(world, x, y, world_angles_rad, max_range_m):
     """Per-beam Python grid traversal (Amanatides-Woo), no glass: the benchmark baseline."""
     res = world.resolution
@@ -210,11 +233,17 @@ class Scanner:
         # default beams: n_beams evenly over a full turn starting at -pi (LaserScan angle_min)
         self.angles_rad = -math.pi + np.arange(self.n_beams) * (2.0 * math.pi / self.n_beams)
 
-    def scan(self, x, y, yaw, angles_rad=None):
-        """Return ranges (m) seen from sensor pose (x, y, yaw); np.inf where nothing returns."""
+    def scan(self, x, y, yaw, angles_rad=None, discs=None):
+        """Return ranges (m) seen from sensor pose (x, y, yaw); np.inf where nothing returns.
+
+        discs: optional (N, 3) x, y, radius of round bodies (walking people) that a beam
+        hits like a wall: each beam returns the nearer of its wall and its disc hit.
+        """
         angles = self.angles_rad if angles_rad is None else np.asarray(angles_rad, dtype=float)
         ranges = cast_rays(self.world, x, y, angles + yaw, self.range_max_m,
                            self.glass_transmit_prob, self.rng)
+        if discs is not None and len(discs):
+            ranges = np.minimum(ranges, cast_discs(x, y, angles + yaw, discs))
         if self.noise_std_m > 0:
             finite = np.isfinite(ranges)
             ranges[finite] += self.rng.normal(0.0, self.noise_std_m, int(finite.sum()))

@@ -9,6 +9,10 @@ reference/ros2_conventions.md §4.3) with L = lx + ly:
 The encoders (``wheel_angles_rad``) measure the commanded wheel motion; the body really moves
 by those wheel speeds times (1 + bias + noise) per wheel, so odometry integrated from the
 encoders drifts from ``true_pose`` like a real mecanum base on a slippery floor.
+
+Walking people (discs passed to ``step``) stop the body like a wall when its own motion takes
+it into one: that counts in ``collisions`` (and ``people_collisions``). A person walking into
+the robot is not the robot's fault: such contacts count in ``people_contacts`` only.
 """
 
 from dataclasses import dataclass
@@ -136,6 +140,9 @@ class RobotBody:
         self.target_velocity = (0.0, 0.0, 0.0)     # set by set_body_velocity, clipped
         self.collisions = 0
         self.stopped_by_collision = False
+        self.people_collisions = 0    # contacts the robot's motion made (also in collisions)
+        self.people_contacts = 0      # persons who walked into the robot (not in collisions)
+        self._person_contact = set()  # disc indices in contact now
         self.distance_travelled_m = 0.0
         self.start_collision_free = world.is_free_disc(self.true_pose[0], self.true_pose[1],
                                                        self.radius_m)
@@ -167,8 +174,48 @@ class RobotBody:
             float(np.clip(vy, -lim.max_vy_mps, lim.max_vy_mps)),
             float(np.clip(wz, -lim.max_wz_radps, lim.max_wz_radps)))
 
-    def step(self, dt_s):
-        """Advance dt_s: ramp towards the target twist, move unless that collides."""
+    def step(self, dt_s, discs=None):
+        """Advance dt_s: ramp towards the target twist, move unless that collides.
+
+        discs: optional (N, 3) x, y, radius of people, in the same order every step (the
+        index is the person); None behaves exactly as a world without people.
+        """
+        if discs is None:
+            self._move(dt_s, None)
+            return
+        discs = np.asarray(discs, dtype=float).reshape(-1, 3)
+        self._move(dt_s, discs)
+        self._update_person_contacts(discs)
+
+    def _into_person(self, new_pose, discs):
+        """Return True (and count new collisions) if new_pose moves the body into a person."""
+        if not len(discs):
+            return False
+        reach = self.radius_m + discs[:, 2]
+        d_new = np.hypot(discs[:, 0] - new_pose[0], discs[:, 1] - new_pose[1])
+        d_old = np.hypot(discs[:, 0] - self.true_pose[0], discs[:, 1] - self.true_pose[1])
+        hit = (d_new < reach) & (d_new < d_old)
+        for i in np.flatnonzero(hit).tolist():
+            if i not in self._person_contact:      # count each contact event once
+                self._person_contact.add(i)
+                self.collisions += 1
+                self.people_collisions += 1
+        return bool(hit.any())
+
+    def _update_person_contacts(self, discs):
+        """Count persons newly touching the body; end contacts once CONTACT_MARGIN_M clear."""
+        x, y = self.true_pose[:2]
+        reach = self.radius_m + discs[:, 2]
+        d = np.hypot(discs[:, 0] - x, discs[:, 1] - y)
+        for i in np.flatnonzero(d < reach).tolist():
+            if i not in self._person_contact:
+                self._person_contact.add(i)
+                self.people_contacts += 1
+        for i in list(self._person_contact):
+            if i >= len(discs) or d[i] >= reach[i] + CONTACT_MARGIN_M:
+                self._person_contact.discard(i)
+
+    def _move(self, dt_s, discs):
         lim = self.limits
         cvx, cvy, cwz = self.commanded_velocity
         tvx, tvy, twz = self.target_velocity
@@ -199,6 +246,11 @@ class RobotBody:
             new_pose = slid
             vx, vy, wz = _body_twist_between(self.true_pose, new_pose, dt_s)
             w_cmd = wheel_speeds(vx, vy, wz, self.geometry)
+        if discs is not None and self._into_person(new_pose, discs):
+            # a person in the way: the body stops dead and the wheels stall, as at a wall
+            self.commanded_velocity = (0.0, 0.0, 0.0)
+            self.body_velocity = (0.0, 0.0, 0.0)
+            return
         if self.stopped_by_collision and self.world.is_free_disc(
                 new_pose[0], new_pose[1], self.radius_m + CONTACT_MARGIN_M):
             self.stopped_by_collision = False      # clear of the wall: the contact is over

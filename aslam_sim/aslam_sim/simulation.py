@@ -10,6 +10,8 @@ import math
 import threading
 import time
 
+import numpy as np
+
 from .clock import SimClock
 from .raycast import Scanner
 from .robot import RobotBody
@@ -23,7 +25,7 @@ class Simulation:
     """World + robot + scanner + clock, stepped by run() (or step() in tests)."""
 
     def __init__(self, world, robot=None, scanner=None, clock=None, dt_s=PHYSICS_DT_S,
-                 laser_mount=(0.0, 0.0, 0.0), max_lag_s=1.0):
+                 laser_mount=(0.0, 0.0, 0.0), max_lag_s=1.0, people=None):
         if not dt_s > 0:
             raise ValueError(f'dt_s must be > 0, got {dt_s}')
         self.world = world
@@ -31,6 +33,7 @@ class Simulation:
         self.scanner = scanner if scanner is not None else Scanner(world)
         self.clock = clock if clock is not None else SimClock()
         self.dt_s = float(dt_s)
+        self.people = people     # aslam_sim.people.People or None: stepped with the robot
         self.laser_mount = tuple(float(v) for v in laser_mount)
         self.max_lag_s = float(max_lag_s)
         self.lag_resets = 0          # times the loop fell > max_lag_s behind and gave up on it
@@ -67,6 +70,11 @@ class Simulation:
         with self.lock:
             return self.robot.collisions
 
+    def people_discs(self):
+        """Return the walking people as an (N, 3) array x, y, radius (empty without people)."""
+        with self.lock:
+            return self.people.discs() if self.people is not None else np.zeros((0, 3))
+
     def set_body_velocity(self, vx, vy, wz):
         """Command the body twist (body frame, m/s and rad/s; clipped to the robot's limits)."""
         with self.lock:
@@ -81,7 +89,9 @@ class Simulation:
                     'wheel_angles_rad': r.wheel_angles_rad.copy(),
                     'odom_pose': r.odom_pose, 'collisions': r.collisions,
                     'stopped_by_collision': r.stopped_by_collision,
-                    'distance_travelled_m': r.distance_travelled_m}
+                    'distance_travelled_m': r.distance_travelled_m,
+                    'people_collisions': r.people_collisions,
+                    'people_contacts': r.people_contacts}
 
     def laser_pose(self):
         """Return the laser's world pose from the true robot pose and laser_mount (x, y, yaw)."""
@@ -91,17 +101,23 @@ class Simulation:
         return (x + c * mx - s * my, y + s * mx + c * my, th + myaw)
 
     def scan_from_robot(self, angles_rad=None):
-        """Return ranges (m, inf = no return) seen now from the true laser pose."""
+        """Return ranges (m, inf = no return) seen now from the true laser pose, people too."""
         x, y, yaw = self.laser_pose()
+        discs = self.people_discs() if self.people is not None else None
         with self._scan_lock:   # the scanner's random generator is not thread-safe
-            return self.scanner.scan(x, y, yaw, angles_rad)
+            return self.scanner.scan(x, y, yaw, angles_rad, discs=discs)
 
     # ---- stepping -------------------------------------------------------------------------
 
     def step(self):
         """Advance physics and sim time by one dt."""
         with self.lock:         # the clock moves with the state: snapshots see both at once
-            self.robot.step(self.dt_s)
+            if self.people is not None:
+                x, y, _ = self.robot.true_pose
+                self.people.step(self.dt_s, robot_disc=(x, y, self.robot.radius_m))
+                self.robot.step(self.dt_s, self.people.discs())
+            else:
+                self.robot.step(self.dt_s)
             self.steps += 1
             self.clock.advance(self.dt_s)
 
