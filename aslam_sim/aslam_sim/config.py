@@ -17,6 +17,9 @@ class SimConfig:
 
     world: str = param('paper_corridor', 'built-in world name or a nav2 map yaml path')
     seed: int = param(0, 'random seed for slip, scan noise, dropout and glass', low=0)
+    people: int = param(0, 'walking people: 0.4 m discs at up to 1 m/s, seen by the LiDAR',
+                        low=0, high=100)
+    people_seed: int = param(0, "random seed of the people's start places and walks", low=0)
     speed: float = param(1.0, 'sim seconds per wall second, > 0; a change applies at once',
                          runtime=True, gt=0.0)
     start_time_s: float = param(0.0, 'sim time at start', unit='s', low=0.0)

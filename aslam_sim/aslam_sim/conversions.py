@@ -6,6 +6,7 @@ from builtin_interfaces.msg import Time
 from geometry_msgs.msg import TransformStamped
 from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock
+from visualization_msgs.msg import Marker, MarkerArray
 
 try:
     from tf2_msgs.msg import TFMessage
@@ -14,6 +15,8 @@ except ImportError:   # no tf2_msgs wheel for pip installs: /tf is then not publ
 
 MAP_FRAME = 'map'
 GROUND_TRUTH_FRAME = 'sim_ground_truth'
+PERSON_HEIGHT_M = 1.7
+PERSON_RGBA = (1.0, 0.55, 0.0, 0.9)
 
 
 def time_msg(t_s):
@@ -61,3 +64,25 @@ def ground_truth_tf(t_s, pose):
     r = tf.transform.rotation
     r.x, r.y, r.z, r.w = yaw_quaternion(yaw)
     return TFMessage(transforms=[tf])
+
+
+def people_markers(t_s, discs):
+    """Return a MarkerArray with one cylinder per person (id = index) in map."""
+    out = MarkerArray()
+    for i, (x, y, r) in enumerate(discs):
+        m = Marker()
+        m.header.stamp = time_msg(t_s)
+        m.header.frame_id = MAP_FRAME
+        m.ns = 'people'
+        m.id = i
+        m.type = Marker.CYLINDER
+        m.action = Marker.ADD
+        m.pose.position.x = float(x)
+        m.pose.position.y = float(y)
+        m.pose.position.z = PERSON_HEIGHT_M / 2.0
+        m.pose.orientation.w = 1.0
+        m.scale.x = m.scale.y = 2.0 * float(r)
+        m.scale.z = PERSON_HEIGHT_M
+        m.color.r, m.color.g, m.color.b, m.color.a = PERSON_RGBA
+        out.markers.append(m)
+    return out

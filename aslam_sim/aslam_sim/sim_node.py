@@ -1,5 +1,8 @@
 """ROS node `sim`: runs the Simulation and publishes /clock, ground truth and collisions.
 
+With ``people`` > 0 walking people share the world: the LiDAR sees them and their discs are
+published on /sim/people (visualization_msgs/MarkerArray) with the ground truth.
+
 The node paces itself on the wall clock (a steady-clock timer publishes /clock every
 clock_period_s) and never on sim time, whatever use_sim_time says. Device emulators (LD-OEM
 TCP server, base firmware on a pty) are plug-ins started when their port parameter is set.
@@ -15,6 +18,7 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import UInt32
+from visualization_msgs.msg import MarkerArray
 
 from aslam_common.params import ParameterError
 from aslam_common.ros.params import NodeParameters
@@ -26,6 +30,7 @@ from .base_emulator import BaseFirmwareEmulator
 from .clock import SimClock
 from .config import SimConfig
 from .ld_oem_emulator import LdOemEmulator
+from .people import People, PeopleError
 from .raycast import Scanner
 from .robot import RobotBody
 from .simulation import Simulation
@@ -57,6 +62,9 @@ class SimNode(Node):
         else:
             self.get_logger().warning('tf2_msgs is not installed: no map→sim_ground_truth TF')
         self.collisions_pub = self.create_publisher(UInt32, 'sim/collisions', LATCHED_QOS)
+        self.people_pub = None
+        if self.sim.people is not None:
+            self.people_pub = self.create_publisher(MarkerArray, 'sim/people', 10)
         self._last_collisions = None
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(self.p.clock_period_s, self._publish_clock, clock=steady)
@@ -74,7 +82,8 @@ class SimNode(Node):
         w = self.sim.world
         self.get_logger().info(
             f'world {w.name} {w.shape[1]}x{w.shape[0]} @ {w.resolution} m, start '
-            f'{tuple(round(v, 3) for v in self.sim.robot.true_pose)}, speed {self.p.speed}')
+            f'{tuple(round(v, 3) for v in self.sim.robot.true_pose)}, speed {self.p.speed}, '
+            f'people {self.p.people}')
 
     # ---- parameters -----------------------------------------------------------------------
 
@@ -113,7 +122,14 @@ class SimNode(Node):
                           dropout_prob=p.scan_dropout_prob,
                           glass_transmit_prob=p.glass_transmit_prob, seed=p.seed + 1)
         clock = SimClock(p.speed, p.start_time_s)
-        return Simulation(world, robot, scanner, clock, laser_mount=p.laser_mount)
+        people = None
+        if p.people:
+            try:
+                people = People(world, p.people, seed=p.people_seed, avoid_xy=start[:2])
+            except PeopleError as exc:
+                raise ParameterError('people', str(exc)) from exc
+        return Simulation(world, robot, scanner, clock, laser_mount=p.laser_mount,
+                          people=people)
 
     def _start_plugins(self):
         """Start the device emulators asked for; a port that cannot be served is a bad value."""
@@ -162,6 +178,9 @@ class SimNode(Node):
                     self.tf_pub.publish(conversions.ground_truth_tf(t, state['true_pose']))
                 if state['collisions'] != self._last_collisions:
                     self._publish_collisions()
+                if self.people_pub is not None:
+                    self.people_pub.publish(conversions.people_markers(
+                        t, self.sim.people_discs()))
             except Exception:  # noqa: BLE001 - the context is shutting down under us
                 if not rclpy.ok(context=self.context):
                     break

@@ -7,6 +7,10 @@ sim:
     world: paper_corridor
     # random seed for slip, scan noise, dropout and glass (>= 0)
     seed: 0
+    # walking people: 0.4 m discs at up to 1 m/s, seen by the LiDAR (range [0, 100])
+    people: 0
+    # random seed of the people's start places and walks (>= 0)
+    people_seed: 0
     # sim seconds per wall second, > 0; a change applies at once (> 0)
     speed: 1.0
     # sim time at start (s; >= 0)
