@@ -8,7 +8,7 @@ from . import hall, office, warehouse
 from .plan import Rect
 
 WALL_M = 0.2
-ZONE_MIN_M = 10.0
+ZONE_MIN_M = 8.0
 ZONE_KINDS = (('office', office.build), ('warehouse', warehouse.build), ('hall', hall.build))
 
 
