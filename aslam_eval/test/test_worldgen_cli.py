@@ -41,12 +41,21 @@ def test_default_name_and_no_png(tmp_path):
     (['--kind', 'office', '--seed', '1', '--name', 'a/b'], '--name'),
     (['--seed', '1'], '--kind'),
 ])
-def test_bad_options_exit_2_with_one_line(tmp_path, args, word):
-    out = run(*args, '--out', str(tmp_path))
+def test_bad_options_exit_2_with_one_line(tmp_path, capsys, args, word):
+    try:
+        code = make_world.main(args + ['--out', str(tmp_path)])
+    except SystemExit as exc:
+        code = exc.code
+    assert code == 2
+    err = capsys.readouterr().err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and word in lines[0], err
+
+
+def test_bad_kind_as_a_program_is_one_line_without_traceback(tmp_path):
+    out = run('--kind', 'castle', '--seed', '1', '--out', str(tmp_path))
     assert out.returncode == 2
-    lines = out.stderr.strip().splitlines()
-    assert len(lines) == 1 and word in lines[0], out.stderr
-    assert 'Traceback' not in out.stderr
+    assert out.stderr.count('\n') == 1 and '--kind' in out.stderr, out.stderr
 
 
 def test_unwritable_out_is_a_one_line_error(tmp_path):
