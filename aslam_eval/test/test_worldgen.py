@@ -27,6 +27,10 @@ def test_every_seed_passes_the_checks(kind):
         assert world.meta['connected_share'] >= checks.MIN_CONNECTED_SHARE
         x, y, _ = world.start_pose
         assert world.is_free_disc(x, y, checks.INFLATED_RADIUS_M)
+        doors = world.meta['door_width_m']
+        assert not doors or 0.8 - 1e-9 <= doors[0] <= doors[1] <= 1.2 + 1e-9, doors
+        openings = world.meta['opening_width_m']
+        assert not openings or 2.0 - 1e-9 <= openings[0] <= openings[1] <= 4.0 + 1e-9
 
 
 @pytest.mark.parametrize('kind', KINDS)
@@ -74,6 +78,9 @@ def test_bad_inputs_raise_a_clear_error(kind, seed, size, message):
 def test_kinds_contain_what_they_promise():
     office = worldgen.generate('office', 2, (30, 20)).meta
     assert office['rooms'] >= 6 and office['corridors'] >= 1 and office['doors'] >= 6
+    # loops: most office floors have at least one way round
+    loops = [worldgen.generate('office', s, (30, 20)).meta['loops'] for s in range(5)]
+    assert sum(n > 0 for n in loops) >= 3, loops
     warehouse = worldgen.generate('warehouse', 2, (40, 30))
     assert warehouse.meta['halls'] == 1
     # racks: many occupied cells inside the hall, far from the outer wall

@@ -80,10 +80,18 @@ def generate(kind, seed, size=None):
         if not problems:
             world.meta = {'kind': kind, 'seed': int(seed), 'size_m': [w_m, h_m],
                           'generator_version': GENERATOR_VERSION, 'attempt': attempt,
-                          'doors': len(plan.doors), **stats}
+                          'doors': len(plan.doors), 'loops': plan.loops(),
+                          'door_width_m': _span(plan.door_widths_m()),
+                          'opening_width_m': _span(plan.door_widths_m(between_halls=True)),
+                          **stats}
             return world
     raise WorldGenError(f'{kind} seed {seed} size {w_m:g} x {h_m:g} m: no valid building in '
                         f'{MAX_ATTEMPTS} attempts; last: {"; ".join(problems)}')
+
+
+def _span(values):
+    """Return [min, max] of values, [] if there are none."""
+    return [min(values), max(values)] if values else []
 
 
 def _draw(kind, w_m, h_m, rng):

@@ -60,6 +60,7 @@ class Plan:
         self.rng = rng
         self.spaces = []
         self.doors = []            # (space a, space b, Rect of the opening)
+        self.joins = 0             # pairs of spaces joined by touching (no door between)
         self._parent = []
 
     def cells(self, metres):
@@ -97,6 +98,7 @@ class Plan:
             oy = min(rect.y1, o.y1) - max(rect.y0, o.y0)
             if ox >= 0 and oy >= 0 and max(ox, oy) >= open_min:
                 self.union(index, j)
+                self.joins += 1
         return index
 
     def solid(self, rect, glass=False):
@@ -226,3 +228,16 @@ class Plan:
     def components(self):
         """Return the number of separate groups of spaces."""
         return len({self.find(i) for i in range(len(self.spaces))})
+
+    def loops(self):
+        """Return the independent cycles of the space graph (edges - nodes + components)."""
+        return len(self.doors) + self.joins - len(self.spaces) + self.components()
+
+    def door_widths_m(self, between_halls=False):
+        """Return the widths (m) of the doors (or, between_halls, of the hall openings)."""
+        out = []
+        for a, b, r in self.doors:
+            halls = self.spaces[a].kind == self.spaces[b].kind == 'hall'
+            if halls == between_halls:
+                out.append(round(max(r.w, r.h) * self.resolution, 3))   # along the wall
+        return out
