@@ -190,8 +190,5 @@ class People:
 
     def discs(self):
         """Return the persons as an (N, 3) array of x, y, radius (m)."""
-        out = np.empty((self.count, 3))
-        if self.count:
-            out[:, :2] = self.xy
-        out[:, 2] = self.radius_m
-        return out
+        r = self.radius_m
+        return np.array([(x, y, r) for x, y in self.xy], dtype=float).reshape(-1, 3)

@@ -183,37 +183,38 @@ class RobotBody:
         if discs is None:
             self._move(dt_s, None)
             return
-        discs = np.asarray(discs, dtype=float).reshape(-1, 3)
+        # a few persons: plain floats beat numpy's per-call overhead at 100 Hz
+        discs = discs.tolist() if isinstance(discs, np.ndarray) else [list(d) for d in discs]
         self._move(dt_s, discs)
         self._update_person_contacts(discs)
 
     def _into_person(self, new_pose, discs):
         """Return True (and count new collisions) if new_pose moves the body into a person."""
-        if not len(discs):
-            return False
-        reach = self.radius_m + discs[:, 2]
-        d_new = np.hypot(discs[:, 0] - new_pose[0], discs[:, 1] - new_pose[1])
-        d_old = np.hypot(discs[:, 0] - self.true_pose[0], discs[:, 1] - self.true_pose[1])
-        hit = (d_new < reach) & (d_new < d_old)
-        for i in np.flatnonzero(hit).tolist():
-            if i not in self._person_contact:      # count each contact event once
-                self._person_contact.add(i)
-                self.collisions += 1
-                self.people_collisions += 1
-        return bool(hit.any())
+        (nx, ny), (ox, oy) = new_pose[:2], self.true_pose[:2]
+        hit = False
+        for i, (px, py, pr) in enumerate(discs):
+            d_new = math.hypot(px - nx, py - ny)
+            if d_new < self.radius_m + pr and d_new < math.hypot(px - ox, py - oy):
+                hit = True
+                if i not in self._person_contact:      # count each contact event once
+                    self._person_contact.add(i)
+                    self.collisions += 1
+                    self.people_collisions += 1
+        return hit
 
     def _update_person_contacts(self, discs):
         """Count persons newly touching the body; end contacts once CONTACT_MARGIN_M clear."""
         x, y = self.true_pose[:2]
-        reach = self.radius_m + discs[:, 2]
-        d = np.hypot(discs[:, 0] - x, discs[:, 1] - y)
-        for i in np.flatnonzero(d < reach).tolist():
-            if i not in self._person_contact:
-                self._person_contact.add(i)
-                self.people_contacts += 1
-        for i in list(self._person_contact):
-            if i >= len(discs) or d[i] >= reach[i] + CONTACT_MARGIN_M:
+        for i, (px, py, pr) in enumerate(discs):
+            d = math.hypot(px - x, py - y)
+            if d < self.radius_m + pr:
+                if i not in self._person_contact:
+                    self._person_contact.add(i)
+                    self.people_contacts += 1
+            elif i in self._person_contact and d >= self.radius_m + pr + CONTACT_MARGIN_M:
                 self._person_contact.discard(i)
+        for i in [i for i in self._person_contact if i >= len(discs)]:
+            self._person_contact.discard(i)
 
     def _move(self, dt_s, discs):
         lim = self.limits
