@@ -30,6 +30,7 @@ def linked_pair(key=KEY):
     ack = base.accept_hello(rx.msg, telemetry_period_ms=1000, command_timeout_ms=1000,
                             max_speed_mm_s=500, max_wz_mrad_s=1000, max_waypoints=100)
     (rx,) = host.feed(base.seal(ack))
+    assert len(base.feed(host.seal(m.Keepalive()))) == 1   # confirms the base offer
     assert host.has_session and base.has_session
     return host, base
 
@@ -155,7 +156,7 @@ def test_bit_flipped_frames_rejected(data):
     bit = data.draw(st.integers(0, len(frame) * 8 - 1))
     frame[bit // 8] ^= 1 << (bit % 8)
     out = base.feed(bytes(frame))
-    assert out == [] and base.stats.received == 1       # only the HELLO so far
+    assert out == [] and base.stats.received == 2       # only the HELLO and KEEPALIVE
     # a flipped SYNC or LEN may leave bytes waiting for more data: the next good frame
     # still gets through and the bad one is counted once
     good = host.seal(m.Keepalive())

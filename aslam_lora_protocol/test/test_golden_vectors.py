@@ -132,6 +132,8 @@ def test_encoder_writes_every_vector():
     assert host.feed(vector_bytes(HELLO_ACK[2])) and host.has_session
     for name, section, text, msg in HOST_FRAMES:
         assert host.seal(msg).hex() == vector_bytes(text).hex(), f'{name} ({section})'
+        base.feed(vector_bytes(text))     # §4: the first one confirms the base's offer
+    assert base.has_session
     for name, section, text, msg in BASE_FRAMES:
         assert base.seal(msg).hex() == vector_bytes(text).hex(), f'{name} ({section})'
 

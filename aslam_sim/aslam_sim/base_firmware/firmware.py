@@ -10,18 +10,19 @@ aslam_lora_protocol/docs/lora_protocol.md section 6.
 
 from dataclasses import dataclass
 import math
-import os
 
 from aslam_lora_protocol import messages as m
 from aslam_lora_protocol.airtime import time_on_air
 from aslam_lora_protocol.frames import OVERHEAD
+from aslam_lora_protocol.nonces import random_nonce
 from aslam_lora_protocol.odometry import WheelOdometry
 from aslam_lora_protocol.path_chunks import PathAssembler
-from aslam_lora_protocol.session import SecureEndpoint
+from aslam_lora_protocol.session import HelloLimiter, SecureEndpoint
 
 from .tracker import PathTracker, TrackerConfig
 
 ODOM_FRAME_LEN = OVERHEAD + 25
+HELLO_ACK_FRAME_LEN = OVERHEAD + 28
 # Reply priority: lower first. ODOM is periodic and is dropped rather than delayed.
 _PRIORITY = {m.HELLO_ACK: 0, m.ACK: 1, m.PATH_ACK: 2, m.PROGRESS: 3, m.ODOM: 4}
 
@@ -49,13 +50,17 @@ class FirmwareConfig:
     battery_drain_v_per_s: float = 2e-4
     battery_low_v: float = 11.0
     wheel_every: int = 0
+    hello_ack_burst: int = 2            # HELLO_ACKs answered back to back at most
+    hello_ack_share: float = 0.2        # share of the duty-cycle budget HELLO_ACKs may use
+    min_hello_ack_interval_s: float = 2.0
 
 
 class BaseFirmware:
     """The base's side of the link and its on-board motion control."""
 
     def __init__(self, key, io, radio, budget, geometry, config=None, tracker_config=None,
-                 nonce_source=os.urandom):
+                 nonce_source=random_nonce):
+        """Boot the firmware; nonce_source(n) must never repeat under the key (section 4)."""
         self.cfg = config or FirmwareConfig()
         self.tcfg = tracker_config or TrackerConfig(max_speed_mps=self.cfg.max_speed_mps,
                                                     max_wz_radps=self.cfg.max_wz_radps)
@@ -63,6 +68,7 @@ class BaseFirmware:
         self.radio = radio
         self.budget = budget
         self.endpoint = SecureEndpoint('base', key, nonce_source)
+        self.hello_limiter = HelloLimiter(self._hello_ack_interval(), self.cfg.hello_ack_burst)
         self.odometry = WheelOdometry(geometry)
         self.assembler = PathAssembler(self.cfg.max_waypoints)
         self.telemetry_period_s = self._telemetry_period(self.cfg.telemetry_period_s)
@@ -123,6 +129,11 @@ class BaseFirmware:
         floor = toa / (self.cfg.telemetry_share * self.budget.band.duty_limit)
         return max(requested_s, self.cfg.min_telemetry_period_s, floor)
 
+    def _hello_ack_interval(self):
+        toa = time_on_air(HELLO_ACK_FRAME_LEN, self.radio)
+        floor = toa / (self.cfg.hello_ack_share * self.budget.band.duty_limit)
+        return max(self.cfg.min_hello_ack_interval_s, floor)
+
     def base_time_s(self, now_s):
         return now_s - (self.t0_s if self.t0_s is not None else now_s)
 
@@ -158,6 +169,7 @@ class BaseFirmware:
         self.last_host_rx_s = now_s
         if self.endpoint.session_epoch != self._epoch:
             self._epoch = self.endpoint.session_epoch
+            self._apply_session(self.endpoint.session_offer)
             self.assembler = PathAssembler(self.cfg.max_waypoints)
             self._next_telemetry_s = now_s      # tell the host at once that the session works
         if isinstance(msg, m.PathChunk):
@@ -182,23 +194,35 @@ class BaseFirmware:
                              msg.wz_mrad_s / 1000.0, now_s + msg.duration_ms / 1000.0)
 
     def _on_hello(self, hello, now_s):
+        """Answer a HELLO with what the base would grant; nothing changes until it is confirmed.
+
+        The grant is computed from the firmware limits alone and kept with the pending offer;
+        _apply_session puts it into effect when the host's first frame under the new key
+        arrives. A replayed HELLO therefore changes nothing (section 4).
+        """
         if hello.version != m.PROTOCOL_VERSION:
             return
-        self.telemetry_period_s = self._telemetry_period(hello.telemetry_period_ms / 1000.0)
-        self.command_timeout_s = min(max(hello.command_timeout_ms / 1000.0,
-                                         self.cfg.min_command_timeout_s),
-                                     self.cfg.max_command_timeout_s)
-        self.tcfg.max_speed_mps = min(self.cfg.max_speed_mps, hello.max_speed_mm_s / 1000.0)
-        self.tcfg.max_wz_radps = min(self.cfg.max_wz_radps, hello.max_wz_mrad_s / 1000.0)
+        telemetry_s = self._telemetry_period(hello.telemetry_period_ms / 1000.0)
+        timeout_s = min(max(hello.command_timeout_ms / 1000.0, self.cfg.min_command_timeout_s),
+                        self.cfg.max_command_timeout_s)
+        speed_mm_s = min(round(self.cfg.max_speed_mps * 1000), hello.max_speed_mm_s)
+        wz_mrad_s = min(round(self.cfg.max_wz_radps * 1000), hello.max_wz_mrad_s)
+        ack = self.endpoint.accept_hello(
+            hello, now_s, self.hello_limiter, telemetry_period_ms=int(telemetry_s * 1000),
+            command_timeout_ms=round(timeout_s * 1000), max_speed_mm_s=speed_mm_s,
+            max_wz_mrad_s=wz_mrad_s, max_waypoints=self.cfg.max_waypoints)
+        if ack is not None:
+            self._queue(ack, now_s)
+
+    def _apply_session(self, offer):
+        """Put the confirmed session's granted timing and limits into effect."""
+        hello, ack = offer.hello, offer.ack
+        self.telemetry_period_s = ack.telemetry_period_ms / 1000.0
+        self.command_timeout_s = ack.command_timeout_ms / 1000.0
+        self.tcfg.max_speed_mps = ack.max_speed_mm_s / 1000.0
+        self.tcfg.max_wz_radps = ack.max_wz_mrad_s / 1000.0
         self.tcfg.goal_tolerance_m = max(0.01, hello.goal_tolerance_mm / 1000.0)
         self.wheel_every = hello.wheel_every
-        ack = self.endpoint.accept_hello(
-            hello, telemetry_period_ms=int(self.telemetry_period_s * 1000),
-            command_timeout_ms=int(self.command_timeout_s * 1000),
-            max_speed_mm_s=int(self.tcfg.max_speed_mps * 1000),
-            max_wz_mrad_s=int(self.tcfg.max_wz_radps * 1000),
-            max_waypoints=self.cfg.max_waypoints)
-        self._queue(ack, now_s)
 
     def _on_chunk(self, chunk, now_s):
         if chunk.path_id == self._cancelled_path:

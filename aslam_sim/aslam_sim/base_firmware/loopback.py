@@ -11,6 +11,7 @@ from aslam_lora_protocol.channel import LoraChannel, UartPacketizer
 from aslam_lora_protocol.duty_cycle import DutyCycleBudget, sub_band
 from aslam_lora_protocol.host_link import HostLink, LinkConfig
 from aslam_lora_protocol.kinematics import MecanumGeometry
+from aslam_lora_protocol.nonces import random_nonce
 
 from ..robot import RobotBody, SlipModel
 from ..world import World
@@ -43,7 +44,7 @@ class LinkLoopback:
 
     def __init__(self, key, loss=0.0, ber=0.0, max_packet=240, band=('EU868', 'g3'),
                  window_s=None, radio=None, seed=1, world='paper_corridor',
-                 start=(0.0, 0.0, 0.0), slip=(0.0, 0.0), **link_kwargs):
+                 start=(0.0, 0.0, 0.0), slip=(0.0, 0.0), nonce_source=None, **link_kwargs):
         self.key = bytes(key)
         self.radio = radio or RadioConfig()
         self.band = sub_band(*band)
@@ -54,16 +55,20 @@ class LinkLoopback:
         self.host = HostLink(self.key, self.radio, DutyCycleBudget(self.band, window_s),
                              LinkConfig(max_packet=max_packet, **link_kwargs), seed=seed)
         self.uart = UartPacketizer(max_packet)
-        self.firmware = self.new_firmware()
+        self.firmware = self.new_firmware(nonce_source)
         self.now = 0.0
         self.events = []
 
-    def new_firmware(self):
-        """Return a freshly booted firmware on the same robot and channel (a reboot)."""
+    def new_firmware(self, nonce_source=None):
+        """Return a freshly booted firmware on the same robot and channel (a reboot).
+
+        nonce_source: the base's nonce source for this boot (default: the OS CSPRNG).
+        """
         g = self.body.geometry
         return BaseFirmware(self.key, BodyIO(self.body, self.channel), self.radio,
                             DutyCycleBudget(self.band, self.window_s),
-                            MecanumGeometry(g.radius_m, g.lx_m, g.ly_m))
+                            MecanumGeometry(g.radius_m, g.lx_m, g.ly_m),
+                            nonce_source=nonce_source or random_nonce)
 
     def step(self):
         now = self.now
