@@ -8,12 +8,12 @@ read-only.
 """
 
 from dataclasses import dataclass
-import os
 
 from aslam_common.params import ParameterError, param, require
 from aslam_lora_protocol.airtime import BANDWIDTHS_HZ, RadioConfig, time_on_air
 from aslam_lora_protocol.duty_cycle import sub_band
 from aslam_lora_protocol.frames import OVERHEAD
+from aslam_lora_protocol.key_file import KeyFileError, read_key_file
 from aslam_lora_protocol.kinematics import MecanumGeometry
 from aslam_lora_protocol.link_state import LinkConfig
 
@@ -171,18 +171,18 @@ class BaseDriverConfig:
 
 
 def read_key(path):
-    """Return the raw key bytes in path; raise ParameterError naming key_file if unusable."""
+    """Return the raw key bytes in path; raise ParameterError naming key_file if unusable.
+
+    Unusable: missing, shorter than 16 bytes, or readable by group or others (not 0600/0400;
+    the message gives the chmod that fixes it).
+    """
     if not path:
         raise ParameterError('key_file', 'is required (a file of >= 16 raw key bytes; '
                              'insecure_no_key:=true only for tests)')
     try:
-        with open(os.path.expanduser(path), 'rb') as f:
-            key = f.read(4096)
-    except OSError as exc:
-        raise ParameterError('key_file', f'cannot read {path!r} ({exc.strerror})') from None
-    if len(key) < 16:
-        raise ParameterError('key_file', f'{path!r} holds {len(key)} bytes, need >= 16')
-    return key
+        return read_key_file(path)
+    except KeyFileError as exc:
+        raise ParameterError('key_file', str(exc)) from None
 
 
 NODES = {'base_driver': (BaseDriverConfig,)}

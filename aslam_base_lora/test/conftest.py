@@ -18,6 +18,7 @@ def key_file(tmp_path):
     """Path of a fresh 32-byte link key."""
     path = tmp_path / 'lora.key'
     path.write_bytes(os.urandom(32))
+    path.chmod(0o600)
     return path
 
 

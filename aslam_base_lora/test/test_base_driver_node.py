@@ -199,13 +199,19 @@ def test_bad_parameter_is_a_startup_error(launch, key_file, bad, name):
 def test_missing_or_short_key_refused(launch, tmp_path):
     short = tmp_path / 'short.key'
     short.write_bytes(b'0123456789')
+    short.chmod(0o600)
+    shared = tmp_path / 'shared.key'
+    shared.write_bytes(b'0123456789abcdef0123')
+    shared.chmod(0o644)
     nodes = [launch('aslam_base_lora', 'base_driver', {'port': '/tmp/x'}),
-             launch('aslam_base_lora', 'base_driver', {'port': '/tmp/x', 'key_file': str(short)})]
+             launch('aslam_base_lora', 'base_driver', {'port': '/tmp/x', 'key_file': str(short)}),
+             launch('aslam_base_lora', 'base_driver', {'port': '/tmp/x', 'key_file': str(shared)})]
     for node in nodes:
         assert wait_for(lambda n=node: not n.alive(), 20)
         assert node.proc.returncode != 0
         assert "'key_file'" in node.output()
     assert '0123456789' not in nodes[1].output()       # the key is never logged
+    assert f'chmod 600 {shared}' in nodes[2].output()
 
 
 @pytest.mark.timeout(90)

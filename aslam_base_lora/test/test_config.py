@@ -9,6 +9,7 @@ from aslam_common.params import ParameterError, from_values, specs
 def config(tmp_path, **over):
     key = tmp_path / 'k'
     key.write_bytes(b'x' * 32)
+    key.chmod(0o600)
     return from_values(BaseDriverConfig, {'key_file': str(key), **over})
 
 
@@ -57,6 +58,7 @@ def test_unusable_key_file_names_key_file(tmp_path, key_file):
 def test_short_key_refused_and_not_echoed(tmp_path):
     short = tmp_path / 'short'
     short.write_bytes(b'secret-bytes')
+    short.chmod(0o600)
     with pytest.raises(ValueError) as info:
         read_key(str(short))
     assert 'secret' not in str(info.value) and "'key_file'" in str(info.value)
@@ -69,3 +71,12 @@ def test_insecure_flag_uses_the_public_test_key(tmp_path):
 
 def test_frame_ids_lose_a_leading_slash(tmp_path):
     assert config(tmp_path, map_frame='/map').frame_id('map_frame') == 'map'
+
+
+@pytest.mark.parametrize('mode', [0o644, 0o666])
+def test_key_readable_by_others_is_refused_naming_key_file(tmp_path, mode):
+    cfg = config(tmp_path)
+    (tmp_path / 'k').chmod(mode)
+    with pytest.raises(ParameterError, match="'key_file'") as info:
+        cfg.key()
+    assert f'chmod 600 {tmp_path / "k"}' in str(info.value)

@@ -430,6 +430,7 @@ def main(argv=None):
     try:
         scenario, world = scenarios.resolve(args.world, args.start, args.aoi)
         extra_params(args.set)
+        processes.ensure_key_file(args.key_file)    # created 0600; a readable one: exit 2
     except ValueError as exc:
         print(f'demo: {exc}', file=sys.stderr)
         if args.out:        # a report saying why nothing ran (exit code 2: bad input)

@@ -13,6 +13,7 @@ import random
 import secrets
 import signal
 import socket
+import stat
 import subprocess
 import sys
 import time
@@ -214,6 +215,10 @@ def ensure_key_file(path):
     if path.exists():
         if path.stat().st_size < 16:
             raise ValueError(f'key file {path} holds fewer than 16 bytes')
+        mode = stat.S_IMODE(path.stat().st_mode)
+        if mode not in (0o600, 0o400):      # the base_driver and the sim refuse it too
+            raise ValueError(f'key file {path} has mode {mode:04o}; a link key must be 0600 '
+                             f'or 0400 (run: chmod 600 {path})')
         return path
     path.parent.mkdir(parents=True, exist_ok=True, mode=0o700)
     fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)

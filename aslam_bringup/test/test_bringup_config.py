@@ -54,6 +54,7 @@ def test_every_config_belongs_to_a_stack_node():
 def test_config_keys_are_parameters_the_nodes_declare(tmp_path, rclpy_context):
     key = tmp_path / 'lora.key'
     key.write_bytes(os.urandom(32))
+    key.chmod(0o600)
     nodes = {}
     for path in _configs():
         package, exe, extra = EXECUTABLES[path.stem]

@@ -103,6 +103,9 @@ def test_key_file_is_created_once_private_and_random(tmp_path):
     short.write_bytes(b'x' * 8)
     with pytest.raises(ValueError, match='16 bytes'):
         processes.ensure_key_file(short)
+    path.chmod(0o644)
+    with pytest.raises(ValueError, match=f'chmod 600 {path}'):
+        processes.ensure_key_file(path)
 
 
 @pytest.mark.parametrize('value, text', [

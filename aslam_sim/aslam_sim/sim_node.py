@@ -5,7 +5,6 @@ clock_period_s) and never on sim time, whatever use_sim_time says. Device emulat
 TCP server, base firmware on a pty) are plug-ins started when their port parameter is set.
 """
 
-import pathlib
 import threading
 
 from nav_msgs.msg import Odometry
@@ -20,6 +19,7 @@ from aslam_common.params import ParameterError
 from aslam_common.ros.params import NodeParameters
 from aslam_common.ros.qos import LATCHED_QOS, TF_QOS
 from aslam_common.ros.runner import main_for
+from aslam_lora_protocol.key_file import KeyFileError, read_key_file
 
 from . import conversions
 from .base_emulator import BaseFirmwareEmulator
@@ -30,8 +30,6 @@ from .raycast import Scanner
 from .robot import RobotBody
 from .simulation import Simulation
 from .world import World, WorldError
-
-MIN_KEY_BYTES = 16
 
 
 class SimNode(Node):
@@ -88,13 +86,9 @@ class SimNode(Node):
         if not key_file:
             raise ParameterError('key_file', 'is required when base_port is set')
         try:
-            key = pathlib.Path(key_file).read_bytes()
-        except OSError as exc:
-            raise ParameterError('key_file', f'cannot read {key_file}: {exc.strerror}') from exc
-        if len(key) < MIN_KEY_BYTES:
-            raise ParameterError('key_file', f'key must be >= {MIN_KEY_BYTES} bytes, file has '
-                                 f'{len(key)}')
-        return key
+            return read_key_file(key_file)
+        except KeyFileError as exc:
+            raise ParameterError('key_file', str(exc)) from None
 
     @staticmethod
     def _build_simulation(p):

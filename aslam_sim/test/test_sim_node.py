@@ -137,7 +137,8 @@ def test_bad_parameter_exits_nonzero_naming_it(tmp_path, ros_domain, params, nam
 
 def test_short_key_file_is_rejected(tmp_path, ros_domain):
     key = tmp_path / 'key.bin'
-    key.write_bytes(b'short')
+    key.write_bytes(b'secret')
+    key.chmod(0o600)
     proc = NodeProcess('aslam_sim', 'sim', {'base_port': str(tmp_path / 'link'),
                                             'key_file': str(key)}, log_dir=tmp_path)
     deadline = time.monotonic() + 30.0
@@ -145,7 +146,21 @@ def test_short_key_file_is_rejected(tmp_path, ros_domain):
         time.sleep(0.1)
     assert proc.stop() == 2
     out = proc.log_path.read_text()
-    assert "'key_file'" in out and 'short' not in out     # the key itself is never printed
+    assert "'key_file'" in out and 'secret' not in out    # the key itself is never printed
+
+
+def test_key_file_readable_by_others_is_rejected(tmp_path, ros_domain):
+    key = tmp_path / 'key.bin'
+    key.write_bytes(bytes(range(32)))
+    key.chmod(0o644)
+    proc = NodeProcess('aslam_sim', 'sim', {'base_port': str(tmp_path / 'link'),
+                                            'key_file': str(key)}, log_dir=tmp_path)
+    deadline = time.monotonic() + 30.0
+    while proc.alive() and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert proc.stop() == 2
+    out = proc.log_path.read_text()
+    assert "'key_file'" in out and f'chmod 600 {key}' in out
 
 
 def test_lidar_port_in_use_is_a_clear_error(tmp_path, ros_domain):
