@@ -248,3 +248,19 @@ def test_ack_timeout_and_velocity_pacing_of_section_5():
     assert _host('g3')._ack_timeout_s == pytest.approx(0.29, abs=0.01)
     assert _host('g3').velocity_interval_s == pytest.approx(1.0, rel=0.1)
     assert _host('g1').velocity_interval_s == pytest.approx(10.0, rel=0.1)
+
+
+def test_boot_counter_nonces_of_section_4_2():
+    """§9 boot-counter nonces: HMAC(K, label || boot || n)[:8] for boot 1, n = 1, 2."""
+    from aslam_lora_protocol.nonces import NONCE_LABEL, BootCounterNonce, MemoryCounterStore
+    assert NONCE_LABEL.decode() in DOC.read_text(encoding='utf-8')
+    store = MemoryCounterStore()
+    source = BootCounterNonce(K, store)
+    assert store.value == 1
+    text = doc_hex()
+    for n in (1, 2):
+        nonce = source(8)
+        assert f'BOOT NONCE {n}  {nonce.hex()}' in text
+        mac = MacKey(K).derive(NONCE_LABEL, (1).to_bytes(4, 'big'), n.to_bytes(4, 'big'))
+        assert nonce == mac[:8]
+    assert BootCounterNonce(K, store)(8) != BootCounterNonce(K, MemoryCounterStore())(8)
