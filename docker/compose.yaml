@@ -1,7 +1,13 @@
 # Robot and off-board computer on one DDS domain (host networking, as DDS discovery needs).
 #   docker compose -f docker/compose.yaml up --build
 # On two machines: run `robot` on the robot and `offboard` + `foxglove_bridge` on the laptop,
-# each with the same ROS_DOMAIN_ID. Foxglove: open ws://<offboard host>:8765.
+# each with the same ROS_DOMAIN_ID. Foxglove: open ws://127.0.0.1:8765 on the laptop.
+# Host networking (DDS discovery needs it) publishes no ports: the bridge binds 127.0.0.1
+# itself. To serve viewers on other machines, put a token in /etc/aslam/viewer.token (mode
+# 0600), mount /etc/aslam read-only as `robot` does, and add to the bridge command
+#   -p address:=0.0.0.0 -p token_file:=/etc/aslam/viewer.token
+# then open ws://<laptop>:8765/?token=<the token> (the Foxglove web app also needs
+#   -p allowed_origins:="['https://app.foxglove.dev']").
 x-aslam: &aslam
   image: aslam:jazzy
   build:
@@ -35,4 +41,4 @@ services:
   foxglove_bridge:
     <<: *aslam
     command: >-
-      ros2 run aslam_tools foxglove_bridge --ros-args -p host:=0.0.0.0 -p port:=8765
+      ros2 run aslam_tools foxglove_bridge --ros-args -p address:=127.0.0.1 -p port:=8765

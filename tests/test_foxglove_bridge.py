@@ -1,6 +1,7 @@
 """Foxglove bridge over real DDS and a real WebSocket (subprotocol foxglove.sdk.v1)."""
 
 import asyncio
+import json
 import math
 import socket
 import sys
@@ -14,6 +15,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, qos_profile_sensor_data
 from rclpy.serialization import deserialize_message
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from sensor_msgs.msg import LaserScan
+import websockets
 
 from aslam_testing import NodeProcess, wait_for
 from aslam_tools.core.foxglove_client import FoxgloveClient
@@ -132,3 +134,109 @@ def test_bad_port_parameter_is_a_startup_error(tmp_path, ros_domain):
     assert wait_for(lambda: not node.alive(), 30)
     assert node.proc.returncode != 0 and 'port' in node.output()
     node.stop()
+
+
+# -- who may connect: loopback by default, Origin allow-list, shared token ----------------------
+
+TOKEN = 'a-long-shared-viewer-token-0123'
+
+
+def _free_port():
+    with socket.socket() as s:
+        s.bind(('127.0.0.1', 0))
+        return s.getsockname()[1]
+
+
+def _listen_addresses(port):
+    """Local addresses with a TCP socket listening on port, from /proc/net/tcp{,6}."""
+    found = set()
+    for table in ('/proc/net/tcp', '/proc/net/tcp6'):
+        with open(table) as f:
+            for line in f.readlines()[1:]:
+                local, state = line.split()[1], line.split()[3]
+                addr, hex_port = local.split(':')
+                if state == '0A' and int(hex_port, 16) == port:
+                    found.add(socket.inet_ntop(
+                        socket.AF_INET if len(addr) == 8 else socket.AF_INET6,
+                        bytes.fromhex(addr)[::-1] if len(addr) == 8 else b''.join(
+                            bytes.fromhex(addr[i:i + 8])[::-1] for i in range(0, 32, 8))))
+    return found
+
+
+def _start(tmp_path, **params):
+    port = _free_port()
+    node = _Node('aslam_tools', 'foxglove_bridge', {'port': port, **params}, log_dir=tmp_path)
+    assert wait_for(lambda: port in {int(line.split()[1].split(':')[1], 16) for line in
+                                     open('/proc/net/tcp').readlines()[1:]
+                                     if line.split()[3] == '0A'} or not node.alive(), 30)
+    return node, port
+
+
+async def _server_info(url, **kwargs):
+    """Open a WebSocket as Foxglove does; return the serverInfo op or the refusal's status."""
+    try:
+        async with websockets.connect(url, subprotocols=['foxglove.sdk.v1'],
+                                      open_timeout=10, **kwargs) as ws:
+            return json.loads(await asyncio.wait_for(ws.recv(), 10))
+    except websockets.exceptions.InvalidStatus as exc:
+        return exc.response.status_code
+
+
+def test_default_bind_is_loopback_and_foreign_origins_are_refused(tmp_path, ros_domain):
+    node, port = _start(tmp_path)
+    try:
+        assert _listen_addresses(port) == {'127.0.0.1'}
+        url = f'ws://127.0.0.1:{port}'
+        assert asyncio.run(_server_info(url, origin='https://evil.example')) == 403
+        assert asyncio.run(_server_info(url, origin='http://localhost:3000'))['name'] == 'aslam'
+        assert asyncio.run(_server_info(url))['op'] == 'serverInfo'     # no Origin: no browser
+        assert wait_for(lambda: 'origin not allowed (HTTP 403)' in node.output(), 10)
+        assert 'to other machines' not in node.output()
+    finally:
+        node.stop()
+
+
+def test_token_file_is_required_when_set(tmp_path, ros_domain):
+    token_file = tmp_path / 'viewer.token'
+    token_file.write_text(TOKEN + '\n')
+    token_file.chmod(0o600)
+    node, port = _start(tmp_path, token_file=str(token_file),
+                        allowed_origins=['https://app.foxglove.dev'])
+    try:
+        url = f'ws://127.0.0.1:{port}/'
+        assert asyncio.run(_server_info(url)) == 401
+        assert asyncio.run(_server_info(url + '?token=' + TOKEN[::-1])) == 401
+        info = asyncio.run(_server_info(url + '?token=' + TOKEN,
+                                        origin='https://app.foxglove.dev'))
+        assert info['name'] == 'aslam'
+        assert asyncio.run(_server_info(url, additional_headers={
+            'Authorization': f'Bearer {TOKEN}'}))['name'] == 'aslam'
+        assert TOKEN not in node.output()
+    finally:
+        node.stop()
+
+
+def test_token_file_readable_by_others_is_a_startup_error(tmp_path, ros_domain):
+    token_file = tmp_path / 'viewer.token'
+    token_file.write_text(TOKEN)
+    token_file.chmod(0o644)
+    node = _Node('aslam_tools', 'foxglove_bridge', {'port': _free_port(),
+                                                    'token_file': str(token_file)},
+                 log_dir=tmp_path)
+    assert wait_for(lambda: not node.alive(), 30)
+    assert node.proc.returncode != 0
+    assert 'token_file' in node.output() and f'chmod 600 {token_file}' in node.output()
+    node.stop()
+
+
+def test_non_loopback_address_logs_a_warning(tmp_path, ros_domain):
+    token_file = tmp_path / 'viewer.token'
+    token_file.write_text(TOKEN)
+    token_file.chmod(0o600)
+    node, port = _start(tmp_path, address='0.0.0.0', token_file=str(token_file))
+    try:
+        assert _listen_addresses(port) == {'0.0.0.0'}
+        assert wait_for(lambda: 'to other machines' in node.output(), 10)
+        assert asyncio.run(_server_info(f'ws://127.0.0.1:{port}')) == 401
+    finally:
+        node.stop()

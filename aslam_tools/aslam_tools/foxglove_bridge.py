@@ -7,6 +7,11 @@ only while at least one WebSocket client subscribes to the channel; latched (tra
 topics keep their last messages and send them to each client that subscribes later. Log time is
 the receive time of the node clock (simulation time with use_sim_time; the Time capability then
 broadcasts /clock to the clients).
+
+The SDK server listens on an ephemeral loopback port behind core.ws_gate, which alone serves
+``address:port``: it refuses browser pages from other origins (HTTP 403) and, with ``token`` or
+``token_file``, clients that do not present the token (HTTP 401). Binding anything but a
+loopback address logs a warning.
 """
 
 import collections
@@ -28,6 +33,7 @@ from .conversions import message_class, offered_qos, to_rclpy_qos
 from .core import qos_yaml
 from .core.recording import is_hidden
 from .core.schemas import message_definition
+from .core.ws_gate import TokenFileError, WebSocketGate, is_loopback, read_token_file
 
 
 class _Listener:
@@ -66,8 +72,7 @@ class FoxgloveBridge(Node):
         super().__init__('foxglove_bridge')
         self.params = NodeParameters(self, FoxgloveBridgeConfig)
         cfg = self.params[FoxgloveBridgeConfig]
-        self.host = cfg.host
-        self.port = cfg.port
+        self.address = cfg.address
         self._whitelist = [re.compile(p) for p in cfg.topic_whitelist]
         self._include_hidden = cfg.include_hidden
         self._depth = cfg.max_qos_depth
@@ -79,22 +84,40 @@ class FoxgloveBridge(Node):
         self.forwarded = 0
         self._fox_context = foxglove.Context()
         capabilities = [Capability.Time] if self._use_sim_time else []
+        token = cfg.token or None
+        if cfg.token_file:
+            try:
+                token = read_token_file(cfg.token_file)
+            except TokenFileError as exc:
+                self.destroy_node()
+                raise ParameterError('token_file', str(exc)) from None
+        self.server = foxglove.start_server(
+            name='aslam', host='127.0.0.1', port=0, capabilities=capabilities,
+            server_listener=_Listener(self._requests, self._guard.trigger),
+            context=self._fox_context, message_backlog_size=cfg.send_buffer_limit)
+        self.gate = WebSocketGate(cfg.address, cfg.port, self.server.port, cfg.allowed_origins,
+                                  token, on_refused=self._refused)
         try:
-            self.server = foxglove.start_server(
-                name='aslam', host=self.host, port=self.port, capabilities=capabilities,
-                server_listener=_Listener(self._requests, self._guard.trigger),
-                context=self._fox_context, message_backlog_size=cfg.send_buffer_limit)
-        except (OSError, RuntimeError) as exc:
+            self.port = self.gate.start()
+        except OSError as exc:
+            self.server.stop()
             self.destroy_node()
-            raise ParameterError('port', f'cannot serve ws://{self.host}:{self.port}: '
+            raise ParameterError('port', f'cannot serve ws://{cfg.address}:{cfg.port}: '
                                  f'{exc}') from exc
+        if not is_loopback(cfg.address):
+            self.get_logger().warning(
+                f'serving ws://{cfg.address}:{self.port} to other machines: anyone who reaches '
+                f'it sees every bridged topic' + ('' if token else
+                                                   '; set token_file to require a token'))
         self._discover()
         steady = Clock(clock_type=ClockType.STEADY_TIME)   # fires without /clock too
         self._timer = self.create_timer(cfg.discovery_period_s, self._discover, clock=steady)
         if self._use_sim_time:
             self._time_timer = self.create_timer(0.1, self._broadcast_time, clock=steady)
-        self.get_logger().info(f'Foxglove WebSocket on ws://{self.host}:{self.server.port} '
-                               f'(subprotocol foxglove.sdk.v1); open {self.server.app_url()}')
+        self.get_logger().info(
+            f'Foxglove WebSocket on ws://{cfg.address}:{self.port} (subprotocol '
+            f'foxglove.sdk.v1{", token required" if token else ""}); browser origins: local '
+            f'pages{"".join(", " + o for o in cfg.allowed_origins)}')
 
     # -- graph -> channels -------------------------------------------------------------
     def _wanted(self, topic):
@@ -182,11 +205,18 @@ class FoxgloveBridge(Node):
         bridged.subscription = self.create_subscription(
             msg_type, bridged.topic, forward, to_rclpy_qos(profile), raw=True)
 
+    def _refused(self, peer, status):
+        """Log a refused connection (the gate's thread; at most one line per 5 s)."""
+        why = {401: 'no or wrong token', 403: 'origin not allowed'}.get(status, 'bad request')
+        self.get_logger().warning(f'refused a WebSocket client from {peer[0]}: {why} '
+                                  f'(HTTP {status})', throttle_duration_sec=5.0)
+
     def _broadcast_time(self):
         self.server.broadcast_time(self.get_clock().now().nanoseconds)
 
     def shutdown(self):
         """Stop the WebSocket server and close every channel (the runner calls this)."""
+        self.gate.stop()
         self.server.stop()
         for topic in list(self._topics):
             self._unadvertise(topic)

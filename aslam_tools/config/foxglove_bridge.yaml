@@ -3,10 +3,16 @@
 # (see aslam_bringup/config/).
 foxglove_bridge:
   ros__parameters:
-    # address to bind; 0.0.0.0 serves other machines (no authentication!)
-    host: 127.0.0.1
+    # address to bind; anything but loopback serves other machines (logs a warning; set token_file)
+    address: 127.0.0.1
     # WebSocket port (0 = any free port) (range [0, 65535])
     port: 8765
+    # browser origins allowed besides local pages (http(s)://localhost|127.0.0.1|[::1]), e.g. https://app.foxglove.dev; * = any
+    allowed_origins: []
+    # shared token remote viewers must present (ws://HOST:PORT/?token=... or Authorization: Bearer); prefer token_file: a parameter is readable on the ROS graph
+    token: ''
+    # file holding the token (mode 0600 or 0400)
+    token_file: ''
     # regular expressions; only matching topics are advertised
     topic_whitelist: [.*]
     # also advertise hidden topics (/_action/..., service events)
