@@ -3,6 +3,7 @@
 import asyncio
 import json
 import math
+import re
 import socket
 import sys
 import threading
@@ -20,6 +21,7 @@ import websockets
 from aslam_testing import NodeProcess, wait_for
 from aslam_tools.core.foxglove_client import FoxgloveClient
 from aslam_tools.core.schemas import SEPARATOR
+from aslam_tools.core.ws_gate import BROWSER_BLOCKED_PORTS
 
 
 class _Node(NodeProcess):
@@ -191,6 +193,9 @@ def test_default_bind_is_loopback_and_foreign_origins_are_refused(tmp_path, ros_
         assert asyncio.run(_server_info(url, origin='http://localhost:3000'))['name'] == 'aslam'
         assert asyncio.run(_server_info(url))['op'] == 'serverInfo'     # no Origin: no browser
         assert wait_for(lambda: 'origin not allowed (HTTP 403)' in node.output(), 10)
+        internal = int(re.search(r'SDK server behind it on 127\.0\.0\.1:(\d+)',
+                                 node.output()).group(1))
+        assert internal in BROWSER_BLOCKED_PORTS and _listen_addresses(internal) == {'127.0.0.1'}
         assert 'to other machines' not in node.output()
     finally:
         node.stop()

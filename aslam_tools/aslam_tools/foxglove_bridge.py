@@ -8,7 +8,8 @@ topics keep their last messages and send them to each client that subscribes lat
 the receive time of the node clock (simulation time with use_sim_time; the Time capability then
 broadcasts /clock to the clients).
 
-The SDK server listens on an ephemeral loopback port behind core.ws_gate, which alone serves
+The SDK server listens on a loopback port that browsers refuse to open (a Fetch standard "bad
+port", so no web page can reach it directly) behind core.ws_gate, which alone serves
 ``address:port``: it refuses browser pages from other origins (HTTP 403) and, with ``token`` or
 ``token_file``, clients that do not present the token (HTTP 401). Binding anything but a
 loopback address logs a warning.
@@ -33,7 +34,13 @@ from .conversions import message_class, offered_qos, to_rclpy_qos
 from .core import qos_yaml
 from .core.recording import is_hidden
 from .core.schemas import message_definition
-from .core.ws_gate import TokenFileError, WebSocketGate, is_loopback, read_token_file
+from .core.ws_gate import (
+    BROWSER_BLOCKED_PORTS,
+    TokenFileError,
+    WebSocketGate,
+    is_loopback,
+    read_token_file,
+)
 
 
 class _Listener:
@@ -91,10 +98,7 @@ class FoxgloveBridge(Node):
             except TokenFileError as exc:
                 self.destroy_node()
                 raise ParameterError('token_file', str(exc)) from None
-        self.server = foxglove.start_server(
-            name='aslam', host='127.0.0.1', port=0, capabilities=capabilities,
-            server_listener=_Listener(self._requests, self._guard.trigger),
-            context=self._fox_context, message_backlog_size=cfg.send_buffer_limit)
+        self.server = self._start_sdk_server(capabilities, cfg.send_buffer_limit)
         self.gate = WebSocketGate(cfg.address, cfg.port, self.server.port, cfg.allowed_origins,
                                   token, on_refused=self._refused)
         try:
@@ -117,7 +121,29 @@ class FoxgloveBridge(Node):
         self.get_logger().info(
             f'Foxglove WebSocket on ws://{cfg.address}:{self.port} (subprotocol '
             f'foxglove.sdk.v1{", token required" if token else ""}); browser origins: local '
-            f'pages{"".join(", " + o for o in cfg.allowed_origins)}')
+            f'pages{"".join(", " + o for o in cfg.allowed_origins)}; SDK server behind it on '
+            f'127.0.0.1:{self.server.port}')
+
+    def _start_sdk_server(self, capabilities, backlog):
+        """Start the SDK server on loopback, on a port browsers refuse to open if one is free.
+
+        Only the gate should reach it; a web page could otherwise scan loopback for it and skip
+        the Origin check. Web browsers never connect to the Fetch standard's "bad ports".
+        """
+        for port in (*BROWSER_BLOCKED_PORTS, 0):
+            try:
+                server = foxglove.start_server(
+                    name='aslam', host='127.0.0.1', port=port, capabilities=capabilities,
+                    server_listener=_Listener(self._requests, self._guard.trigger),
+                    context=self._fox_context, message_backlog_size=backlog)
+            except (OSError, RuntimeError):
+                continue
+            if port == 0:
+                self.get_logger().warning(
+                    f'every browser-blocked port is taken: the SDK server is on loopback port '
+                    f'{server.port}, which a local web page could find and open ungated')
+            return server
+        raise ParameterError('port', 'cannot start the WebSocket server on 127.0.0.1')
 
     # -- graph -> channels -------------------------------------------------------------
     def _wanted(self, topic):

@@ -1,8 +1,9 @@
 """Front door of a WebSocket server: checks each upgrade request, then relays its bytes.
 
 The foxglove-sdk server has no hook for the HTTP handshake, so the bridge puts this gate on the
-public address and the SDK server on an ephemeral loopback port behind it. Per connection the
-gate reads the request head and refuses it before any byte reaches the server:
+public address and the SDK server on a loopback port behind it (one of BROWSER_BLOCKED_PORTS).
+Per connection the gate reads the request head and refuses it before any byte reaches the
+server:
 
 * HTTP 403 when it carries an ``Origin`` that is not allowed. Browsers always send Origin, so
   this is what stops a web page the user opens from reading the robot's topics; non-browser
@@ -29,6 +30,10 @@ MAX_HEAD_BYTES = 16384
 HEAD_TIMEOUT_S = 10.0
 LOCAL_HOSTS = ('localhost', '127.0.0.1', '::1')
 MIN_TOKEN_CHARS = 16
+# Unprivileged ports of the WHATWG Fetch standard's "bad port" list: browsers refuse every
+# fetch and WebSocket to them, so a server behind the gate on one is out of web pages' reach.
+BROWSER_BLOCKED_PORTS = (10080, 6697, 6669, 6668, 6667, 6666, 6665, 6566, 5061, 5060, 4045,
+                         3659, 2049, 1723, 1720, 1719)
 
 
 class TokenFileError(ValueError):
