@@ -70,6 +70,7 @@ def codec_table():
     host.feed(base.seal(base.accept_hello(rx.msg, telemetry_period_ms=1000,
                                           command_timeout_ms=1000, max_speed_mm_s=500,
                                           max_wz_mrad_s=1000, max_waypoints=100)))
+    base.feed(host.seal(m.Keepalive()))           # confirms the base's offer
     frames = [base.seal(m.Odom.decode(payload)) for _ in range(N_FRAMES)]
     stream = b''.join(frames)
     t = time.perf_counter()
