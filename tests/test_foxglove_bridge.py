@@ -192,7 +192,7 @@ def test_default_bind_is_loopback_and_foreign_origins_are_refused(tmp_path, ros_
         assert asyncio.run(_server_info(url, origin='https://evil.example')) == 403
         assert asyncio.run(_server_info(url, origin='http://localhost:3000'))['name'] == 'aslam'
         assert asyncio.run(_server_info(url))['op'] == 'serverInfo'     # no Origin: no browser
-        assert wait_for(lambda: 'origin not allowed (HTTP 403)' in node.output(), 10)
+        assert wait_for(lambda: "origin 'https://evil.example' not allowed" in node.output(), 10)
         internal = int(re.search(r'SDK server behind it on 127\.0\.0\.1:(\d+)',
                                  node.output()).group(1))
         assert internal in BROWSER_BLOCKED_PORTS and _listen_addresses(internal) == {'127.0.0.1'}

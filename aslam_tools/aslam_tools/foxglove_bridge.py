@@ -231,9 +231,11 @@ class FoxgloveBridge(Node):
         bridged.subscription = self.create_subscription(
             msg_type, bridged.topic, forward, to_rclpy_qos(profile), raw=True)
 
-    def _refused(self, peer, status):
+    def _refused(self, peer, status, origin):
         """Log a refused connection (the gate's thread; at most one line per 5 s)."""
-        why = {401: 'no or wrong token', 403: 'origin not allowed'}.get(status, 'bad request')
+        why = {401: 'no or wrong token',
+               403: f'origin {origin!r} not allowed (add it to allowed_origins to allow that '
+                    f'page)'}.get(status, 'bad request')
         self.get_logger().warning(f'refused a WebSocket client from {peer[0]}: {why} '
                                   f'(HTTP {status})', throttle_duration_sec=5.0)
 

@@ -80,11 +80,13 @@ def request(port, target='/', headers=(), payload=b''):
 
 def test_foreign_origin_is_refused_with_403(gate):
     make, upstream = gate
-    g = make()
-    assert request(g.port, headers=['Origin: https://evil.example'])[0] == 403
+    seen = []
+    g = make(on_refused=lambda peer, status, origin: seen.append((status, origin)))
+    assert request(g.port, headers=['Origin: https://evil.example', 'User-Agent: t'])[0] == 403
     assert request(g.port, headers=['Origin: http://localhost.evil.example'])[0] == 403
     assert request(g.port, headers=['Origin: null'])[0] == 403
     assert upstream.heads == [] and g.refused == 3         # nothing reached the server
+    assert seen[0] == (403, 'https://evil.example') and seen[2] == (403, 'null')
 
 
 @pytest.mark.parametrize('origin', [None, 'http://localhost:3000', 'https://127.0.0.1',

@@ -22,6 +22,7 @@ import hmac
 import ipaddress
 import os
 import pathlib
+import re
 import stat
 import threading
 from urllib.parse import parse_qsl, urlencode, urlsplit, urlunsplit
@@ -131,7 +132,10 @@ def _response(status, reason):
 
 
 class WebSocketGate:
-    """Listen on (address, port); relay accepted requests to 127.0.0.1:upstream_port."""
+    """Listen on (address, port); relay accepted requests to 127.0.0.1:upstream_port.
+
+    ``on_refused(peer, status, origin)`` is called (in the gate's thread) for each refusal.
+    """
 
     def __init__(self, address, port, upstream_port, allowed_origins=(), token=None,
                  on_refused=None):
@@ -139,7 +143,7 @@ class WebSocketGate:
         self.upstream_port = upstream_port
         self.allowed_origins = tuple(allowed_origins)
         self.token = token or None
-        self.on_refused = on_refused or (lambda peer, status: None)
+        self.on_refused = on_refused or (lambda peer, status, origin: None)
         self.refused = 0
         self._loop = asyncio.new_event_loop()
         self._server = None
@@ -184,7 +188,9 @@ class WebSocketGate:
                                                     self.token)
             if status:
                 self.refused += 1
-                self.on_refused(peer, status)
+                origin = re.search(rb'(?im)^origin:[ \t]*([^\r\n]*?)[ \t]*\r?$', head[:-4])
+                self.on_refused(peer, status,
+                                origin and origin.group(1)[:100].decode('latin-1'))
                 writer.write(_response(status, reason))
                 await writer.drain()
                 return
