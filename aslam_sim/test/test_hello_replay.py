@@ -116,6 +116,24 @@ def test_replays_do_not_starve_the_hosts_new_handshake():
     assert loop.firmware.command_timeout_s == 1.0     # the new host's own request
 
 
+def test_a_replay_right_behind_the_genuine_hello_does_not_hide_its_answer():
+    """Both HELLO_ACKs go out (one outbox entry each), so the host still completes at once."""
+    hellos = iter(recorded_hellos(20, command_timeout_s=10.0))
+    loop = running_session()
+    loop.run_until(lambda: False, 10)       # the HELLO_ACK bucket refills: both get a token
+    loop.host = HostLink(KEY, loop.radio, loop.host.budget, LinkConfig(max_packet=240), seed=6)
+    feed = loop.firmware.feed
+
+    def feed_then_replay(data, now):
+        feed(data, now)
+        if frame_type(data) == m.HELLO:
+            feed(next(hellos), now)          # within the base's turnaround: both queued
+    loop.firmware.feed = feed_then_replay
+    t0 = loop.now
+    assert loop.run_until(lambda: loop.host.link_up, 20)
+    assert loop.now - t0 < 3.0 and loop.firmware.command_timeout_s == 1.0
+
+
 def test_parameters_take_effect_only_when_the_session_is_confirmed():
     loop = LinkLoopback(KEY, command_timeout_s=2.0, max_speed_mps=0.3, seed=4)
     fw = loop.firmware

@@ -212,7 +212,7 @@ class BaseFirmware:
             command_timeout_ms=round(timeout_s * 1000), max_speed_mm_s=speed_mm_s,
             max_wz_mrad_s=wz_mrad_s, max_waypoints=self.cfg.max_waypoints)
         if ack is not None:
-            self._queue(ack, now_s)
+            self._queue(ack, now_s, ack.host_nonce)     # one outbox entry per answered HELLO
 
     def _apply_session(self, offer):
         """Put the confirmed session's granted timing and limits into effect."""
