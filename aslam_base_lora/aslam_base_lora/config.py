@@ -41,7 +41,8 @@ class BaseDriverConfig:
                                  'EU868)', unit='s', low=0.0)
     max_packet: int = param(58, 'largest air packet: 58 for E32-class, up to 240 for E22',
                             unit='bytes', low=40, high=255)
-    key_file: str = param('', 'file with the raw link key (>= 16 bytes; shared with the base)')
+    key_file: str = param('', 'file with the raw link key (>= 16 bytes, mode 0600 or 0400; '
+                          'shared with the base)')
     insecure_no_key: bool = param(False, 'tests only: run with a fixed, public key')
     wheel_radius: float = param(0.05, 'wheel radius r (paper eq. 1-2)', unit='m', gt=0.0)
     l: float = param(0.2, 'half wheelbase l: centre to axle along x', unit='m', gt=0.0)  # noqa: E741

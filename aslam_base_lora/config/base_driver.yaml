@@ -23,7 +23,7 @@ base_driver:
     duty_window_s: 0.0
     # largest air packet: 58 for E32-class, up to 240 for E22 (bytes; range [40, 255])
     max_packet: 58
-    # file with the raw link key (>= 16 bytes; shared with the base)
+    # file with the raw link key (>= 16 bytes, mode 0600 or 0400; shared with the base)
     key_file: ''
     # tests only: run with a fixed, public key
     insecure_no_key: false

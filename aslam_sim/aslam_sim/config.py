@@ -28,7 +28,8 @@ class SimConfig:
     lidar_port: int = param(0, 'TCP port of the LD-OEM emulator; 0 = off', low=0, high=65535)
     lidar_host: str = param('127.0.0.1', 'address the LD-OEM emulator listens on')
     base_port: str = param('', "path where the base emulator's pty end is linked; empty = off")
-    key_file: str = param('', 'file with the raw link key (>= 16 bytes); needed with base_port')
+    key_file: str = param('', 'file with the raw link key (>= 16 bytes, mode 0600 or 0400); '
+                          'needed with base_port')
     robot_radius_m: float = param(0.25, 'disc footprint radius', unit='m', gt=0.0)
     limits: RobotLimits = nested(RobotLimits)
     wheel: WheelGeometry = nested(WheelGeometry, prefix='wheel_')

@@ -23,7 +23,7 @@ sim:
     lidar_host: 127.0.0.1
     # path where the base emulator's pty end is linked; empty = off
     base_port: ''
-    # file with the raw link key (>= 16 bytes); needed with base_port
+    # file with the raw link key (>= 16 bytes, mode 0600 or 0400); needed with base_port
     key_file: ''
     # disc footprint radius (m; > 0)
     robot_radius_m: 0.25
