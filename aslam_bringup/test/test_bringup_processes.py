@@ -4,12 +4,14 @@ import os
 import signal
 import socket
 import stat
+import subprocess
 import sys
 import time
 
 import pytest
 
 from aslam_bringup import processes
+from aslam_testing import executable
 
 
 def _pids_alive(pids):
@@ -138,3 +140,15 @@ def test_node_command_passes_the_robot_yaml_before_the_nodes_own(tmp_path):
         '--params-file', str(tmp_path / 'p.yaml'), '-p', 'a:=1']
     assert processes.parameter_files(tmp_path / 'robot.yaml') == [tmp_path / 'robot.yaml']
     assert processes.parameter_files(None) == []
+
+
+def test_the_demo_refuses_a_key_readable_by_others_before_starting(tmp_path):
+    key = tmp_path / 'lora.key'
+    key.write_bytes(bytes(range(32)))
+    key.chmod(0o644)
+    proc = subprocess.run([sys.executable, str(executable('aslam_bringup', 'demo')),
+                           '--world', 'small_rooms', '--key-file', str(key),
+                           '--out', str(tmp_path / 'o')],
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    assert proc.stderr.strip().count('\n') == 0 and f'chmod 600 {key}' in proc.stderr
