@@ -8,12 +8,12 @@ read-only.
 """
 
 from dataclasses import dataclass
-import os
 
 from aslam_common.params import ParameterError, param, require
 from aslam_lora_protocol.airtime import BANDWIDTHS_HZ, RadioConfig, time_on_air
 from aslam_lora_protocol.duty_cycle import sub_band
 from aslam_lora_protocol.frames import OVERHEAD
+from aslam_lora_protocol.key_file import KeyFileError, read_key_file
 from aslam_lora_protocol.kinematics import MecanumGeometry
 from aslam_lora_protocol.link_state import LinkConfig
 
@@ -41,7 +41,8 @@ class BaseDriverConfig:
                                  'EU868)', unit='s', low=0.0)
     max_packet: int = param(58, 'largest air packet: 58 for E32-class, up to 240 for E22',
                             unit='bytes', low=40, high=255)
-    key_file: str = param('', 'file with the raw link key (>= 16 bytes; shared with the base)')
+    key_file: str = param('', 'file with the raw link key (>= 16 bytes, mode 0600 or 0400; '
+                          'shared with the base)')
     insecure_no_key: bool = param(False, 'tests only: run with a fixed, public key')
     wheel_radius: float = param(0.05, 'wheel radius r (paper eq. 1-2)', unit='m', gt=0.0)
     l: float = param(0.2, 'half wheelbase l: centre to axle along x', unit='m', gt=0.0)  # noqa: E741
@@ -171,18 +172,18 @@ class BaseDriverConfig:
 
 
 def read_key(path):
-    """Return the raw key bytes in path; raise ParameterError naming key_file if unusable."""
+    """Return the raw key bytes in path; raise ParameterError naming key_file if unusable.
+
+    Unusable: missing, shorter than 16 bytes, or readable by group or others (not 0600/0400;
+    the message gives the chmod that fixes it).
+    """
     if not path:
         raise ParameterError('key_file', 'is required (a file of >= 16 raw key bytes; '
                              'insecure_no_key:=true only for tests)')
     try:
-        with open(os.path.expanduser(path), 'rb') as f:
-            key = f.read(4096)
-    except OSError as exc:
-        raise ParameterError('key_file', f'cannot read {path!r} ({exc.strerror})') from None
-    if len(key) < 16:
-        raise ParameterError('key_file', f'{path!r} holds {len(key)} bytes, need >= 16')
-    return key
+        return read_key_file(path)
+    except KeyFileError as exc:
+        raise ParameterError('key_file', str(exc)) from None
 
 
 NODES = {'base_driver': (BaseDriverConfig,)}
