@@ -38,6 +38,7 @@ setup(
             'foxglove_bridge = aslam_tools.foxglove_bridge:main',
             'report = aslam_tools.report:main',
             'map_saver = aslam_tools.map_saver:main',
+            'reindex = aslam_tools.reindex:main',
         ],
     },
 )

@@ -18,7 +18,7 @@ EXECUTABLES = {
     'aslam_slam': {'slam', 'offline_slam'}, 'aslam_frontier': {'frontier'},
     'aslam_planner': {'planner'}, 'aslam_explorer': {'explorer'}, 'aslam_sim': {'sim'},
     'aslam_bringup': {'demo'},
-    'aslam_tools': {'record', 'play', 'foxglove_bridge', 'report', 'map_saver'},
+    'aslam_tools': {'record', 'play', 'foxglove_bridge', 'report', 'map_saver', 'reindex'},
     'aslam_eval': {'explore_batch', 'make_world', 'oracle_tour', 'sweep'},
 }
 

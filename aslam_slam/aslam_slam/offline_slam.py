@@ -75,7 +75,9 @@ def main(argv=None):
         recording = _read(args)
     except (OSError, ValueError) as exc:
         print(f'offline_slam: cannot read the recording: {exc}', file=sys.stderr)
-        return 1
+        return 2 if args.bag else 1
+    if recording.notes.get('salvage'):
+        print(f'offline_slam: warning: {recording.notes["salvage"]}', file=sys.stderr)
     if args.first or args.count:
         recording = recording.subset(args.first, args.count or len(recording.scans))
     if not recording.scans:

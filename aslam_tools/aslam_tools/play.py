@@ -5,6 +5,8 @@ timing: publishers offer what the original publishers offered (latched topics st
 messages go out as the recorded CDR bytes, each at its recorded receive time scaled by the rate.
 ``--clock`` publishes /clock (bag time) at HZ and just before every message, for nodes running
 with use_sim_time. Late messages are published late, never dropped; the summary says how late.
+A bag whose last MCAP has no footer (a killed recorder) plays what is on disk, after one
+warning line saying how many messages were recovered.
 """
 
 import argparse
@@ -175,6 +177,8 @@ def main(args=None):
     except BagReaderError as exc:
         print(f'play: {exc}', file=sys.stderr)
         return 2
+    if reader.salvage_note:
+        print(f'play: warning: {reader.salvage_note}', file=sys.stderr, flush=True)
     topics = [t for t in reader.topics if options.topics is None or t in options.topics]
     missing = sorted(set(options.topics or ()) - set(reader.topics))
     if missing:

@@ -4,7 +4,10 @@ Raw CDR subscriptions (no deserialisation), each topic's type and QoS resolved f
 graph when its first publisher appears (discovery is repeated, so late topics are recorded too).
 Messages are stamped with the receive time of the node clock, so ``--ros-args -p
 use_sim_time:=true`` records simulation time. SIGINT/SIGTERM stop discovery, take every message
-DDS already delivered, write the queue out and finalise the bag (exit code 0).
+DDS already delivered, write the queue out and finalise the bag (exit code 0). The open chunk
+goes to disk at least every ``--flush-period`` s and metadata.yaml is kept current, so after a
+SIGKILL the bag loses at most that last period; it is readable as is (play, report,
+offline_slam salvage it) and ``reindex`` completes it.
 """
 
 import argparse
@@ -110,11 +113,16 @@ def parse_args(argv):
                         help='MCAP chunk compression (default zstd)')
     parser.add_argument('--custom-data', nargs='+', default=[], metavar='KEY=VALUE',
                         help='strings stored in metadata.yaml custom_data (e.g. world=...)')
+    parser.add_argument('--flush-period', type=float, default=0.5, metavar='SEC',
+                        help='write the open chunk to disk at least every SEC (bounds the loss '
+                        'on a crash; 0 = only when a chunk is full, 1 MiB)')
     parser.add_argument('--discovery-period', type=float, default=0.1,
                         help='seconds between topic discovery passes')
     args = parser.parse_args(argv)
     if args.max_bag_size < 0 or args.max_bag_duration < 0:
         parser.error('--max-bag-size and --max-bag-duration must be >= 0')
+    if not (args.flush_period == 0 or 0.01 <= args.flush_period <= 60.0):
+        parser.error('--flush-period must be 0 or within [0.01, 60] s')
     if not 0.01 <= args.discovery_period <= 10.0:
         parser.error('--discovery-period must be within [0.01, 10] s')
     try:
@@ -151,7 +159,8 @@ def main(args=None):
     try:
         writer = BagWriter(options.output, max_bag_size_bytes=options.max_bag_size,
                            max_bag_duration_ns=int(options.max_bag_duration * 1e9),
-                           compression=options.compression, custom_data=options.custom)
+                           compression=options.compression, custom_data=options.custom,
+                           flush_period_s=options.flush_period)
     except BagWriterError as exc:
         print(f'record: {exc}', file=sys.stderr)
         return 2

@@ -4,8 +4,9 @@ A run directory (with run.json, as the demo writes it) is reported in place by
 aslam_tools.run_report. A bag (a rosbag2 directory or one .mcap file) is first read for what the
 report needs (last /map, /slam/pose or /odom, /sim/ground_truth, /exploration/status); world,
 seed and strategy come from the run.json beside the bag (OUT/bag/ of a demo run), from the bag's
-custom data (``record --custom-data world=...``), or from --world. Exit 0 on success, 2 on bad
-input.
+custom data (``record --custom-data world=...``), or from --world. A bag whose last MCAP has no
+footer (a killed recorder) is reported from what is on disk, with one warning line saying how
+many messages were recovered. Exit 0 on success, 2 on bad input.
 """
 
 import argparse
@@ -30,7 +31,9 @@ def parse_args(argv):
 
 
 def _is_bag(path):
-    return path.suffix == '.mcap' or (path / 'metadata.yaml').is_file()
+    if path.is_file():
+        return path.suffix == '.mcap'
+    return (path / 'metadata.yaml').is_file() or any(path.glob('*.mcap'))
 
 
 def _custom_data(bag):
@@ -48,6 +51,8 @@ def report_bag(bag, out=None, world=None):
 
     bag = pathlib.Path(bag)
     run = read_bag_run(bag)
+    if run.salvage_note:
+        print(f'report: warning: {run.salvage_note}', file=sys.stderr)
     holder = bag.parent
     out = pathlib.Path(out) if out else (
         holder if (holder / 'run.json').is_file() else (bag if bag.is_dir() else holder))

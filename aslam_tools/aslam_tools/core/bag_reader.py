@@ -1,16 +1,17 @@
 """rosbag2 bag reader (MCAP or sqlite3 storage, metadata v1-v9, or a bare .mcap file).
 
-A thin layer over rosbags' conformant reader, with the small interface every recording reader
-in the project shares: ``topics``, ``start_ns``/``end_ns``/``message_count`` and
+A thin layer over aslam_slam.datasets.rosbag.open_bag (rosbags' conformant reader, or the
+salvage scan of a bag whose last MCAP has no footer), with the small interface every recording
+reader in the project shares: ``topics``, ``start_ns``/``end_ns``/``message_count`` and
 ``messages(topics)`` yielding raw CDR in log-time order. It reads bags from ``ros2 bag record``
-(Jazzy: metadata v9 QoS lists, v8 QoS strings) and from our recorder alike.
+(Jazzy: metadata v9 QoS lists, v8 QoS strings) and from our recorder alike. ``salvage_note`` is
+'' for a complete bag, else one line saying what was recovered.
 """
 
 from dataclasses import dataclass
 import pathlib
 
-from rosbags.rosbag2 import Reader as _Rosbag2Reader
-from rosbags.rosbag2.errors import ReaderError as _RosbagsReaderError
+from aslam_slam.datasets.rosbag import BagError, open_bag
 
 from . import qos_yaml
 
@@ -64,12 +65,12 @@ class BagReader:
 
     def __init__(self, path):
         self.path = pathlib.Path(path)
-        if not self.path.exists():
-            raise BagReaderError(f'bag {self.path} does not exist')
         try:
-            self._reader = _Rosbag2Reader(self.path)
+            self._reader, self.salvage_note = open_bag(self.path)
             self._reader.open()
-        except (_RosbagsReaderError, FileNotFoundError, OSError, ValueError) as exc:
+        except BagError as exc:
+            raise BagReaderError(str(exc)) from exc
+        except Exception as exc:  # noqa: BLE001 - rosbags' assorted reader errors
             raise BagReaderError(f'cannot read bag {self.path}: {exc}') from exc
         self._connections = {}
         topics = {}
@@ -108,7 +109,7 @@ class BagReader:
             for conn, t_ns, raw in self._reader.messages(connections=conns, start=start_ns,
                                                          stop=stop_ns):
                 yield BagMessage(conn.topic, t_ns, bytes(raw))
-        except _RosbagsReaderError as exc:
+        except Exception as exc:  # noqa: BLE001 - rosbags' reader errors on a damaged chunk
             raise BagReaderError(f'bag {self.path} is damaged: {exc}') from exc
 
     def close(self):

@@ -4,17 +4,18 @@ Topics used, all optional: the last /map (OccupancyGrid); /slam/pose
 (PoseWithCovarianceStamped) as the SLAM trajectory, or /odom when there is none;
 /sim/ground_truth (Odometry); /exploration/status (ExplorationStatus) for status, strategy,
 iterations, scans, distance, goals and the coverage timeline. Types are built from the
-definitions stored in the bag, so aslam_msgs need not be installed to read it.
+definitions stored in the bag, so aslam_msgs need not be installed to read it. A bag whose last
+MCAP has no footer (a killed recorder) is read as far as it is intact; ``BagRun.salvage_note``
+then says what was recovered.
 """
 
 from dataclasses import dataclass, field
 import pathlib
 
 import numpy as np
-from rosbags.highlevel import AnyReader
-from rosbags.typesys import Stores, get_typestore
 
 from aslam_common import se2
+from aslam_slam.datasets.rosbag import BagError, open_bag
 
 MAP_TOPIC = '/map'
 POSE_TOPICS = ('/slam/pose', '/odom')
@@ -34,6 +35,7 @@ class BagRun:
     trajectory: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
     ground_truth: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
     topics: tuple = ()
+    salvage_note: str = ''
 
 
 def _yaw(q):
@@ -48,22 +50,27 @@ def _pose_row(header, pose):
     return (_stamp_s(header), pose.position.x, pose.position.y, _yaw(pose.orientation))
 
 
-def bag_paths(path):
-    """Return the list of paths AnyReader takes for a bag directory or a single .mcap file."""
+def read_bag_run(path):
+    """Read a bag into a BagRun; raise FileNotFoundError / ValueError for unusable input."""
     path = pathlib.Path(path)
     if not path.exists():
         raise FileNotFoundError(f'bag {path} does not exist')
-    return [path]
+    reader, note = open_bag(path)
+    try:
+        return _read(reader, note)
+    except (BagError, FileNotFoundError):
+        raise
+    except Exception as exc:  # noqa: BLE001 - rosbags' errors on damaged chunks or types
+        raise BagError(f'cannot read bag {path}: {exc}') from exc
 
 
-def read_bag_run(path):
-    """Read a bag into a BagRun; raise FileNotFoundError / ValueError for unusable input."""
-    run = BagRun(meta={})
+def _read(reader, note):
+    run = BagRun(meta={}, salvage_note=note)
     poses = {t: [] for t in POSE_TOPICS}
     truth, timeline, goals = [], [], []
     last_status = None
     failed_before = 0
-    with AnyReader(bag_paths(path), default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+    with reader:
         run.topics = tuple(sorted(reader.topics))
         wanted = [c for c in reader.connections
                   if c.topic in (MAP_TOPIC, GROUND_TRUTH_TOPIC, STATUS_TOPIC, *POSE_TOPICS)]

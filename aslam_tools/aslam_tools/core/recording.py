@@ -2,7 +2,8 @@
 
 The node's subscription callbacks only enqueue (topic, receive time, bytes); one thread owns
 the BagWriter and drains the queue. Stopping drains everything queued before closing, so a
-recording finalised on SIGINT holds every message that reached the process.
+recording finalised on SIGINT holds every message that reached the process. When no message
+comes the thread still wakes every TICK_S to let the writer flush on time (crash safety).
 """
 
 from dataclasses import dataclass, field
@@ -13,6 +14,7 @@ import threading
 from .bag_writer import BagWriter
 
 _STOP = object()
+TICK_S = 0.05
 
 
 def is_hidden(topic):
@@ -98,7 +100,11 @@ class ThreadedBagRecorder:
     def _run(self):
         try:
             while True:
-                item = self._queue.get()
+                try:
+                    item = self._queue.get(timeout=TICK_S)
+                except queue.Empty:
+                    self._tick()
+                    continue
                 if item is _STOP:
                     break
                 try:
@@ -109,9 +115,18 @@ class ThreadedBagRecorder:
                         self.writer.write(topic, t_ns, data, pub_ns)
                         self.stats.written[topic] = self.stats.written.get(topic, 0) + 1
                 except Exception as exc:  # disk errors must not kill the recorder
-                    self.stats.errors += 1
-                    self.stats.last_error = str(exc)
-                    if self._on_error is not None:
-                        self._on_error(str(exc))
+                    self._failed(exc)
         finally:
             self.writer.close()
+
+    def _tick(self):
+        try:
+            self.writer.tick()
+        except Exception as exc:  # a full disk must not kill the recorder either
+            self._failed(exc)
+
+    def _failed(self, exc):
+        self.stats.errors += 1
+        self.stats.last_error = str(exc)
+        if self._on_error is not None:
+            self._on_error(str(exc))
