@@ -195,7 +195,7 @@ def test_offline_slam_rejects_bad_input(tmp_path, logs):
                    '--set', 'resolution=-1')
     assert bad.returncode == 2 and 'resolution' in bad.stderr
     missing = _offline('--bag', str(tmp_path / 'nothing'), '--out', str(tmp_path / 'y'))
-    assert missing.returncode == 1 and 'cannot read' in missing.stderr
+    assert missing.returncode == 2 and 'cannot read' in missing.stderr
     unknown = _offline('--breezy', str(logs / 'exp1.dat'), '--out', str(tmp_path / 'z'),
                        '--set', 'colour=blue')
     assert unknown.returncode == 2 and 'colour' in unknown.stderr

@@ -159,7 +159,6 @@ class SalvagedBag:
     """
 
     def __init__(self, paths):
-
         self.paths = [pathlib.Path(p) for p in paths]
         self.files = []
         self.connections = []
@@ -170,14 +169,12 @@ class SalvagedBag:
         self.raw_channels = {}            # connection id -> (schema (name, encoding, text)
         #                                   or None, channel metadata {str: str})
         self.typestore = None             # from the bag's schemas, once scanned
-        self._open = False
         for index, path in enumerate(self.paths):
             self.files.append(self._scan(index, path))
         self._register_types()
 
     # -- AnyReader interface ---------------------------------------------------------------
     def __enter__(self):
-        self._open = True
         return self
 
     def __exit__(self, *exc):
@@ -185,10 +182,9 @@ class SalvagedBag:
         return False
 
     def open(self):
-        self._open = True
+        """Do nothing: the files were scanned (and mapped) when the reader was made."""
 
     def close(self):
-        self._open = False
         for data in self._data:
             if isinstance(data, mmap.mmap):
                 try:
