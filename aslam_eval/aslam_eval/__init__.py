@@ -1,1 +1,1 @@
-"""Evaluation at scale: headless lockstep explorations, generated buildings, oracle tours, sweeps."""
+"""Evaluation at scale: lockstep explorations, generated buildings, oracle tours, sweeps."""
