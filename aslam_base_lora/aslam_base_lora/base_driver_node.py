@@ -36,28 +36,12 @@ from aslam_msgs.msg import BaseStatus
 
 from . import conversions as conv
 from .config import FRAME_PARAMETERS, BaseDriverConfig
+from .core.follow import follow_timeout_s, result_code
 from .core.path_refresh import drift_m, mean_pose, points_ahead, to_odom
 from .core.path_simplify import simplify_path
 
 REOPEN_PERIOD_S = 1.0
 R = FollowPath.Result
-
-
-def result_code(path):
-    """Map a finished PathTransfer to a FollowPath result code and message."""
-    if path.state == m.PATH_DONE:
-        return R.SUCCEEDED, 'path done'
-    if path.state == m.PATH_BLOCKED:
-        why = {m.REASON_COLLISION: 'bumper hit', m.REASON_STALL: 'no progress'}
-        return R.BLOCKED, f'blocked ({why.get(path.reason, "base report")})'
-    if path.state == m.PATH_FAILED:
-        if path.reason == m.REASON_REJECTED:
-            return R.REJECTED, 'the base rejected the path'
-        return R.DELIVERY_FAILED, 'path delivery failed after all retries'
-    if path.reason == m.REASON_LINK_LOST:
-        return R.LINK_LOST, 'the base abandoned the path after losing the link'
-    why = {m.REASON_PREEMPTED: 'preempted by cmd_vel', m.REASON_STOPPED: 'stopped'}
-    return R.CANCELLED, why.get(path.reason, 'cancelled')
 
 
 class _Goal:
@@ -307,7 +291,7 @@ class BaseDriverNode(Node):
             self._finish(self.goal, R.CANCELLED, 'preempted by a new path')
         transfer = self.link.send_path([tuple(p) for p in pts], speed_mps, now)
         length = float(sum(math.dist(a, b) for a, b in zip(pts, pts[1:])))
-        timeout = self.cfg.path_timeout_s or 3.0 * length / transfer.speed_mps + 30.0
+        timeout = follow_timeout_s(self.cfg.path_timeout_s, length, transfer.speed_mps)
         map_points = sent = None
         frame = path_msg.header.frame_id.lstrip('/') or self.odom_frame
         if frame == self.map_frame and self.map_odom is not None:

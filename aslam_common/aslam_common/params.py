@@ -295,6 +295,32 @@ def markdown_table(config_classes):
 
 
 
+def values_from_yaml(path, node_name, config_classes):
+    """Return {name: value} for the configs from a ROS parameter YAML's node section.
+
+    Reads ``node_name`` and ``/**`` sections (ros__parameters), as ``--params-file`` does, for
+    the offline tools that take the node's YAML. Names no config has raise ParameterError.
+    """
+    import yaml
+    try:
+        with open(path, encoding='utf-8') as stream:
+            doc = yaml.safe_load(stream) or {}
+    except (OSError, yaml.YAMLError) as exc:
+        raise ParameterError(str(path), f'cannot read parameter file: {exc}') from None
+    known = {s.name for cls in config_classes for s in specs(cls)}
+    values = {}
+    for key in ('/**', node_name, '/' + node_name):
+        section = doc.get(key) if isinstance(doc, dict) else None
+        if isinstance(section, dict):
+            params = section.get('ros__parameters') or {}
+            for name, value in params.items():
+                if key != '/**' and name not in known and name != 'use_sim_time':
+                    raise ParameterError(name, f'{path}: not a parameter of {node_name}')
+                if name in known:
+                    values[name] = value
+    return values
+
+
 __all__ = ['ParamSpec', 'ParameterError', 'check', 'check_fields', 'from_values',
            'markdown_table', 'nested', 'param', 'replace', 'require', 'spec_map', 'specs',
-           'to_values', 'yaml_text']
+           'to_values', 'values_from_yaml', 'yaml_text']

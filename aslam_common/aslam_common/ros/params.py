@@ -23,7 +23,13 @@ from rcl_interfaces.msg import (
 )
 from rclpy.parameter import Parameter
 
-from aslam_common.params import ParameterError, from_values, replace, specs
+from aslam_common.params import (
+    ParameterError,
+    from_values,
+    replace,
+    specs,
+    values_from_yaml,
+)
 
 _ROS_TYPES = {
     'bool': ParameterType.PARAMETER_BOOL, 'int': ParameterType.PARAMETER_INTEGER,
@@ -131,30 +137,5 @@ class NodeParameters:
                 f'{n}={v!r}' for vals in changes.values() for n, v in vals.items()))
         return SetParametersResult(successful=True)
 
-
-def values_from_yaml(path, node_name, config_classes):
-    """Return {name: value} for the configs from a ROS parameter YAML's node section.
-
-    Reads ``node_name`` and ``/**`` sections (ros__parameters), as ``--params-file`` does, for
-    the offline tools that take the node's YAML. Names no config has raise ParameterError.
-    """
-    import yaml
-    try:
-        with open(path, encoding='utf-8') as stream:
-            doc = yaml.safe_load(stream) or {}
-    except (OSError, yaml.YAMLError) as exc:
-        raise ParameterError(str(path), f'cannot read parameter file: {exc}') from None
-    known = {s.name for cls in config_classes for s in specs(cls)}
-    values = {}
-    for key in ('/**', node_name, '/' + node_name):
-        section = doc.get(key) if isinstance(doc, dict) else None
-        if isinstance(section, dict):
-            params = section.get('ros__parameters') or {}
-            for name, value in params.items():
-                if key != '/**' and name not in known and name != 'use_sim_time':
-                    raise ParameterError(name, f'{path}: not a parameter of {node_name}')
-                if name in known:
-                    values[name] = value
-    return values
 
 __all__ = ['NodeParameters', 'STARTUP_ONLY', 'descriptor', 'values_from_yaml']

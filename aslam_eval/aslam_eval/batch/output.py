@@ -1,0 +1,131 @@
+"""What the demo's RunMonitor records, and the run directory the demo writes, for a batch run.
+
+The Recorder takes the same inputs as aslam_bringup.run_monitor.RunMonitor (ground truth at
+the sim's rate, SLAM poses, exploration status every explorer tick, the goal selections, each
+published map for coverage against ground truth) and ``write_outputs`` writes run.json with
+the demo's fields, map.yaml/pgm, trajectory.tum and ground_truth.tum, then report.json and
+report.png through aslam_tools.run_report, plus the batch's own report fields.
+"""
+
+import bisect
+import json
+import math
+
+from aslam_explorer.core.types import State
+
+
+class Recorder:
+    """Trajectories, status timeline, goals and coverage samples of one run."""
+
+    def __init__(self, world, scenario, job):
+        self.world, self.scenario, self.job = world, scenario, job
+        self.ground_truth, self.trajectory = [], []
+        self.coverage_timeline, self.truth_coverage_timeline = [], []
+        self.dispatches, self.selections = [], []
+        self.path_m = 0.0
+        self.path_log = ([], [])
+        self.exploration_path_m = None
+        self.collisions = 0
+
+    def on_truth(self, t, pose):
+        if self.ground_truth:
+            _, x0, y0, _ = self.ground_truth[-1]
+            self.path_m += math.hypot(pose[0] - x0, pose[1] - y0)
+        self.ground_truth.append((t, *map(float, pose)))
+        self.path_log[0].append(t)
+        self.path_log[1].append(self.path_m)
+
+    def on_slam_pose(self, t, pose):
+        self.trajectory.append((t, *map(float, pose)))
+
+    def on_select(self, goal_xy, weight, go_home):
+        if not go_home:
+            self.selections.append((goal_xy[0], goal_xy[1], float(weight)))
+
+    def on_status(self, t, explorer):
+        core = explorer.core
+        state, it, goal = core.phase.state, core.progress.iteration, core.progress.goal_xy
+        if not self.coverage_timeline or t - self.coverage_timeline[-1][0] >= 1.0:
+            self.coverage_timeline.append((t, float(explorer.coverage.pct)))
+        if state == State.RETURNING_HOME and self.exploration_path_m is None:
+            self.exploration_path_m = round(self.path_m, 3)
+        if state == State.MOVING and (not self.dispatches or self.dispatches[-1][1] != it):
+            self.dispatches.append((t, int(it), float(goal[0]), float(goal[1])))
+
+    def path_at(self, t):
+        stamps, path = self.path_log
+        i = bisect.bisect_right(stamps, t)
+        if i == 0:
+            return path[0] if path else self.path_m
+        if i == len(stamps):
+            return path[-1]
+        f = (t - stamps[i - 1]) / (stamps[i] - stamps[i - 1])
+        return path[i - 1] + f * (path[i] - path[i - 1])
+
+    def on_map(self, msg):
+        from aslam_sim.coverage import coverage
+        s = self.scenario
+        h, w = msg.data.shape
+        cov = coverage(self.world, msg.data.ravel(), w, h, msg.resolution, msg.origin_xy,
+                       aoi=s.aoi, start_xy=s.start_pose[:2], robot_radius_m=s.robot_radius_m)
+        self.truth_coverage_timeline.append((msg.stamp, round(cov.aoi_pct, 3),
+                                             round(self.path_at(msg.stamp), 3)))
+
+    def weight_of(self, x, y):
+        for gx, gy, w in reversed(self.selections):
+            if math.hypot(gx - x, gy - y) < 1e-3:
+                return w
+        return None
+
+    def goals(self, reach_tolerance_m):
+        out = []
+        for k, (t0, iteration, x, y) in enumerate(self.dispatches):
+            t1 = self.dispatches[k + 1][0] if k + 1 < len(self.dispatches) else math.inf
+            near = [math.hypot(gx - x, gy - y) for t, gx, gy, _ in self.ground_truth
+                    if t0 <= t <= t1]
+            out.append({'iteration': iteration, 'x': round(x, 3), 'y': round(y, 3),
+                        'weight': self.weight_of(x, y),
+                        'reached': bool(near) and min(near) <= reach_tolerance_m})
+        return out
+
+
+def write_outputs(run, status, message, sim_s, wall_s):
+    """Write the run directory of a finished BatchRun; return the report dict."""
+    from aslam_bringup.demo import REACH_TOLERANCE_M
+    from aslam_slam import evaluation
+    from aslam_tools import run_report
+
+    out, rec, s, j = run.out, run.rec, run.scenario, run.job
+    ex = run.explorer
+    map_yaml = ex.finished.map_yaml_path if ex.finished is not None else ''
+    if not map_yaml or not (out / 'map.yaml').is_file():
+        run.slam.save_map(str(out / 'map'), *ex.p.save_thresholds)
+    evaluation.write_tum(str(out / 'trajectory.tum'), rec.trajectory)
+    evaluation.write_tum(str(out / 'ground_truth.tum'), rec.ground_truth)
+    core = ex.core
+    meta = {
+        'world': s.name, 'world_path': s.world_arg if s.world_arg != s.name else None,
+        'strategy': j['strategy'], 'seed': j['seed'], 'status': status, 'message': message,
+        'iterations': int(core.progress.iteration),
+        'scans_integrated': int(ex.scans_integrated),
+        'sim_duration_s': sim_s, 'wall_duration_s': wall_s,
+        'collisions': rec.collisions,
+        'aoi': list(s.aoi), 'start_pose': list(s.start_pose),
+        'robot_radius_m': s.robot_radius_m, 'speed': None,
+        'explorer_coverage_pct': float(ex.coverage.pct),
+        'odometry_distance_m': float(core.progress.distance_m),
+        'exploration_path_m': rec.exploration_path_m,
+        'goals': rec.goals(REACH_TOLERANCE_M),
+        'coverage_timeline': rec.coverage_timeline,
+        'truth_coverage_timeline': rec.truth_coverage_timeline,
+        'total_wall_s': wall_s,
+    }
+    (out / 'run.json').write_text(json.dumps(meta, indent=2) + '\n')
+    data = run_report.load_run_dir(out)
+    report = run_report.build_report(data, world=run.world)
+    report.update(
+        wall_duration_s=wall_s, sim_duration_s=sim_s,
+        real_time_factor=round(sim_s / wall_s, 3) if wall_s > 0 else None,
+        pose_source='ground_truth' if j['ground_truth_pose'] else 'slam',
+        people=j['people'])
+    return run_report.write_report(out, data, report=report)
