@@ -30,7 +30,7 @@ from . import params
 from .host import BaseDriverHost
 from .output import Recorder, write_outputs
 from .sim import WorldSide
-from .stack import ExplorerSide, FrontierSide, PlannerSide, SlamSide
+from .stack import ExplorerSide, FrontierSide, PlannerSide, SlamSide, TruthSlamSide
 
 JOB_KEYS = ('world', 'start', 'strategy', 'seed', 'max_iterations', 'out', 'people',
             'ground_truth_pose', 'max_sim_s', 'progress')
@@ -110,7 +110,13 @@ class BatchRun:
         key = hashlib.sha256(f'aslam-eval-batch-{seed}'.encode()).digest()
         self.ws = WorldSide(world, tuple(start), sim, driver, base, key, seed)
         self.host = BaseDriverHost(self.ws.host, base, self.on_odom)
-        self.slam = SlamSide(slam[SlamParameters].to_core(), slam[SlamNodeConfig])
+        core = slam[SlamParameters].to_core()
+        if j['ground_truth_pose']:
+            fw = self.ws.firmware.odometry
+            self.slam = TruthSlamSide(core, slam[SlamNodeConfig],
+                                      lambda: (self.ws.body.true_pose, fw.pose))
+        else:
+            self.slam = SlamSide(core, slam[SlamNodeConfig])
         self.frontier = FrontierSide(fr[SelectionConfig], fr[FrontierNodeConfig])
         self.planner = PlannerSide(pl[PlannerConfig], pl[PlannerNodeConfig])
         self.pending = []
@@ -142,7 +148,7 @@ class BatchRun:
         if result is None:
             return
         if result.keyframe:
-            self.explorer.scans_integrated = self.slam.slam.keyframes
+            self.explorer.scans_integrated = self.slam.keyframes
         self.rec.on_slam_pose(self.now, result.pose)
         self.explorer.on_slam_pose(self.now, result.pose, self.now)
         if map_now:

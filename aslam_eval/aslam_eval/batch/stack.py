@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 
-from aslam_common import map_io
+from aslam_common import map_io, se2
 from aslam_common.grid import GridGeometry, ternary_grid
 from aslam_explorer.core.blocked import distance_along_path, distance_to_path, first_blocked_point
 from aslam_explorer.core.coverage import frontier_seen, map_coverage
@@ -28,6 +28,9 @@ from aslam_frontier.core.goal_selection import GoalSelector
 from aslam_frontier.core.reachability import FreeSpace
 from aslam_frontier.core.strategies import STRATEGIES
 from aslam_planner.core.path_planner import PathPlanner
+from aslam_slam.core.occupancy_grid import OccupancyGrid
+from aslam_slam.core.rest import RestDetector
+from aslam_slam.core.scan_points import scan_to_rays
 from aslam_slam.core.slam import Slam
 
 
@@ -83,6 +86,13 @@ class SlamSide:
         now = result.keyframe and (self.published_version is None or result.rest_keyframe)
         return result, bool(now)
 
+    def _grid(self):
+        return self.slam.grid() if self.slam.keyframes else None
+
+    @property
+    def keyframes(self):
+        return self.slam.keyframes
+
     def tf(self, now):
         """Return (stamp, map->odom) as the /tf timer publishes it, or None."""
         if self.map_to_odom is None:
@@ -92,9 +102,9 @@ class SlamSide:
 
     def publish_map(self, now):
         """Return the MapMsg if the map changed since the last one, else None."""
-        if self.slam.keyframes == 0 or self.published_version == self.map_version:
+        grid = self._grid() if self.published_version != self.map_version else None
+        if grid is None:
             return None
-        grid = self.slam.grid()
         values = grid.to_ros_values(self.cfg.occupied_thresh, self.cfg.free_thresh,
                                     self.cfg.map_trinary)
         self.published_version = self.map_version
@@ -104,9 +114,9 @@ class SlamSide:
 
     def save_map(self, prefix, occupied_thresh, free_thresh):
         """Answer save_map: return (success, yaml path, message)."""
-        if self.slam.keyframes == 0:
+        grid = self._grid()
+        if grid is None:
             return False, '', 'no map yet (no scan integrated)'
-        grid = self.slam.grid()
         values = grid.to_ros_values(trinary=False)
         try:
             path = map_io.save_map(prefix, values, grid.resolution, grid.origin_xy,
@@ -114,6 +124,71 @@ class SlamSide:
         except (OSError, ValueError) as exc:
             return False, '', f'save failed: {exc}'
         return True, path, f'saved {grid.width}x{grid.height} map to {path}'
+
+
+class _TruthResult:
+    """What TruthSlamSide.process_scan returns (the ScanResult fields the wiring reads)."""
+
+    def __init__(self, pose, map_to_odom, keyframe, rest_keyframe):
+        self.pose, self.map_to_odom = pose, map_to_odom
+        self.keyframe, self.rest_keyframe, self.loop_closures = keyframe, rest_keyframe, 0
+
+
+class TruthSlamSide(SlamSide):
+    """The ground-truth pose option: the simulator's pose in place of SLAM's registration.
+
+    Scans go into the SLAM core's own OccupancyGrid (same GridConfig, range limits and
+    no-return clearing) at the true laser pose, on the SLAM's keyframe rule (after
+    map_update_distance_m / map_update_angle_rad of travel, and once where the robot comes
+    to rest); map->odom is the true pose composed with the inverse of the base's odometry.
+    """
+
+    def __init__(self, core_config, node_cfg, truth):
+        super().__init__(core_config, node_cfg)
+        self.core = core_config
+        self.truth = truth                   # () -> (true pose, base odometry pose)
+        self.grid_ = OccupancyGrid(core_config.grid)
+        self.integrated = 0
+        self.last_kf = self.last_pose = None
+        self.rest = RestDetector(core_config.rest)
+
+    def process_scan(self, stamp, ranges, angles):
+        if self.last_scan_stamp is not None and stamp <= self.last_scan_stamp:
+            return None, False
+        self.odom_inbox.clear()
+        self.last_scan_stamp = stamp
+        pose, odom = self.truth()
+        c = self.core
+        rays = scan_to_rays(ranges, angles, c.range_min_m, c.range_max_m, (0.0, 0.0, 0.0),
+                            c.no_return_clear_m)
+        if len(rays.hit_points) < 5:
+            self.bad_scans += 1
+            return None, False
+        keyframe, rest = self.last_kf is None, False
+        if not keyframe:
+            d = se2.relative(self.last_kf, pose)
+            keyframe = (math.hypot(d[0], d[1]) >= c.map_update_distance_m
+                        or abs(d[2]) >= c.map_update_angle_rad)
+            rest = self.rest.update(se2.relative(self.last_pose, pose), d) and not keyframe
+            keyframe = keyframe or rest
+        self.last_pose = pose
+        if keyframe:
+            self.last_kf = pose
+            self.grid_.integrate(se2.transform_points(pose, np.asarray([rays.origin_xy]))[0],
+                                 se2.transform_points(pose, rays.end_xy), rays.hit)
+            self.integrated += 1
+            self.map_version += 1
+        map_to_odom = se2.compose(pose, se2.inverse(odom))
+        self.map_to_odom = (map_to_odom, stamp)
+        now = keyframe and (self.published_version is None or rest)
+        return _TruthResult(pose, map_to_odom, keyframe, rest), bool(now)
+
+    def _grid(self):
+        return self.grid_ if self.integrated else None
+
+    @property
+    def keyframes(self):
+        return self.integrated
 
 
 class FrontierSide:
