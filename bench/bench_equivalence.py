@@ -58,7 +58,7 @@ def main(argv=None):
     agree = sum(r['agree'] for r in rows)
     print(f'{agree} of {len(rows)} pairs agree (status, coverage ±1 point, iterations ±30 %)')
     results.write('bench_equivalence', rows, baseline={'reference': 'the ROS demo, same job'},
-                  notes=f'{agree} of {len(rows)} pairs agree by issue 19\'s criteria (same '
+                  notes=f"{agree} of {len(rows)} pairs agree by issue 19's criteria (same "
                         'status, coverage within 1 point, iterations within 30 %); strategy '
                         f'{args.strategy}; demo at its default --speed.')
     return 0
