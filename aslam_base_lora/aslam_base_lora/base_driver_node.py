@@ -28,7 +28,7 @@ from aslam_common.ros.qos import LATCHED_QOS, TF_QOS
 from aslam_common.ros.runner import main_for
 from aslam_lora_protocol import messages as m
 from aslam_lora_protocol.duty_cycle import DutyCycleBudget
-from aslam_lora_protocol.host_link import TERMINAL_STATES, HostLink
+from aslam_lora_protocol.host_link import HostLink
 from aslam_lora_protocol.kinematics import limit_twist
 from aslam_lora_protocol.odometry import interpolate_pose
 from aslam_msgs.action import FollowPath
@@ -36,34 +36,20 @@ from aslam_msgs.msg import BaseStatus
 
 from . import conversions as conv
 from .config import FRAME_PARAMETERS, BaseDriverConfig
-from .core.follow import follow_timeout_s, result_code
-from .core.path_refresh import drift_m, mean_pose, points_ahead, to_odom
+from .core.follow import FollowGoal, check_goal, follow_timeout_s
 from .core.path_simplify import simplify_path
 
 REOPEN_PERIOD_S = 1.0
 R = FollowPath.Result
 
 
-class _Goal:
-    """The follow_path goal (or /plan path) being executed.
-
-    path is the PathTransfer on its way or being followed. A map-frame path keeps its
-    waypoints in map (map_points) and the map->odom they were sent with, so that the rest of
-    it can be sent again when SLAM moves map->odom (path_refresh); offset is the index in
-    map_points of the current transfer's first waypoint.
-    """
+class _Goal(FollowGoal):
+    """A FollowGoal with its action handle (None for a /plan path) and result future."""
 
     def __init__(self, handle, path, timeout_s, map_points=None, sent_map_odom=None):
-        self.handle, self.path, self.timeout_s = handle, path, timeout_s
+        super().__init__(path, timeout_s, map_points, sent_map_odom)
+        self.handle = handle
         self.future = Future()
-        self.cancel_sent = False
-        self.silent_since = None
-        self.last_feedback = None
-        self.map_points, self.sent_map_odom = map_points, sent_map_odom
-        self.offset = 0
-        self.refreshes = 0
-        self.refreshed_s = -math.inf
-        self.started_s = None           # when the first transfer was delivered
 
 
 class BaseDriverNode(Node):
@@ -343,67 +329,23 @@ class BaseDriverNode(Node):
         goal = self.goal
         if goal is None:
             return
-        p = goal.path
-        if goal.handle is not None and goal.handle.is_cancel_requested and not goal.cancel_sent:
-            goal.cancel_sent = True
-            self.link.cancel_path(now)
-            if p.state == m.PATH_SENDING:
-                p.state = m.PATH_CANCELLED      # the CANCEL still goes out for partial chunks
-        if p.state in TERMINAL_STATES:
-            self._finish(goal, *result_code(p))
+        cancel = goal.handle is not None and goal.handle.is_cancel_requested
+        check = check_goal(goal, self.link, self.cfg, now, cancel, self.map_odom_recent,
+                           self.odom_history)
+        if check.refreshed is not None:
+            old_id, moved, left, new_id = check.refreshed
+            self.get_logger().info(
+                f'path {old_id}: map->odom moved the next {self.cfg.path_refresh_horizon_m:.1f} '
+                f'm of it by {moved:.2f} m: its {left} waypoint(s) left sent again as path '
+                f'{new_id} (refresh {goal.refreshes})')
+        if check.finish is not None:
+            self._finish(goal, *check.finish)
             return
-        self._refresh_path(goal, now)
-        p = goal.path
-        goal.silent_since = None if self.link.link_up else (goal.silent_since or now)
-        lost_after = max(10.0, 3.0 * self.link_cfg.link_timeout_s)
-        if goal.silent_since is not None and now - goal.silent_since > lost_after:
-            self.link.cancel_path(now)
-            self._finish(goal, R.LINK_LOST, f'no telemetry for {lost_after:.0f} s')
-            return
-        if goal.started_s is None and p.delivered_s is not None:
-            goal.started_s = p.delivered_s
-        started = goal.started_s if goal.started_s is not None else p.started_s
-        if now - started > goal.timeout_s:
-            self.link.cancel_path(now)
-            self._finish(goal, R.TIMEOUT, f'not done after {goal.timeout_s:.0f} s')
-            return
-        fb = (p.path_id, p.state, p.waypoint_index, len(p.acked))
-        if goal.handle is not None and fb != goal.last_feedback:
-            goal.last_feedback = fb
-            # waypoints count over the whole path, also after a refresh sent its rest again
+        if check.feedback is not None and goal.handle is not None:
+            path_id, state, index, count, acked, total = check.feedback
             goal.handle.publish_feedback(FollowPath.Feedback(
-                path_id=p.path_id, path_state=p.state,
-                waypoint_index=goal.offset + p.waypoint_index,
-                waypoint_count=goal.offset + p.waypoint_count, chunks_acked=len(p.acked),
-                chunks_total=len(p.chunks)))
-
-    def _refresh_path(self, goal, now):
-        """Send the rest of a map-frame path again when map->odom has moved it (slip drift)."""
-        p = goal.path
-        if (goal.map_points is None or self.cfg.path_refresh_m <= 0.0
-                or p.state != m.PATH_FOLLOWING or goal.cancel_sent
-                or now - goal.refreshed_s < self.cfg.path_refresh_period_s):
-            return
-        start = goal.offset + p.waypoint_index
-        rest = goal.map_points[start:]
-        if not rest:
-            return
-        if not self.odom_history or not self.map_odom_recent:
-            return
-        current = mean_pose(self.map_odom_recent)
-        robot = se2.compose(current, self.odom_history[-1][1])[:2]
-        ahead = points_ahead(robot, rest, self.cfg.path_refresh_horizon_m)
-        moved = drift_m(ahead, goal.sent_map_odom, current)
-        if moved <= self.cfg.path_refresh_m:
-            return
-        pts = [tuple(q) for q in to_odom(rest, current)]
-        transfer = self.link.send_path(pts, p.speed_mps, now)
-        goal.path, goal.offset, goal.sent_map_odom = transfer, start, current
-        goal.refreshed_s, goal.refreshes = now, goal.refreshes + 1
-        self.get_logger().info(
-            f'path {p.path_id}: map->odom moved the next {self.cfg.path_refresh_horizon_m:.1f} m '
-            f'of it by {moved:.2f} m: its {len(rest)} waypoint(s) left sent again as path '
-            f'{transfer.path_id} (refresh {goal.refreshes})')
+                path_id=path_id, path_state=state, waypoint_index=index,
+                waypoint_count=count, chunks_acked=acked, chunks_total=total))
 
     # -- manual driving ------------------------------------------------------------------------
     def on_cmd_vel(self, msg):
