@@ -35,12 +35,8 @@ from aslam_common.ros.params import NodeParameters
 from aslam_common.ros.qos import MAP_QOS, SENSOR_QOS, TF_QOS
 from aslam_common.ros.runner import main_for
 from aslam_explorer.config import ExplorerConfig, ExplorerNodeConfig
-from aslam_explorer.core.blocked import (
-    distance_along_path,
-    distance_to_path,
-    first_blocked_point,
-)
-from aslam_explorer.core.coverage import frontier_seen, map_coverage
+from aslam_explorer.core.blocked import distance_along_path
+from aslam_explorer.core.coverage import map_coverage
 from aslam_explorer.core.explorer import Explorer
 from aslam_explorer.core.frames import MapOdomEstimator, truncate_polyline
 from aslam_explorer.core.types import (
@@ -55,6 +51,7 @@ from aslam_explorer.core.types import (
     SelectGoal,
     State,
 )
+from aslam_explorer.core.watch import frontier_commands, path_commands
 from aslam_msgs.action import Explore
 from aslam_msgs.action import FollowPath as FollowPathAction
 from aslam_msgs.msg import BaseStatus, ExplorationStatus
@@ -157,31 +154,18 @@ class ExplorerNode(Node):
         self.last_path_check = now
         if self.grid is None:
             return
-        cmds = []
-        if c.replan_on_blocked:
-            data, resolution, origin = self.grid
-            where = first_blocked_point(self.follow_xy, self.core.robot_xy, data, resolution,
-                                        origin, c.robot_radius_m + c.inflation_margin_m)
-            if where is not None:
-                cmds = self.core.on_path_blocked(now, where)
-        if not cmds and c.replan_deviation_m > 0.0:
-            cmds = self.core.on_path_deviation(
-                now, distance_to_path(self.follow_xy, self.core.robot_xy))
+        cmds = path_commands(self.core, self.follow_xy, self.grid, now)
         if cmds:
             self.get_logger().info(self.core.message)
         self.run(cmds)
 
     def check_frontier_seen(self, now):
         """Leave a near goal (through the core) once the new map has seen its frontier."""
-        if (self.core.config.seen_stop_m <= 0.0 or self.goal_frontier is None
-                or self.core.phase != Phase.MOVING or self.grid is None):
-            return
-        data, resolution, origin = self.grid
-        if frontier_seen(data, resolution, origin, self.goal_frontier, self.current_aoi()):
-            cmds = self.core.on_frontier_seen(now)
-            if cmds:
-                self.get_logger().info(self.core.message)
-            self.run(cmds)
+        cmds = frontier_commands(self.core, self.goal_frontier, self.grid, self.current_aoi(),
+                                 now)
+        if cmds:
+            self.get_logger().info(self.core.message)
+        self.run(cmds)
 
     def update_coverage(self):
         if self.grid is not None:

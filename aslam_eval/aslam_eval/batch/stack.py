@@ -19,11 +19,12 @@ import numpy as np
 
 from aslam_common import map_io, se2
 from aslam_common.grid import GridGeometry, ternary_grid
-from aslam_explorer.core.blocked import distance_along_path, distance_to_path, first_blocked_point
-from aslam_explorer.core.coverage import frontier_seen, map_coverage
+from aslam_explorer.core.blocked import distance_along_path
+from aslam_explorer.core.coverage import map_coverage
 from aslam_explorer.core.explorer import Explorer
 from aslam_explorer.core.frames import MapOdomEstimator, truncate_polyline
 from aslam_explorer.core.types import FollowCode, Phase
+from aslam_explorer.core.watch import frontier_commands, path_commands
 from aslam_frontier.core.goal_selection import GoalSelector
 from aslam_frontier.core.reachability import FreeSpace
 from aslam_frontier.core.strategies import STRATEGIES
@@ -294,25 +295,11 @@ class ExplorerSide:
         self.last_path_check = now
         if self.grid is None:
             return
-        cmds = []
-        if c.replan_on_blocked:
-            data, resolution, origin = self.grid
-            where = first_blocked_point(self.follow_xy, self.core.robot_xy, data, resolution,
-                                        origin, c.robot_radius_m + c.inflation_margin_m)
-            if where is not None:
-                cmds = self.core.on_path_blocked(now, where)
-        if not cmds and c.replan_deviation_m > 0.0:
-            cmds = self.core.on_path_deviation(
-                now, distance_to_path(self.follow_xy, self.core.robot_xy))
-        self.run(cmds, now)
+        self.run(path_commands(self.core, self.follow_xy, self.grid, now), now)
 
     def check_frontier_seen(self, now):
-        if (self.core.config.seen_stop_m <= 0.0 or self.goal_frontier is None
-                or self.core.phase != Phase.MOVING or self.grid is None):
-            return
-        data, resolution, origin = self.grid
-        if frontier_seen(data, resolution, origin, self.goal_frontier, self.current_aoi()):
-            self.run(self.core.on_frontier_seen(now), now)
+        self.run(frontier_commands(self.core, self.goal_frontier, self.grid,
+                                   self.current_aoi(), now), now)
 
     def update_coverage(self):
         if self.grid is not None:

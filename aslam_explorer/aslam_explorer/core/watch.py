@@ -1,0 +1,37 @@
+"""What the explorer checks on each new map while the base drives (no rclpy).
+
+The explorer node and the batch runner (aslam_eval.batch) both call these on every /map:
+``path_commands`` re-plans (through the core) when the map puts a lethal cell on the path
+ahead or the SLAM pose has drifted off it (the base follows the path in odom);
+``frontier_commands`` leaves a goal once the map has seen its frontier.
+"""
+
+from aslam_explorer.core.blocked import distance_to_path, first_blocked_point
+from aslam_explorer.core.coverage import frontier_seen
+from aslam_explorer.core.types import Phase
+
+
+def path_commands(core, follow_xy, grid, now):
+    """Return the core's commands for the path being followed on grid (data, res, origin)."""
+    c = core.config
+    cmds = []
+    if c.replan_on_blocked:
+        data, resolution, origin = grid
+        where = first_blocked_point(follow_xy, core.robot_xy, data, resolution, origin,
+                                    c.robot_radius_m + c.inflation_margin_m)
+        if where is not None:
+            cmds = core.on_path_blocked(now, where)
+    if not cmds and c.replan_deviation_m > 0.0:
+        cmds = core.on_path_deviation(now, distance_to_path(follow_xy, core.robot_xy))
+    return cmds
+
+
+def frontier_commands(core, goal_frontier, grid, aoi, now):
+    """Return the core's commands once grid has seen the goal's frontier cell, else []."""
+    if (core.config.seen_stop_m <= 0.0 or goal_frontier is None
+            or core.phase != Phase.MOVING or grid is None):
+        return []
+    data, resolution, origin = grid
+    if frontier_seen(data, resolution, origin, goal_frontier, aoi):
+        return core.on_frontier_seen(now)
+    return []
