@@ -32,6 +32,7 @@ from aslam_msgs.srv import SaveMap
 from aslam_slam import conversions
 from aslam_slam.config import SlamNodeConfig, SlamParameters
 from aslam_slam.core.slam import Slam
+from aslam_slam.publication import MapPublication, tf_stamp
 
 SCAN_INBOX = 5            # scans waiting for the SLAM, as the sensor-data queue's depth
 DROP_LOG_PERIOD_S = 10.0  # at most one "scans dropped" warning this often
@@ -59,9 +60,7 @@ class SlamNode(Node):
         self._last_scan_stamp = None
         self._last_tf_stamp = 0.0
         self._map_to_odom = None          # (pose, scan stamp): one tuple, read by the /tf timer
-        self._map_version = -1
-        self._published_version = None
-        self._published_style = None
+        self._maps = MapPublication()
         self._map_due = False
         self._last_drop_log = -math.inf
         self.counters = {'scans': 0, 'dropped_busy': 0, 'dropped_no_tf': 0, 'out_of_order': 0,
@@ -161,8 +160,7 @@ class SlamNode(Node):
             return
         pose, scan_stamp = state
         now = self.get_clock().now().nanoseconds * 1e-9
-        stamp = max(now, scan_stamp) + self._tf_timeout_s
-        stamp = max(stamp, self._last_tf_stamp)        # never backwards in time
+        stamp = tf_stamp(now, scan_stamp, self._tf_timeout_s, self._last_tf_stamp)
         self._last_tf_stamp = stamp
         self._tf_pub.publish(conversions.tf_message([conversions.transform_stamped(
             self.map_frame, self.odom_frame, pose, stamp)]))
@@ -258,25 +256,21 @@ class SlamNode(Node):
             self.map_frame, result.pose, result.covariance, stamp))
         if result.keyframe:
             self._count_pub.publish(UInt32(data=self.slam.keyframes))
-            self._map_version += 1
-        if result.loop_closures:
-            self._map_version += 1
-        if result.keyframe and (self._published_version is None or result.rest_keyframe):
+        if self._maps.on_scan(result):
             self._map_due = True    # the first map, and the view from a stop, go out at once
 
     def _publish_map(self):
         style = self._map_style
-        if self.slam.keyframes == 0 or (self._published_version == self._map_version
-                                        and self._published_style == style):
+        if not self._maps.due(self.slam.keyframes, style):
             return
-        version = self._map_version
+        version = self._maps.version
         grid = self.slam.grid()
         occupied, free, trinary = style
         values = grid.to_ros_values(occupied, free, trinary)
         stamp = self._last_scan_stamp or self.get_clock().now().nanoseconds * 1e-9
         self._map_pub.publish(conversions.occupancy_grid(values, grid.resolution, grid.origin_xy,
                                                          self.map_frame, stamp))
-        self._published_version, self._published_style = version, style
+        self._maps.published(version, style)
 
 
 main = main_for(SlamNode, 'slam')

@@ -33,6 +33,7 @@ from aslam_slam.core.occupancy_grid import OccupancyGrid
 from aslam_slam.core.rest import RestDetector
 from aslam_slam.core.scan_points import scan_to_rays
 from aslam_slam.core.slam import Slam
+from aslam_slam.publication import MapPublication, tf_stamp
 
 
 class MapMsg:
@@ -58,9 +59,8 @@ class SlamSide:
         self.odom_inbox = []
         self.last_scan_stamp = None
         self.map_to_odom = None           # (pose, scan stamp)
-        self.map_version = -1
-        self.published_version = None
-        self.map_due = False
+        self.maps = MapPublication()
+        self.last_tf_stamp = 0.0
         self.bad_scans = 0
 
     def add_odometry(self, stamp, pose, twist):
@@ -80,12 +80,7 @@ class SlamSide:
             return None, False
         if result.map_to_odom is not None:
             self.map_to_odom = (result.map_to_odom, stamp)
-        if result.keyframe:
-            self.map_version += 1
-        if result.loop_closures:
-            self.map_version += 1
-        now = result.keyframe and (self.published_version is None or result.rest_keyframe)
-        return result, bool(now)
+        return result, self.maps.on_scan(result)
 
     def _grid(self):
         return self.slam.grid() if self.slam.keyframes else None
@@ -99,17 +94,19 @@ class SlamSide:
         if self.map_to_odom is None:
             return None
         pose, scan_stamp = self.map_to_odom
-        return max(now, scan_stamp) + self.cfg.transform_timeout_s, pose
+        self.last_tf_stamp = tf_stamp(now, scan_stamp, self.cfg.transform_timeout_s,
+                                      self.last_tf_stamp)
+        return self.last_tf_stamp, pose
 
     def publish_map(self, now):
         """Return the MapMsg if the map changed since the last one, else None."""
-        grid = self._grid() if self.published_version != self.map_version else None
-        if grid is None:
+        style = (self.cfg.occupied_thresh, self.cfg.free_thresh, self.cfg.map_trinary)
+        if not self.maps.due(self.keyframes, style):
             return None
-        values = grid.to_ros_values(self.cfg.occupied_thresh, self.cfg.free_thresh,
-                                    self.cfg.map_trinary)
-        self.published_version = self.map_version
-        stamp = self.last_scan_stamp if self.last_scan_stamp is not None else now
+        version, grid = self.maps.version, self._grid()
+        values = grid.to_ros_values(*style)
+        self.maps.published(version, style)
+        stamp = self.last_scan_stamp or now
         return MapMsg(np.asarray(values, np.int8).reshape(grid.height, grid.width),
                       grid.resolution, tuple(grid.origin_xy), stamp)
 
@@ -178,11 +175,10 @@ class TruthSlamSide(SlamSide):
             self.grid_.integrate(se2.transform_points(pose, np.asarray([rays.origin_xy]))[0],
                                  se2.transform_points(pose, rays.end_xy), rays.hit)
             self.integrated += 1
-            self.map_version += 1
         map_to_odom = se2.compose(pose, se2.inverse(odom))
         self.map_to_odom = (map_to_odom, stamp)
-        now = keyframe and (self.published_version is None or rest)
-        return _TruthResult(pose, map_to_odom, keyframe, rest), bool(now)
+        result = _TruthResult(pose, map_to_odom, keyframe, rest)
+        return result, self.maps.on_scan(result)
 
     def _grid(self):
         return self.grid_ if self.integrated else None
