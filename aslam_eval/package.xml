@@ -16,6 +16,9 @@
   <exec_depend>aslam_lora_protocol</exec_depend>
   <exec_depend>aslam_base_lora</exec_depend>
   <exec_depend>aslam_tools</exec_depend>
+  <exec_depend>aslam_bringup</exec_depend>
+  <exec_depend>aslam_lidar_driver</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
