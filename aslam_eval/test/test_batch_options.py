@@ -53,6 +53,8 @@ def test_ground_truth_pose_says_so_in_the_report(tmp_path):
     ({'start': (0.0, 0.0)}, 'start'),
     ({'start': (4.0, 3.0, 0.0)}, 'start'),          # inside the wall between the rooms
     ({'bogus': 1}, 'bogus'),
+    ({'out': '/proc/no/such/dir'}, 'out'),
+    ({'max_sim_s': -1.0}, 'max_sim_s'),
 ])
 def test_bad_job_raises_value_error(tmp_path, job, word):
     with pytest.raises(ValueError, match=word):

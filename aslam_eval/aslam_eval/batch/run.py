@@ -66,6 +66,10 @@ def check_job(job):
                                       for v in start):
             raise ValueError(f'start needs (x, y, yaw) numbers, got {j["start"]!r}')
         j['start'] = tuple(float(v) for v in start)
+    try:
+        pathlib.Path(j['out']).mkdir(parents=True, exist_ok=True)
+    except (OSError, TypeError) as exc:
+        raise ValueError(f"out {j['out']!r}: cannot create it ({exc})") from None
     if j['people'] > 0:
         try:
             import aslam_sim.people  # noqa: F401
