@@ -31,44 +31,97 @@ STACK = (   # name (= config file stem), package, executable
     ('planner', 'aslam_planner', 'planner'),
     ('explorer', 'aslam_explorer', 'explorer'),
 )
+NODE_NAMES = tuple(name for name, _, _ in STACK)
 DEFAULT_SPEED = 2.0
+SPEED_RANGE = (0.0, 20.0)       # (exclusive, inclusive]: sim seconds per wall second
+MAX_ITERATIONS = 10_000
+MAX_WALL_S = 7 * 24 * 3600.0
+SEED_MAX = 2 ** 31 - 1
+DOMAIN_MAX = 232                # the largest ROS_DOMAIN_ID Linux ports allow
 REACH_TOLERANCE_M = 0.45        # explorer arrival tolerance (0.3 m) + localisation slack
 DISCOVERY_SETTLE_S = 1.5        # after the stack looks ready, before the Explore goal
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse that reports a bad option in one line (exit code 2), without the usage."""
+
+    def error(self, message):
+        self.exit(2, f'{self.prog}: {message} (see {self.prog} --help)\n')
+
+
+def _in_range(low, high, kind=float, low_open=False):
+    """Return an argparse type: kind(text) within [low, high] ((low, high] if low_open)."""
+    fmt = 'd' if kind is int else 'g'
+
+    def parse(text):
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f'not a number: {text!r}') from None
+        ok = math.isfinite(value) and (low < value if low_open else low <= value) \
+            and value <= high
+        if not ok:
+            bracket = '(' if low_open else '['
+            raise argparse.ArgumentTypeError(f'must be in {bracket}{low:{fmt}}, {high:{fmt}}], '
+                                             f'got {text}')
+        return value
+    return parse
+
+
+def _finite(text):
+    value = float(text)
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f'must be a finite number, got {text}')
+    return value
+
+
 def parse_args(argv):
-    p = argparse.ArgumentParser(prog='demo', description=__doc__.splitlines()[0])
+    """Parse and check every option (exit code 2 and one line naming a bad one)."""
+    from aslam_frontier.core.strategies import STRATEGIES
+    p = _Parser(prog='demo', description=__doc__.splitlines()[0])
     p.add_argument('--world', default='paper_corridor',
                    help='built-in world name or a nav2 map YAML (default paper_corridor)')
-    p.add_argument('--start', nargs=3, type=float, metavar=('X', 'Y', 'YAW'),
+    p.add_argument('--start', nargs=3, type=_finite, metavar=('X', 'Y', 'YAW'),
                    help="start pose in the world frame (default: the world's own, or the "
                         'free cell nearest the centre of a map YAML)')
-    p.add_argument('--aoi', nargs=4, type=float, metavar=('XMIN', 'XMAX', 'YMIN', 'YMAX'),
+    p.add_argument('--aoi', nargs=4, type=_finite, metavar=('XMIN', 'XMAX', 'YMIN', 'YMAX'),
                    help="area of interest (default: the built-in world's, or the whole map)")
-    p.add_argument('--strategy', default='paper',
-                   help='goal selection: paper | nearest | explore_lite | info_gain')
-    p.add_argument('--seed', type=int, default=0, help='seed of the simulator and k-means')
-    p.add_argument('--speed', type=float, default=DEFAULT_SPEED,
-                   help=f'simulated seconds per wall second (default {DEFAULT_SPEED})')
-    p.add_argument('--max-iterations', type=int, default=50, help="the paper's k (default 50)")
+    p.add_argument('--strategy', default='paper', choices=STRATEGIES,
+                   help=f'goal selection: {" | ".join(STRATEGIES)} (default paper)')
+    p.add_argument('--seed', type=_in_range(0, SEED_MAX, int), default=0,
+                   help=f'seed of the simulator and k-means, 0..{SEED_MAX}')
+    p.add_argument('--speed', type=_in_range(*SPEED_RANGE, low_open=True),
+                   default=DEFAULT_SPEED,
+                   help=f'simulated seconds per wall second, in ({SPEED_RANGE[0]:g}, '
+                        f'{SPEED_RANGE[1]:g}] (default {DEFAULT_SPEED}; the nodes run in wall '
+                        'time, so a loaded machine drops scans well before the top)')
+    p.add_argument('--max-iterations', type=_in_range(1, MAX_ITERATIONS, int),
+                   default=50, help=f"the paper's k, 1..{MAX_ITERATIONS} (default 50)")
     p.add_argument('--out', help='output directory (default runs/<timestamp>)')
     p.add_argument('--no-bag', action='store_true', help='do not record OUT/bag/')
     p.add_argument('--no-bridge', action='store_true', help='do not start the Foxglove bridge')
-    p.add_argument('--timeout', type=float, default=900.0,
-                   help='wall seconds allowed to the exploration (default 900)')
-    p.add_argument('--startup-timeout', type=float, default=120.0,
-                   help='wall seconds allowed for every node to come up (default 120)')
-    p.add_argument('--domain', type=int, help='ROS_DOMAIN_ID (default: a free one in 1..99)')
+    p.add_argument('--timeout', type=_in_range(0, MAX_WALL_S, low_open=True),
+                   default=900.0,
+                   help=f'wall seconds allowed to the exploration, up to {MAX_WALL_S:g} '
+                        '(default 900)')
+    p.add_argument('--startup-timeout', type=_in_range(0, 3600, low_open=True),
+                   default=120.0,
+                   help='wall seconds allowed for every node to come up, up to 3600 '
+                        '(default 120)')
+    p.add_argument('--domain', type=_in_range(0, DOMAIN_MAX, int),
+                   help=f'ROS_DOMAIN_ID, 0..{DOMAIN_MAX} (default: a free one in 1..99)')
     p.add_argument('--key-file', default='~/.config/aslam/lora.key',
                    help='LoRa link key, created on first run (default ~/.config/aslam/lora.key)')
     p.add_argument('--config-dir', help='parameter YAML directory (default: aslam_bringup/config)')
     p.add_argument('--set', action='append', default=[], metavar='NODE.PARAM=VALUE',
                    help='extra parameter for one node, e.g. explorer.arrival_tolerance_m=0.4')
     args = p.parse_args(argv)
-    if not args.speed > 0 or not math.isfinite(args.speed):
-        p.error('--speed must be > 0')
-    if args.max_iterations < 1:
-        p.error('--max-iterations must be >= 1')
+    if args.config_dir and not pathlib.Path(args.config_dir).is_dir():
+        p.error(f'--config-dir {args.config_dir}: no such directory')
+    try:
+        extra_params(args.set)
+    except ValueError as exc:
+        p.error(str(exc))
     return args
 
 
@@ -98,7 +151,13 @@ def extra_params(settings):
         node, dot, name = key.partition('.')
         if not sep or not dot or not name:
             raise ValueError(f'--set {item!r}: expected NODE.PARAM=VALUE')
-        out.setdefault(node, {})[name] = yaml.safe_load(value)
+        if node not in NODE_NAMES:
+            raise ValueError(f'--set {item!r}: no node {node!r} (nodes: {", ".join(NODE_NAMES)})')
+        try:
+            out.setdefault(node, {})[name] = yaml.safe_load(value)
+        except yaml.YAMLError as exc:
+            raise ValueError(f'--set {item!r}: the value is not YAML: '
+                             f'{" ".join(str(exc).split())}') from None
     return out
 
 

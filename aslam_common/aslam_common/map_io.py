@@ -18,6 +18,7 @@ import math
 import os
 import pathlib
 import tempfile
+import warnings
 
 import numpy as np
 from PIL import Image
@@ -28,6 +29,9 @@ UNKNOWN = -1
 FREE = 0
 OCCUPIED = 100
 TRINARY_FREE_THRESH_MAX = 0.196
+MAX_MAP_PIXELS = 64_000_000     # 400 x 400 m at 0.05 m; decoding needs ~40 bytes per pixel
+MAX_MAP_SIDE_HINT = '400 x 400 m map at 0.05 m/cell'
+MAX_YAML_BYTES = 1_000_000
 
 
 @dataclass
@@ -184,51 +188,117 @@ def save_map(prefix, data_int8, resolution, origin_xy, occupied_thresh=0.65, fre
     return str(yaml_path)
 
 
-def _number(meta, key, default=None):
+def _number(meta, key, default=None, where=''):
     value = meta.get(key, default)
     if value is None:
-        raise MapFormatError(f'map yaml lacks {key!r}')
+        raise MapFormatError(f'{where}map yaml lacks {key!r}')
     try:
         value = float(value)
-    except (TypeError, ValueError):
-        raise MapFormatError(f'map yaml key {key!r} is not a number: {value!r}') from None
+    except (TypeError, ValueError, OverflowError):
+        raise MapFormatError(f'{where}map yaml key {key!r} is not a number: {value!r}') from None
     if not math.isfinite(value):
-        raise MapFormatError(f'map yaml key {key!r} is not finite: {value!r}')
+        raise MapFormatError(f'{where}map yaml key {key!r} is not finite: {value!r}')
     return value
 
 
-def load_map(yaml_path):
-    """Read a nav2 map YAML and its image; return a MapImage (data row 0 = bottom)."""
-    yaml_path = pathlib.Path(yaml_path)
-    try:
-        meta = yaml.safe_load(yaml_path.read_text())
-    except (OSError, yaml.YAMLError) as exc:
-        raise MapFormatError(f'cannot read map yaml {yaml_path}: {exc}') from exc
-    if not isinstance(meta, dict) or 'image' not in meta:
-        raise MapFormatError(f'{yaml_path}: not a map yaml (no "image" key)')
-    resolution = _number(meta, 'resolution')
-    if resolution <= 0:
-        raise MapFormatError(f'{yaml_path}: resolution must be > 0')
+def _origin(meta, where):
     origin = meta.get('origin', [0.0, 0.0, 0.0])
-    if not isinstance(origin, (list, tuple)) or len(origin) < 2:
-        raise MapFormatError(f'{yaml_path}: origin must be [x, y, yaw]')
-    origin = [float(v) for v in origin] + [0.0] * (3 - len(origin))
-    occupied_thresh = _number(meta, 'occupied_thresh', 0.65)
-    free_thresh = _number(meta, 'free_thresh', 0.25)
-    negate = bool(int(meta.get('negate', 0)))
+    try:
+        if not isinstance(origin, (list, tuple)) or not 2 <= len(origin) <= 3:
+            raise ValueError
+        values = [float(v) for v in origin]
+        if not all(math.isfinite(v) for v in values):
+            raise ValueError
+    except (TypeError, ValueError, OverflowError):
+        raise MapFormatError(f"{where}map yaml key 'origin' must be [x, y, yaw] finite "
+                             f'numbers, got {origin!r}') from None
+    return values + [0.0] * (3 - len(values))
+
+
+def _check_image_size(img, image_path):
+    """Refuse an image too large to hold, or a raw PGM/PPM shorter than its header says."""
+    width, height = img.size
+    if width < 1 or height < 1 or width * height > MAX_MAP_PIXELS:
+        raise MapFormatError(f'map image {image_path}: {width} x {height} pixels, the limit is '
+                             f'{MAX_MAP_PIXELS:,} (a {MAX_MAP_SIDE_HINT})')
+    if img.format == 'PPM' and getattr(img, 'tile', None):
+        # raw P5/P6: the pixel bytes follow the header; a short file is a cut one
+        offset = img.tile[0][2]
+        sample_bytes = 2 if img.mode.startswith('I') else 1
+        channels = len(img.getbands())
+        need = offset + width * height * channels * sample_bytes
+        have = image_path.stat().st_size
+        if img.tile[0][0] == 'raw' and have < need:
+            raise MapFormatError(f'map image {image_path}: truncated: its header says {width} x '
+                                 f'{height}, which needs {need:,} bytes; the file has {have:,}')
+
+
+def load_map(yaml_path):
+    """Read a nav2 map YAML and its image; return a MapImage (data row 0 = bottom).
+
+    Every error is a MapFormatError naming the file (and the YAML key, if one is wrong);
+    images over MAX_MAP_PIXELS are refused from their header, before any decoding.
+    """
+    yaml_path = pathlib.Path(yaml_path)
+    where = f'{yaml_path}: '
+    try:
+        if yaml_path.stat().st_size > MAX_YAML_BYTES:
+            raise MapFormatError(f'{where}larger than {MAX_YAML_BYTES} bytes: not a map yaml')
+        meta = yaml.safe_load(yaml_path.read_text(errors='replace'))
+    except (OSError, yaml.YAMLError, RecursionError, ValueError) as exc:
+        if isinstance(exc, MapFormatError):
+            raise
+        raise MapFormatError(f'cannot read map yaml {yaml_path}: {_one_line(exc)}') from None
+    if not isinstance(meta, dict) or 'image' not in meta:
+        raise MapFormatError(f'{where}not a map yaml (no "image" key)')
+    resolution = _number(meta, 'resolution', where=where)
+    if resolution <= 0:
+        raise MapFormatError(f'{where}resolution must be > 0')
+    origin = _origin(meta, where)
+    occupied_thresh = _number(meta, 'occupied_thresh', 0.65, where)
+    free_thresh = _number(meta, 'free_thresh', 0.25, where)
+    if not 0.0 <= free_thresh <= occupied_thresh <= 1.0:
+        raise MapFormatError(f'{where}need 0 <= free_thresh <= occupied_thresh <= 1, got '
+                             f'{free_thresh}, {occupied_thresh}')
+    negate = meta.get('negate', 0)
+    if negate not in (0, 1, True, False):
+        raise MapFormatError(f"{where}map yaml key 'negate' must be 0 or 1, got {negate!r}")
+    negate = bool(negate)
     mode = str(meta.get('mode', 'trinary')).lower()
-    image_path = pathlib.Path(str(meta['image']))
+    if mode not in MODES:
+        raise MapFormatError(f"{where}map yaml key 'mode' must be one of {MODES}, got "
+                             f'{meta.get("mode")!r}')
+    if not isinstance(meta['image'], str) or not meta['image']:
+        raise MapFormatError(f"{where}map yaml key 'image' must be a file name, got "
+                             f'{meta["image"]!r}')
+    image_path = pathlib.Path(meta['image'])
     if not image_path.is_absolute():
         image_path = yaml_path.parent / image_path
     try:
         with Image.open(image_path) as img:
-            img.load()
+            _check_image_size(img, image_path)
+            with warnings.catch_warnings():
+                warnings.simplefilter('error', Image.DecompressionBombWarning)
+                img.load()
             data = image_to_grid(img, mode, negate, occupied_thresh, free_thresh)
+    except MapFormatError:
+        raise
+    except Image.DecompressionBombError as exc:     # from the header, at open
+        raise MapFormatError(f'map image {image_path}: too large: {_one_line(exc)} (this '
+                             f'loader takes at most {MAX_MAP_PIXELS:,})') from None
     except OSError as exc:
-        raise MapFormatError(f'cannot read map image {image_path}: {exc}') from exc
+        raise MapFormatError(f'cannot read map image {image_path}: '
+                             f'{exc.strerror or _one_line(exc)}') from None
+    except Exception as exc:  # noqa: BLE001 - any decoder failure on a bad file is bad input
+        raise MapFormatError(f'cannot decode map image {image_path}: '
+                             f'{type(exc).__name__}: {_one_line(exc)}') from None
     known = {'image', 'mode', 'resolution', 'origin', 'negate', 'occupied_thresh', 'free_thresh'}
     return MapImage(data=data, resolution=resolution, origin_xy=(origin[0], origin[1]),
                     origin_yaw=origin[2], occupied_thresh=occupied_thresh,
                     free_thresh=free_thresh, negate=negate, mode=mode,
                     image_path=str(image_path),
                     extra={k: v for k, v in meta.items() if k not in known})
+
+
+def _one_line(exc):
+    return ' '.join(str(exc).split())[:300]

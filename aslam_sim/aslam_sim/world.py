@@ -24,6 +24,13 @@ def _disc_key(start_xy, robot_radius_m):
     return round(start_xy[0], 3), round(start_xy[1], 3), round(robot_radius_m, 4)
 
 
+def _numbers(value, size):
+    """Return True if value is a list of size finite numbers (a YAML list, bools excluded)."""
+    return (isinstance(value, list) and len(value) == size
+            and all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                    and math.isfinite(v) for v in value))
+
+
 class WorldError(ValueError):
     """A world that cannot be loaded or built."""
 
@@ -90,6 +97,9 @@ class World:
             raise WorldError(str(exc)) from exc
         glass = None
         glass_ref = m.extra.get('aslam_glass_map')
+        if glass_ref is not None and not isinstance(glass_ref, str):
+            raise WorldError(f'{path}: aslam_glass_map must be a map yaml file name, got '
+                             f'{glass_ref!r}')
         if glass_ref:
             glass_path = pathlib.Path(glass_ref)
             if not glass_path.is_absolute():
@@ -103,10 +113,14 @@ class World:
         start = m.extra.get('aslam_start_pose')
         aoi = m.extra.get('aslam_aoi')
         for key, value, size in (('aslam_start_pose', start, 3), ('aslam_aoi', aoi, 4)):
-            if value is not None and (not isinstance(value, list) or len(value) != size):
-                raise WorldError(f'{path}: {key} must be a list of {size} numbers')
+            if value is not None and not _numbers(value, size):
+                raise WorldError(f'{path}: {key} must be a list of {size} finite numbers, '
+                                 f'got {value!r}')
+        if aoi is not None and not (aoi[0] < aoi[1] and aoi[2] < aoi[3]):
+            raise WorldError(f'{path}: aslam_aoi must be [x_min, x_max, y_min, y_max] with '
+                             f'min < max, got {aoi!r}')
         return cls(m.data != map_io.FREE, m.resolution, m.origin_xy, start, aoi, glass,
-                   m.extra.get('aslam_name', path.stem))
+                   str(m.extra.get('aslam_name', path.stem)))
 
     def save_yaml(self, path):
         """Write the world as a nav2 map (+ glass map); World.from_yaml reads it back exactly."""

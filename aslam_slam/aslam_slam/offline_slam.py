@@ -4,11 +4,13 @@
 
 Writes DIR/trajectory.tum (t x y z qx qy qz qw), DIR/map.pgm + map.yaml (nav2 map_server)
 and DIR/report.json (scans, processing seconds and real-time factor, both counting the
-global pass, per-scan timing percentiles). Scans alone, a global pass (wide loop search,
-robust optimisation) runs after the last scan (Intel: ~13 s for 910 scans;
-``--no-global-pass`` skips it). Settings are the
-slam node's parameters: ``--params slam.yaml`` (a ROS parameter file) and ``--set
-name=value`` override the defaults.
+global pass, per-scan timing percentiles; for text logs what the reader skipped or repaired:
+``skipped_lines`` and the first ``skipped_line_numbers``, ``backward_stamps`` dropped,
+``respaced_stamps``, the same for odometry, also said in one warning line). A file that
+cannot be read, or holds nothing to map, exits with code 2 and one line naming it. Scans
+alone, a global pass (wide loop search, robust optimisation) runs after the last scan (Intel:
+~13 s for 910 scans; ``--no-global-pass`` skips it). Settings are the slam node's parameters:
+``--params slam.yaml`` (a ROS parameter file) and ``--set name=value`` override the defaults.
 """
 
 import argparse
@@ -21,10 +23,18 @@ from aslam_common.params import ParameterError
 from aslam_common.ros.params import values_from_yaml
 from aslam_slam import pipeline
 from aslam_slam.config import NODES, slam_config
+from aslam_slam.datasets import log_quirks
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse that reports a bad option in one line (exit code 2), without the usage."""
+
+    def error(self, message):
+        self.exit(2, f'{self.prog}: {message} (see {self.prog} --help)\n')
 
 
 def _parse_args(argv):
-    p = argparse.ArgumentParser(prog='offline_slam', description=__doc__.split('\n')[0])
+    p = _Parser(prog='offline_slam', description=__doc__.split('\n')[0])
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument('--carmen', metavar='LOG', help='CARMEN log (.log, .clf, .gz)')
     src.add_argument('--breezy', metavar='DAT', help='BreezySLAM .dat log')
@@ -63,6 +73,14 @@ def _read(args):
     return rosbag.read(args.bag, args.scan_topic, args.odom_topic)
 
 
+def _input_quirks(recording):
+    """Return what the reader skipped or repaired (report.json keys) for a text log."""
+    keys = ('skipped_lines', 'skipped_line_numbers', 'skip_reasons', 'backward_stamps',
+            'backward_stamp_lines', 'respaced_stamps', 'odom_backward_stamps',
+            'odom_respaced_stamps')
+    return {k: recording.notes[k] for k in keys if k in recording.notes}
+
+
 def main(argv=None):
     args = _parse_args(sys.argv[1:] if argv is None else argv)
     try:
@@ -71,22 +89,34 @@ def main(argv=None):
     except (ParameterError, yaml.YAMLError) as exc:
         print(f'offline_slam: invalid configuration: {exc}', file=sys.stderr)
         return 2
+    source = args.carmen or args.breezy or args.bag
     try:
         recording = _read(args)
     except (OSError, ValueError) as exc:
         print(f'offline_slam: cannot read the recording: {exc}', file=sys.stderr)
-        return 1
+        return 2
+    quirks = _input_quirks(recording)
+    said = log_quirks.summary(quirks)
     if args.first or args.count:
         recording = recording.subset(args.first, args.count or len(recording.scans))
     if not recording.scans:
-        print('offline_slam: the recording has no scans', file=sys.stderr)
-        return 1
+        print(f'offline_slam: {source}: the recording has no scans' + (f' ({said})' if said
+                                                                        else ''),
+              file=sys.stderr)
+        return 2
+    if said:
+        print(f'offline_slam: warning: {source}: {said}', file=sys.stderr)
     initial = config.initial_pose if 'initial_pose' in values else None
     result = pipeline.run(recording, config, use_odometry=not args.no_odom,
                           initial_pose=initial, finalize=not args.no_global_pass,
                           progress=lambda line: print(f'offline_slam: {line}', file=sys.stderr,
                                                       flush=True))
-    data = pipeline.write_outputs(args.out, result, recording)
+    if result.slam.scans_processed == 0 or result.slam.keyframes == 0:
+        print(f'offline_slam: {source}: none of its {len(recording.scans)} scans has enough '
+              f'returns between range_min_m {config.range_min_m} and range_max_m '
+              f'{config.range_max_m} m: nothing to map', file=sys.stderr)
+        return 2
+    data = pipeline.write_outputs(args.out, result, recording, extra=quirks)
     print(json.dumps({k: data[k] for k in ('scans', 'keyframes', 'loop_closures',
                                            'processing_s', 'real_time_factor', 'global_pass_s')},
                      default=float))

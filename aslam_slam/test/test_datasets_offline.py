@@ -22,12 +22,14 @@ def logs():
 
 def test_carmen_reader_on_intel_and_csail(logs):
     intel = carmen.read(logs / 'intel-corrected.log.gz')
-    assert len(intel.scans) == 910 and len(intel.scans[0].ranges_m) == 180
+    assert len(intel.scans) == 906 and len(intel.scans[0].ranges_m) == 180
     assert intel.scans[0].angle_increment_rad == pytest.approx(math.radians(1.0))
     assert intel.scans[0].angle_min_rad == pytest.approx(-math.pi / 2)
     assert np.isinf(np.concatenate([s.ranges_m for s in intel.scans])).any()   # 81.83 m
-    assert len(intel.odometry) == 14541 - 841 and intel.notes['unstamped_odom'] == 841
-    assert intel.reference.shape == (910, 4) and intel.notes['repaired_stamps'] == 4
+    # 841 ODOM lines have no stamp; 854 step back (jitter): dropped (test_log_quirks)
+    assert len(intel.odometry) == 14541 - 841 - 854
+    assert intel.notes['skip_reasons'] == {'ODOM without timestamp': 841}
+    assert intel.reference.shape == (906, 4) and intel.notes['backward_stamps'] == 4
     assert intel.duration_s == pytest.approx(2651, abs=1.0)
     csail = carmen.read(logs / 'mit-csail.clf')
     assert len(csail.scans) == 1988 and len(csail.scans[0].ranges_m) == 361
@@ -47,7 +49,7 @@ def test_carmen_reader_robotlaser_lines_and_bad_lines(tmp_path):
         'ODOM 1.0 0.0 0.0 0.1 0.0 0 12.0 host 12.0\n'
         'FLASER 3 nonsense\n')
     rec = carmen.read(log)
-    assert len(rec.scans) == 1 and rec.notes['bad_lines'] == 1
+    assert len(rec.scans) == 1 and rec.notes['skipped_lines'] == 1
     s = rec.scans[0]
     assert s.angle_min_rad == -1.0 and s.angle_increment_rad == 0.5 and s.stamp_s == 12.5
     assert rec.laser_mount == (0.2, 0.0, 0.0)
@@ -195,7 +197,7 @@ def test_offline_slam_rejects_bad_input(tmp_path, logs):
                    '--set', 'resolution=-1')
     assert bad.returncode == 2 and 'resolution' in bad.stderr
     missing = _offline('--bag', str(tmp_path / 'nothing'), '--out', str(tmp_path / 'y'))
-    assert missing.returncode == 1 and 'cannot read' in missing.stderr
+    assert missing.returncode == 2 and 'cannot read' in missing.stderr
     unknown = _offline('--breezy', str(logs / 'exp1.dat'), '--out', str(tmp_path / 'z'),
                        '--set', 'colour=blue')
     assert unknown.returncode == 2 and 'colour' in unknown.stderr

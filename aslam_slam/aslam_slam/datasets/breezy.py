@@ -16,7 +16,10 @@ import pathlib
 import numpy as np
 
 from aslam_common import se2
+from aslam_slam.datasets.log_quirks import LogFormatError, SkippedLines, repair_stamps
 from aslam_slam.datasets.recording import OdometrySample, Recording, Scan
+
+MAX_TICKS = 2 ** 53         # beyond this a float (and the odometry) loses whole ticks
 
 
 @dataclass(frozen=True)
@@ -48,37 +51,68 @@ def wheel_odometry(left_ticks, right_ticks, robot=BreezyRobot()):
     return np.array(poses)
 
 
-def read(path, robot=BreezyRobot(), name=None):
-    """Read a BreezySLAM .dat log into a Recording (lines with the wrong size are skipped)."""
-    stamps, left, right, ranges = [], [], [], []
-    bad = 0
+def _scan_line(tok, robot):
+    """Return (stamp_s, left, right, ranges_m) of one line, or raise ValueError why not."""
     first, n = robot.first_range_token, robot.n_beams
-    with open(path, 'rt', errors='replace') as f:
-        for line in f:
-            tok = line.split()
-            if not tok:
-                continue
-            try:
-                if len(tok) < first + n:
-                    raise ValueError('short line')
-                stamps.append(int(tok[0]) * 1e-6)
-                left.append(int(tok[2]))
-                right.append(int(tok[3]))
-                ranges.append(np.asarray(tok[first:first + n], dtype=np.float32) / 1000.0)
-            except ValueError:
-                bad += 1
+    if len(tok) < first + n:
+        raise ValueError(f'{len(tok)} tokens, need {first + n}')
+    stamp_us, left, right = int(tok[0]), int(tok[2]), int(tok[3])
+    if stamp_us < 0 or max(abs(left), abs(right)) > MAX_TICKS:
+        raise ValueError('stamp or wheel ticks out of range')
+    return stamp_us * 1e-6, left, right, np.asarray(tok[first:first + n], dtype=np.float32)
+
+
+def read(path, robot=BreezyRobot(), name=None):
+    """Read a BreezySLAM .dat log into a Recording; LogFormatError if it cannot be read.
+
+    Lines that do not parse (wrong size, garbage) are skipped, stamps that step back are
+    dropped and equal stamps re-spaced (log_quirks); ``notes`` counts all of it.
+    """
+    stamps, left, right, ranges, lines = [], [], [], [], []
+    skipped = SkippedLines()
+    try:
+        with open(path, 'rt', errors='replace') as f:
+            for number, line in enumerate(f, 1):
+                tok = line.split()
+                if not tok:
+                    continue
+                try:
+                    t, a, b, r = _scan_line(tok, robot)
+                except ValueError as exc:
+                    skipped.add(number, 'short line' if 'tokens' in str(exc) else 'unparsable')
+                    continue
+                stamps.append(t)
+                left.append(a)
+                right.append(b)
+                ranges.append(r)
+                lines.append(number)
+    except OSError as exc:
+        raise LogFormatError(f'{path}: cannot read: {exc.strerror or exc}') from None
+    notes = {'format': 'breezy', **skipped.notes()}
+    kept, new_stamps, repairs = repair_stamps(stamps)
+    notes.update(repairs)
+    dropped = np.setdiff1d(np.arange(len(stamps)), kept)
+    notes['backward_stamp_lines'] = [lines[k] for k in dropped[:10]]
+    left = [left[k] for k in kept]
+    right = [right[k] for k in kept]
+    ranges = [ranges[k] for k in kept]
+    n, edge = robot.n_beams, robot.edge_rays_ignored
     inc = math.radians(robot.field_of_view_deg) / (n - 1)
     half = math.radians(robot.field_of_view_deg) / 2.0
-    edge = robot.edge_rays_ignored
     scans = []
-    for t, r in zip(stamps, ranges):
+    for t, r in zip(new_stamps, ranges):
         r = r[::-1].copy() if robot.clockwise_beams else r.copy()
-        r[r <= 0.0] = np.inf
+        with np.errstate(invalid='ignore'):
+            invalid = ~(r >= 0.0)               # negative or nan: garbage
+            r[r == 0.0] = np.inf                # Hokuyo 0 mm: no return
+        r[invalid] = np.nan
+        r /= np.float32(1000.0)
         r[:edge] = np.nan
         r[n - edge:] = np.nan
-        scans.append(Scan(t, r, -half, inc, 0.02, max(robot.range_max_m, float(
-            np.nanmax(np.where(np.isfinite(r), r, 0.0))))))
-    poses = wheel_odometry(left, right, robot) if stamps else np.zeros((0, 3))
-    odometry = [OdometrySample(t, tuple(p)) for t, p in zip(stamps, poses)]
+        longest = r[np.isfinite(r)]
+        scans.append(Scan(float(t), r, -half, inc, 0.02,
+                          max(robot.range_max_m, float(longest.max()) if longest.size else 0.0)))
+    poses = wheel_odometry(left, right, robot) if scans else np.zeros((0, 3))
+    odometry = [OdometrySample(float(t), tuple(p)) for t, p in zip(new_stamps, poses)]
     return Recording(name or pathlib.Path(path).name, scans, odometry, None,
-                     (robot.laser_offset_m, 0.0, 0.0), {'bad_lines': bad, 'format': 'breezy'})
+                     (robot.laser_offset_m, 0.0, 0.0), notes)

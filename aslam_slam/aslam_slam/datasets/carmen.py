@@ -13,11 +13,22 @@ above ``no_return_m`` mean no return.
 import gzip
 import math
 import pathlib
+import re
+import zlib
 
 import numpy as np
 
 from aslam_common import se2
+from aslam_slam.datasets.log_quirks import LogFormatError, SkippedLines, repair_stamps
 from aslam_slam.datasets.recording import OdometrySample, Recording, Scan
+
+_MESSAGE_NAME = re.compile(r'[A-Z][A-Z0-9_]*')
+MIN_BEAMS = 2           # a one-beam FLASER has no angular increment
+MAX_BEAMS = 100_000
+
+
+class _BadLineError(ValueError):
+    """One line that does not parse; the text is the reason counted in the notes."""
 
 
 def _open(path):
@@ -28,7 +39,9 @@ def _open(path):
 
 
 def flaser_geometry(n_beams):
-    """Return (angle_min, increment) of a FLASER scan with n beams over 180°."""
+    """Return (angle_min, increment) of a FLASER scan with n >= 2 beams over 180°."""
+    if n_beams < MIN_BEAMS:
+        raise ValueError(f'a FLASER scan needs >= {MIN_BEAMS} beams, got {n_beams}')
     fov = math.pi
     increment = fov / (n_beams - 1) if n_beams % 2 else fov / n_beams
     return -math.pi / 2.0, increment
@@ -36,73 +49,121 @@ def flaser_geometry(n_beams):
 
 def _ranges(tokens, no_return_m):
     r = np.asarray(tokens, dtype=np.float32)
-    r[r >= no_return_m] = np.inf
-    r[r <= 0.0] = np.nan
+    with np.errstate(invalid='ignore'):
+        r[r >= no_return_m] = np.inf
+        r[~(r > 0.0)] = np.nan          # zero, negative and nan readings are invalid
     return r
 
 
+def _finite(tokens, what):
+    values = [float(v) for v in tokens]
+    if not all(math.isfinite(v) for v in values):
+        raise _BadLineError(f'non-finite {what}')
+    return values
+
+
+def _beam_count(token, available):
+    n = int(token)
+    if n < MIN_BEAMS:
+        raise _BadLineError('fewer than 2 beams')
+    if n > min(available, MAX_BEAMS):
+        raise _BadLineError('fewer tokens than beams')
+    return n
+
+
+def _laser_line(tok, no_return_m, range_min_m):
+    """Return (Scan, odometry pose, laser pose) of a FLASER or ROBOTLASER1 line."""
+    if tok[0] == 'FLASER':
+        n = _beam_count(tok[1], len(tok) - 9)
+        ranges = _ranges(tok[2:2 + n], no_return_m)
+        lx, ly, lth, ox, oy, oth = _finite(tok[2 + n:8 + n], 'pose')
+        (stamp,) = _finite(tok[8 + n:9 + n], 'stamp')
+        a0, inc = flaser_geometry(n)
+        return Scan(stamp, ranges, a0, inc, range_min_m, no_return_m), (ox, oy, oth), \
+            (lx, ly, lth)
+    a0, _fov, inc, rmax = _finite(tok[2:6], 'beam geometry')
+    if inc == 0.0 or rmax <= 0.0:
+        raise _BadLineError('zero angle increment or range')
+    n = _beam_count(tok[8], len(tok) - 9)
+    rmax = min(no_return_m, rmax)
+    ranges = _ranges(tok[9:9 + n], rmax)
+    k = 9 + n
+    remissions = int(tok[k])
+    if remissions < 0:
+        raise _BadLineError('negative remission count')
+    k += 1 + remissions
+    lx, ly, lth, rx, ry, rth = _finite(tok[k:k + 6], 'pose')
+    if len(tok) < k + 12:
+        raise _BadLineError('line cut short')
+    (stamp,) = _finite(tok[k + 11:k + 12], 'stamp')
+    return Scan(stamp, ranges, a0, inc, range_min_m, rmax), (rx, ry, rth), (lx, ly, lth)
+
+
 def read(path, no_return_m=80.0, range_min_m=0.0, name=None):
-    """Read a CARMEN log into a Recording (bad lines are counted in notes, not raised)."""
-    scans, odometry, reference, laser_odometry = [], [], [], []
-    unstamped = 0
+    """Read a CARMEN log into a Recording; LogFormatError if the file cannot be read whole.
+
+    Lines that do not parse are skipped, stamps that step back are dropped and equal stamps
+    re-spaced (log_quirks); ``notes`` counts all of it.
+    """
+    scans, odometry, reference, laser_odometry, scan_lines = [], [], [], [], []
+    skipped = SkippedLines()
     mount_x = 0.0
-    bad = 0
-    with _open(path) as f:
-        for line in f:
-            tok = line.split()
-            if not tok or tok[0].startswith('#'):
-                continue
-            try:
-                kind = tok[0]
-                if kind == 'PARAM' and len(tok) >= 3 and tok[1] == 'robot_frontlaser_offset':
-                    mount_x = float(tok[2])
-                elif kind == 'FLASER':
-                    n = int(tok[1])
-                    ranges = _ranges(tok[2:2 + n], no_return_m)
-                    lx, ly, lth, ox, oy, oth = (float(v) for v in tok[2 + n:8 + n])
-                    stamp = float(tok[8 + n])
-                    a0, inc = flaser_geometry(n)
-                    scans.append(Scan(stamp, ranges, a0, inc, range_min_m, no_return_m))
-                    laser_odometry.append(OdometrySample(stamp, (ox, oy, oth)))
-                    reference.append((stamp, lx, ly, lth))
-                elif kind == 'ROBOTLASER1':
-                    a0, fov, inc, rmax = (float(v) for v in tok[2:6])
-                    n = int(tok[8])
-                    ranges = _ranges(tok[9:9 + n], min(no_return_m, rmax))
-                    k = 9 + n
-                    k += 1 + int(tok[k])            # remissions
-                    lx, ly, lth, rx, ry, rth = (float(v) for v in tok[k:k + 6])
-                    stamp = float(tok[k + 11])
-                    scans.append(Scan(stamp, ranges, a0, inc, range_min_m, min(no_return_m, rmax)))
-                    laser_odometry.append(OdometrySample(stamp, (rx, ry, rth)))
-                    reference.append((stamp, lx, ly, lth))
-                elif kind == 'ODOM':
-                    x, y, th, tv, rv = (float(v) for v in tok[1:6])
-                    stamp = float(tok[7])
-                    if stamp <= 0.0:
-                        unstamped += 1
-                    else:
+    number = 0
+    try:
+        with _open(path) as f:
+            for number, line in enumerate(f, 1):
+                tok = line.split()
+                if not tok or tok[0].startswith('#'):
+                    continue
+                try:
+                    kind = tok[0]
+                    if kind == 'PARAM' and len(tok) >= 3 and tok[1] == 'robot_frontlaser_offset':
+                        (mount_x,) = _finite(tok[2:3], 'laser offset')
+                    elif kind in ('FLASER', 'ROBOTLASER1'):
+                        scan, odom, laser = _laser_line(tok, no_return_m, range_min_m)
+                        scans.append(scan)
+                        laser_odometry.append(OdometrySample(scan.stamp_s, odom))
+                        reference.append((scan.stamp_s, *laser))
+                        scan_lines.append(number)
+                    elif not _MESSAGE_NAME.fullmatch(kind):
+                        raise _BadLineError('unparsable')     # other messages: not used here
+                    elif kind == 'ODOM':
+                        x, y, th, tv, rv = _finite(tok[1:6], 'odometry')
+                        (stamp,) = _finite(tok[7:8], 'stamp')
+                        if stamp <= 0.0:
+                            raise _BadLineError('ODOM without timestamp')
                         odometry.append(OdometrySample(stamp, (x, y, th), (tv, 0.0, rv)))
-            except (ValueError, IndexError):
-                bad += 1
+                except _BadLineError as exc:
+                    skipped.add(number, str(exc))
+                except (ValueError, IndexError):
+                    skipped.add(number, 'unparsable')
+    except (EOFError, zlib.error, gzip.BadGzipFile) as exc:
+        raise LogFormatError(f'{path}: truncated or corrupt after line {number}: '
+                             f'{exc or type(exc).__name__}') from None
+    except OSError as exc:
+        raise LogFormatError(f'{path}: cannot read: {exc.strerror or exc}') from None
+    notes = {'format': 'carmen', **skipped.notes()}
+    kept, stamps, repairs = repair_stamps([s.stamp_s for s in scans])
+    notes.update(repairs)
+    dropped = np.setdiff1d(np.arange(len(scans)), kept)
+    notes['backward_stamp_lines'] = [scan_lines[k] for k in dropped[:10]]
+    scans = [scans[k] for k in kept]
+    laser_odometry = [laser_odometry[k] for k in kept]
+    reference = [reference[k] for k in kept]
+    for k, t in enumerate(stamps):
+        scans[k].stamp_s = laser_odometry[k].stamp_s = float(t)
+        reference[k] = (float(t), *reference[k][1:])
+    if odometry:
+        kept, stamps, repairs = repair_stamps([o.stamp_s for o in odometry])
+        notes.update({f'odom_{k}': v for k, v in repairs.items()})
+        odometry = [odometry[k] for k in kept]
+        for sample, t in zip(odometry, stamps):
+            sample.stamp_s = float(t)
     mount = (mount_x, 0.0, 0.0)
     ref = np.array(reference, dtype=float).reshape(-1, 4)
     if len(ref) and mount_x:
         # The log's poses are laser poses: bring them to the base (laser ⊕ mount⁻¹).
         inv = se2.inverse(mount)
         ref[:, 1:] = [se2.compose(tuple(p), inv) for p in ref[:, 1:]]
-    # Lines are in recording order; a few stamps in real logs step back by ~0.1 s (Intel:
-    # 4). Sorting would swap scans, so stamps are nudged forward instead.
-    repaired = 0
-    for k in range(1, len(scans)):
-        if scans[k].stamp_s <= scans[k - 1].stamp_s:
-            scans[k].stamp_s = scans[k - 1].stamp_s + 1e-3
-            if len(ref) == len(scans):
-                ref[k, 0] = scans[k].stamp_s
-            repaired += 1
-    odometry = odometry or laser_odometry
-    odometry.sort(key=lambda o: o.stamp_s)
-    return Recording(name or pathlib.Path(path).name, scans, odometry,
-                     ref if len(ref) else None, mount,
-                     {'bad_lines': bad, 'format': 'carmen', 'repaired_stamps': repaired,
-                      'unstamped_odom': unstamped})
+    return Recording(name or pathlib.Path(path).name, scans, odometry or laser_odometry,
+                     ref if len(ref) else None, mount, notes)

@@ -1,0 +1,125 @@
+"""What real logs get wrong, found and repaired the same way by every text-log reader.
+
+- Lines that do not parse (garbage, a one-beam scan, a non-finite stamp or pose) are skipped
+  and counted by reason, with the first few line numbers (:class:`SkippedLines`).
+- Stamps that step back (Intel: 4 scans up to 0.86 s behind the one before) are out of step
+  with the odometry, so those samples are dropped: the fewest that leave the rest in order,
+  so one stamp far ahead drops itself, not the rest of the log.
+- Runs of equal stamps (duplicated or quantized clocks: hundreds of scans on one stamp) are
+  re-spaced evenly between that stamp and the next distinct one (the last run at the log's
+  median step), so time increases strictly and the odometry can be interpolated.
+
+A file that cannot be read to its end (a cut ``.gz``) is a :class:`LogFormatError` naming
+the file and the last line read: no partial result is returned. To use the lines before the
+cut, decompress what is there (``zcat LOG.gz > LOG``; gzip reports the cut) and read that.
+"""
+
+import bisect
+
+import numpy as np
+
+FIRST_LINES_KEPT = 10
+
+
+class LogFormatError(ValueError):
+    """A log file that cannot be read as its format (the message names the file)."""
+
+
+class SkippedLines:
+    """Count skipped lines by reason; keep the first few line numbers."""
+
+    def __init__(self):
+        self.count = 0
+        self.reasons = {}
+        self.first_lines = []
+
+    def add(self, line_number, reason):
+        self.count += 1
+        self.reasons[reason] = self.reasons.get(reason, 0) + 1
+        if len(self.first_lines) < FIRST_LINES_KEPT:
+            self.first_lines.append(int(line_number))
+
+    def notes(self):
+        return {'skipped_lines': self.count, 'skipped_line_numbers': list(self.first_lines),
+                'skip_reasons': dict(self.reasons)}
+
+
+def backward_steps(stamps_s):
+    """Return a bool mask of the fewest samples to drop so the kept stamps never step back.
+
+    The kept samples are a longest non-decreasing subsequence (patience sorting, from the
+    end, so that of two equally long choices the later, stepping-back sample is dropped);
+    one stamp far ahead of the rest drops itself, not everything after it.
+    """
+    t = -np.asarray(stamps_s, dtype=float)[::-1]    # non-decreasing kept = non-increasing t
+    tails, tail_index = [], []          # smallest last value of a kept run of each length
+    parent = np.full(t.size, -1, dtype=np.int64)
+    for k, value in enumerate(t):
+        j = bisect.bisect_right(tails, value)
+        if j:
+            parent[k] = tail_index[j - 1]
+        if j == len(tails):
+            tails.append(value)
+            tail_index.append(k)
+        else:
+            tails[j], tail_index[j] = value, k
+    drop = np.ones(t.size, dtype=bool)
+    k = tail_index[-1] if tail_index else -1
+    while k >= 0:
+        drop[k] = False
+        k = parent[k]
+    return drop[::-1].copy()
+
+
+def respace_equal_stamps(stamps_s):
+    """Return (new stamps, how many changed): runs of equal stamps spread to the next one.
+
+    Stamps must not step back (drop those first). A run of n equal stamps t0 followed by t1
+    becomes t0 + i (t1 - t0) / n; the last run uses the median step between distinct stamps
+    (1 ms if there is none).
+    """
+    t = np.asarray(stamps_s, dtype=float).copy()
+    if t.size < 2:
+        return t, 0
+    steps = np.diff(t)
+    positive = steps[steps > 0]
+    last_step = float(np.median(positive)) if positive.size else 1e-3
+    changed = 0
+    k = 0
+    while k < t.size:
+        j = k + 1
+        while j < t.size and t[j] == t[k]:
+            j += 1
+        run = j - k
+        if run > 1:
+            span = (t[j] - t[k]) if j < t.size else last_step * run
+            t[k + 1:j] = t[k] + span * np.arange(1, run) / run
+            changed += run - 1
+        k = j
+    return t, changed
+
+
+def repair_stamps(stamps_s):
+    """Return (kept index array, their repaired stamps, notes dict) for one stream of stamps."""
+    t = np.asarray(stamps_s, dtype=float)
+    drop = backward_steps(t)
+    kept = np.flatnonzero(~drop)
+    new, respaced = respace_equal_stamps(t[kept])
+    return kept, new, {'backward_stamps': int(drop.sum()), 'respaced_stamps': int(respaced)}
+
+
+def summary(notes):
+    """Return one line saying what a reader skipped or repaired, or '' if nothing."""
+    parts = []
+    skipped = notes.get('skipped_lines', 0)
+    if skipped:
+        reasons = ', '.join(f'{n} {why}' for why, n in notes.get('skip_reasons', {}).items())
+        first = ', '.join(str(n) for n in notes.get('skipped_line_numbers', []))
+        parts.append(f'{skipped} line(s) skipped ({reasons}; first at line(s) {first})')
+    for key, what in (('backward_stamps', 'scan(s) dropped: stamp stepped back'),
+                      ('respaced_stamps', 'scan stamp(s) re-spaced: duplicated or quantized'),
+                      ('odom_backward_stamps', 'odometry sample(s) dropped: stamp stepped back'),
+                      ('odom_respaced_stamps', 'odometry stamp(s) re-spaced')):
+        if notes.get(key):
+            parts.append(f'{notes[key]} {what}')
+    return '; '.join(parts)
