@@ -19,7 +19,7 @@ ld_oem_driver:
     sectors_deg: []
     # scanner mounted upside down (mirrors the angles)
     inverted: false
-    # LaserScan range_min (m; >= 0)
+    # LaserScan range_min; closer returns become -inf (REP 117) (m; >= 0)
     range_min_m: 0.5
     # LaserScan range_max; farther points become +inf (m; <= 255.996)
     range_max_m: 250.0

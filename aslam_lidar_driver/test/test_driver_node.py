@@ -255,3 +255,32 @@ def test_bad_parameters_stop_the_node_naming_the_parameter(start_node, params, p
         code = None
     assert code not in (None, 0), driver.output()
     assert repr(parameter) in driver.output() or parameter in driver.output()
+
+
+def test_rep117_special_values_reach_scan_subscribers(start_node, listener):
+    """Emulator → TCP → driver → DDS: 0.49 m in a 0.5 m range_min scan arrives as -inf."""
+    def ranges(angles_rad):
+        a = np.degrees(np.asarray(angles_rad))
+        return np.select([np.abs(a) < 20, (a > 60) & (a < 120), (a < -60) & (a > -120)],
+                         [0.49, 3.0, 252.0], np.inf)
+    emu = LdOemEmulator(port=0, ranges_fn=ranges)
+    emu.start()
+    try:
+        driver = start_node('aslam_lidar_driver', 'ld_oem_driver', {
+            'host': '127.0.0.1', 'port': emu.port, 'range_min_m': 0.5, 'range_max_m': 100.0})
+        assert wait_for(lambda: len(listener.scans) >= 2, 20.0, spin=listener.spin), \
+            driver.output()
+        msg = listener.scans[-1][1]
+        r = np.asarray(msg.ranges)
+        a = np.degrees(_angles(msg))
+        assert (msg.range_min, msg.range_max) == (0.5, 100.0)
+        assert np.isneginf(r[np.abs(a) < 19]).all()                      # too close
+        assert np.allclose(r[(a > 61) & (a < 119)], 3.0, atol=1 / 256)    # returns
+        assert np.isnan(r[(a < -61) & (a > -119)]).all()                  # invalid marker
+        assert np.isposinf(r[(a > 130) | (a < -130)]).all()               # no echo
+        with np.errstate(invalid='ignore'):
+            valid = (msg.range_min <= r) & (r <= msg.range_max)          # REP 117's check
+        assert valid.tolist() == np.isfinite(r).tolist()
+        assert driver.stop() == 0
+    finally:
+        emu.stop()

@@ -7,7 +7,7 @@ from hypothesis import strategies as st
 import numpy as np
 import pytest
 
-from aslam_lidar_driver.core.scan import profile_to_scan
+from aslam_lidar_driver.core.scan import classify_ranges, profile_to_scan
 from aslam_usp.angles import device_to_laser_ticks, laser_to_device_ticks
 from aslam_usp.profile import Profile, Sector
 
@@ -76,9 +76,29 @@ def test_no_return_and_out_of_range_are_inf_and_gaps_are_nan():
     assert np.isinf(fields.ranges[angles >= 10 - 1e-6]).all()
     right = angles <= -10 + 1e-6
     assert np.allclose(fields.ranges[right][1:], 3.0)
-    assert np.isinf(fields.ranges[0])  # 251 m (device 270 deg = laser -90 deg) is invalid
+    assert np.isnan(fields.ranges[0])  # 251 m (device 270 deg = laser -90 deg) is invalid
     assert fields.intensities.size == 0
     assert fields.n_returns == 160
+
+
+def test_rep117_too_close_is_minus_inf_no_echo_plus_inf_invalid_nan():
+    """REP 117: < range_min → -inf, no return or > range_max → +inf, erroneous → NaN."""
+    metres = np.array([0.0, 0.48, 0.49, 0.497, 0.5, 1.0, 99.9, 100.5, 249.9, 250.0, 255.9])
+    raw = np.rint(metres * 256).astype(np.uint16)
+    r = classify_ranges(raw, 0.5, 100.0)
+    assert np.isposinf(r[0])                                  # no echo
+    assert np.isneginf(r[1:4]).all()                          # 0.48..0.497 m: too close
+    assert r[4] == 0.5 and r[5] == 1.0 and r[6] == pytest.approx(99.9, abs=1 / 256)
+    assert np.isposinf(r[7:9]).all()                          # beyond range_max
+    assert np.isnan(r[9:]).all()                              # the device's invalid marker
+    # REP 117's validity check keeps exactly the finite returns
+    with np.errstate(invalid='ignore'):
+        valid = (0.5 <= r) & (r <= 100.0)
+    assert valid.tolist() == np.isfinite(r).tolist()
+    sector = _sector(90 * 16, 11, 0, 10, metres)
+    fields = profile_to_scan(Profile(0x39FF, [sector], 1, 1, 0, bytes(4)), STEP, 10, 100.0,
+                             echo=False, range_min_m=0.5)
+    assert np.isneginf(fields.ranges).sum() == 3 and fields.n_returns == 3
 
 
 def test_sector_behind_starts_after_the_largest_gap():

@@ -11,6 +11,7 @@ from tf2_msgs.msg import TFMessage
 
 from aslam_common import se2
 from aslam_common.ros.conversions import stamp_s
+from aslam_slam.core.scan_points import rep117_ranges
 
 
 def time_msg(stamp_s):
@@ -23,10 +24,17 @@ def time_msg(stamp_s):
 
 
 def scan_arrays(msg):
-    """Return (ranges float32, angles float64) of a LaserScan; the counts always agree."""
+    """Return (ranges float32, angles float64) of a LaserScan; the counts always agree.
+
+    Ranges outside the message's own [range_min, range_max] get REP 117's special values
+    (rep117_ranges), so a driver that publishes finite values below its range_min is read
+    as a REP 117 one. A message without limits (range_max <= range_min) is taken as it is.
+    """
     ranges = np.frombuffer(msg.ranges, dtype=np.float32) if isinstance(msg.ranges, array.array) \
         else np.asarray(msg.ranges, dtype=np.float32)
     angles = msg.angle_min + msg.angle_increment * np.arange(len(ranges), dtype=float)
+    if math.isfinite(msg.range_min) and msg.range_max > msg.range_min >= 0.0:
+        ranges = rep117_ranges(ranges, msg.range_min, msg.range_max)
     return ranges, angles
 
 

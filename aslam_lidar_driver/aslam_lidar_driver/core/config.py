@@ -55,7 +55,8 @@ class DriverConfig:
         (), 'measuring sectors [min, max, ...] in the laser frame, CCW from +x; '
         '[] = full circle', unit='deg', type='floats')
     inverted: bool = param(False, 'scanner mounted upside down (mirrors the angles)')
-    range_min_m: float = param(0.5, 'LaserScan range_min', unit='m', low=0.0)
+    range_min_m: float = param(0.5, 'LaserScan range_min; closer returns become -inf (REP 117)',
+                               unit='m', low=0.0)
     range_max_m: float = param(250.0, 'LaserScan range_max; farther points become +inf',
                                unit='m', high=RANGE_CEILING_M)
     echo: bool = param(False, 'request echo amplitudes and publish them as intensities')

@@ -155,7 +155,7 @@ class DriverLoop:
         cfg = self.config
         try:
             fields = profile_to_scan(profile, cfg.step_ticks, cfg.motor_hz, cfg.range_max_m,
-                                     cfg.echo, cfg.inverted)
+                                     cfg.echo, cfg.inverted, cfg.range_min_m)
         except UspError:
             session.bad_profiles += 1
             return False

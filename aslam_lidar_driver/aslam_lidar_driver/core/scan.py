@@ -3,7 +3,8 @@
 The device sweeps clockwise; a LaserScan runs counter-clockwise with a positive
 angle_increment. Rays are placed on one uniform grid of the angle step, starting after the
 largest unmeasured gap so several sectors form one scan; directions that were not measured
-(gaps between sectors) are NaN, points without an echo are +inf. Ray i was measured at
+(gaps between sectors) are NaN, points without an echo are +inf, points closer than
+range_min are -inf and the device's invalid readings NaN (REP 117). Ray i was measured at
 stamp + i * time_increment, so time_increment is negative for a clockwise sweep (index 0 is
 the last point measured). The angle grid depends only on the sector layout, which stays the
 same from profile to profile, so it is computed once and cached.
@@ -81,8 +82,33 @@ def _grid(layout, step_ticks, inverted):
     return _grid_for_ticks(ticks, [n for _, _, n in layout], step_ticks, inverted)
 
 
-def profile_to_scan(profile, step_ticks, motor_hz, range_max_m, echo=True, inverted=False):
-    """Convert a Profile into ScanFields (raises UspError if it holds no usable points)."""
+def classify_ranges(raw, range_min_m, range_max_m):
+    """Return float32 metres of raw distances with REP 117's special values.
+
+    0 (no echo) or beyond range_max_m → +inf (nothing within range); a raw value at or above
+    the device's invalid marker (250 m) → NaN (an erroneous reading); a return closer than
+    range_min_m → -inf (too close to measure). Everything kept satisfies
+    range_min_m <= r <= range_max_m, so REP 117's validity check keeps exactly the returns.
+    """
+    raw = np.asarray(raw).astype(np.uint16)
+    meters = raw.astype(np.float32)
+    meters *= np.float32(RANGE_UNIT_M)
+    no_echo = raw == 0
+    invalid = raw >= _INVALID_RAW
+    too_far = ~invalid & (meters > range_max_m)
+    too_close = ~no_echo & ~invalid & (meters < range_min_m)
+    meters[no_echo | too_far] = np.inf
+    meters[invalid] = np.nan
+    meters[too_close] = -np.inf
+    return meters
+
+
+def profile_to_scan(profile, step_ticks, motor_hz, range_max_m, echo=True, inverted=False,
+                    range_min_m=0.0):
+    """Convert a Profile into ScanFields (raises UspError if it holds no usable points).
+
+    Ranges follow REP 117 (classify_ranges); directions not measured are NaN.
+    """
     sectors = [s for s in profile.sectors if s.n_points and s.distance_raw is not None]
     if not sectors:
         raise UspError('profile carries no measured points')
@@ -97,11 +123,7 @@ def profile_to_scan(profile, step_ticks, motor_hz, range_max_m, echo=True, inver
         grid = _grid(layout, step_ticks, inverted)
     raw = sectors[0].distance_raw if len(sectors) == 1 else np.concatenate(
         [s.distance_raw for s in sectors])
-    raw = raw.astype(np.uint16)
-    meters = raw.astype(np.float32)
-    meters *= np.float32(RANGE_UNIT_M)
-    no_return = (raw == 0) | (raw >= _INVALID_RAW) | (meters > range_max_m)
-    meters[no_return] = np.inf
+    meters = classify_ranges(raw, range_min_m, range_max_m)
     ranges = np.full(grid.n_rays, np.nan, dtype=np.float32)
     ranges[grid.ray_of_point] = meters
     intensities = np.zeros(0, dtype=np.float32)
@@ -119,7 +141,7 @@ def profile_to_scan(profile, step_ticks, motor_hz, range_max_m, echo=True, inver
         scan_time_s=dt_point_ms / 1000.0 * TICKS_PER_REV / step_ticks,
         ranges=ranges, intensities=intensities, ref_clock_ms=ref,
         first_ray_rel_s=first_rel_ms / 1000.0, last_point_rel_s=last_rel_ms / 1000.0,
-        n_returns=int(raw.size - np.count_nonzero(no_return)))
+        n_returns=int(np.count_nonzero(np.isfinite(meters))))
 
 
 def _sector_ticks(sector, step_ticks):

@@ -1,8 +1,10 @@
 """Scan ranges → 2D points: beam angles, range filtering, the laser mount transform.
 
-Range convention (LaserScan's): ``inf`` means no return within range; ``nan`` or a value
-below ``range_min_m`` is an invalid reading; a value above ``range_max_m`` counts as no
-return. Readers of recorded logs convert their sentinels (CARMEN 81.91 m, Hokuyo 0 mm) to inf.
+Range convention (LaserScan's, REP 117): ``+inf`` means no return within range; ``-inf`` a
+return too close to measure and ``nan`` an erroneous reading: neither is a hit nor clears free
+space; a finite value below ``range_min_m`` is invalid too, and one above ``range_max_m``
+counts as no return. Readers of recorded logs convert their sentinels (CARMEN 81.91 m, Hokuyo
+0 mm) to inf.
 """
 
 from dataclasses import dataclass
@@ -10,6 +12,19 @@ from dataclasses import dataclass
 import numpy as np
 
 from aslam_common import se2
+
+
+def rep117_ranges(ranges_m, range_min_m, range_max_m):
+    """Return float32 ranges with finite values below range_min as -inf, above range_max +inf.
+
+    What REP 117 asks of a driver, applied by a consumer to a scan that may not follow it;
+    special values already present are kept.
+    """
+    r = np.array(ranges_m, dtype=np.float32)
+    with np.errstate(invalid='ignore'):
+        r[r < np.float32(range_min_m)] = -np.inf
+        r[np.isfinite(r) & (r > np.float32(range_max_m))] = np.inf
+    return r
 
 
 def beam_angles(angle_min_rad, angle_increment_rad, n_beams):
