@@ -78,7 +78,8 @@ def diagnostics(status, config, stamp_s, hardware_id_fallback='ld_oem'):
     expected_hz = float(config.motor_hz)
     if status.state != 'streaming':
         level = DiagnosticStatus.ERROR
-        message = f'{status.state}: {status.last_error or "no link"}'
+        message = (f'no link to {config.host}:{config.port} for {status.link_down_s:.0f} s '
+                   f'({status.state}): {status.last_error or "not connected yet"}')
     elif status.motor_mode not in (None, MotorMode.OK):
         level, message = DiagnosticStatus.WARN, 'motor not at speed'
     elif status.profile_rate_hz < 0.5 * expected_hz:
@@ -103,6 +104,7 @@ def diagnostics(status, config, stamp_s, hardware_id_fallback='ld_oem'):
         'configuration writes': str(status.reconfigurations),
         'scans waiting for clock': str(status.waiting_for_clock),
         'last error': status.last_error,
+        'link down (s)': f'{status.link_down_s:.1f}',
     }
     for key, value in sorted(status.identity.items()):
         values[key.replace('_', ' ')] = value

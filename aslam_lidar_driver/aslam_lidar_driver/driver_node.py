@@ -65,8 +65,15 @@ class LdOemDriverNode(Node):
                 raise
 
     def _publish_diagnostics(self):
-        self._diag_pub.publish(conversions.diagnostics(self._loop.status(), self.config,
+        status = self._loop.status()
+        self._diag_pub.publish(conversions.diagnostics(status, self.config,
                                                        self._now_s() or 0.0))
+        deadline = self.config.connect_deadline_s
+        if deadline > 0.0 and status.state != 'streaming' and status.link_down_s > deadline:
+            self.get_logger().fatal(
+                f'no link to {self.config.host}:{self.config.port} for {deadline:g} s '
+                f'(connect_deadline_s): {status.last_error or "not connected"}; exiting')
+            raise SystemExit(1)
 
     def _log(self, level, text):
         # one call site per severity: rclpy refuses to change the severity of a call site

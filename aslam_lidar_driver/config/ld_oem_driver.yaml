@@ -35,6 +35,8 @@ ld_oem_driver:
     reconnect_backoff_s: 0.1
     # longest wait between reconnects (s; > 0)
     reconnect_backoff_max_s: 1.0
+    # exit (code 1) after this long without a link, from start or from a loss; 0 = keep retrying (s; >= 0)
+    connect_deadline_s: 0.0
     # parent frame of the mounting transform
     base_frame_id: base_link
     # publish base_frame_id -> frame_id on /tf_static

@@ -284,3 +284,56 @@ def test_rep117_special_values_reach_scan_subscribers(start_node, listener):
         assert driver.stop() == 0
     finally:
         emu.stop()
+
+
+def _last_status(listener):
+    return listener.diagnostics[-1].status[0] if listener.diagnostics else None
+
+
+def test_unresolvable_host_is_a_diagnostics_error_at_once(start_node, listener):
+    """A host name that does not resolve: ERROR naming it within seconds, still retrying."""
+    t0 = time.monotonic()
+    driver = start_node('aslam_lidar_driver', 'ld_oem_driver', {
+        'host': 'lidar.invalid', 'port': 2111, 'diagnostics_period_s': 0.2})
+
+    def named():
+        st = _last_status(listener)
+        return st is not None and st.level == st.ERROR and 'lidar.invalid' in st.message \
+            and 'does not resolve' in st.message
+    assert wait_for(named, 15.0, spin=listener.spin), (
+        [s.status[0].message for s in listener.diagnostics[-3:]], driver.output())
+    assert time.monotonic() - t0 < 15.0
+    assert driver.proc.poll() is None               # keeps retrying (default: no deadline)
+    assert driver.stop() == 0
+
+
+def test_refused_port_is_an_error_until_the_device_comes(start_node, listener):
+    """Nothing listens yet: ERROR naming host:port; once the device is there it streams."""
+    port = _free_port()
+    driver = start_node('aslam_lidar_driver', 'ld_oem_driver', {
+        'host': '127.0.0.1', 'port': port, 'diagnostics_period_s': 0.2})
+
+    def refused():
+        st = _last_status(listener)
+        return st is not None and st.level == st.ERROR and f'127.0.0.1:{port}' in st.message \
+            and 'refused' in st.message
+    assert wait_for(refused, 15.0, spin=listener.spin), driver.output()
+    emu = LdOemEmulator(port=port, ranges_fn=lambda a: np.full(np.shape(a), 2.0))
+    emu.start()             # the cable is plugged in
+    try:
+        assert wait_for(lambda: _last_status(listener).message == 'streaming', 20.0,
+                        spin=listener.spin), (
+            _last_status(listener).message, driver.output())
+        assert driver.stop() == 0
+    finally:
+        emu.stop()
+
+
+def test_connect_deadline_ends_the_node_with_code_1(start_node):
+    t0 = time.monotonic()
+    driver = start_node('aslam_lidar_driver', 'ld_oem_driver', {
+        'host': 'lidar.invalid', 'connect_deadline_s': 1.5, 'diagnostics_period_s': 0.2})
+    code = driver.proc.wait(20.0)
+    assert code == 1, driver.output()
+    assert time.monotonic() - t0 < 20.0
+    assert 'connect_deadline_s' in driver.output() and 'lidar.invalid' in driver.output()

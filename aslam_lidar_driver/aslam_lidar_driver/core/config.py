@@ -69,6 +69,9 @@ class DriverConfig:
                                        'failure', unit='s', gt=0.0)
     reconnect_backoff_max_s: float = param(1.0, 'longest wait between reconnects', unit='s',
                                            gt=0.0)
+    connect_deadline_s: float = param(0.0, 'exit (code 1) after this long without a link, '
+                                      'from start or from a loss; 0 = keep retrying',
+                                      unit='s', low=0.0)
 
     def validate(self):
         """Check the cross-field rules and everything the device would refuse."""

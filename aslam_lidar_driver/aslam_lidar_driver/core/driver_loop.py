@@ -41,6 +41,7 @@ class DriverStatus:
     reconfigurations: int = 0
     waiting_for_clock: int = 0
     last_error: str = ''
+    link_down_s: float = 0.0     # how long no session has streamed (0 while streaming)
 
 
 class DriverLoop:
@@ -65,6 +66,7 @@ class DriverLoop:
         self._closed_counts = [0, 0, 0, 0]  # dropped, bad, skipped, missed of past sessions
         self._session = None
         self._repeats = 0
+        self._down_since = time.monotonic()
 
     def start(self):
         """Run the loop in a daemon thread."""
@@ -91,6 +93,8 @@ class DriverLoop:
         status.dropped_telegrams = total[0] + total[1]
         status.bad_profiles, status.skipped_telegrams, status.missed_profiles = total[1:]
         status.profile_rate_hz = self._rate()
+        down_since = self._down_since
+        status.link_down_s = 0.0 if down_since is None else time.monotonic() - down_since
         return status
 
     def run(self):
@@ -131,6 +135,7 @@ class DriverLoop:
                 self._status.reconfigurations += int(info.reconfigured)
                 self._status.state = 'streaming'
                 self._status.last_error = ''
+                self._down_since = None
             self._log('info', f'streaming from {cfg.host}:{cfg.port} '
                       f'({info.identity.get("sensor_name", "?")}, '
                       f'{"reconfigured" if info.reconfigured else "configuration unchanged"})')
@@ -146,6 +151,8 @@ class DriverLoop:
         finally:
             session.close(graceful=self._stop.is_set())
             with self._lock:
+                if self._down_since is None:
+                    self._down_since = time.monotonic()
                 self._session = None
                 counts = self._session_counts(session)
                 self._closed_counts = [a + b for a, b in zip(self._closed_counts, counts)]

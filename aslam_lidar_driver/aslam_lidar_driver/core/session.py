@@ -75,8 +75,12 @@ class LdOemSession:
         self._decoder.reset()
         try:
             sock = socket.create_connection((cfg.host, cfg.port), timeout=cfg.connect_timeout_s)
+        except socket.gaierror as exc:
+            raise LinkError(f'host name {cfg.host!r} does not resolve ({exc.strerror}): check '
+                            'the host parameter') from None
         except OSError as exc:
-            raise LinkError(f'connect to {cfg.host}:{cfg.port} failed: {exc}') from None
+            raise LinkError(f'connect to {cfg.host}:{cfg.port} failed: '
+                            f'{exc.strerror or exc}') from None
         sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
         sock.settimeout(cfg.reply_timeout_s)
         self._sock = sock
