@@ -39,7 +39,8 @@ from .config import FRAME_PARAMETERS, BaseDriverConfig
 from .core.path_refresh import drift_m, mean_pose, points_ahead, to_odom
 from .core.path_simplify import simplify_path
 
-REOPEN_PERIOD_S = 1.0
+REOPEN_PERIOD_S = 1.0       # first wait before opening the serial port again, doubled ...
+REOPEN_PERIOD_MAX_S = 8.0   # ... up to this (a cable may be plugged in later)
 R = FollowPath.Result
 
 
@@ -103,6 +104,9 @@ class BaseDriverNode(Node):
         self.link = HostLink(key, cfg.radio(), budget, self.link_cfg)
         self.serial = None
         self._next_open_wall = 0.0
+        self._reopen_wait_s = REOPEN_PERIOD_S
+        self._port_error = ''
+        self._port_down_since = None        # steady seconds; set by the first failed open
         self.goal = None
         self.map_odom = None                # (x, y, yaw), source, host time
         self.map_odom_recent = deque()      # (host time, (x, y, yaw)) of the last few seconds
@@ -155,20 +159,33 @@ class BaseDriverNode(Node):
         return Time(nanoseconds=int(t_s * 1e9), clock_type=self.get_clock().clock_type).to_msg()
 
     # -- serial IO -----------------------------------------------------------------------------
+    def _steady_s(self):
+        return self._steady.now().nanoseconds * 1e-9
+
     def _open(self):
-        wall = self._steady.now().nanoseconds * 1e-9
+        wall = self._steady_s()
         if wall < self._next_open_wall:
             return
-        self._next_open_wall = wall + REOPEN_PERIOD_S
         try:
             self.serial = serial.serial_for_url(self.port, baudrate=self.cfg.baud, timeout=0,
                                                 write_timeout=0.5)
             self.serial.reset_input_buffer()
             self.get_logger().info(f'opened {self.port}')
+            self._reopen_wait_s, self._port_error, self._port_down_since = (
+                REOPEN_PERIOD_S, '', None)
         except (serial.SerialException, OSError, ValueError) as exc:
-            self.serial = None
-            self.get_logger().warning(f'cannot open {self.port}: {exc}',
-                                      throttle_duration_sec=10.0)
+            self._close()
+            self._port_failed(f'cannot open serial port {self.port}: {exc}', wall)
+            self.get_logger().error(f'{self._port_error} (retrying every '
+                                    f'{self._reopen_wait_s:g} s)', throttle_duration_sec=10.0)
+            self._next_open_wall = wall + self._reopen_wait_s
+            self._reopen_wait_s = min(2.0 * self._reopen_wait_s, REOPEN_PERIOD_MAX_S)
+
+    def _port_failed(self, reason, wall):
+        """Record why the port is not usable (diagnostics ERROR) and since when."""
+        self._port_error = reason
+        if self._port_down_since is None:
+            self._port_down_since = wall
 
     def on_poll(self):
         if self.serial is None:
@@ -196,6 +213,7 @@ class BaseDriverNode(Node):
         except (serial.SerialException, OSError) as exc:
             self.get_logger().error(f'serial link {self.port} failed: {exc}; reopening')
             self._close()
+            self._port_failed(f'serial port {self.port} failed: {exc}', self._steady_s())
         self._handle_events(now)
         self._check_goal(now)
 
@@ -246,7 +264,14 @@ class BaseDriverNode(Node):
         now = self.now_s()
         stamp = self.stamp(now)
         self.status_pub.publish(conv.status_msg(self.link, now, stamp))
-        self.diag_pub.publish(conv.diagnostics_msg(self.link, self.port, now, stamp))
+        self.diag_pub.publish(conv.diagnostics_msg(self.link, self.port, now, stamp,
+                                                   port_error=self._port_error))
+        deadline = self.cfg.connect_deadline_s
+        if deadline > 0.0 and self.serial is None and self._port_down_since is not None \
+                and self._steady_s() - self._port_down_since > deadline:
+            self.get_logger().fatal(f'{self._port_error} for {deadline:g} s '
+                                    '(connect_deadline_s): exiting')
+            raise SystemExit(1)
 
     # -- map -> odom ---------------------------------------------------------------------------
     def on_tf(self, msg):

@@ -104,6 +104,9 @@ class BaseDriverConfig:
                              '0 = never', low=0, high=255)
     status_period: float = param(1.0, '/base/status and /diagnostics period', unit='s', gt=0.0)
     poll_period: float = param(0.01, 'serial polling period (wall clock)', unit='s', gt=0.0)
+    connect_deadline_s: float = param(0.0, 'exit (code 1) after the serial port could not be '
+                                      'opened for this long; 0 = keep retrying (1 s, doubling '
+                                      'to 8 s)', unit='s', low=0.0)
 
     def validate(self):
         require(self.port.strip(), 'port', 'must name a serial device or pyserial URL')

@@ -106,12 +106,17 @@ def status_msg(link, now_s, stamp):
     return msg
 
 
-def diagnostics_msg(link, port, now_s, stamp, name='base_driver: LoRa link'):
-    """Return a DiagnosticArray summarising link health and budget use."""
+def diagnostics_msg(link, port, now_s, stamp, name='base_driver: LoRa link', port_error=''):
+    """Return a DiagnosticArray summarising link health and budget use.
+
+    port_error: why the serial port is not open (ERROR with that reason), '' when it is.
+    """
     st = DiagnosticStatus(name=name, hardware_id=port)
     age = link.rx_age_s(now_s)
     left = link.budget.left_s(now_s)
-    if not link.link_up:
+    if port_error:
+        st.level, st.message = DiagnosticStatus.ERROR, port_error
+    elif not link.link_up:
         st.level, st.message = DiagnosticStatus.ERROR, 'no telemetry from the base'
     elif left < 0.1 * link.budget.allowed_s:
         st.level, st.message = DiagnosticStatus.WARN, 'airtime budget almost used up'

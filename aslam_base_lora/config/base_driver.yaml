@@ -97,3 +97,5 @@ base_driver:
     status_period: 1.0
     # serial polling period (wall clock) (s; > 0)
     poll_period: 0.01
+    # exit (code 1) after the serial port could not be opened for this long; 0 = keep retrying (1 s, doubling to 8 s) (s; >= 0)
+    connect_deadline_s: 0.0

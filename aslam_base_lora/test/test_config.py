@@ -24,7 +24,7 @@ def test_defaults_are_valid(tmp_path):
 def test_node_table_and_names():
     assert NODES == {'base_driver': (BaseDriverConfig,)}
     names = [s.name for s in specs(BaseDriverConfig)]
-    assert len(names) == 47 and len(set(names)) == 47
+    assert len(names) == 48 and len(set(names)) == 48
     assert [s.name for s in specs(BaseDriverConfig) if s.runtime] == [
         'path_simplify_tolerance_m']
 
