@@ -37,3 +37,12 @@ def test_a_good_world_file_still_loads(tmp_path):
     w = World.load(_world(tmp_path, aslam_start_pose=[1.5, 1.5, 0.0],
                           aslam_aoi=[0.0, 3.0, 0.0, 3.0], aslam_name=7))
     assert w.start_pose == (1.5, 1.5, 0.0) and w.aoi == (0.0, 3.0, 0.0, 3.0) and w.name == '7'
+
+
+def test_the_sim_node_names_a_bad_world_file_and_exits_2(launch, tmp_path):
+    path = _world(tmp_path, origin=['a', 'b', 'c'])
+    sim = launch('aslam_sim', 'sim', {'world': str(path)})
+    assert sim.proc.wait(30.0) == 2, sim.output()
+    fatal = [line for line in sim.output().splitlines() if 'FATAL' in line]
+    assert len(fatal) == 1 and str(path) in fatal[0] and "'origin'" in fatal[0], sim.output()
+    assert 'Traceback' not in sim.output()
