@@ -56,14 +56,14 @@ def test_carmen_reader_skips_one_beam_garbage_and_non_finite_lines(tmp_path):
                    + 'FLASER 0 0 0 0 0 0 0 1.6 host 1.6\n' + _flaser('nan') + _flaser('inf')
                    + _flaser(2.0).replace('0.0 0 0 0.0 0 0', 'nan 0 0 0.0 0 0')
                    + 'FLASER 180 \x00\x01garbage\n' + 'ODOM 1 2 x 0 0 0 3.0 host 3.0\n'
-                   + 'FLASER -5 1 2 3\n' + _flaser(3.0))
+                   + 'FLASER -5 1 2 3\n' + _flaser(3.0) + _flaser(4.0)[:100])
     rec = carmen.read(log)
     assert [s.stamp_s for s in rec.scans] == [1.0, 3.0]
     n = rec.notes
-    assert n['skipped_lines'] == 8 and n['skipped_line_numbers'] == [2, 3, 4, 5, 6, 7, 8, 9]
+    assert n['skipped_lines'] == 9 and n['skipped_line_numbers'] == [2, 3, 4, 5, 6, 7, 8, 9, 11]
     assert n['skip_reasons'] == {'fewer than 2 beams': 3, 'non-finite stamp': 2,
                                  'non-finite pose': 1, 'fewer tokens than beams': 1,
-                                 'unparsable': 1}
+                                 'unparsable': 1, 'last line cut (file truncated?)': 1}
 
 
 def test_carmen_reader_repairs_duplicated_and_backward_stamps(tmp_path):
@@ -110,7 +110,7 @@ def test_breezy_reader_skips_short_lines_and_repairs_stamps(tmp_path):
     rec = breezy.read(dat)
     n = rec.notes
     assert n['skipped_lines'] == 2 and n['skipped_line_numbers'] == [5, 9]
-    assert n['skip_reasons'] == {'short line': 2}
+    assert n['skip_reasons'] == {'short line': 1, 'last line cut (file truncated?)': 1}
     assert n['backward_stamps'] == 1 and n['backward_stamp_lines'] == [6]
     assert n['respaced_stamps'] == 1
     stamps = [s.stamp_s for s in rec.scans]

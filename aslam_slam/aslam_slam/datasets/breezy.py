@@ -16,7 +16,12 @@ import pathlib
 import numpy as np
 
 from aslam_common import se2
-from aslam_slam.datasets.log_quirks import LogFormatError, SkippedLines, repair_stamps
+from aslam_slam.datasets.log_quirks import (
+    CUT_LAST_LINE,
+    LogFormatError,
+    SkippedLines,
+    repair_stamps,
+)
 from aslam_slam.datasets.recording import OdometrySample, Recording, Scan
 
 MAX_TICKS = 2 ** 53         # beyond this a float (and the odometry) loses whole ticks
@@ -79,7 +84,8 @@ def read(path, robot=BreezyRobot(), name=None):
                 try:
                     t, a, b, r = _scan_line(tok, robot)
                 except ValueError as exc:
-                    skipped.add(number, 'short line' if 'tokens' in str(exc) else 'unparsable')
+                    reason = 'short line' if 'tokens' in str(exc) else 'unparsable'
+                    skipped.add(number, reason if line.endswith('\n') else CUT_LAST_LINE)
                     continue
                 stamps.append(t)
                 left.append(a)

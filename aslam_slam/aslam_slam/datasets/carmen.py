@@ -19,7 +19,12 @@ import zlib
 import numpy as np
 
 from aslam_common import se2
-from aslam_slam.datasets.log_quirks import LogFormatError, SkippedLines, repair_stamps
+from aslam_slam.datasets.log_quirks import (
+    CUT_LAST_LINE,
+    LogFormatError,
+    SkippedLines,
+    repair_stamps,
+)
 from aslam_slam.datasets.recording import OdometrySample, Recording, Scan
 
 _MESSAGE_NAME = re.compile(r'[A-Z][A-Z0-9_]*')
@@ -133,10 +138,9 @@ def read(path, no_return_m=80.0, range_min_m=0.0, name=None):
                         if stamp <= 0.0:
                             raise _BadLineError('ODOM without timestamp')
                         odometry.append(OdometrySample(stamp, (x, y, th), (tv, 0.0, rv)))
-                except _BadLineError as exc:
-                    skipped.add(number, str(exc))
-                except (ValueError, IndexError):
-                    skipped.add(number, 'unparsable')
+                except (ValueError, IndexError) as exc:
+                    reason = str(exc) if isinstance(exc, _BadLineError) else 'unparsable'
+                    skipped.add(number, reason if line.endswith('\n') else CUT_LAST_LINE)
     except (EOFError, zlib.error, gzip.BadGzipFile) as exc:
         raise LogFormatError(f'{path}: truncated or corrupt after line {number}: '
                              f'{exc or type(exc).__name__}') from None

@@ -1,7 +1,8 @@
 """What real logs get wrong, found and repaired the same way by every text-log reader.
 
 - Lines that do not parse (garbage, a one-beam scan, a non-finite stamp or pose) are skipped
-  and counted by reason, with the first few line numbers (:class:`SkippedLines`).
+  and counted by reason, with the first few line numbers (:class:`SkippedLines`); a bad last
+  line without its newline is counted as a cut one (a text file cut short).
 - Stamps that step back (Intel: 4 scans up to 0.86 s behind the one before) are out of step
   with the odometry, so those samples are dropped: the fewest that leave the rest in order,
   so one stamp far ahead drops itself, not the rest of the log.
@@ -19,6 +20,7 @@ import bisect
 import numpy as np
 
 FIRST_LINES_KEPT = 10
+CUT_LAST_LINE = 'last line cut (file truncated?)'    # the reason for a bad unterminated line
 
 
 class LogFormatError(ValueError):
