@@ -33,6 +33,16 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f'{self.prog}: {message} (see {self.prog} --help)\n')
 
 
+def _count(text):
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'not a whole number: {text!r}') from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f'must be >= 0, got {value}')
+    return value
+
+
 def _parse_args(argv):
     p = _Parser(prog='offline_slam', description=__doc__.split('\n')[0])
     src = p.add_mutually_exclusive_group(required=True)
@@ -46,8 +56,8 @@ def _parse_args(argv):
     p.add_argument('--params', metavar='YAML', help='ROS parameter file (slam: ros__parameters)')
     p.add_argument('--set', action='append', default=[], metavar='NAME=VALUE',
                    help='override one slam parameter (YAML value syntax)')
-    p.add_argument('--first', type=int, default=0, help='first scan to use')
-    p.add_argument('--count', type=int, default=0, help='number of scans (0 = all)')
+    p.add_argument('--first', type=_count, default=0, help='first scan to use (>= 0)')
+    p.add_argument('--count', type=_count, default=0, help='number of scans (0 = all)')
     p.add_argument('--scan-topic', default='/scan')
     p.add_argument('--odom-topic', default='/odom')
     return p.parse_args(argv)

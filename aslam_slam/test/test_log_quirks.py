@@ -46,7 +46,7 @@ def test_stamps_stepping_back_drop_the_fewest_samples():
 def test_equal_stamps_are_respaced_between_distinct_ones():
     t, changed = respace_equal_stamps([0.0, 1.0, 1.0, 1.0, 1.0, 2.0, 3.0, 3.0])
     assert changed == 4
-    np.testing.assert_allclose(t, [0.0, 1.0, 1.25, 1.5, 1.75, 2.0, 3.0, 4.0])  # last: median step
+    np.testing.assert_allclose(t, [0.0, 1.0, 1.25, 1.5, 1.75, 2.0, 3.0, 3.5])  # last: mean period
     assert np.all(np.diff(t) > 0)
 
 
@@ -72,7 +72,7 @@ def test_carmen_reader_repairs_duplicated_and_backward_stamps(tmp_path):
     log.write_text(''.join(_flaser(t, x=0.1 * k) for k, t in enumerate(stamps)))
     rec = carmen.read(log)
     got = [s.stamp_s for s in rec.scans]
-    assert got == pytest.approx([1.0, 2.0, 2 + 1 / 3, 2 + 2 / 3, 3.0, 4.0, 5.0])
+    assert got == pytest.approx([1.0, 2.0, 2 + 1 / 3, 2 + 2 / 3, 3.0, 4.0, 4.6])
     assert rec.notes['backward_stamps'] == 1 and rec.notes['backward_stamp_lines'] == [6]
     assert rec.notes['respaced_stamps'] == 3
     # the laser lines' odometry and reference poses move with their scans
@@ -116,6 +116,26 @@ def test_breezy_reader_skips_short_lines_and_repairs_stamps(tmp_path):
     stamps = [s.stamp_s for s in rec.scans]
     assert len(stamps) == 6 and np.all(np.diff(stamps) > 0)
     assert [o.stamp_s for o in rec.odometry] == stamps
+
+
+def test_quantized_stamps_of_a_real_log_are_respaced_within_their_quantum(tmp_path):
+    """MIT CSAIL with its stamps floored to whole seconds: ~5 scans share each stamp."""
+    true, lines = [], []
+    with open(LOGS / 'mit-csail.clf') as f:
+        for line in f:
+            if line.startswith('FLASER') and len(lines) < 300:
+                tok = line.split()
+                true.append(float(tok[-3]))
+                tok[-3] = tok[-1] = str(float(int(true[-1])))
+                lines.append(' '.join(tok) + '\n')
+    log = tmp_path / 'quantized.clf'
+    log.write_text(''.join(lines))
+    rec = carmen.read(log)
+    got = np.array([s.stamp_s for s in rec.scans])
+    assert len(got) == 300 and np.all(np.diff(got) > 0)
+    assert rec.notes['respaced_stamps'] > 200 and rec.notes['backward_stamps'] == 0
+    err = np.abs(got - np.array(true))
+    assert err.max() < 1.0 and np.median(err) < 0.15, (err.max(), np.median(err))
 
 
 def test_real_logs_quirks_as_the_readers_report_them():
@@ -187,3 +207,5 @@ def test_offline_slam_cut_gz_and_bad_options_exit_2_with_one_line(tmp_path):
     assert run.returncode == 2 and 'none.dat' in _one_line(run)
     run = _offline('--carmen', str(cut))
     assert run.returncode == 2 and '--out' in _one_line(run)
+    run = _offline('--carmen', str(cut), '--out', str(tmp_path / 'out'), '--first', '-3')
+    assert run.returncode == 2 and '--first: must be >= 0' in _one_line(run)

@@ -7,8 +7,8 @@
   with the odometry, so those samples are dropped: the fewest that leave the rest in order,
   so one stamp far ahead drops itself, not the rest of the log.
 - Runs of equal stamps (duplicated or quantized clocks: hundreds of scans on one stamp) are
-  re-spaced evenly between that stamp and the next distinct one (the last run at the log's
-  median step), so time increases strictly and the odometry can be interpolated.
+  re-spaced evenly between that stamp and the next distinct one (the last run at the mean
+  period before it), so time increases strictly and the odometry can be interpolated.
 
 A file that cannot be read to its end (a cut ``.gz``) is a :class:`LogFormatError` naming
 the file and the last line read: no partial result is returned. To use the lines before the
@@ -77,15 +77,12 @@ def respace_equal_stamps(stamps_s):
     """Return (new stamps, how many changed): runs of equal stamps spread to the next one.
 
     Stamps must not step back (drop those first). A run of n equal stamps t0 followed by t1
-    becomes t0 + i (t1 - t0) / n; the last run uses the median step between distinct stamps
-    (1 ms if there is none).
+    becomes t0 + i (t1 - t0) / n; the last run is spaced at the mean period of the stamps
+    before it (1 ms if there is none).
     """
     t = np.asarray(stamps_s, dtype=float).copy()
     if t.size < 2:
         return t, 0
-    steps = np.diff(t)
-    positive = steps[steps > 0]
-    last_step = float(np.median(positive)) if positive.size else 1e-3
     changed = 0
     k = 0
     while k < t.size:
@@ -94,8 +91,10 @@ def respace_equal_stamps(stamps_s):
             j += 1
         run = j - k
         if run > 1:
-            span = (t[j] - t[k]) if j < t.size else last_step * run
-            t[k + 1:j] = t[k] + span * np.arange(1, run) / run
+            # the last run: the mean period of everything before it (1 ms if nothing is)
+            step = (t[j] - t[k]) / run if j < t.size else (
+                (t[k] - t[0]) / k if k and t[k] > t[0] else 1e-3)
+            t[k + 1:j] = t[k] + step * np.arange(1, run)
             changed += run - 1
         k = j
     return t, changed
