@@ -19,7 +19,7 @@ ld_oem_driver:
     sectors_deg: []
     # scanner mounted upside down (mirrors the angles)
     inverted: false
-    # LaserScan range_min (m; >= 0)
+    # LaserScan range_min; closer returns become -inf (REP 117) (m; >= 0)
     range_min_m: 0.5
     # LaserScan range_max; farther points become +inf (m; <= 255.996)
     range_max_m: 250.0
@@ -35,6 +35,8 @@ ld_oem_driver:
     reconnect_backoff_s: 0.1
     # longest wait between reconnects (s; > 0)
     reconnect_backoff_max_s: 1.0
+    # exit (code 1) after this long without a link, from start or from a loss; 0 = keep retrying (s; >= 0)
+    connect_deadline_s: 0.0
     # parent frame of the mounting transform
     base_frame_id: base_link
     # publish base_frame_id -> frame_id on /tf_static

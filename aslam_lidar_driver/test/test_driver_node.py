@@ -255,3 +255,85 @@ def test_bad_parameters_stop_the_node_naming_the_parameter(start_node, params, p
         code = None
     assert code not in (None, 0), driver.output()
     assert repr(parameter) in driver.output() or parameter in driver.output()
+
+
+def test_rep117_special_values_reach_scan_subscribers(start_node, listener):
+    """Emulator → TCP → driver → DDS: 0.49 m in a 0.5 m range_min scan arrives as -inf."""
+    def ranges(angles_rad):
+        a = np.degrees(np.asarray(angles_rad))
+        return np.select([np.abs(a) < 20, (a > 60) & (a < 120), (a < -60) & (a > -120)],
+                         [0.49, 3.0, 252.0], np.inf)
+    emu = LdOemEmulator(port=0, ranges_fn=ranges)
+    emu.start()
+    try:
+        driver = start_node('aslam_lidar_driver', 'ld_oem_driver', {
+            'host': '127.0.0.1', 'port': emu.port, 'range_min_m': 0.5, 'range_max_m': 100.0})
+        assert wait_for(lambda: len(listener.scans) >= 2, 20.0, spin=listener.spin), \
+            driver.output()
+        msg = listener.scans[-1][1]
+        r = np.asarray(msg.ranges)
+        a = np.degrees(_angles(msg))
+        assert (msg.range_min, msg.range_max) == (0.5, 100.0)
+        assert np.isneginf(r[np.abs(a) < 19]).all()                      # too close
+        assert np.allclose(r[(a > 61) & (a < 119)], 3.0, atol=1 / 256)    # returns
+        assert np.isnan(r[(a < -61) & (a > -119)]).all()                  # invalid marker
+        assert np.isposinf(r[(a > 130) | (a < -130)]).all()               # no echo
+        with np.errstate(invalid='ignore'):
+            valid = (msg.range_min <= r) & (r <= msg.range_max)          # REP 117's check
+        assert valid.tolist() == np.isfinite(r).tolist()
+        assert driver.stop() == 0
+    finally:
+        emu.stop()
+
+
+def _last_status(listener):
+    return listener.diagnostics[-1].status[0] if listener.diagnostics else None
+
+
+def test_unresolvable_host_is_a_diagnostics_error_at_once(start_node, listener):
+    """A host name that does not resolve: ERROR naming it within seconds, still retrying."""
+    t0 = time.monotonic()
+    driver = start_node('aslam_lidar_driver', 'ld_oem_driver', {
+        'host': 'lidar.invalid', 'port': 2111, 'diagnostics_period_s': 0.2})
+
+    def named():
+        st = _last_status(listener)
+        return st is not None and st.level == st.ERROR and 'lidar.invalid' in st.message \
+            and 'does not resolve' in st.message
+    assert wait_for(named, 15.0, spin=listener.spin), (
+        [s.status[0].message for s in listener.diagnostics[-3:]], driver.output())
+    assert time.monotonic() - t0 < 15.0
+    assert driver.proc.poll() is None               # keeps retrying (default: no deadline)
+    assert driver.stop() == 0
+
+
+def test_refused_port_is_an_error_until_the_device_comes(start_node, listener):
+    """Nothing listens yet: ERROR naming host:port; once the device is there it streams."""
+    port = _free_port()
+    driver = start_node('aslam_lidar_driver', 'ld_oem_driver', {
+        'host': '127.0.0.1', 'port': port, 'diagnostics_period_s': 0.2})
+
+    def refused():
+        st = _last_status(listener)
+        return st is not None and st.level == st.ERROR and f'127.0.0.1:{port}' in st.message \
+            and 'refused' in st.message
+    assert wait_for(refused, 15.0, spin=listener.spin), driver.output()
+    emu = LdOemEmulator(port=port, ranges_fn=lambda a: np.full(np.shape(a), 2.0))
+    emu.start()             # the cable is plugged in
+    try:
+        assert wait_for(lambda: _last_status(listener).message == 'streaming', 20.0,
+                        spin=listener.spin), (
+            _last_status(listener).message, driver.output())
+        assert driver.stop() == 0
+    finally:
+        emu.stop()
+
+
+def test_connect_deadline_ends_the_node_with_code_1(start_node):
+    t0 = time.monotonic()
+    driver = start_node('aslam_lidar_driver', 'ld_oem_driver', {
+        'host': 'lidar.invalid', 'connect_deadline_s': 1.5, 'diagnostics_period_s': 0.2})
+    code = driver.proc.wait(20.0)
+    assert code == 1, driver.output()
+    assert time.monotonic() - t0 < 20.0
+    assert 'connect_deadline_s' in driver.output() and 'lidar.invalid' in driver.output()

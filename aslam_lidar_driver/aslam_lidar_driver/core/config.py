@@ -55,7 +55,8 @@ class DriverConfig:
         (), 'measuring sectors [min, max, ...] in the laser frame, CCW from +x; '
         '[] = full circle', unit='deg', type='floats')
     inverted: bool = param(False, 'scanner mounted upside down (mirrors the angles)')
-    range_min_m: float = param(0.5, 'LaserScan range_min', unit='m', low=0.0)
+    range_min_m: float = param(0.5, 'LaserScan range_min; closer returns become -inf (REP 117)',
+                               unit='m', low=0.0)
     range_max_m: float = param(250.0, 'LaserScan range_max; farther points become +inf',
                                unit='m', high=RANGE_CEILING_M)
     echo: bool = param(False, 'request echo amplitudes and publish them as intensities')
@@ -68,6 +69,9 @@ class DriverConfig:
                                        'failure', unit='s', gt=0.0)
     reconnect_backoff_max_s: float = param(1.0, 'longest wait between reconnects', unit='s',
                                            gt=0.0)
+    connect_deadline_s: float = param(0.0, 'exit (code 1) after this long without a link, '
+                                      'from start or from a loss; 0 = keep retrying',
+                                      unit='s', low=0.0)
 
     def validate(self):
         """Check the cross-field rules and everything the device would refuse."""
