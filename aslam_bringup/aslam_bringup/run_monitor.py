@@ -35,8 +35,8 @@ class RunMonitor(Node):
         self.collisions = 0
         self.path_m = 0.0                                # true distance travelled so far
         self.path_log = ([], [])                         # (ground-truth stamps, path m then)
-        self.truth_coverage_timeline = []                # (map stamp, true AOI coverage %,
-        self.map_msg = None                              #  true path m at that stamp)
+        self.truth_coverage_timeline = []                # metrics.timeline_row: (map stamp,
+        self.map_msg = None                              #  AOI %, true path m, reachable %)
         self._sampled_map = None
         self.exploration_path_m = None                   # true path until the return home
         self.sim_time = None
@@ -72,20 +72,22 @@ class RunMonitor(Node):
         A row pairs the coverage with the true path at the map's stamp (the last scan it
         holds), so "path to 95 %" is the path at the scan that crossed it, not the path
         when the demo got round to sampling. only_new skips a map already sampled.
+        robot_radius_m is unused: reachable free space is not inflated (aslam_sim.metrics).
         """
-        from aslam_sim.coverage import coverage
+        from aslam_sim import metrics
+        del robot_radius_m
         msg = self.map_msg
         if msg is None or self.sim_time is None or (only_new and msg is self._sampled_map):
             return None
         self._sampled_map = msg
         info = msg.info
         data = np.asarray(msg.data, dtype=np.int8)
-        cov = coverage(world, data, info.width, info.height, info.resolution,
-                       (info.origin.position.x, info.origin.position.y), aoi=aoi,
-                       start_xy=start_xy, robot_radius_m=robot_radius_m)
+        cov = metrics.coverage(world, data, info.width, info.height, info.resolution,
+                               (info.origin.position.x, info.origin.position.y), aoi=aoi,
+                               start_xy=start_xy)
         stamp = stamp_s(msg.header.stamp)
-        self.truth_coverage_timeline.append((stamp, round(cov.aoi_pct, 3),
-                                             round(self.path_at(stamp), 3)))
+        self.truth_coverage_timeline.append(metrics.timeline_row(cov, stamp,
+                                                                 self.path_at(stamp)))
         return cov
 
     def on_clock(self, msg):

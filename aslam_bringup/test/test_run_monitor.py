@@ -63,7 +63,8 @@ def test_each_map_is_sampled_once_with_the_path_at_its_stamp(monitor):
     monitor.on_map(_map(world, 108.0, 1.0))
     full = monitor.sample_coverage(world, None, start, 0.25, only_new=True)
     assert full.aoi_pct == pytest.approx(100.0)
-    (t1, pct1, path1), (t2, pct2, path2) = monitor.truth_coverage_timeline
+    (t1, pct1, path1, reach1), (t2, pct2, path2, reach2) = monitor.truth_coverage_timeline
     assert (t1, path1) == (pytest.approx(104.0), pytest.approx(2.0))   # not 5.0 at 110 s
     assert (t2, path2) == (pytest.approx(108.0), pytest.approx(4.0))
     assert 0.0 < pct1 < pct2 == pytest.approx(100.0)
+    assert 0.0 < reach1 < reach2 == pytest.approx(full.reachable_pct) == pytest.approx(100.0)

@@ -6,13 +6,16 @@ A run directory (written by ``aslam_bringup demo``) holds:
   iterations, scans_integrated, sim/wall durations, collisions, aoi, start_pose, goals
   (``[{iteration, x, y, weight, reached}]``), ``coverage_timeline`` (``[[sim_t_s, pct]]``,
   the explorer's own map-based view) and, from the demo, ``truth_coverage_timeline``
-  (``[[sim_t_s, pct against ground truth, true path length so far m]]``);
+  (``[[sim_t_s, AOI %, true path length so far m, reachable %]]``, rows of
+  aslam_sim.metrics.timeline_row);
 - ``map.yaml`` + ``map.pgm``: the map the stack built (nav2 map_server format);
 - ``trajectory.tum`` (SLAM's corrected pose) and ``ground_truth.tum`` (the simulator's).
 
-``build_report`` turns those into the report dict: coverage of the area of interest against
-the simulator's ground truth (aslam_sim.coverage), path length of the true trajectory, ATE of
-the SLAM trajectory in the world frame (no alignment: SLAM starts at the true start pose).
+``build_report`` turns those into the report dict with the metrics of aslam_sim.metrics (one
+definition for the demo, explore_batch and the benches): AOI coverage (``coverage_pct``) and
+reachable coverage against the simulator's ground truth, map accuracy, path length of the true
+trajectory, path until 95 % / 99 % reachable coverage, exploration path, finished at home, ATE
+of the SLAM trajectory in the world frame (no alignment: SLAM starts at the true start pose).
 ``write_report`` writes report.json and report.png. The ``report`` CLI and bag sources build
 a RunData of their own and call the same two functions.
 """
@@ -23,6 +26,12 @@ import math
 import pathlib
 
 import numpy as np
+
+from aslam_sim.metrics import path_length_m, path_to_coverage, trajectory_error
+
+__all__ = ['REPORT_KEYS', 'RunData', 'build_report', 'load_run_dir', 'path_length_m',
+           'path_to_coverage', 'plot_report', 'report_run_dir', 'trajectory_error',
+           'write_report']
 
 REPORT_KEYS = ('world', 'strategy', 'seed', 'status', 'coverage_pct', 'aoi_cells',
                'unknown_cells', 'reachable_coverage_pct', 'iterations', 'scans_integrated',
@@ -65,33 +74,13 @@ def _finite(value):
     return None if value is None or not math.isfinite(value) else float(value)
 
 
-def trajectory_error(est, ref, max_dt_s=0.1):
-    """RMSE [m] of est positions against ref interpolated at est's stamps; None if no overlap."""
-    est, ref = np.asarray(est, float).reshape(-1, 4), np.asarray(ref, float).reshape(-1, 4)
-    if len(est) == 0 or len(ref) < 2:
-        return None
-    inside = (est[:, 0] >= ref[0, 0] - max_dt_s) & (est[:, 0] <= ref[-1, 0] + max_dt_s)
-    if not inside.any():
-        return None
-    t = est[inside, 0]
-    x = np.interp(t, ref[:, 0], ref[:, 1])
-    y = np.interp(t, ref[:, 0], ref[:, 2])
-    err = np.hypot(est[inside, 1] - x, est[inside, 2] - y)
-    return float(np.sqrt(np.mean(err ** 2)))
-
-
-def path_length_m(traj):
-    xy = np.asarray(traj, float).reshape(-1, 4)[:, 1:3]
-    return float(np.hypot(*np.diff(xy, axis=0).T).sum()) if len(xy) > 1 else 0.0
-
-
 def build_report(data, world=None):
     """Return the report dict (REPORT_KEYS first, then extras) for a RunData.
 
     world: an aslam_sim World for ground-truth coverage (default: loaded from meta['world']).
     """
-    from aslam_sim.coverage import coverage
-    from aslam_sim.world import DEFAULT_ROBOT_RADIUS_M, World
+    from aslam_sim import metrics
+    from aslam_sim.world import World
 
     meta = data.meta
     if world is None:
@@ -99,17 +88,20 @@ def build_report(data, world=None):
     aoi = tuple(meta['aoi']) if meta.get('aoi') else world.aoi
     start = tuple(meta.get('start_pose') or world.start_pose)
     report = {k: meta.get(k) for k in ('world', 'strategy', 'seed', 'status')}
+    accuracy = None
     if data.map_data is not None:
         h, w = data.map_data.shape
-        cov = coverage(world, data.map_data.ravel(), w, h, data.map_resolution,
-                       data.map_origin_xy, aoi=aoi, start_xy=start[:2],
-                       robot_radius_m=meta.get('robot_radius_m', DEFAULT_ROBOT_RADIUS_M))
+        args = (world, data.map_data.ravel(), w, h, data.map_resolution, data.map_origin_xy)
+        cov = metrics.coverage(*args, aoi=aoi, start_xy=start[:2])
+        accuracy = metrics.map_accuracy(*args, start_xy=start[:2])
         report.update(coverage_pct=round(cov.aoi_pct, 3), aoi_cells=cov.aoi_cells,
                       unknown_cells=cov.aoi_unknown_cells,
                       reachable_coverage_pct=round(cov.reachable_pct, 3))
+        reachable_cells = cov.reachable_cells
     else:
         report.update(coverage_pct=0.0, aoi_cells=int(world.aoi_mask(aoi).sum()),
                       unknown_cells=None, reachable_coverage_pct=0.0)
+        reachable_cells = int(metrics.reachable_free_mask(world, start[:2]).sum())
     ate = trajectory_error(data.trajectory, data.ground_truth)
     report.update(
         iterations=int(meta.get('iterations', 0)),
@@ -120,31 +112,24 @@ def build_report(data, world=None):
         collisions=meta.get('collisions'),
         ate_rmse_m=None if ate is None else round(ate, 4),
         goals=list(meta.get('goals', [])))
+    timeline = meta.get('truth_coverage_timeline')
+    exploration = meta.get('exploration_path_m')
+    if exploration is None:
+        exploration = metrics.exploration_path_m(data.ground_truth, meta.get('goals'),
+                                                 meta.get('home_tolerance_m', 0.5))
     report.update(
         message=meta.get('message', ''), aoi=list(aoi), start_pose=list(start),
-        path_length_to_95pct_m=path_to_coverage(meta.get('truth_coverage_timeline'), 95.0),
-        exploration_path_m=meta.get('exploration_path_m'),
+        reachable_cells=reachable_cells, map_accuracy=accuracy,
+        path_length_to_95pct_m=path_to_coverage(timeline, 95.0),
+        path_length_to_99pct_m=path_to_coverage(timeline, 99.0),
+        exploration_path_m=None if exploration is None else round(float(exploration), 3),
         explorer_coverage_pct=meta.get('explorer_coverage_pct'),
         odometry_distance_m=meta.get('odometry_distance_m'),
-        finished_at_home=_at_home(data.ground_truth, start, meta.get('home_tolerance_m', 0.5)),
+        finished_at_home=metrics.finished_at_home(data.ground_truth, start,
+                                                  meta.get('home_tolerance_m', 0.5)),
         map_yaml=pathlib.Path(data.map_yaml_path).name if data.map_yaml_path else '',
         trajectory_poses=int(len(data.trajectory)), ground_truth_poses=int(len(data.ground_truth)))
     return report
-
-
-def path_to_coverage(timeline, pct):
-    """Return the true path length [m] when coverage first reached pct, None if never."""
-    for row in timeline or []:
-        if len(row) >= 3 and row[1] >= pct:
-            return float(row[2])
-    return None
-
-
-def _at_home(ground_truth, start, tolerance_m):
-    if len(ground_truth) == 0:
-        return None
-    x, y = ground_truth[-1, 1:3]
-    return bool(math.hypot(x - start[0], y - start[1]) <= tolerance_m)
 
 
 def write_report(out_dir, data, report=None, world=None):
@@ -211,7 +196,8 @@ def plot_report(png_path, data, report):
                  f"{report['iterations']} iterations, {report['path_length_m']:.1f} m",
                  fontsize=9)
     timeline = np.asarray(data.meta.get('coverage_timeline') or [], float).reshape(-1, 2)
-    truth = np.asarray(data.meta.get('truth_coverage_timeline') or [], float).reshape(-1, 3)
+    rows = data.meta.get('truth_coverage_timeline') or []
+    truth = np.asarray([tuple(r) + (np.nan,) * (4 - len(r)) for r in rows], float).reshape(-1, 4)
     t0 = min([a[0, 0] for a in (timeline, truth) if len(a)], default=0.0)
     if len(timeline):
         ax_cov.plot(timeline[:, 0] - t0, timeline[:, 1], color='tab:blue', lw=1,
@@ -219,11 +205,14 @@ def plot_report(png_path, data, report):
     if len(truth):
         ax_cov.plot(truth[:, 0] - t0, truth[:, 1], color='tab:green',
                     label='vs ground truth (free AOI cells)')
+        if np.isfinite(truth[:, 3]).any():
+            ax_cov.plot(truth[:, 0] - t0, truth[:, 3], color='tab:purple', lw=1,
+                        label='vs ground truth (reachable free space)')
     ax_cov.axhline(report['coverage_pct'], color='tab:green', ls='--',
                    label=f"final vs ground truth {report['coverage_pct']:.2f} %")
     ax_cov.set_ylim(0, 101)
     ax_cov.set_xlabel('sim time [s]')
-    ax_cov.set_ylabel('AOI coverage [%]')
+    ax_cov.set_ylabel('coverage [%]')
     ax_cov.grid(alpha=0.3)
     ax_cov.legend(loc='lower right', fontsize=7)
     fig.tight_layout()

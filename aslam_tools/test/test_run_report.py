@@ -7,6 +7,7 @@ from PIL import Image
 import pytest
 
 from aslam_common import map_io
+from aslam_sim.metrics import reachable_free_mask
 from aslam_sim.world import World
 from aslam_slam import evaluation
 from aslam_tools.run_report import (
@@ -38,7 +39,8 @@ def _run_dir(tmp_path, world, unknown_box=None, offset_m=0.0, **meta):
            'goals': [{'iteration': 1, 'x': 2.0, 'y': 1.0, 'weight': 4.2, 'reached': True},
                      {'iteration': 2, 'x': 6.0, 'y': 4.0, 'weight': 1.1, 'reached': False}],
            'coverage_timeline': [[0.0, 10.0], [20.0, 60.0], [40.0, 97.0]],
-           'truth_coverage_timeline': [[0.0, 12.0, 0.0], [20.0, 95.5, 2.0], [40.0, 99.0, 4.0]],
+           'truth_coverage_timeline': [[0.0, 12.0, 0.0, 10.0], [20.0, 95.5, 2.0, 96.0],
+                                       [40.0, 99.0, 4.0, 99.2]],
            **meta}
     (tmp_path / 'run.json').write_text(json.dumps(run))
     return tmp_path
@@ -55,7 +57,12 @@ def test_a_complete_map_covers_the_aoi_and_the_report_has_every_field(tmp_path):
     assert report['ate_rmse_m'] == pytest.approx(0.1, abs=1e-3)
     assert report['status'] == 'DONE' and report['goals'][1]['reached'] is False
     assert report['finished_at_home'] is False        # the fake run ends 4 m from its start
-    assert report['path_length_to_95pct_m'] == 2.0
+    assert report['path_length_to_95pct_m'] == 2.0 and report['path_length_to_99pct_m'] == 4.0
+    assert report['reachable_cells'] == int(reachable_free_mask(world).sum())
+    assert report['map_accuracy']['true_walls_found_pct'] == 100.0
+    assert report['map_accuracy']['built_walls_true_pct'] == 100.0
+    # no exploration_path_m in run.json: the path until the last goal's closest approach
+    assert report['exploration_path_m'] == pytest.approx(4.0, abs=1e-6)
     saved = json.loads((tmp_path / 'report.json').read_text())
     assert saved == json.loads(json.dumps(report))
     png = Image.open(tmp_path / 'report.png')
@@ -78,6 +85,23 @@ def test_an_unknown_box_is_counted_against_ground_truth_free_cells(tmp_path):
     assert report['reachable_coverage_pct'] < 100.0
 
 
+def test_reachable_coverage_counts_every_free_cell_connected_to_the_start(tmp_path):
+    world = World.load('small_rooms')
+    box = (5.0, 7.0, 4.0, 5.5)
+    run = _run_dir(tmp_path, world, unknown_box=box, exploration_path_m=3.25,
+                   truth_coverage_timeline=[[0.0, 99.0, 1.0]])
+    report = build_report(load_run_dir(run))
+    reach = reachable_free_mask(world)
+    xs, ys = world.cell_center(np.arange(world.shape[1]), np.arange(world.shape[0]))
+    in_box = np.zeros(world.shape, bool)
+    in_box[np.ix_((ys >= box[2]) & (ys <= box[3]), (xs >= box[0]) & (xs <= box[1]))] = True
+    expected = 100.0 * (1 - (reach & in_box).sum() / reach.sum())
+    assert report['reachable_coverage_pct'] == pytest.approx(expected, abs=1e-3)
+    assert report['exploration_path_m'] == 3.25            # the run's own figure wins
+    assert report['path_length_to_95pct_m'] is None        # old rows carry no reachable %
+    assert report['map_accuracy']['built_walls_true_pct'] == 100.0
+
+
 def test_aoi_and_start_from_the_run_override_the_world(tmp_path):
     world = World.load('small_rooms')
     run = _run_dir(tmp_path, world, unknown_box=(5.0, 7.0, 4.0, 5.5), aoi=[0.0, 3.9, 0.0, 6.0],
@@ -94,6 +118,7 @@ def test_a_run_without_map_or_trajectories_still_reports(tmp_path):
     report = report_run_dir(tmp_path)
     assert report['coverage_pct'] == 0.0 and report['ate_rmse_m'] is None
     assert report['path_length_m'] == 0.0 and (tmp_path / 'report.png').is_file()
+    assert report['map_accuracy'] is None and report['reachable_cells'] > 1000
 
 
 def test_trajectory_error_interpolates_the_reference():
