@@ -250,7 +250,7 @@ class Scene:
         self.reach_cells = int(reach.sum())
         self.need = TARGET_SEEN_PCT / 100.0 * self.reach_cells
         h, w = self.shape = reach.shape
-        fy, fx = np.nonzero(reach)
+        fy, fx = np.nonzero(reach.T)[::-1]          # sorted by x, for range queries
         cx_all, cy_all = world.cell_center(np.arange(w), np.arange(h))
         self.fine_x, self.fine_y = cx_all[fx], cy_all[fy]
 
@@ -261,6 +261,8 @@ class Scene:
         centre_d = -np.hypot(gy % factor - (factor - 1) / 2, gx % factor - (factor - 1) / 2)
         t_flat, self.t_weight = _block_reps(reach, factor, centre_d)
         self.tx, self.ty = cx_all[t_flat % w], cy_all[t_flat // w]
+        by_x = np.argsort(self.tx, kind='stable')
+        self.tx, self.ty, self.t_weight = self.tx[by_x], self.ty[by_x], self.t_weight[by_x]
 
         # 2. candidates: standable cells, one per spacing square (the roomiest)
         standable = world.reachable_mask(self.start[:2], ROBOT_RADIUS_M + INFLATION_MARGIN_M)
@@ -284,11 +286,10 @@ class Scene:
         t1 = time.perf_counter()
         self.lengths = np.empty((len(self.c_flat), n_beams), np.float32)
         self.cover = []
-        r = sensor.max_range_m
         for k in range(len(self.c_flat)):
             x, y = self.cand_x[k], self.cand_y[k]
             self.lengths[k] = visible_lengths(world, x, y, n_beams, sensor)
-            idx = np.flatnonzero((np.abs(self.tx - x) <= r) & (np.abs(self.ty - y) <= r))
+            idx = _in_box(self.tx, self.ty, x, y, float(self.lengths[k].max()))
             self.cover.append(idx[seen_from(x, y, self.lengths[k], self.tx[idx],
                                             self.ty[idx])])
             if (k + 1) % 500 == 0:
@@ -310,10 +311,12 @@ class Scene:
 
     def fine_seen(self, k, cells=None):
         """Return the reachable cells (indices, of cells if given) candidate k sees."""
-        cells = np.arange(self.reach_cells) if cells is None else cells
-        x, y, r = self.cand_x[k], self.cand_y[k], self.sensor.max_range_m
-        near = cells[(np.abs(self.fine_x[cells] - x) <= r)
-                     & (np.abs(self.fine_y[cells] - y) <= r)]
+        x, y, r = self.cand_x[k], self.cand_y[k], float(self.lengths[k].max())
+        if cells is None:
+            near = _in_box(self.fine_x, self.fine_y, x, y, r)
+        else:
+            near = cells[(np.abs(self.fine_x[cells] - x) <= r)
+                         & (np.abs(self.fine_y[cells] - y) <= r)]
         return near[seen_from(x, y, self.lengths[k], self.fine_x[near], self.fine_y[near])]
 
     def node_cell(self, k):
@@ -327,6 +330,12 @@ class Scene:
         for i0 in range(0, len(nodes), 16):
             dist[i0:i0 + 16] = dijkstra(self.graph, indices=nodes[i0:i0 + 16])[:, nodes]
         return np.minimum(dist, dist.T)
+
+
+def _in_box(px, py, x, y, r):
+    """Return the indices of points (px sorted ascending) within the square x, y +- r."""
+    lo, hi = np.searchsorted(px, (x - r, x + r + 1e-9))
+    return lo + np.flatnonzero(np.abs(py[lo:hi] - y) <= r)
 
 
 def choose_viewpoints(scene):

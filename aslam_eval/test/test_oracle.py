@@ -177,3 +177,24 @@ def test_a_boxed_in_start_gives_an_empty_tour():
     tour = oracle.compute_oracle_tour(world)
     assert tour.length_m == 0.0 and tour.viewpoints == [] and tour.seen_pct == 0.0
     assert math.isfinite(tour.compute_s)
+
+
+def test_scans_at_the_viewpoints_build_a_map_with_99_percent_reachable_coverage():
+    from aslam_common import se2
+    from aslam_sim.metrics import coverage
+    from aslam_sim.raycast import Scanner
+    from aslam_slam.core.occupancy_grid import OccupancyGrid
+    from aslam_slam.core.scan_points import scan_to_rays
+
+    for world in (World.builtin('small_rooms'), two_rooms_world()):
+        tour = oracle.compute_oracle_tour(world)
+        scanner = Scanner(world, n_beams=720, glass_transmit_prob=0.0)
+        grid = OccupancyGrid()
+        for x, y in [world.start_pose[:2]] + [tour.viewpoints[i] for i in tour.order]:
+            rays = scan_to_rays(scanner.scan(x, y, 0.0), scanner.angles_rad, 0.05, 30.0,
+                                no_return_clear_m=oracle.SensorModel().no_return_clear_m)
+            grid.integrate((x, y), se2.transform_points((x, y, 0.0), rays.end_xy), rays.hit)
+        data = grid.to_ros_values()
+        cov = coverage(world, data.ravel(), data.shape[1], data.shape[0], grid.resolution,
+                       grid.origin_xy)
+        assert cov.reachable_pct >= 99.0, world.name
