@@ -324,12 +324,16 @@ class Scene:
         w = self.shape[1]
         return int((self.c_flat[k] // w // self.pf) * self.pw + (self.c_flat[k] % w) // self.pf)
 
-    def distances(self, nodes):
-        """Return the symmetric path-distance matrix [m] between path-graph nodes."""
+    def distances(self, nodes, to=()):
+        """Return path distances [m]: nodes x nodes (symmetric) and nodes x to."""
+        to = list(to)
         dist = np.zeros((len(nodes), len(nodes)))
+        extra = np.zeros((len(nodes), len(to)))
         for i0 in range(0, len(nodes), 16):
-            dist[i0:i0 + 16] = dijkstra(self.graph, indices=nodes[i0:i0 + 16])[:, nodes]
-        return np.minimum(dist, dist.T)
+            rows = dijkstra(self.graph, indices=nodes[i0:i0 + 16])
+            dist[i0:i0 + 16] = rows[:, nodes]
+            extra[i0:i0 + 16] = rows[:, to]
+        return np.minimum(dist, dist.T), extra
 
 
 def _in_box(px, py, x, y, r):
@@ -340,6 +344,12 @@ def _in_box(px, py, x, y, r):
 
 def choose_viewpoints(scene):
     """Return candidate indices seeing >= TARGET_SEEN_PCT and the seen share [%]."""
+    chosen, _, count = _cover(scene)
+    return chosen, 100.0 * float((count > 0).sum()) / max(scene.reach_cells, 1)
+
+
+def _cover(scene):
+    """Return (chosen, {k: cells k sees}, per-cell count of chosen viewpoints seeing it)."""
     chosen = _greedy(scene.cover, scene.t_weight.astype(float), scene.need)
     seen_by = {k: scene.fine_seen(k) for k in chosen}
     count = np.zeros(scene.reach_cells, np.int32)
@@ -362,7 +372,96 @@ def choose_viewpoints(scene):
         if len(chosen) > 1 and int((count > 0).sum()) - unique >= scene.need:
             chosen.remove(k)
             count[seen_by.pop(k)] -= 1
-    return chosen, 100.0 * float((count > 0).sum()) / max(scene.reach_cells, 1)
+    return chosen, seen_by, count
+
+
+class _Tour:
+    """Viewpoints being toured: node 0 is the start, node j >= 1 is candidate chosen[j - 1]."""
+
+    def __init__(self, scene, chosen, seen_by, count):
+        self.scene, self.chosen, self.seen_by, self.count = scene, chosen, seen_by, count
+        self.cand_nodes = [scene.node_cell(k) for k in range(len(scene.c_flat))]
+        self.nodes = [scene.start_cell] + [self.cand_nodes[k] for k in chosen]
+        self.dist, self.to_cand = scene.distances(self.nodes, self.cand_nodes)
+
+    def drop(self, keep):
+        """Keep only the nodes in keep (sorted, starting with 0)."""
+        for j in range(1, len(self.nodes)):
+            if j not in keep:
+                k = self.chosen[j - 1]
+                self.count[self.seen_by.pop(k)] -= 1
+        self.chosen = [self.chosen[j - 1] for j in keep[1:]]
+        self.nodes = [self.nodes[j] for j in keep]
+        self.dist = self.dist[np.ix_(keep, keep)]
+        self.to_cand = self.to_cand[keep]
+
+    def slack(self):
+        return int((self.count > 0).sum()) - self.scene.need
+
+    def relocate(self, order, tries=30):
+        """Move viewpoints to candidates with a smaller detour that keep the share seen.
+
+        Returns True if one moved; order (node indices) stays valid.
+        """
+        moved = False
+        path = [0] + list(order)
+        in_tour = set(self.chosen)
+        for pos in range(1, len(path)):
+            j, prev = path[pos], path[pos - 1]
+            nxt = path[pos + 1] if pos + 1 < len(path) else None
+            k = self.chosen[j - 1]
+            base = 0.0 if nxt is None else self.dist[prev, nxt]
+            detour = self.dist[prev, j] + (0.0 if nxt is None else self.dist[j, nxt]) - base
+            cand_detour = self.to_cand[prev] + (0.0 if nxt is None else self.to_cand[nxt]) - base
+            better = np.flatnonzero(cand_detour < detour - 0.05)
+            better = better[np.argsort(cand_detour[better], kind='stable')][:tries]
+            unique = self.seen_by[k][self.count[self.seen_by[k]] == 1]
+            slack = self.slack()
+            for c in better:
+                c = int(c)
+                if c in in_tour:
+                    continue
+                if len(unique) - len(self.scene.fine_seen(c, unique)) > slack:
+                    continue
+                self.count[self.seen_by.pop(k)] -= 1
+                self.seen_by[c] = self.scene.fine_seen(c)
+                self.count[self.seen_by[c]] += 1
+                self.chosen[j - 1] = c
+                in_tour.discard(k)
+                in_tour.add(c)
+                self.nodes[j] = self.cand_nodes[c]
+                row = dijkstra(self.scene.graph, indices=self.nodes[j])
+                self.dist[j, :] = self.dist[:, j] = row[self.nodes]
+                self.dist[j, j] = 0.0
+                self.to_cand[j] = row[self.cand_nodes]
+                moved = True
+                break
+        return moved
+
+    def prune(self, order):
+        """Drop, one at a time, the viewpoint whose removal saves most and keeps the share."""
+        order = list(order)
+        while len(order) > 1:
+            path = [0] + order
+            best, best_saving = None, 1e-9
+            slack = self.slack()
+            for pos in range(1, len(path)):
+                j, prev = path[pos], path[pos - 1]
+                nxt = path[pos + 1] if pos + 1 < len(path) else None
+                k = self.chosen[j - 1]
+                if int((self.count[self.seen_by[k]] == 1).sum()) > slack:
+                    continue
+                saving = self.dist[prev, j] + (0.0 if nxt is None else
+                                               self.dist[j, nxt] - self.dist[prev, nxt])
+                if saving > best_saving:
+                    best, best_saving = j, saving
+            if best is None:
+                break
+            keep = [j for j in range(len(self.nodes)) if j != best]
+            renumber = {old: new for new, old in enumerate(keep)}
+            self.drop(keep)
+            order = [renumber[j] for j in order if j != best]
+        return order
 
 
 def improve_order(dist, order):
@@ -385,24 +484,28 @@ def compute_oracle_tour(world, start_pose=None, sensor=SensorModel(), progress=N
     if not scene.reach_cells:
         return OracleTour(0.0, [], [], 0.0, round(time.perf_counter() - t0, 3))
     t2 = time.perf_counter()
-    chosen, seen_pct = choose_viewpoints(scene)
+    chosen, seen_by, count = _cover(scene)
     scene.times['cover_s'] = time.perf_counter() - t2
-    say(f'{len(chosen)} viewpoints see {seen_pct:.2f} % of {scene.reach_cells} reachable '
-        'cells')
+    say(f'{len(chosen)} viewpoints see {100.0 * (count > 0).sum() / scene.reach_cells:.2f} % '
+        f'of {scene.reach_cells} reachable cells')
 
     t3 = time.perf_counter()
-    nodes = [scene.start_cell] + [scene.node_cell(k) for k in chosen]
-    dist = scene.distances(nodes)
-    ok = np.isfinite(dist[0])
+    tour = _Tour(scene, chosen, seen_by, count)
+    ok = np.isfinite(tour.dist[0])
     if not ok.all():
         say(f'{int((~ok).sum())} viewpoints unreachable on the path grid: dropped')
-        keep = np.flatnonzero(ok)
-        dist = dist[np.ix_(keep, keep)]
-        chosen = [chosen[i - 1] for i in keep[1:]]
-        nodes = [nodes[i] for i in keep]
-    nn = nearest_neighbour_order(dist)
-    nn_length = open_tour_length(dist, nn)
-    better = improve_order(dist, nn)
+        tour.drop(list(np.flatnonzero(ok)))
+    nn = nearest_neighbour_order(tour.dist)
+    nn_length = open_tour_length(tour.dist, nn)
+    better = improve_order(tour.dist, nn)
+    for _ in range(4):               # move viewpoints nearer the tour, drop redundant ones
+        before = open_tour_length(tour.dist, better)
+        moved = tour.relocate(better)
+        better = improve_order(tour.dist, tour.prune(better))
+        if not moved and open_tour_length(tour.dist, better) >= before - 1e-9:
+            break
+    chosen, dist, nodes = tour.chosen, tour.dist, tour.nodes
+    seen_pct = 100.0 * float((tour.count > 0).sum()) / scene.reach_cells
     length = open_tour_length(dist, better)
     scene.times['tour_s'] = time.perf_counter() - t3
     path_xy = _tour_polyline(scene.graph, nodes, [0] + better, dist, scene.pw,
