@@ -248,7 +248,6 @@ class Scene:
                                               else start_pose))
         reach = metrics.reachable_free_mask(world, self.start[:2])
         self.reach_cells = int(reach.sum())
-        self.need = TARGET_SEEN_PCT / 100.0 * self.reach_cells
         h, w = self.shape = reach.shape
         fy, fx = np.nonzero(reach.T)[::-1]          # sorted by x, for range queries
         cx_all, cy_all = world.cell_center(np.arange(w), np.arange(h))
@@ -295,6 +294,13 @@ class Scene:
             if (k + 1) % 500 == 0:
                 say(f'visibility {k + 1}/{len(self.c_flat)}')
         self.times['visibility_s'] = time.perf_counter() - t1
+        # what any standable place sees: the target when doors too narrow for the robot
+        # leave reachable free space that can not be seen from anywhere (else all of it)
+        visible = np.zeros(len(self.tx), bool)
+        for idx in self.cover:
+            visible[idx] = True
+        self.visible_pct = 100.0 * float(self.t_weight[visible].sum()) / max(self.reach_cells, 1)
+        self.need = TARGET_SEEN_PCT / 100.0 * self.reach_cells * min(self.visible_pct, 100.0) / 100
 
         # the path graph: standable cells pooled to at most MAX_PATH_CELL_M
         t2 = time.perf_counter()
@@ -361,7 +367,7 @@ def _cover(scene):
             break
         gains = [len(scene.fine_seen(k, todo)) for k in range(len(scene.c_flat))]
         k = int(np.argmax(gains))
-        if gains[k] == 0:
+        if gains[k] < max(1, 2e-4 * scene.reach_cells):
             break
         chosen.append(k)
         seen_by[k] = scene.fine_seen(k)
@@ -513,7 +519,7 @@ def compute_oracle_tour(world, start_pose=None, sensor=SensorModel(), progress=N
     stats = {'reachable_cells': scene.reach_cells, 'targets': int(len(scene.tx)),
              'coverage_cell_m': scene.cell_m, 'candidates': int(len(scene.c_flat)),
              'candidate_spacing_m': scene.spacing_m, 'beams': scene.n_beams,
-             'path_cell_m': scene.pf * scene.res,
+             'path_cell_m': scene.pf * scene.res, 'visible_pct': round(scene.visible_pct, 3),
              'cpu_s': round(time.process_time() - cpu0, 3),
              **{k: round(v, 3) for k, v in scene.times.items()}}
     return OracleTour(

@@ -198,3 +198,14 @@ def test_scans_at_the_viewpoints_build_a_map_with_99_percent_reachable_coverage(
         cov = coverage(world, data.ravel(), data.shape[1], data.shape[0], grid.resolution,
                        grid.origin_xy)
         assert cov.reachable_pct >= 99.0, world.name
+
+
+def test_space_behind_a_door_too_narrow_for_the_robot_is_seen_as_far_as_possible():
+    world = two_rooms_world()
+    world.occupied[40:60, 101:103] = True
+    world.occupied[45:51, 101:103] = False               # a 0.3 m slot: free, not passable
+    tour = oracle.compute_oracle_tour(world)
+    assert tour.stats['visible_pct'] < 95.0               # a fan through the slot only
+    assert all(x < 5.05 for x, _ in tour.viewpoints)      # nobody stands in the east room
+    assert 0.99 * tour.stats['visible_pct'] <= tour.seen_pct < 99.0
+    assert tour.length_m < 15.0                          # peeks through the slot, no more
