@@ -4,7 +4,7 @@ Run: ``python bench/bench_oracle.py [--worlds NAME_OR_YAML ...] [--no-big]``. On
 world: size, reachable free cells, the oracle's viewpoints, tour length, share of the
 reachable free space seen, wall and CPU time, and the grids it worked on. The baseline is in
 the same run: the tour over the same viewpoints in nearest-neighbour order, before 2-opt and
-Or-opt ("NN tour m"). Caching is off: every figure is computed here.
+Or-opt and the viewpoint moves ("NN tour m"). Caching is off: every figure is computed here.
 """
 
 import argparse
@@ -66,8 +66,8 @@ def main(argv=None):
 
     rows = []
     header = (f"{'world':<18} {'size m':>11} {'reach cells':>11} {'views':>5} {'tour m':>8} "
-              f"{'NN tour m':>9} {'2-opt':>6} {'seen %':>7} {'wall s':>7} {'CPU s':>6} "
-              f"{'grids (cover/path/cand m)':>26}")
+              f"{'NN tour m':>9} {'gain':>6} {'seen %':>7} {'vis. %':>7} {'wall s':>7} "
+              f"{'CPU s':>6} {'grids (cover/path/cand m)':>26}")
     print(header)
     print('-' * len(header))
     for world in worlds(args.worlds, not args.no_big):
@@ -83,8 +83,9 @@ def main(argv=None):
         row = {'world': world.name, 'size m': f'{x1 - x0:.1f} x {y1 - y0:.1f}',
                'resolution m': world.resolution, 'reachable cells': s.get('reachable_cells'),
                'viewpoints': len(tour.viewpoints), 'tour m': tour.length_m,
-               'NN tour m': tour.nn_length_m, '2-opt gain %': round(gain, 1),
-               'seen %': tour.seen_pct, 'wall s': round(wall_s, 2),
+               'NN tour m': tour.nn_length_m, 'gain over NN %': round(gain, 1),
+               'seen %': tour.seen_pct, 'visible %': s.get('visible_pct'),
+               'wall s': round(wall_s, 2),
                'CPU s': s.get('cpu_s'), 'candidates': s.get('candidates'),
                'grids m (cover/path/candidates)':
                    f"{s.get('coverage_cell_m', 0):.2f}/{s.get('path_cell_m', 0):.2f}/"
@@ -92,12 +93,15 @@ def main(argv=None):
         rows.append(row)
         print(f"{row['world']:<18} {row['size m']:>11} {row['reachable cells']:>11} "
               f"{row['viewpoints']:>5} {row['tour m']:>8.1f} {row['NN tour m']:>9.1f} "
-              f"{row['2-opt gain %']:>5.1f}% {row['seen %']:>7.2f} {row['wall s']:>7.2f} "
+              f"{row['gain over NN %']:>5.1f}% {row['seen %']:>7.2f} {row['visible %']:>7.2f} "
+              f"{row['wall s']:>7.2f} "
               f"{row['CPU s']:>6.2f} {row['grids m (cover/path/candidates)']:>26}", flush=True)
     notes = ("Oracle tour from each world's start pose, LD-OEM model (30 m, 360°, glass "
              'opaque, no-return beams see 4 m), robot radius 0.25 m + 0.04 m margin, '
-             '99 % of the reachable free space. "NN tour m" is the baseline: the same '
-             'viewpoints in nearest-neighbour order before 2-opt and Or-opt. Wall time '
+             '99 % of the reachable free space, or of the share any standable place sees '
+             '("visible %") when doors too narrow for the robot hide some. "NN tour m" is the '
+             'baseline: the greedy viewpoints in nearest-neighbour order, before 2-opt, '
+             'Or-opt and viewpoint moves ("gain"). Wall time '
              "depends on the machine's load; CPU s is this process's CPU time.")
     write_results('bench_oracle', rows, {'NN tour m': 'nearest-neighbour order, same run'},
                   notes)

@@ -66,7 +66,7 @@ __all__ = ['INFLATION_MARGIN_M', 'ROBOT_RADIUS_M', 'TARGET_SEEN_PCT', 'OracleTou
            'open_tour_length', 'or_opt', 'oracle_tour', 'seen_from', 'tour_length_m', 'two_opt',
            'visible_lengths']
 
-ALGORITHM_VERSION = 1
+ALGORITHM_VERSION = 2   # bump whenever a result can change: old cache entries then miss
 
 
 @dataclass
