@@ -10,7 +10,7 @@ from aslam_tools import run_report
 JOB = {'world': 'small_rooms', 'start': None, 'strategy': 'paper', 'seed': 0,
        'max_iterations': 50}
 BATCH_FIELDS = ('wall_duration_s', 'sim_duration_s', 'real_time_factor', 'pose_source',
-                'people')
+                'people', 'oracle_tour_m', 'oracle_seen_pct', 'path_over_oracle')
 # run.json fields the demo writes (aslam_bringup/demo.py Demo.run)
 DEMO_RUN_FIELDS = ('world', 'world_path', 'strategy', 'seed', 'status', 'message', 'iterations',
                    'scans_integrated', 'sim_duration_s', 'wall_duration_s', 'collisions', 'aoi',
@@ -60,3 +60,12 @@ def test_report_fields_are_the_demos_plus_the_batch_ones(run):
     for key in demo_like:
         if key not in BATCH_FIELDS:
             assert report[key] == demo_like[key], key
+
+
+def test_the_report_compares_the_exploration_path_with_the_oracle_tour(run):
+    from aslam_eval import oracle
+
+    out, report = run
+    tour = oracle.oracle_tour(report['world'], report['start_pose'])
+    assert report['oracle_tour_m'] == round(tour.length_m, 3) > 0
+    assert report['path_over_oracle'] == round(report['exploration_path_m'] / tour.length_m, 4)

@@ -63,13 +63,13 @@ class Recorder:
         return path[i - 1] + f * (path[i] - path[i - 1])
 
     def on_map(self, msg):
-        from aslam_sim.coverage import coverage
+        from aslam_sim import metrics
         s = self.scenario
         h, w = msg.data.shape
-        cov = coverage(self.world, msg.data.ravel(), w, h, msg.resolution, msg.origin_xy,
-                       aoi=s.aoi, start_xy=s.start_pose[:2], robot_radius_m=s.robot_radius_m)
-        self.truth_coverage_timeline.append((msg.stamp, round(cov.aoi_pct, 3),
-                                             round(self.path_at(msg.stamp), 3)))
+        cov = metrics.coverage(self.world, msg.data.ravel(), w, h, msg.resolution,
+                               msg.origin_xy, aoi=s.aoi, start_xy=s.start_pose[:2])
+        self.truth_coverage_timeline.append(metrics.timeline_row(cov, msg.stamp,
+                                                                 self.path_at(msg.stamp)))
 
     def weight_of(self, x, y):
         for gx, gy, w in reversed(self.selections):
@@ -128,4 +128,21 @@ def write_outputs(run, status, message, sim_s, wall_s):
         real_time_factor=round(sim_s / wall_s, 3) if wall_s > 0 else None,
         pose_source='ground_truth' if j['ground_truth_pose'] else 'slam',
         people=j['people'])
+    report.update(oracle_fields(run.world, s.start_pose, report.get('exploration_path_m')))
     return run_report.write_report(out, data, report=report)
+
+
+def oracle_fields(world, start_pose, exploration_path_m):
+    """Return the report's oracle_tour_m and path_over_oracle (exploration path / oracle tour).
+
+    The oracle tour is computed once per world and start (cached on disk, aslam_eval.oracle);
+    path_over_oracle is None when the run has no exploration path or the tour is empty.
+    """
+    from aslam_eval import oracle
+
+    tour = oracle.oracle_tour(world, start_pose)
+    ratio = None
+    if exploration_path_m is not None and tour.length_m > 0:
+        ratio = round(float(exploration_path_m) / tour.length_m, 4)
+    return {'oracle_tour_m': round(tour.length_m, 3), 'oracle_seen_pct': tour.seen_pct,
+            'path_over_oracle': ratio}
