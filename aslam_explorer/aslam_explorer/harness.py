@@ -40,7 +40,8 @@ class Harness:
         self.odom = list(start_xy)
         self.speed = speed_mps
         self.goals = list(goals)
-        self.sensors = {'scan': True, 'odom': True, 'map': True, 'pose': True}
+        self.sensors = {'scan': True, 'odom': True, 'map': True, 'pose': True,
+                        'map_to_odom': True, 'base': True}   # False: that input is silent
         self.base = 'follow'           # follow | blocked | stuck | slow | silent
         self.follow = None             # (request_id, goal_xy) being driven
         self.selects, self.plans, self.follows, self.cancels = [], [], [], 0
@@ -115,6 +116,10 @@ class Harness:
             self.ex.on_odom(self.t, self.odom)
         if self.sensors['pose']:
             self.ex.on_pose(self.t, self.robot)
+        if self.sensors['map_to_odom']:
+            self.ex.on_map_to_odom(self.t)
+        if self.sensors['base']:
+            self.ex.on_base_status(self.t)
         self.execute(self.ex.tick(self.t))
 
     def _drive(self):

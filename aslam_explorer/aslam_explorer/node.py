@@ -12,6 +12,7 @@ FollowPath goal; every other one is read-only.
 """
 
 import math
+import signal
 import time
 
 from geometry_msgs.msg import Point, PoseStamped, PoseWithCovarianceStamped
@@ -87,6 +88,7 @@ class ExplorerNode(Node):
         self.coverage = map_coverage(np.zeros((0, 0), np.int8), 1.0, (0.0, 0.0), None)
         self.scans_integrated = 0
         self.map_to_odom = None                         # (x, y, yaw) from /tf
+        self.map_to_odom_at = -math.inf                 # ROS time it last came
         self.frames = MapOdomEstimator()                # map→odom from slam/pose + /odom
         self.pose_stamp_ns = -1
         self.goal_handle = None
@@ -111,6 +113,7 @@ class ExplorerNode(Node):
             self.create_subscription(TFMessage, '/tf', self.on_tf, TF_QOS)
         self.create_subscription(PoseWithCovarianceStamped, 'slam/pose', self.on_slam_pose, 10)
         self.create_subscription(UInt32, 'slam/scans_integrated', self.on_scans_integrated, 10)
+        self.create_subscription(BaseStatus, 'base/status', self.on_base_status, 10)
         self.server = ActionServer(self, Explore, 'explore', execute_callback=self.execute,
                                    goal_callback=self.on_goal_request,
                                    cancel_callback=lambda _: CancelResponse.ACCEPT)
@@ -197,17 +200,28 @@ class ExplorerNode(Node):
         self.core.on_odom(now, (p.x, p.y))
         stamp_ns = rclpy.time.Time.from_msg(msg.header.stamp).nanoseconds
         self.frames.add_odom(stamp_ns * 1e-9, (p.x, p.y, yaw_of(msg.pose.pose.orientation)))
-        if self.map_to_odom is not None and stamp_ns >= self.pose_stamp_ns:
+        if self.map_to_odom is not None and stamp_ns >= self.pose_stamp_ns and self.fresh_tf(now):
             mx, my, myaw = self.map_to_odom
             c, s = math.cos(myaw), math.sin(myaw)
             self.pose_stamp_ns = stamp_ns
             self.core.on_pose(now, (mx + c * p.x - s * p.y, my + s * p.x + c * p.y))
+
+    def fresh_tf(self, now):
+        """Return True unless the last map→odom is older than its silence limit.
+
+        A stale correction (SLAM frozen) combined with fresh /odom would look like a fresh
+        pose: the pose is then not updated, and the watchdog pauses the loop.
+        """
+        limit_s = self.core.config.map_to_odom_silence_s
+        return limit_s <= 0.0 or now - self.map_to_odom_at <= limit_s
 
     def on_tf(self, msg):
         for t in msg.transforms:
             if t.header.frame_id == self.p.map_frame and t.child_frame_id == self.p.odom_frame:
                 tr = t.transform.translation
                 self.map_to_odom = (tr.x, tr.y, yaw_of(t.transform.rotation))
+                self.map_to_odom_at = self.now()
+                self.core.on_map_to_odom(self.map_to_odom_at)
                 stamp_s = rclpy.time.Time.from_msg(t.header.stamp).nanoseconds * 1e-9
                 self.frames.set_map_to_odom(stamp_s, self.map_to_odom)
 
@@ -223,6 +237,9 @@ class ExplorerNode(Node):
 
     def on_scans_integrated(self, msg):
         self.scans_integrated = msg.data
+
+    def on_base_status(self, _msg):
+        self.core.on_base_status(self.now())
 
     # ---- the Explore action -------------------------------------------------------------------
 
@@ -465,5 +482,43 @@ class ExplorerNode(Node):
         if self.finished_future is not None and not self.finished_future.done():
             self.finished_future.set_result(cmd)
 
+    def shutdown(self, deliver_s=2.0):
+        """On the way out (node runner): stop the base, end an active Explore goal as ABORTED.
 
-main = main_for(ExplorerNode, 'explorer')
+        Without this a client waits forever for the result of a goal whose server is gone.
+        The map is not saved here (SLAM may be going down too); the result says so. The
+        executor is spun (at most deliver_s) so the result reaches the client.
+        """
+        if self.goal_handle is None and not self.core.active:
+            return
+        why = 'explorer shut down during the exploration'
+        cmds = self.core.fail(self.now(), why) if self.core.running else []
+        self.run([c for c in cmds if not isinstance(c, (SaveMap, Finished))])
+        if self.finished_future is not None and not self.finished_future.done():
+            self.finished_future.set_result(Finished(State.FAILED, self.core.message
+                                                     if cmds else why))
+        self.get_logger().warning(f'{why}: base stopped, Explore goal aborted')
+        executor = self.executor
+        if executor is None or not self.context.ok():
+            return
+        end = time.monotonic() + deliver_s
+        while self.goal_handle is not None and time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.05)
+        for _ in range(5):                      # the result response goes out in a callback
+            executor.spin_once(timeout_sec=0.02)
+
+
+def _make_node():
+    """Build the node; SIGINT/SIGTERM then raise KeyboardInterrupt in the spin loop.
+
+    rclpy's own handler shuts the context down first, after which the node can no longer
+    send the Explore result; with these the runner calls shutdown() on a live context. The
+    steady tick timer wakes the executor, so the signal is seen within tick_period_s.
+    """
+    node = ExplorerNode()
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, signal.default_int_handler)
+    return node
+
+
+main = main_for(_make_node, 'explorer')

@@ -408,10 +408,12 @@ def test_a_lethal_start_pose_is_planned_again_at_once_within_the_home_tolerance(
     assert [p.tolerance_m for p in home] == [0.0, 0.5]
 
 
-def test_a_map_published_only_on_change_is_not_silence_by_default():
-    h = Harness(goals=[(30.0, 0.0)], arrival_timeout_max_s=500.0, speed_mps=0.5)
+def test_a_map_published_only_on_change_is_not_silence_while_the_robot_stands():
+    h = Harness(goals=[(30.0, 0.0)], arrival_timeout_max_s=500.0, progress_timeout_s=100.0,
+                speed_mps=0.5)
     h.start()
     h.run(until=lambda h: h.ex.state == State.MOVING)
+    h.base = 'stuck'                    # the base holds still (a deadman pause): map unchanged
     h.sensors['map'] = False
     h.run(until=lambda h: h.t > 40.0)
     assert h.ex.state == State.MOVING

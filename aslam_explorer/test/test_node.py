@@ -6,8 +6,12 @@ node's wiring and message conversions; tests/test_e2e_explore.py runs it with th
 """
 
 import math
+import os
+import signal
+import time
 
-from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped
+from action_msgs.msg import GoalStatus
+from geometry_msgs.msg import PoseStamped, PoseWithCovarianceStamped, TransformStamped
 from nav_msgs.msg import OccupancyGrid, Odometry
 import numpy as np
 import pytest
@@ -19,11 +23,16 @@ from rclpy.qos import qos_profile_sensor_data
 from rclpy.task import Future
 from sensor_msgs.msg import LaserScan
 
-from aslam_common.ros.qos import MAP_QOS
+from aslam_common.ros.qos import MAP_QOS, TF_QOS
 from aslam_msgs.action import Explore, FollowPath
 from aslam_msgs.msg import ExplorationStatus
 from aslam_msgs.srv import PlanPath, SaveMap, SelectGoal
 from aslam_testing import action_answers, param_client, wait_for
+
+try:
+    from tf2_msgs.msg import TFMessage
+except ImportError:
+    TFMessage = None
 
 MAP_TO_ODOM = (0.5, -0.3, 0.2)       # the fake SLAM's correction: odom differs from map
 
@@ -50,6 +59,7 @@ class FakeStack(Node):
         self.selects, self.plans, self.follows, self.saves = [], [], [], []
         self.path_frames, self.follow_speeds = [], []
         self.sensors_on = True
+        self.slam_on = True                  # False: slam/pose stops (SLAM frozen)
         self.status, self.goal_poses = [], []
         self.map_pub = self.create_publisher(OccupancyGrid, 'map', MAP_QOS)
         self.scan_pub = self.create_publisher(LaserScan, 'scan', qos_profile_sensor_data)
@@ -105,7 +115,8 @@ class FakeStack(Node):
         pose.header.stamp = stamp
         pose.header.frame_id = 'map'
         pose.pose.pose.position.x, pose.pose.pose.position.y = self.robot
-        self.pose_pub.publish(pose)
+        if self.slam_on:
+            self.pose_pub.publish(pose)
 
     def select(self, req, res):
         self.selects.append(req)
@@ -349,5 +360,73 @@ def test_silence_limit_set_while_paused_applies_to_the_pause(rclpy_context, expl
     result = result_future.result().result
     assert result.status == ExplorationStatus.FAILED
     assert 'gave up after 1 s paused' in result.message, result.message
+    executor.shutdown()
+    stack.destroy_node()
+
+
+@pytest.mark.timeout(60)
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
+def test_shutdown_aborts_the_active_explore_goal_and_stops_the_base(rclpy_context, explorer,
+                                                                    sig):
+    # issue 22, fault 5: a goal active at shutdown was never aborted; its client waited forever
+    node = explorer({'tick_period_s': 0.05, 'map_settle_s': 0.0, 'map_wait_s': 0.3,
+                     'segment_m': 0.0})
+    stack = FakeStack(rclpy_context, goals=[(3.0, 0.0)])
+    stack.speed_mps = 0.05                             # still driving when the signal comes
+    executor, client, spin = explore_client(stack, node)
+    sent = client.send_goal_async(Explore.Goal())
+    assert wait_for(sent.done, 10, spin=spin) and sent.result().accepted
+    result_future = sent.result().get_result_async()
+    assert wait_for(lambda: stack.follows, 20, spin=spin), node.output()
+    os.killpg(node.proc.pid, sig)
+    signalled = time.monotonic()
+    assert wait_for(result_future.done, 5, spin=spin), node.output()
+    assert time.monotonic() - signalled < 5.0
+    assert result_future.result().status == GoalStatus.STATUS_ABORTED
+    assert 'shut down' in result_future.result().result.message
+    assert wait_for(lambda: stack.cancels, 5, spin=spin), 'the base was not stopped'
+    assert wait_for(lambda: not node.alive(), 10, spin=spin), node.output()
+    executor.shutdown()
+    stack.destroy_node()
+
+
+@pytest.mark.timeout(60)
+@pytest.mark.skipif(TFMessage is None, reason='tf2_msgs not installed')
+def test_a_frozen_slam_correction_pauses_though_odometry_still_comes(rclpy_context, explorer):
+    # issue 22, fault 1: /odom combined with the last map→odom looked like a fresh pose
+    node = explorer({'tick_period_s': 0.05, 'map_settle_s': 0.0, 'map_wait_s': 0.3,
+                     'segment_m': 0.0, 'map_to_odom_silence_s': 1.0, 'pose_silence_s': 30.0})
+    stack = FakeStack(rclpy_context, goals=[(3.0, 0.0)])
+    stack.speed_mps = 0.05
+    tf_pub = stack.create_publisher(TFMessage, '/tf', TF_QOS)
+
+    def publish_tf():
+        if not stack.slam_on:
+            return
+        t = TransformStamped()
+        t.header.stamp = stack.get_clock().now().to_msg()
+        t.header.frame_id, t.child_frame_id = 'map', 'odom'
+        t.transform.translation.x, t.transform.translation.y = MAP_TO_ODOM[:2]
+        t.transform.rotation.z = math.sin(MAP_TO_ODOM[2] / 2)
+        t.transform.rotation.w = math.cos(MAP_TO_ODOM[2] / 2)
+        tf_pub.publish(TFMessage(transforms=[t]))
+    stack.create_timer(0.05, publish_tf)
+    executor, client, spin = explore_client(stack, node)
+    sent = client.send_goal_async(Explore.Goal())
+    assert wait_for(sent.done, 10, spin=spin) and sent.result().accepted
+    result_future = sent.result().get_result_async()
+    assert wait_for(lambda: stack.follows, 20, spin=spin), node.output()
+    stack.status.clear()
+    stack.slam_on = False                                # SLAM frozen: no /tf, no slam/pose
+    assert wait_for(lambda: status_of(stack, ExplorationStatus.PAUSED), 10, spin=spin), \
+        node.output()
+    assert 'SLAM correction (/tf map→odom) silent for' in \
+        status_of(stack, ExplorationStatus.PAUSED)[0].message
+    assert wait_for(lambda: stack.cancels, 5, spin=spin), 'the base was not stopped'
+    stack.slam_on = True
+    assert wait_for(lambda: stack.status and stack.status[-1].state != ExplorationStatus.PAUSED,
+                    10, spin=spin), node.output()
+    sent.result().cancel_goal_async()
+    assert wait_for(result_future.done, 10, spin=spin), node.output()
     executor.shutdown()
     stack.destroy_node()

@@ -7,8 +7,10 @@ answers of services and actions in, and executes the command objects every metho
 
 Faults handled, so one bad goal or a silent sensor never wedges the loop: unreachable goals are
 blacklisted through SelectGoal.failed_goals and the next goal is chosen; a blocked base or no
-progress blacklists the goal too; silent LiDAR / odometry / map pauses the loop (the base is
-stopped) and fails it with a clear message after ``silence_limit_s``; services that do not
+progress blacklists the goal too; a silent input (LiDAR, odometry, SLAM pose, map→odom, /map
+while the robot travels, base status) pauses the loop (the base is stopped), the status names
+it and its age, and the loop resumes when it is back or fails naming it after
+``silence_limit_s``; services that do not
 answer are retried, then the run fails naming the service; frontiers left only in blacklisted
 goals get the blacklist cleared (a bounded number of times) before giving up on them; a goal
 reached before (or left once its frontier was seen) and selected again is refused (flip-flop on
@@ -74,7 +76,8 @@ class Explorer:
         self.robot_xy = None
         self.home_xy = None
         silences = {'scan': c.scan_silence_s, 'odom': c.odom_silence_s,
-                    'pose': c.pose_silence_s, 'map': c.map_silence_s}
+                    'pose': c.pose_silence_s, 'map': c.map_silence_s,
+                    'map_to_odom': c.map_to_odom_silence_s, 'base': c.base_silence_s}
         self.watchdog = SensorWatchdog({k: v for k, v in silences.items() if v > 0})
         self.req = Requests()
         # the run's goal (Explore action or autostart), set again by start()
@@ -94,6 +97,8 @@ class Explorer:
         self.service_failures = 0                 # unanswered calls in a row
         self.clears_used = 0                      # blacklist clears since the last success
         self._last_odom_xy = None
+        self._odometer_m = 0.0                    # odometry travel, run or not
+        self._odometer_at_map = 0.0               # ... when the last /map came
 
     # ---- lifecycle ----------------------------------------------------------------------------
 
@@ -190,6 +195,15 @@ class Explorer:
 
     def on_map(self, now):
         self.watchdog.mark('map', now)
+        self._odometer_at_map = self._odometer_m
+
+    def on_map_to_odom(self, now):
+        """Note SLAM's map→odom correction (/tf); optional: watched once fed."""
+        self.watchdog.mark('map_to_odom', now)
+
+    def on_base_status(self, now):
+        """Note the base driver's status (/base/status); optional: watched once fed."""
+        self.watchdog.mark('base', now)
 
     def on_pose(self, now, map_xy):
         """Latest robot position in the map frame."""
@@ -200,10 +214,12 @@ class Explorer:
         """Wheel odometry position (odom frame); accumulates the distance travelled."""
         self.watchdog.mark('odom', now)
         xy = (float(odom_xy[0]), float(odom_xy[1]))
-        if self.running and self._last_odom_xy is not None:
+        if self._last_odom_xy is not None:
             step = _dist(xy, self._last_odom_xy)
             if step <= MAX_ODOM_STEP_M:
-                self.progress.distance_m += step
+                self._odometer_m += step
+                if self.running:
+                    self.progress.distance_m += step
         self._last_odom_xy = xy
 
     # ---- answers ------------------------------------------------------------------------------
@@ -441,25 +457,34 @@ class Explorer:
                 return self._finish(now, State.FAILED,
                                     f'no {names} within {c.startup_timeout_s:g} s of the start')
             return []
-        silent = self.watchdog.silent(now)
+        # /map comes only when it changed: its silence counts once the robot travelled
+        travelled_m = self._odometer_m - self._odometer_at_map
+        silent = self.watchdog.silent(
+            now, skip=('map',) if travelled_m < c.map_silence_travel_m else ())
         if self.phase == Phase.PAUSED:
             if not silent:
-                self.message = 'sensors back: resuming'
+                back = f'inputs back after {now - self.paused_since:.1f} s paused: resuming'
+                self.message = back
                 if self.home.active:
                     return self._resume_going_home(now)
                 if self.progress.iteration >= self.max_iterations:
                     return self._go_home(now, f'max_iterations ({self.max_iterations}) reached')
-                return self._select_after_settle(now)
+                cmds = self._select_after_settle(now)
+                self.message = back + '; selecting the next goal'
+                return cmds
             if now - self.paused_since > c.silence_limit_s:
                 return self._finish(now, State.FAILED, f'{self.watchdog.describe(silent, now)}: '
                                     f'gave up after {c.silence_limit_s:g} s paused')
+            self.message = (f'paused: {self.watchdog.describe(silent, now)}; base stopped, '
+                            f'giving up after {c.silence_limit_s:g} s paused')
             return []
         if not silent:
             return None
         cmds = self._cancel_follow()
         self.req.drop()
         self.paused_since = now
-        self._enter(Phase.PAUSED, 'paused: ' + self.watchdog.describe(silent, now))
+        self._enter(Phase.PAUSED, f'paused: {self.watchdog.describe(silent, now)}; base '
+                                  f'stopped, giving up after {c.silence_limit_s:g} s paused')
         return cmds
 
     def _check_motion(self, now):

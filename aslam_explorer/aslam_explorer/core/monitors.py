@@ -3,11 +3,20 @@
 import math
 
 SENSOR_NAMES = {'scan': 'LiDAR (/scan)', 'odom': 'odometry (/odom)', 'map': 'map (/map)',
-                'pose': 'SLAM pose (/slam/pose or /tf map→odom)'}
+                'pose': 'SLAM pose (/slam/pose or /tf map→odom)',
+                'map_to_odom': 'SLAM correction (/tf map→odom)',
+                'base': 'base status (/base/status)'}
+# Inputs a caller may never feed (a lockstep runner, a stack without /tf): watched only once
+# seen, and never waited for at the start.
+OPTIONAL_INPUTS = frozenset({'map_to_odom', 'base'})
 
 
 class SensorWatchdog:
-    """Remember when each input was last seen; say which are missing or silent."""
+    """Remember when each input was last seen; say which are missing or silent.
+
+    Every input in ``silence_s`` is watched; an optional one (``OPTIONAL_INPUTS``) only after
+    it was seen once, so a caller that never feeds it is not paused for it.
+    """
 
     def __init__(self, silence_s):
         self.silence_s = dict(silence_s)      # name -> allowed silence [s]; others: presence only
@@ -17,17 +26,25 @@ class SensorWatchdog:
         self.seen[name] = now
 
     def missing(self):
-        """Return the inputs never seen so far."""
-        return [name for name, t in self.seen.items() if t is None]
+        """Return the required inputs never seen so far."""
+        return [name for name, t in self.seen.items()
+                if t is None and name not in OPTIONAL_INPUTS]
 
-    def silent(self, now):
-        """Return the inputs silent for longer than allowed."""
+    def age(self, name, now):
+        """Return the seconds since name was last seen (inf if never)."""
+        t = self.seen[name]
+        return math.inf if t is None else now - t
+
+    def silent(self, now, skip=()):
+        """Return the inputs silent for longer than allowed (but those in skip)."""
         return [name for name, limit in self.silence_s.items()
-                if self.seen[name] is None or now - self.seen[name] > limit]
+                if name not in skip
+                and not (name in OPTIONAL_INPUTS and self.seen[name] is None)
+                and self.age(name, now) > limit]
 
     def describe(self, names, now):
         """Return e.g. 'LiDAR (/scan) silent for 4.2 s' for each of names."""
-        return ', '.join(f'{SENSOR_NAMES[n]} silent for {now - (self.seen[n] or 0.0):.1f} s'
+        return ', '.join(f'{SENSOR_NAMES[n]} silent for {self.age(n, now):.1f} s'
                          for n in names)
 
 

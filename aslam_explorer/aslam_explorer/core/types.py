@@ -137,9 +137,20 @@ class ExplorerConfig:
     pose_silence_s: float = param(
         5.0, 'no robot pose (slam/pose or /tf map→odom with /odom) for this long: pause',
         unit='s', gt=0.0)
+    map_to_odom_silence_s: float = param(
+        4.0, 'no map→odom on /tf for this long: pause (SLAM stopped correcting; the pose from '
+        '/odom and the last map→odom would go stale); watched once seen; 0 = off', unit='s',
+        low=0.0)
     map_silence_s: float = param(
-        0.0, 'no /map for this long: pause; 0 = off (SLAM publishes /map only when it changed)',
-        unit='s', low=0.0)
+        10.0, 'no /map for this long while the robot travelled map_silence_travel_m since the '
+        'last one: pause (SLAM publishes /map only when it changed, so a still robot is not '
+        'silence); 0 = off', unit='s', low=0.0)
+    map_silence_travel_m: float = param(
+        1.0, 'odometry travel since the last /map that makes its silence count (>= 2 map '
+        'updates of the SLAM)', unit='m', low=0.0)
+    base_silence_s: float = param(
+        20.0, 'no /base/status for this long: pause (base driver gone); watched once seen; '
+        '0 = off', unit='s', low=0.0)
     silence_limit_s: float = param(
         60.0, 'paused for this long: the exploration fails; a change applies to a pause under '
         'way', unit='s', low=0.0, runtime=True, gt=0.0)
