@@ -1,19 +1,24 @@
 """Launch files, parameter YAMLs, Foxglove layout and docker files name only things that exist.
 
 No launch, ros2cli or Docker engine runs here, so the files are checked statically: launch
-files parse (ast) and every Node() names a console script of its package (from setup.py) with
-parameters the node declares (from its PARAMETERS table / declare_parameter calls); each config
-YAML belongs to the node of that name and sets only declared parameters; compose.yaml parses,
+files parse (ast), they are loaded against a recording stand-in of launch to call what they do
+(key creation, shutdown on a node's exit), and every Node() names a console script of its
+package (from setup.py) with parameters the node declares (from its PARAMETERS table /
+declare_parameter calls); each config YAML belongs to the node of that name and sets only
+declared parameters; compose.yaml parses,
 its services share one ROS_DOMAIN_ID and their commands name existing launch files and
 executables; the Dockerfile builds on ros:jazzy and pip-installs only pinned requirements.
 """
 
 import ast
 import importlib
+import importlib.util
 import json
 import pathlib
 import re
 import shlex
+import sys
+import types
 
 import pytest
 import yaml
@@ -246,3 +251,112 @@ def test_dockerfile_builds_the_workspace_on_ros_jazzy():
     pip_only = re.search(r"grep -E '\^\(([^)]*)\)==", text).group(1).split('|')
     assert set(pip_only) <= pins
     assert (ROOT / 'docker' / 'entrypoint.sh').read_text().startswith('#!/usr/bin/env bash')
+
+
+# ---- what the launch files do (issue 22, fault 5), without a launch install ------------------
+# No `launch` package here: the files are loaded against a recording stand-in of launch and
+# launch_ros (every class records its arguments), then their own functions are called.
+
+class _Recorded:
+    """A launch entity or substitution: its class name and the arguments it was given."""
+
+    def __init__(self, *args, **kwargs):
+        self.args, self.kwargs = args, kwargs
+
+    def perform(self, context):            # LaunchConfiguration(name).perform(context)
+        return context[self.args[0]]
+
+    def __repr__(self):
+        return f'{type(self).__name__}{self.args}{self.kwargs}'
+
+
+class _FakeModule(types.ModuleType):
+    def __getattr__(self, name):
+        if name.startswith('__'):
+            raise AttributeError(name)
+        cls = type(name, (_Recorded,), {})
+        setattr(self, name, cls)
+        return cls
+
+
+FAKE_LAUNCH_MODULES = ('launch', 'launch.actions', 'launch.conditions',
+                       'launch.event_handlers', 'launch.launch_description_sources',
+                       'launch.substitutions', 'launch_ros', 'launch_ros.actions',
+                       'launch_ros.substitutions')
+
+
+@pytest.fixture
+def load_launch(monkeypatch):
+    """Return load(filename) -> (module, LaunchDescription stand-in)."""
+    for name in FAKE_LAUNCH_MODULES:
+        monkeypatch.setitem(sys.modules, name, _FakeModule(name))
+
+    def load(filename):
+        spec = importlib.util.spec_from_file_location(
+            f'launch_file_{filename.split(".")[0]}', BRINGUP / 'launch' / filename)
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+        return module, module.generate_launch_description()
+    return load
+
+
+def _entities(description, kind):
+    return [e for e in description.args[0] if type(e).__name__ == kind]
+
+
+def _default(description, name):
+    arg = next(a for a in _entities(description, 'DeclareLaunchArgument') if a.args[0] == name)
+    return arg.kwargs['default_value']
+
+
+def test_sim_launch_creates_the_key_file_it_names_by_default(load_launch, tmp_path, monkeypatch):
+    module, description = load_launch('sim.launch.py')
+    default = _default(description, 'key_file')
+    assert default.startswith('~/'), 'the default key must be per user, as the demo creates it'
+    monkeypatch.setenv('HOME', str(tmp_path))
+    (create,) = _entities(description, 'OpaqueFunction')
+    entities = description.args[0]
+    sim = next(e for e in entities if type(e).__name__ == 'Node')
+    assert entities.index(create) < entities.index(sim), 'the key must exist before the sim'
+    (set_key,) = create.kwargs['function']({'key_file': default})
+    key = tmp_path / default[2:]
+    assert set_key.args == ('key_file', str(key))           # the nodes get the expanded path
+    assert key.stat().st_size == 32 and key.stat().st_mode & 0o777 == 0o600
+    before = key.read_bytes()
+    create.kwargs['function']({'key_file': default})        # the next launch keeps it
+    assert key.read_bytes() == before
+
+
+def test_sim_launch_shuts_down_when_a_stack_node_exits(load_launch):
+    module, description = load_launch('sim.launch.py')
+    (handler,) = _entities(description, 'RegisterEventHandler')
+    (on_exit,) = handler.args
+    assert type(on_exit).__name__ == 'OnProcessExit' and 'target_action' not in on_exit.kwargs
+    callback = on_exit.kwargs['on_exit']
+    stack = {n[1] for f in LAUNCH_FILES for n in launch_nodes(f)} - {'foxglove_bridge', 'record'}
+    assert stack == set(module.REQUIRED)
+    for name in module.REQUIRED:
+        event = types.SimpleNamespace(action=types.SimpleNamespace(node_executable=name),
+                                      process_name=f'{name}-1', returncode=-9)
+        (shutdown,) = callback(event, None)
+        assert type(shutdown).__name__ == 'Shutdown'
+        assert shutdown.kwargs['reason'] == f'{name} exited with code -9'
+    for name in ('foxglove_bridge', 'record'):               # optional: may exit alone
+        event = types.SimpleNamespace(action=types.SimpleNamespace(node_executable=name),
+                                      process_name=name, returncode=1)
+        assert callback(event, None) is None
+
+
+def test_robot_launch_drivers_are_required_and_the_lidar_reads_its_own_yaml(load_launch):
+    _, description = load_launch('robot.launch.py')
+    nodes = _entities(description, 'Node')
+    assert {n.kwargs['executable'] for n in nodes} == {'ld_oem_driver', 'base_driver'}
+    for node in nodes:
+        assert type(node.kwargs['on_exit']).__name__ == 'Shutdown', node.kwargs['executable']
+    path = _default(description, 'lidar_params_file')        # PathJoinSubstitution([...])
+    share, *parts = path.args[0]
+    assert share.args == ('aslam_lidar_driver',) and parts == ['config', 'ld_oem_driver.yaml']
+    own = yaml.safe_load((ROOT / 'aslam_lidar_driver' / 'config' / 'ld_oem_driver.yaml')
+                         .read_text())['ld_oem_driver']['ros__parameters']
+    demo = yaml.safe_load((BRINGUP / 'config' / 'ld_oem_driver.yaml').read_text())
+    assert own['motor_hz'] != demo['ld_oem_driver']['ros__parameters']['motor_hz']

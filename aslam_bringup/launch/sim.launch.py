@@ -2,19 +2,48 @@
 
 ros2 launch aslam_bringup sim.launch.py world:=paper_corridor speed:=2.0
 The drivers talk to the emulators exactly as to the hardware: TCP to 127.0.0.1:lidar_port, a
-serial pty linked at base_port; every node runs on the simulator's /clock.
+serial pty linked at base_port; every node runs on the simulator's /clock. The LoRa key file
+is created on first use (32 random bytes, mode 0600), as the demo does. Every node of the
+stack is required: when one exits the whole launch shuts down (the explorer then aborts an
+active Explore goal, so its client gets a result); the Foxglove bridge and the recorder may
+exit alone.
 """
 
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument, IncludeLaunchDescription
+from launch.actions import (
+    DeclareLaunchArgument,
+    IncludeLaunchDescription,
+    OpaqueFunction,
+    RegisterEventHandler,
+    SetLaunchConfiguration,
+    Shutdown,
+)
+from launch.event_handlers import OnProcessExit
 from launch.launch_description_sources import PythonLaunchDescriptionSource
 from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
 from launch_ros.actions import Node
 from launch_ros.substitutions import FindPackageShare
 
+REQUIRED = ('sim', 'ld_oem_driver', 'base_driver', 'slam', 'frontier', 'planner', 'explorer')
+
 
 def share(*parts):
     return PathJoinSubstitution([FindPackageShare('aslam_bringup'), *parts])
+
+
+def create_key(context):
+    """Create the LoRa key file unless it exists (mode 0600); pass on its expanded path."""
+    from aslam_bringup.processes import ensure_key_file
+    path = ensure_key_file(LaunchConfiguration('key_file').perform(context))
+    return [SetLaunchConfiguration('key_file', str(path))]
+
+
+def shutdown_if_required(event, _context):
+    """Shut the whole launch down, naming the node, when a node of the stack exited."""
+    name = getattr(event.action, 'node_executable', None) or event.process_name
+    if name in REQUIRED:
+        return [Shutdown(reason=f'{name} exited with code {event.returncode}')]
+    return None
 
 
 def generate_launch_description():
@@ -31,8 +60,9 @@ def generate_launch_description():
                               description='TCP port of the LD-OEM emulator'),
         DeclareLaunchArgument('base_port', default_value='/tmp/aslam_base_pty',
                               description='where the base emulator links its serial pty'),
-        DeclareLaunchArgument('key_file', default_value='/tmp/aslam_lora.key',
-                              description='LoRa link key shared by emulator and driver'),
+        DeclareLaunchArgument('key_file', default_value='~/.config/aslam/lora.key',
+                              description='LoRa link key shared by emulator and driver; '
+                                          'created (0600) when missing'),
         DeclareLaunchArgument('foxglove', default_value='true'),
         DeclareLaunchArgument('bag', default_value=''),
     ]
@@ -60,4 +90,6 @@ def generate_launch_description():
                           'robot_params_file': LaunchConfiguration('robot_params_file'),
                           'foxglove': LaunchConfiguration('foxglove'),
                           'bag': LaunchConfiguration('bag')}.items())
-    return LaunchDescription(args + [sim, robot, offboard])
+    on_exit = RegisterEventHandler(OnProcessExit(on_exit=shutdown_if_required))
+    return LaunchDescription(args + [OpaqueFunction(function=create_key), on_exit,
+                                     sim, robot, offboard])
