@@ -5,7 +5,20 @@ emulator on a free TCP port and the base firmware on a pty, ld_oem_driver, base_
 frontier, planner, explorer, plus the bag recorder and the Foxglove bridge), sends one Explore
 goal, prints progress, waits for the result, stops everything (SIGINT, then SIGKILL), and
 writes OUT/: report.json, report.png, map.pgm/yaml, trajectory.tum, ground_truth.tum, run.json,
-logs/ and bag/. Exit code 0 when the exploration finished DONE, 1 otherwise, 2 on bad options.
+logs/ and bag/.
+
+However the run ends, the robot is stopped first (the Explore goal cancelled, the base's
+FollowPath goals cancelled, the true robot seen standing) and OUT/ is written, with the map
+the explorer saved, else one SLAM saves now, else the last /map the demo received: on success
+(status DONE), a node's death (NODE_DIED, the message names it: 'slam exited with code -9 at
+sim t=312.4 s'), Ctrl-C or SIGTERM (INTERRUPTED), the timeout (TIMEOUT). Exit code 0 when the
+exploration finished DONE, 130 / 143 after SIGINT / SIGTERM, 2 on bad options, 1 otherwise.
+
+FAULTS (a debug option for bench/bench_faults.py, not in --help): ``--fault
+NODE:SIGNAL[:AT_S[:HOLD_S]]`` sends SIGNAL (SIGSTOP, SIGKILL, SIGTERM, SIGINT) to the stack
+node NODE once the robot moves AT_S simulated seconds (default 30) into the exploration; a
+SIGSTOP is followed by SIGCONT after HOLD_S wall seconds (default 25). run.json ``fault`` and
+``pids`` record what was signalled, its pid and the sim times.
 """
 
 import argparse
@@ -34,6 +47,25 @@ STACK = (   # name (= config file stem), package, executable
 DEFAULT_SPEED = 2.0
 REACH_TOLERANCE_M = 0.45        # explorer arrival tolerance (0.3 m) + localisation slack
 DISCOVERY_SETTLE_S = 1.5        # after the stack looks ready, before the Explore goal
+FAULT_SIGNALS = ('SIGSTOP', 'SIGKILL', 'SIGTERM', 'SIGINT')
+STOPPED_MPS = 0.02              # the robot counts as stopped below this true speed
+
+
+class NodeDiedError(RuntimeError):
+    """A node of the stack exited during the run."""
+
+    def __init__(self, name, code, sim_t, tail):
+        at = f' at sim t={sim_t:.1f} s' if sim_t is not None else ''
+        super().__init__(f'{name} exited with code {code}{at}')
+        self.name, self.code, self.tail = name, code, tail
+
+
+class Interrupted(BaseException):
+    """SIGINT or SIGTERM to the demo: wind down, write everything, exit 130 / 143."""
+
+    def __init__(self, signum):
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
 
 
 def parse_args(argv):
@@ -64,12 +96,32 @@ def parse_args(argv):
     p.add_argument('--config-dir', help='parameter YAML directory (default: aslam_bringup/config)')
     p.add_argument('--set', action='append', default=[], metavar='NODE.PARAM=VALUE',
                    help='extra parameter for one node, e.g. explorer.arrival_tolerance_m=0.4')
+    p.add_argument('--fault', type=fault_spec, help=argparse.SUPPRESS)   # debug: see FAULTS
     args = p.parse_args(argv)
     if not args.speed > 0 or not math.isfinite(args.speed):
         p.error('--speed must be > 0')
     if args.max_iterations < 1:
         p.error('--max-iterations must be >= 1')
     return args
+
+
+def fault_spec(text):
+    """Parse --fault NODE:SIGNAL[:AT_S[:HOLD_S]] (see FAULTS in the module docstring)."""
+    parts = text.split(':')
+    names = [n for n, _, _ in STACK]
+    try:
+        node, sig = parts[0], parts[1].upper()
+        at_s = float(parts[2]) if len(parts) > 2 else 30.0
+        hold_s = float(parts[3]) if len(parts) > 3 else 25.0
+    except (IndexError, ValueError):
+        raise argparse.ArgumentTypeError(f'{text!r}: expected NODE:SIGNAL[:AT_S[:HOLD_S]]') \
+            from None
+    if node not in names or sig not in FAULT_SIGNALS or len(parts) > 4 \
+            or not (at_s >= 0 and hold_s >= 0):
+        raise argparse.ArgumentTypeError(
+            f'{text!r}: NODE one of {", ".join(names)}, SIGNAL one of '
+            f'{", ".join(FAULT_SIGNALS)}, AT_S and HOLD_S >= 0')
+    return {'node': node, 'signal': sig, 'at_s': at_s, 'hold_s': hold_s}
 
 
 def config_dir(explicit=None):
@@ -111,7 +163,10 @@ class Demo:
         self.extra = extra_params(args.set)
         self.group = None
         self.context = self.monitor = self.executor = None
+        self.save_client = None
+        self.explore_handle = self.result_future = None
         self.meta = {}
+        self.fault = {}                 # --fault: what was done, when (sim s), to which pid
 
     def say(self, text):
         print(f'[demo] {text}', flush=True)
@@ -175,11 +230,18 @@ class Demo:
                      f'{self.configs / "foxglove_layout.json"}')
 
     def check_processes(self):
-        essential = [p for p in self.group.dead() if p.name not in ('record', 'foxglove_bridge')]
+        """Raise NodeDiedError naming the first node of the stack that exited."""
+        essential = [p for p in self.group.dead() if p.name not in processes.OPTIONAL]
         if essential:
             p = essential[0]
-            raise RuntimeError(f'{p.name} exited with code {p.proc.returncode}; last output:\n'
-                               f'{p.tail(15)}')
+            raise NodeDiedError(p.name, p.proc.returncode, self.sim_time(), p.tail(15))
+
+    def sim_time(self):
+        return self.monitor.sim_time if self.monitor is not None else None
+
+    def alive(self, name):
+        proc = self.group.get(name) if self.group is not None else None
+        return proc is not None and proc.alive()
 
     def wait(self, predicate, timeout_s, what):
         deadline = time.monotonic() + timeout_s
@@ -253,10 +315,12 @@ class Demo:
         self.meta['sim_start_s'] = m.sim_time
         m.coverage_timeline.clear()             # keep the exploration itself only
         result_future = handle.get_result_async()
+        self.explore_handle, self.result_future = handle, result_future
         deadline = time.monotonic() + a.timeout
         shown, last_print = None, 0.0
         while not result_future.done():
             self.executor.spin_once(timeout_sec=0.1)
+            self.inject_fault()
             self.check_processes()
             m.sample_coverage(self.world, s.aoi, s.start_pose[:2], s.robot_radius_m,
                               only_new=True)
@@ -280,6 +344,40 @@ class Demo:
         names = {v: k for k, v in vars(ExplorationStatus).items()
                  if k.isupper() and isinstance(v, int)}
         return names.get(r.status, str(r.status)), r.message, r
+
+    def inject_fault(self):
+        """--fault: signal one node once the robot moves AT_S sim s into the exploration.
+
+        SIGSTOP is followed by SIGCONT HOLD_S wall seconds later. What was done lands in
+        run.json ``fault`` (the sim times let bench_faults measure the time to stop).
+        """
+        spec, f, m = self.args.fault, self.fault, self.monitor
+        if spec is None:
+            return
+        from aslam_msgs.msg import ExplorationStatus
+        if not f:
+            start = self.meta.get('sim_start_s')
+            if (start is None or m.sim_time is None or m.sim_time - start < spec['at_s']
+                    or m.status is None or m.status.state != ExplorationStatus.MOVING):
+                return
+            proc = self.group.get(spec['node'])
+            proc.signal(getattr(signal, spec['signal']))
+            f.update(node=spec['node'], signal=spec['signal'], pid=proc.pid,
+                     at_sim_s=m.sim_time, hold_s=spec['hold_s'], wall=time.monotonic())
+            self.say(f"fault: {spec['signal']} to {spec['node']} (pid {proc.pid}) at sim "
+                     f't={m.sim_time:.1f} s')
+        elif f['signal'] == 'SIGSTOP' and 'resumed_sim_s' not in f \
+                and time.monotonic() - f['wall'] >= f['hold_s']:
+            self.resume_fault()
+
+    def resume_fault(self):
+        """SIGCONT the node a --fault SIGSTOPped, if it is still stopped."""
+        f = self.fault
+        if f.get('signal') == 'SIGSTOP' and 'resumed_sim_s' not in f:
+            self.group.get(f['node']).signal(signal.SIGCONT)
+            f['resumed_sim_s'] = self.sim_time()
+            f['stopped_wall_s'] = round(time.monotonic() - f['wall'], 3)
+            self.say(f"fault: SIGCONT to {f['node']} after {f['stopped_wall_s']:.1f} s")
 
     def send_explore_goal(self, goal, attempts=3, answer_timeout_s=15.0):
         """Send the Explore goal; return its handle once the explorer has answered.
@@ -337,26 +435,89 @@ class Demo:
             self.wait(lambda: m.explore.server_is_ready(), 10.0, 'explore action server')
         raise TimeoutError('no answer to the Explore goal')
 
+    # ---- the end of a run, however it ended ---------------------------------------------------
+
+    def wind_down(self, result):
+        """Stop the base, end the exploration and keep a map; bounded; return the result.
+
+        Runs after success, a dead node, a signal or a timeout. The Explore goal still
+        active is cancelled (the explorer stops the base); every FollowPath goal is cancelled
+        at the base driver too (the explorer may be the one that died); the demo then waits
+        for the true robot to stand still so the trajectory holds the stop.
+        """
+        if self.monitor is None:
+            return result
+        self.resume_fault()
+        future = self.result_future
+        if future is not None and not future.done() and self.alive('explorer'):
+            self.say('cancelling the exploration')
+            self.explore_handle.cancel_goal_async()
+            if self.alive('base_driver'):       # the base stops now, whatever the explorer does
+                self.monitor.cancel_all_follow_goals()
+            # the explorer saves the map before it answers: a SLAM that just died still looks
+            # alive to DDS, so allow its save_timeout_s (30 sim s by default) to run out
+            self.wait_quietly(future.done, min(30.0, 30.0 / self.args.speed + 5.0))
+        if future is not None and future.done() and result is None:
+            result = future.result().result
+        if self.alive('base_driver'):
+            self.monitor.cancel_all_follow_goals()
+        if self.alive('sim'):
+            self.wait_quietly(lambda: self.monitor.robot_stopped(stopped_mps=STOPPED_MPS), 10.0)
+        self.spin_quietly(1.0)                 # the last poses and collision count
+        return result
+
+    def keep_map(self, result):
+        """Return the map YAML of the run: the explorer's, else SLAM's save, else the monitor's.
+
+        The monitor keeps the last /map it received, so a run whose SLAM died still has the
+        map the timeline was computed from.
+        """
+        map_yaml = result.map_yaml_path if result is not None else ''
+        if map_yaml and pathlib.Path(map_yaml).is_file():
+            return map_yaml, 'explorer'
+        if self.alive('slam'):
+            map_yaml = self.save_map_fallback()
+            if map_yaml:
+                return map_yaml, 'slam'
+        msg = self.monitor.map_msg if self.monitor is not None else None
+        if msg is None or msg.info.width == 0:
+            return '', 'none'
+        import numpy as np
+
+        from aslam_common import map_io
+        info = msg.info
+        data = np.asarray(msg.data, dtype=np.int8).reshape(info.height, info.width)
+        path = map_io.save_map(str(self.out / 'map'), data, info.resolution,
+                               (info.origin.position.x, info.origin.position.y))
+        return path, 'last /map'
+
     def save_map_fallback(self):
         from aslam_msgs.srv import SaveMap
-        if not self.save_client.service_is_ready():
+        if self.save_client is None or not self.save_client.service_is_ready():
             return ''
         future = self.save_client.call_async(SaveMap.Request(path=str(self.out / 'map')))
-        try:
-            self.wait(future.done, 20.0, 'map save')
-        except (TimeoutError, RuntimeError):
+        if not self.wait_quietly(future.done, 20.0):
             return ''
         return future.result().yaml_path if future.result().success else ''
+
+    def wait_quietly(self, predicate, timeout_s):
+        """Spin until predicate() or timeout_s; return predicate(); no dead-node checks."""
+        deadline = time.monotonic() + timeout_s
+        while not predicate() and time.monotonic() < deadline:
+            self.executor.spin_once(timeout_sec=0.1)
+        return predicate()
+
+    def spin_quietly(self, seconds):
+        self.wait_quietly(lambda: False, seconds)
 
     # ---- the run ------------------------------------------------------------------------------
 
     def run(self):
-        from aslam_slam import evaluation
-        from aslam_tools import run_report
+        """Run the exploration; write OUT/ whatever happened; return the exit code."""
         a, s = self.args, self.scenario
         lease = processes.DomainLease(a.domain)
         wall_start = time.monotonic()
-        status, message, result = 'ERROR', '', None
+        status, message, result, interrupted = 'ERROR', '', None, None
         try:
             self.say(f'ROS_DOMAIN_ID={lease.domain} (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST); '
                      f'world {s.name}, start {s.start_pose}, aoi {s.aoi}, strategy '
@@ -365,64 +526,123 @@ class Demo:
             self.start_monitor(lease.domain)
             self.wait_ready()
             self.say(f'stack ready after {time.monotonic() - wall_start:.1f} s: exploring')
-            explore_start = time.monotonic()
+            self.meta['explore_wall'] = time.monotonic()
             status, message, result = self.explore()
-            self.meta['wall_duration_s'] = time.monotonic() - explore_start
-            self.meta['sim_end_s'] = self.monitor.sim_time
             self.say(f'exploration {status}: {message}')
-            map_yaml = result.map_yaml_path if result is not None else ''
-            if not map_yaml:
-                map_yaml = self.save_map_fallback()
-            self.spin_for(1.0)                 # the last poses and collision count
-            self.monitor.sample_coverage(self.world, s.aoi, s.start_pose[:2], s.robot_radius_m,
-                                          only_new=True)
-        except (RuntimeError, TimeoutError) as exc:
+        except NodeDiedError as exc:
+            status, message = 'NODE_DIED', str(exc)
+            self.say(f'error: {message}; last output:\n{exc.tail}')
+        except (RuntimeError, TimeoutError, OSError) as exc:
             message = str(exc)
             self.say(f'error: {message}')
-        finally:
-            if self.group is not None:
-                codes = self.group.stop(grace_s=10.0)
-                self.say('stopped: ' + ', '.join(f'{k} ({v})' for k, v in codes.items()))
-            lease.release()
-        m = self.monitor
+        except Interrupted as exc:
+            interrupted = exc.signum
+            t = self.sim_time()
+            status = 'INTERRUPTED'
+            message = f'interrupted by {exc}' + (f' at sim t={t:.1f} s' if t is not None else '')
+            self.say(f'{message}: stopping the robot, then writing the report')
+        saved_by = 'none'
+        with _signals_deferred():              # a second Ctrl-C must not lose the report
+            try:
+                result = self.wind_down(result)
+                if 'explore_wall' in self.meta:
+                    self.meta['wall_duration_s'] = time.monotonic() - self.meta['explore_wall']
+                self.meta['sim_end_s'] = self.sim_time()
+                map_yaml, saved_by = self.keep_map(result)
+                if map_yaml and pathlib.Path(map_yaml).resolve() != (self.out / 'map.yaml'):
+                    self.say(f'map saved at {map_yaml}, not at OUT/map.yaml')
+                if self.monitor is not None:
+                    self.monitor.sample_coverage(self.world, s.aoi, s.start_pose[:2],
+                                                 s.robot_radius_m, only_new=True)
+            except Exception as exc:  # noqa: BLE001 - the files below are written regardless
+                self.say(f'winding down failed: {exc!r}')
+            finally:
+                if self.group is not None:
+                    codes = self.group.stop(grace_s=10.0)
+                    self.say('stopped: ' + ', '.join(f'{k} ({v})' for k, v in codes.items()))
+                lease.release()
+            report = self.write_outputs(status, message, result, saved_by, wall_start)
+        self.say(f"report: {self.out / 'report.json'}: {report['status']}, coverage "
+                 f"{report['coverage_pct']:.2f} % of the AOI ({report['unknown_cells']} of "
+                 f"{report['aoi_cells']} cells unknown), {report['iterations']} iterations, "
+                 f"{report['path_length_m']:.1f} m, collisions {report['collisions']}, ATE "
+                 f"{report['ate_rmse_m']} m, {report['total_wall_s']:.0f} s wall; map from "
+                 f'{saved_by}')
+        if interrupted is not None:
+            return 128 + interrupted
+        return 0 if status == 'DONE' else 1
+
+    def write_outputs(self, status, message, result, saved_by, wall_start):
+        """Write trajectory.tum, ground_truth.tum, run.json and the report; return the report."""
+        from aslam_slam import evaluation
+        from aslam_tools import run_report
+        a, s, m = self.args, self.scenario, self.monitor
         if m is not None:
             evaluation.write_tum(str(self.out / 'trajectory.tum'), m.trajectory)
             evaluation.write_tum(str(self.out / 'ground_truth.tum'), m.ground_truth)
         sim_s = None
         if self.meta.get('sim_start_s') is not None and self.meta.get('sim_end_s') is not None:
             sim_s = self.meta['sim_end_s'] - self.meta['sim_start_s']
+        st = m.status if m is not None else None      # the last status, when no result came
+        final = result if result is not None else st
+
+        def number(name, kind=float):
+            return kind(getattr(final, name)) if final is not None else None
         run = {
             'world': s.name, 'world_path': s.world_arg if s.world_arg != s.name else None,
             'strategy': a.strategy, 'seed': a.seed, 'status': status, 'message': message,
-            'iterations': int(result.iterations) if result is not None else 0,
-            'scans_integrated': int(result.scans_integrated) if result is not None else 0,
+            'iterations': number('iteration' if result is None else 'iterations', int) or 0,
+            'scans_integrated': number('scans_integrated', int) or 0,
             'sim_duration_s': sim_s, 'wall_duration_s': self.meta.get('wall_duration_s'),
             'collisions': m.collisions if m is not None else None,
             'aoi': list(s.aoi), 'start_pose': list(s.start_pose),
             'robot_radius_m': s.robot_radius_m, 'speed': a.speed,
-            'explorer_coverage_pct': float(result.coverage_pct) if result is not None else None,
-            'odometry_distance_m': float(result.distance_m) if result is not None else None,
+            'explorer_coverage_pct': number('coverage_pct'),
+            'odometry_distance_m': number('distance_m'),
             'exploration_path_m': m.exploration_path_m if m is not None else None,
             'goals': m.goals(REACH_TOLERANCE_M) if m is not None else [],
             'coverage_timeline': m.coverage_timeline if m is not None else [],
             'truth_coverage_timeline': m.truth_coverage_timeline if m is not None else [],
+            'pauses': m.pauses if m is not None else [],
+            'map_saved_by': saved_by,
+            'sim_start_s': self.meta.get('sim_start_s'), 'sim_end_s': self.meta.get('sim_end_s'),
+            'pids': self.group.pids() if self.group is not None else {},
+            'exit_codes': self.group.exit_codes() if self.group is not None else {},
             'total_wall_s': time.monotonic() - wall_start,
         }
+        if self.fault:
+            run['fault'] = {k: v for k, v in self.fault.items() if k != 'wall'}
         (self.out / 'run.json').write_text(json.dumps(run, indent=2) + '\n')
-        report = run_report.write_report(self.out, run_report.load_run_dir(self.out),
-                                         world=self.world)
-        self.say(f"report: {self.out / 'report.json'}: {report['status']}, coverage "
-                 f"{report['coverage_pct']:.2f} % of the AOI ({report['unknown_cells']} of "
-                 f"{report['aoi_cells']} cells unknown), {report['iterations']} iterations, "
-                 f"{report['path_length_m']:.1f} m, collisions {report['collisions']}, ATE "
-                 f"{report['ate_rmse_m']} m, {run['total_wall_s']:.0f} s wall")
-        return 0 if status == 'DONE' else 1
+        report = run_report.build_report(run_report.load_run_dir(self.out), world=self.world)
+        report.update(total_wall_s=round(run['total_wall_s'], 1), map_saved_by=saved_by,
+                      **({'fault': run['fault']} if self.fault else {}))
+        return run_report.write_report(self.out, run_report.load_run_dir(self.out), report)
 
     def close(self):
         if self.context is not None:
             self.executor.shutdown()
             self.monitor.destroy_node()
             self.context.try_shutdown()
+
+
+def _raise_interrupted(signum, _frame):
+    raise Interrupted(signum)
+
+
+class _signals_deferred:    # noqa: N801 (used as a context manager, like contextlib's)
+    """Within: SIGINT/SIGTERM are noted, not raised, so the report is always written."""
+
+    def __enter__(self):
+        def note(signum, _frame):
+            print(f'[demo] {signal.Signals(signum).name}: already stopping, writing the '
+                  'report first', flush=True)
+        self.old = {sig: signal.signal(sig, note) for sig in (signal.SIGINT, signal.SIGTERM)}
+        return self
+
+    def __exit__(self, *exc):
+        for sig, handler in self.old.items():
+            signal.signal(sig, handler)
+        return False
 
 
 def main(argv=None):
@@ -444,13 +664,12 @@ def main(argv=None):
     stamp = datetime.datetime.now().strftime('%Y%m%d-%H%M%S')
     out = pathlib.Path(args.out or pathlib.Path('runs') / stamp).resolve()
     out.mkdir(parents=True, exist_ok=True)
-    signal.signal(signal.SIGTERM, signal.default_int_handler)    # SIGTERM cleans up too
+    # SIGINT and SIGTERM end the run the same way: robot stopped, files written, 130 / 143
+    signal.signal(signal.SIGINT, _raise_interrupted)
+    signal.signal(signal.SIGTERM, _raise_interrupted)
     demo = Demo(args, scenario, world, out)
     try:
         return demo.run()
-    except KeyboardInterrupt:
-        print('[demo] interrupted', flush=True)
-        return 130
     finally:
         demo.close()
 

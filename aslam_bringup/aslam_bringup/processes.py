@@ -20,6 +20,7 @@ import time
 DOMAIN_RANGE = range(1, 100)        # 0 is everyone's default; tests use 100..229
 KEY_BYTES = 32
 ROBOT_YAML = 'robot.yaml'           # robot geometry for every node, read before its own YAML
+OPTIONAL = ('record', 'foxglove_bridge')    # may exit without ending the run
 
 
 class ManagedProcess:
@@ -77,6 +78,18 @@ class ProcessGroup:
     def dead(self):
         """Return the processes that exited already."""
         return [p for p in self.procs if not p.alive()]
+
+    def get(self, name):
+        """Return the process started as name (the last one), or None."""
+        return next((p for p in reversed(self.procs) if p.name == name), None)
+
+    def pids(self):
+        """Return {name: pid} of every process started."""
+        return {p.name: p.pid for p in self.procs}
+
+    def exit_codes(self):
+        """Return {name: exit code, None while running}; -N = killed by signal N."""
+        return {p.name: p.proc.poll() for p in self.procs}
 
     def stop(self, names=None, grace_s=10.0):
         """Stop the named processes (default: all, newest first); return {name: exit code}."""

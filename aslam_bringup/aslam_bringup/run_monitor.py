@@ -19,7 +19,7 @@ from std_msgs.msg import UInt32
 
 from aslam_common.ros.conversions import stamp_s, yaw_of
 from aslam_common.ros.qos import LATCHED_QOS
-from aslam_msgs.action import Explore
+from aslam_msgs.action import Explore, FollowPath
 from aslam_msgs.msg import ExplorationStatus, FrontierArray
 
 
@@ -42,8 +42,10 @@ class RunMonitor(Node):
         self.sim_time = None
         self.status = None
         self.status_wall = -math.inf       # time.monotonic() the last status came
+        self.pauses = []                   # [sim t from, to, first, last message]
         self.feedback = None
         self.explore = ActionClient(self, Explore, 'explore')
+        self.follow = ActionClient(self, FollowPath, 'follow_path')    # to stop the base
         self.create_subscription(Odometry, 'sim/ground_truth', self.on_ground_truth, 50)
         self.create_subscription(PoseWithCovarianceStamped, 'slam/pose', self.on_slam_pose, 50)
         self.create_subscription(ExplorationStatus, 'exploration/status', self.on_status, 10)
@@ -53,7 +55,32 @@ class RunMonitor(Node):
         self.create_subscription(OccupancyGrid, 'map', self.on_map, LATCHED_QOS)
 
     def on_map(self, msg):
-        self.map_msg = msg          # decoded only when coverage is sampled
+        self.map_msg = msg          # decoded only when coverage is sampled (or saved at the end)
+
+    def cancel_all_follow_goals(self):
+        """Ask the base driver to cancel every FollowPath goal (the base stops); no wait.
+
+        A cancel request with the zero goal id and zero stamp cancels all goals (action
+        design), so this works when the explorer that sent them is gone.
+        """
+        from rclpy.action.client import ClientGoalHandle
+        from unique_identifier_msgs.msg import UUID
+        if not self.follow.server_is_ready():
+            return None
+        accepted = FollowPath.Impl.SendGoalService.Response(accepted=True)
+        return ClientGoalHandle(self.follow, UUID(uuid=[0] * 16), accepted).cancel_goal_async()
+
+    def robot_stopped(self, window_s=1.0, stopped_mps=0.02):
+        """Return True when the true robot moved less than stopped_mps over the last window_s."""
+        gt = self.ground_truth
+        if len(gt) < 2 or gt[-1][0] - gt[0][0] < window_s:
+            return False
+        t1, x1, y1, _ = gt[-1]
+        i = len(gt) - 1
+        while i > 0 and t1 - gt[i][0] < window_s:
+            i -= 1
+        t0, x0, y0, _ = gt[i]
+        return t1 > t0 and math.hypot(x1 - x0, y1 - y0) / (t1 - t0) < stopped_mps
 
     def path_at(self, t):
         """Return the true path [m] travelled by time t (interpolated in the ground truth)."""
@@ -120,6 +147,13 @@ class RunMonitor(Node):
         t = stamp_s(msg.header.stamp)
         if not self.coverage_timeline or t - self.coverage_timeline[-1][0] >= 1.0:
             self.coverage_timeline.append((t, float(msg.coverage_pct)))
+        if msg.state == ExplorationStatus.PAUSED and msg.iteration > 0:   # not the start-up
+            if self.pauses and self.pauses[-1][1] is None:
+                self.pauses[-1][3] = msg.message          # the ages grow: keep the latest too
+            else:
+                self.pauses.append([t, None, msg.message, msg.message])
+        elif self.pauses and self.pauses[-1][1] is None:
+            self.pauses[-1][1] = t
         if msg.state == ExplorationStatus.RETURNING_HOME and self.exploration_path_m is None:
             self.exploration_path_m = round(self.path_m, 3)
         if msg.state == ExplorationStatus.MOVING and (
