@@ -1,14 +1,17 @@
 """Fault injection: freeze or kill each node of the stack mid-exploration; what happens.
 
-Run: `python bench/bench_faults.py` (about 2 min per case, 15 runs: ~35 min). For each node
+Run: `python bench/bench_faults.py` (about 1.5 min per case, 15 runs: ~25 min). For each node
 (sim, ld_oem_driver, base_driver, slam, frontier, planner, explorer) x {SIGSTOP for HOLD s
 then SIGCONT, SIGKILL}, the demo runs on small_rooms with ``--fault NODE:SIGNAL:AT:HOLD``
-(the signal goes out once the robot moves AT simulated s into the exploration) and the table
-says: the final status and message, the true robot's time to stop after the fault (sim s,
-from ground_truth.tum) and the distance it drove meanwhile, whether the cause was named (the
-dead node in the status; the silent input in the explorer's pause message), whether the run
-resumed after SIGCONT, what was saved, the demo's wall time and exit code (nothing may hang:
-a wall limit kills it). The baseline is the same run with no fault.
+(the signal goes out once the robot moves AT simulated s into the exploration). The table
+says: the final status and message; the true robot's time to stop after the fault (sim s,
+from ground_truth.tum) and the distance it drove meanwhile (bound: 15 s, the longest input
+silence watched plus the stop; 40 s for a frozen frontier, planner or explorer, whose freeze
+leaves the base to stop at the end of the path piece it follows on board); whether the cause
+was named (the dead node in the status; the silent input in the explorer's pause message);
+whether the run resumed after SIGCONT (a pause that ended after it); what was saved; the
+demo's wall time and exit code (nothing may hang: a wall limit kills it). The baseline is
+the same run with no fault.
 """
 
 import argparse
@@ -27,6 +30,10 @@ ROOT = pathlib.Path(__file__).resolve().parent.parent
 NODES = ('sim', 'ld_oem_driver', 'base_driver', 'slam', 'frontier', 'planner', 'explorer')
 SIGNALS = ('SIGSTOP', 'SIGKILL')
 STOP_BOUND_S = 15.0         # sim s: the longest silence watched (odom 10 s) + the base's stop
+# A frozen frontier, planner or explorer does not make the robot's motion unsafe: the base
+# follows its path on board and stops at its end (one segment: <= 6 m at 0.25 m/s = 24 s).
+DRIVES_ON = {'frontier', 'planner', 'explorer'}
+DRIVE_ON_BOUND_S = 40.0
 EXTRA_WALL_S = 120.0        # startup + wind-down allowed beyond --timeout before it is a hang
 
 
@@ -63,7 +70,8 @@ def run_case(out, args, node=None, sig=None):
     elif world_stopped:
         stopped = True
     else:
-        stopped = stop is not None and stop <= STOP_BOUND_S
+        bound = DRIVE_ON_BOUND_S if sig == 'SIGSTOP' and node in DRIVES_ON else STOP_BOUND_S
+        stopped = stop is not None and stop <= bound
     return {
         'node': node or '(none: baseline)', 'signal': sig or '', 'status': o['status'],
         'exit_code': code, 'hung': hung, 'wall_s': round(wall, 1),
@@ -137,7 +145,10 @@ def main(argv=None):
           notes=f'{args.world}, speed {args.speed:g}, max {args.max_iterations} iterations, '
                 f'fault {args.at:g} sim s into the exploration, SIGSTOP held {args.hold:g} wall '
                 f's; time to stop in sim s from the true trajectory (stopped: < 0.02 m/s for '
-                f'1 s); bound {STOP_BOUND_S:g} s. sim faults stop simulated time itself.')
+                f'1 s); bound {STOP_BOUND_S:g} s ({DRIVE_ON_BOUND_S:g} s for a frozen '
+                'frontier, planner or explorer: the base finishes its path piece). sim faults '
+                'stop simulated time itself. named: the dead node in the status (SIGKILL), the '
+                'silent input in the pause message (SIGSTOP of a sensor chain node).')
     (base / 'rows.json').write_text(json.dumps(rows, indent=2) + '\n')
     return 0
 

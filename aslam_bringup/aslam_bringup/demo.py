@@ -49,6 +49,7 @@ REACH_TOLERANCE_M = 0.45        # explorer arrival tolerance (0.3 m) + localisat
 DISCOVERY_SETTLE_S = 1.5        # after the stack looks ready, before the Explore goal
 FAULT_SIGNALS = ('SIGSTOP', 'SIGKILL', 'SIGTERM', 'SIGINT')
 STOPPED_MPS = 0.02              # the robot counts as stopped below this true speed
+RESULT_RETRY_S = 10.0           # the explorer says it ended, no result this long: ask again
 
 
 class NodeDiedError(RuntimeError):
@@ -316,12 +317,25 @@ class Demo:
         m.coverage_timeline.clear()             # keep the exploration itself only
         result_future = handle.get_result_async()
         self.explore_handle, self.result_future = handle, result_future
-        deadline = time.monotonic() + a.timeout
-        shown, last_print = None, 0.0
+        accepted_at = time.monotonic()
+        deadline = accepted_at + a.timeout
+        shown, last_print, ended_at = None, 0.0, None
+        ended = (ExplorationStatus.DONE, ExplorationStatus.ABORTED, ExplorationStatus.FAILED)
         while not result_future.done():
             self.executor.spin_once(timeout_sec=0.1)
             self.inject_fault()
             self.check_processes()
+            # a result response lost by DDS (seen after the explorer was frozen and its
+            # participant dropped): the run ended, so ask for the result again
+            if m.status is not None and m.status.state in ended and m.status_wall > accepted_at:
+                ended_at = ended_at or time.monotonic()
+                if time.monotonic() - ended_at > RESULT_RETRY_S:
+                    self.say(f'the exploration ended {RESULT_RETRY_S:g} s ago but its result '
+                             'has not come: asking for it again')
+                    result_future = self.result_future = handle.get_result_async()
+                    ended_at = time.monotonic()
+            else:
+                ended_at = None
             m.sample_coverage(self.world, s.aoi, s.start_pose[:2], s.robot_radius_m,
                               only_new=True)
             st = m.status
@@ -336,7 +350,11 @@ class Demo:
             if time.monotonic() > deadline:
                 self.say(f'timeout after {a.timeout:g} s: cancelling')
                 cancel = handle.cancel_goal_async()
-                self.wait(lambda: result_future.done(), 30.0, 'result after cancelling')
+                try:
+                    self.wait(result_future.done, RESULT_RETRY_S, 'result after cancelling')
+                except TimeoutError:            # lost, as above: ask again
+                    result_future = self.result_future = handle.get_result_async()
+                    self.wait(result_future.done, 20.0, 'result after cancelling')
                 del cancel
                 r = result_future.result().result
                 return 'TIMEOUT', f'exploration timed out after {a.timeout:g} s', r

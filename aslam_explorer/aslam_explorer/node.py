@@ -98,6 +98,7 @@ class ExplorerNode(Node):
         self.last_path_check = -math.inf
         self.goal_frontier = None                       # candidate cell the goal was chosen for
         self.clock_watch = (None, time.monotonic())
+        self.waiting_calls = []                         # calls to a service not up (yet)
         self.last_result = None
 
         self.select_client = self.create_client(SelectGoalSrv, 'frontier/select_goal')
@@ -288,6 +289,7 @@ class ExplorerNode(Node):
         if self.follow is not None and self.follow_xy is not None:   # progress on detours
             self.core.on_path_progress(now, distance_along_path(self.follow_xy,
                                                                 self.core.robot_xy))
+        self.send_waiting_calls()
         self.run(self.core.tick(now))
         self.publish_status(now)
 
@@ -371,14 +373,37 @@ class ExplorerNode(Node):
                                             res.yaml_path, res.message))
         occ, free = self.p.save_thresholds
         request = SaveMapSrv.Request(path=cmd.path, occupied_thresh=occ, free_thresh=free)
-        self.call(self.save_client, request, cmd.request_id, done)
+        self.call(self.save_client, request, cmd.request_id, done, wait=False)
 
-    def call(self, client, request, request_id, on_response):
-        """Call a service; failures are reported to the core (its timeout covers no answer)."""
+    def call(self, client, request, request_id, on_response, wait=True):
+        """Call a service; failures are reported to the core (its timeout covers no answer).
+
+        A service not available (its node frozen, restarting, or DDS lost it for a while) is
+        called once it is back, within the core's request timeout, which then counts as an
+        unanswered call; wait=False fails at once instead (the map save at the end).
+        """
         if not client.service_is_ready():
+            if wait:
+                self.waiting_calls.append((client, request, request_id, on_response))
+                return
             self.run(self.core.on_request_failed(self.now(), request_id,
                                                  f'{client.srv_name} not available'))
             return
+        self.send_call(client, request, request_id, on_response)
+
+    def send_waiting_calls(self):
+        """Send the calls whose service came back; forget those the core stopped awaiting."""
+        waiting, self.waiting_calls = self.waiting_calls, []
+        for item in waiting:
+            client, request, request_id, on_response = item
+            if not self.core.req.awaits(request_id):
+                continue
+            if client.service_is_ready():
+                self.send_call(*item)
+            else:
+                self.waiting_calls.append(item)
+
+    def send_call(self, client, request, request_id, on_response):
 
         def done(future):
             try:

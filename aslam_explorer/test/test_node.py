@@ -52,7 +52,7 @@ def _inv(a):
 class FakeStack(Node):
     """Map, scan, odometry, frontier, planner and base, answering like the real nodes."""
 
-    def __init__(self, context, goals):
+    def __init__(self, context, goals, planner=True):
         super().__init__('fake_stack', context=context)
         self.robot = [0.0, 0.0]
         self.goals = list(goals)
@@ -66,7 +66,8 @@ class FakeStack(Node):
         self.odom_pub = self.create_publisher(Odometry, 'odom', 10)
         self.pose_pub = self.create_publisher(PoseWithCovarianceStamped, 'slam/pose', 10)
         self.create_service(SelectGoal, 'frontier/select_goal', self.select)
-        self.create_service(PlanPath, 'planner/plan_path', self.plan)
+        if planner:                          # else start_planner() later
+            self.start_planner()
         self.create_service(SaveMap, 'slam/save_map', self.save)
         self.cancels = 0
         ActionServer(self, FollowPath, 'follow_path', execute_callback=self.follow_path,
@@ -117,6 +118,9 @@ class FakeStack(Node):
         pose.pose.pose.position.x, pose.pose.pose.position.y = self.robot
         if self.slam_on:
             self.pose_pub.publish(pose)
+
+    def start_planner(self):
+        self.create_service(PlanPath, 'planner/plan_path', self.plan)
 
     def select(self, req, res):
         self.selects.append(req)
@@ -428,5 +432,28 @@ def test_a_frozen_slam_correction_pauses_though_odometry_still_comes(rclpy_conte
                     10, spin=spin), node.output()
     sent.result().cancel_goal_async()
     assert wait_for(result_future.done, 10, spin=spin), node.output()
+    executor.shutdown()
+    stack.destroy_node()
+
+
+@pytest.mark.timeout(60)
+def test_a_service_not_up_is_called_once_it_is_within_the_request_timeout(rclpy_context,
+                                                                         explorer):
+    # bench_faults: a planner frozen 25 s dropped out of DDS discovery; 'not available' was
+    # retried 3 times 1 s apart and the exploration FAILED
+    node = explorer({'tick_period_s': 0.05, 'map_settle_s': 0.0, 'map_wait_s': 0.3,
+                     'request_timeout_s': 15.0, 'retry_delay_s': 0.2, 'segment_m': 0.0})
+    stack = FakeStack(rclpy_context, goals=[(1.0, 0.0)], planner=False)
+    executor, client, spin = explore_client(stack, node)
+    sent = client.send_goal_async(Explore.Goal())
+    assert wait_for(sent.done, 10, spin=spin) and sent.result().accepted
+    assert wait_for(lambda: stack.selects, 10, spin=spin), node.output()
+    wait_for(lambda: False, 3.0, spin=spin)          # 15 retry delays: the old give-up
+    assert not status_of(stack, ExplorationStatus.FAILED), status_of(
+        stack, ExplorationStatus.FAILED)[0].message
+    stack.start_planner()
+    assert wait_for(lambda: stack.plans, 10, spin=spin), node.output()
+    assert wait_for(lambda: stack.follows, 10, spin=spin), node.output()
+    sent.result().cancel_goal_async()
     executor.shutdown()
     stack.destroy_node()
