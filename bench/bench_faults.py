@@ -61,7 +61,11 @@ def run_case(out, args, node=None, sig=None):
         except subprocess.TimeoutExpired:
             os.killpg(proc.pid, 9)
             code, hung = proc.wait(), True
-    wall = time.monotonic() - wall
+    return tabulate(out, node, sig, code, hung, time.monotonic() - wall)
+
+
+def tabulate(out, node, sig, code, hung, wall):
+    """Return the table row of one finished demo run (its folder, exit code, wall s)."""
     o = faults.outcome(out)
     stop = o.get('time_to_stop_s')
     world_stopped = node == 'sim'           # SIGKILL/SIGSTOP sim: simulated time stops
@@ -117,6 +121,9 @@ def main(argv=None):
     p.add_argument('--signals', default=','.join(SIGNALS))
     p.add_argument('--out', default=str(ROOT / 'runs' / 'bench_faults'))
     p.add_argument('--no-baseline', action='store_true')
+    p.add_argument('--retabulate', action='store_true',
+                   help='rebuild the table from the runs in --out (OUT/rows.json keeps the '
+                        'exit codes and wall times) instead of running them again')
     args = p.parse_args(argv)
     base = pathlib.Path(args.out)
     base.mkdir(parents=True, exist_ok=True)
@@ -127,19 +134,26 @@ def main(argv=None):
           f'{"moved":>6} {"stop?":<5} {"named":<5} {"resum":<5} {"cov %":>6} {"tl %":>6} '
           f'{"map from":<9} saved', flush=True)
     rows = []
+    done = ({(r['node'], r['signal']): r for r in json.loads((base / 'rows.json').read_text())}
+            if args.retabulate else {})
     for node, sig in cases:
         out = base / (f'{node}-{sig}' if node else 'baseline')
-        rows.append(run_case(out, args, node, sig))
+        if args.retabulate:
+            old = done[(node or '(none: baseline)', sig or '')]
+            rows.append(tabulate(out, node, sig, old['exit_code'], old['hung'], old['wall_s']))
+        else:
+            rows.append(run_case(out, args, node, sig))
         show(rows[-1])
     baseline = next((r for r in rows if not r['injected'] and r['signal'] == ''), None)
     faulted = [r for r in rows if r['signal']]
     stops = [r['time_to_stop_s'] for r in faulted if r['time_to_stop_s'] is not None]
     print(f'{sum(1 for r in faulted if r["stopped"])}/{len(faulted)} stopped within '
-          f'{STOP_BOUND_S:g} s (or the world stopped with the sim); slowest stop '
-          f'{max(stops, default=float("nan")):.1f} s; {sum(r["hung"] for r in rows)} hung; '
+          f'{STOP_BOUND_S:g} s ({DRIVE_ON_BOUND_S:g} s: frozen frontier, planner, explorer; the '
+          f'world stops with the sim); slowest stop {max(stops, default=float("nan")):.1f} s; '
+          f'{sum(r["hung"] for r in rows)} hung; '
           f'{sum("report" in r["saved"] and "map" in r["saved"] for r in rows)}/{len(rows)} '
           'wrote report and map')
-    write('bench_faults', rows,
+    write('bench_faults', rows, argv=[a for a in sys.argv if a != '--retabulate'],
           baseline={k: baseline[k] for k in ('status', 'coverage_pct', 'iterations', 'wall_s')}
           if baseline else {},
           notes=f'{args.world}, speed {args.speed:g}, max {args.max_iterations} iterations, '

@@ -83,8 +83,11 @@ def outcome(out_dir):
                     for p in result['pauses'] if p[1] is None or p[1] >= t0)
     resumed = None
     if fault['signal'] == 'SIGSTOP' and fault.get('resumed_sim_s') is not None:
-        resumed = any(p[1] is not None and p[1] >= fault['resumed_sim_s']
-                      for p in result['pauses'])
+        # a pause that ended after SIGCONT; with no pause since the fault (the node's freeze
+        # did not stop the robot): the run went on to its end
+        after = [p for p in result['pauses'] if p[1] is None or p[1] >= t0]
+        resumed = (any(p[1] is not None and p[1] >= fault['resumed_sim_s'] for p in after)
+                   if after else result['status'] == 'DONE')
     return dict(result, injected=True, time_to_stop_s=stop_s, moved_after_fault_m=moved_m,
                 truth_ends_s=None if truth_ends is None else truth_ends - t0,
                 cause_named=named, resumed=resumed)
