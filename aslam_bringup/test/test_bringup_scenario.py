@@ -82,7 +82,7 @@ def test_a_node_dying_at_startup_ends_the_demo_cleanly_with_a_report(tmp_path, r
     assert proc.returncode == 1, proc.stdout + proc.stderr
     assert 'slam exited with code' in proc.stdout, proc.stdout
     report = json.loads((out / 'report.json').read_text())
-    assert report['status'] == 'ERROR' and 'slam exited' in report['message']
+    assert report['status'] == 'NODE_DIED' and report['message'].startswith('slam exited')
     assert (out / 'logs' / 'slam.log').is_file() and (out / 'report.png').is_file()
     # nothing of the stack survives the demo (every child ran in its own process group)
     leftovers = []
