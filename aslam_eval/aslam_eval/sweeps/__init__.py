@@ -1,0 +1,1 @@
+"""The sweep's parts: job expansion, the process pool, the Ray backend, results, summary."""

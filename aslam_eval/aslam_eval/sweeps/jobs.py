@@ -1,0 +1,142 @@
+"""Turn world specs × strategies × seeds into run_job job dicts, one run directory each.
+
+A world spec is a built-in world name (``paper_corridor``), a nav2 map YAML path, or a
+generated world ``gen:KIND:SEED[:WxH]`` (kind office, warehouse, hall or mixed; optional size
+in metres). Any spec may end with ``@people=N`` to give that world its own number of walking
+people. Generated worlds are written once, by the parent, into ``OUT/worlds/`` before any job
+runs, so every job on that world reads the same files.
+"""
+
+from dataclasses import dataclass
+import pathlib
+import re
+
+GEN_KINDS = ('office', 'warehouse', 'hall', 'mixed')
+_GEN = re.compile(r'^gen:([a-z]+):(\d+)(?::(\d+(?:\.\d+)?)x(\d+(?:\.\d+)?))?$')
+_PEOPLE = re.compile(r'^(.*)@people=(\d+)$')
+
+
+@dataclass(frozen=True)
+class WorldSpec:
+    """One parsed world spec: what to build or load, and its per-world options."""
+
+    text: str                 # the spec as given (the key rows are grouped by)
+    kind: str                 # 'builtin', 'yaml' or 'gen'
+    name: str                 # built-in name, YAML path, or generator kind
+    seed: int | None = None   # generator seed
+    size_m: tuple | None = None   # generator (width, height) in metres
+    people: int | None = None     # None: the sweep's --people
+
+    @property
+    def label(self):
+        """Return a short file-name-safe label: the built-in name, YAML stem or gen-kind-seed."""
+        if self.kind == 'yaml':
+            return pathlib.Path(self.name).stem
+        if self.kind == 'gen':
+            size = f'-{self.size_m[0]:g}x{self.size_m[1]:g}' if self.size_m else ''
+            return f'{self.name}-{self.seed}{size}'
+        return self.name
+
+
+def parse_world(text, builtin_names):
+    """Parse one world spec; raise ValueError with a one-line reason when it is not one."""
+    spec = text.strip()
+    people = None
+    m = _PEOPLE.match(spec)
+    if m:
+        spec, people = m.group(1), int(m.group(2))
+    if spec.startswith('gen:'):
+        g = _GEN.match(spec)
+        if not g:
+            raise ValueError(f'world {text!r}: expected gen:KIND:SEED or gen:KIND:SEED:WxH')
+        kind = g.group(1)
+        if kind not in GEN_KINDS:
+            raise ValueError(f'world {text!r}: kind must be one of {", ".join(GEN_KINDS)}')
+        size = (float(g.group(3)), float(g.group(4))) if g.group(3) else None
+        return WorldSpec(text, 'gen', kind, int(g.group(2)), size, people)
+    if spec.endswith(('.yaml', '.yml')):
+        path = pathlib.Path(spec).expanduser()
+        if not path.is_file():
+            raise ValueError(f'world {text!r}: no such map YAML')
+        return WorldSpec(text, 'yaml', str(path.resolve()), people=people)
+    if spec in builtin_names:
+        return WorldSpec(text, 'builtin', spec, people=people)
+    raise ValueError(f'world {text!r}: not a built-in world ({", ".join(sorted(builtin_names))}),'
+                     f' a map YAML or gen:KIND:SEED')
+
+
+def unique_labels(specs):
+    """Return {spec.text: label}, adding -2, -3 … where two specs would share a label."""
+    labels, seen = {}, {}
+    for spec in specs:
+        base = spec.label
+        seen[base] = seen.get(base, 0) + 1
+        labels[spec.text] = base if seen[base] == 1 else f'{base}-{seen[base]}'
+    return labels
+
+
+def prepare_worlds(specs, out_dir, generate, write):
+    """Generate the gen: worlds into out_dir/worlds once; return {spec.text: run_job world}.
+
+    generate(kind, seed, size) and write(world, out_dir, name) are worldgen's functions; a
+    world already written there (a resumed sweep) is reused, not generated again.
+    """
+    worlds_dir = pathlib.Path(out_dir) / 'worlds'
+    resolved = {}
+    for spec in specs:
+        if spec.kind != 'gen':
+            resolved[spec.text] = spec.name
+            continue
+        name = spec.label
+        existing = worlds_dir / f'{name}.yaml'
+        if existing.is_file():
+            resolved[spec.text] = str(existing)
+            continue
+        worlds_dir.mkdir(parents=True, exist_ok=True)
+        world = generate(spec.name, spec.seed, size=spec.size_m)
+        resolved[spec.text] = str(write(world, str(worlds_dir), name))
+    return resolved
+
+
+@dataclass(frozen=True)
+class Job:
+    """One run of the sweep: its id, the spec it came from, and the dict run_job takes."""
+
+    id: str
+    world_spec: str
+    world_label: str
+    job: dict
+
+    @property
+    def run_dir(self):
+        return pathlib.Path(self.job['out'])
+
+    def done(self):
+        """Return True when this run's report.json exists (what --resume skips)."""
+        return (self.run_dir / 'report.json').is_file()
+
+
+def expand(specs, strategies, seeds, out_dir, *, worlds, max_iterations, people=0,
+           ground_truth_pose=False, max_sim_s=None, start=None):
+    """Return every Job of specs × strategies × seeds, in that order.
+
+    worlds: {spec.text: what run_job's ``world`` gets} (from prepare_worlds); runs go to
+    out_dir/runs/<world label>/<strategy>-s<seed>.
+    """
+    labels = unique_labels(specs)
+    runs = pathlib.Path(out_dir) / 'runs'
+    jobs = []
+    for spec in specs:
+        for strategy in strategies:
+            for seed in seeds:
+                label = labels[spec.text]
+                run_dir = runs / label / f'{strategy}-s{seed}'
+                job = {'world': worlds[spec.text], 'start': start, 'strategy': strategy,
+                       'seed': int(seed), 'max_iterations': int(max_iterations),
+                       'out': str(run_dir),
+                       'people': int(people if spec.people is None else spec.people),
+                       'ground_truth_pose': bool(ground_truth_pose)}
+                if max_sim_s is not None:
+                    job['max_sim_s'] = float(max_sim_s)
+                jobs.append(Job(f'{label}/{strategy}-s{seed}', spec.text, label, job))
+    return jobs
