@@ -3,7 +3,7 @@ SHELL := /bin/bash
 ACTIVATE := source scripts/activate.sh
 PYTEST_ARGS ?=
 
-.PHONY: setup demo test lint bench clean
+.PHONY: setup demo test lint bench bench-explore clean
 
 setup:
 	bash scripts/setup.sh
@@ -19,6 +19,10 @@ lint: setup
 
 bench: setup
 	$(ACTIVATE) && bash scripts/run_bench.sh
+
+# the standard exploration suite through the sweep (BENCH_ARGS=--smoke for the quick one)
+bench-explore: setup
+	$(ACTIVATE) && python bench/bench_explore.py $(BENCH_ARGS)
 
 clean:
 	rm -rf build install log

@@ -1,207 +1,195 @@
-"""Exploration benchmark: the demo per world × strategy × seed, sequentially, one table.
+"""Exploration benchmark: the standard suite through the sweep, one row per strategy.
 
-Runs ``aslam_bringup demo`` (the whole stack, one process per node, --no-bag --no-bridge) for
-each world × strategy × seed and prints one table: status (DONE runs, finished at home),
-coverage of the AOI against ground truth (mean and worst), reachable coverage, iterations,
-true path length of the exploration (until the drive home starts) and in total, path length
-until 95 % coverage, sim and wall time, collisions. The baseline is the ``nearest`` strategy
-in the same run: ``/nearest`` is each strategy's path to 95 % over nearest's, and a line per
-world compares paper with nearest. The paper's result on paper_corridor: 99.55 % in 13
-iterations, ~30.3 m.
+Runs ``sweep --suite standard`` (every map in ../shared/data/maps + 100 generated worlds, 10
+with walking people, × paper, nearest, explore_lite, info_gain, seed 0, full SLAM; headless
+lockstep explorations with run_job, --jobs processes) and prints one table per strategy: runs,
+failures (status other than DONE: FAILED, ABORTED, and the sweep's ERROR, CRASHED, TIMEOUT),
+coverage p5 / median, collisions (total and runs with any), exploration path / oracle tour
+median / p90, iterations median, the median real-time factor (sim / wall seconds per run) and
+the per-run wall median / p90. The baseline is ``nearest`` in the same run: each strategy's
+median coverage minus nearest's (points) and its median path / oracle over nearest's. Then the
+total wall time (target: the standard suite in ≤ 60 minutes on 2 cores), the per-run wall
+distribution and the slowest runs, so what limits it is visible. summary.html of the sweep is
+in the sweep folder.
 
-The default covers what fits in ~15 minutes on this 2-core machine: paper_corridor × paper,
-nearest × seeds 0 1 2 (6 runs of ~2 min). ``--full`` is the issue's matrix: paper_corridor
-and every map in ../shared/data/maps × all four strategies × 3 seeds (84 runs, hours).
-
-    python bench/bench_explore.py                       # default (6 runs)
-    python bench/bench_explore.py --full                # the whole matrix
-    python bench/bench_explore.py --worlds warehouse --strategies paper --seeds 0 --speed 3
-    python bench/bench_explore.py --table runs/bench-XXXX/bench.json    # reprint a table
+    python bench/bench_explore.py                 # the standard suite (make bench-explore)
+    python bench/bench_explore.py --smoke         # 10 small worlds × paper, nearest (~2 min)
+    python bench/bench_explore.py --resume --out runs/bench-explore-XXXX   # finish one
+    python bench/bench_explore.py --table runs/bench-explore-XXXX           # reprint
 """
 
 import argparse
 import datetime
 import json
+import os
 import pathlib
-import statistics
-import subprocess
 import sys
 import time
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
-MAPS = ROOT.parent / 'shared' / 'data' / 'maps'
-DEMO = ROOT / 'install' / 'aslam_bringup' / 'lib' / 'aslam_bringup' / 'demo'
-STRATEGIES = ('paper', 'nearest', 'explore_lite', 'info_gain')
 BASELINE = 'nearest'
-
-
-DEFAULT_WORLDS = ['paper_corridor']
-DEFAULT_STRATEGIES = ['paper', BASELINE]
-
-
-def all_worlds():
-    return ['paper_corridor'] + sorted(str(p) for p in MAPS.glob('*.yaml'))
-
-
-def resolve_world(name):
-    """Return a built-in name or a map path; a bare shared map name becomes its YAML path."""
-    if name.endswith(('.yaml', '.yml')) or name in ('paper_corridor', 'small_rooms'):
-        return name
-    path = MAPS / f'{name}.yaml'
-    return str(path) if path.exists() else name
+TARGET_S = 3600.0
+SWEEP_STATUSES = ('ERROR', 'CRASHED', 'TIMEOUT')
 
 
 def parse_args(argv):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument('--full', action='store_true',
-                   help='paper_corridor + every shared map × all strategies × 3 seeds')
-    p.add_argument('--worlds', nargs='+',
-                   help='built-in names, shared map names or map YAML paths '
-                        '(default: paper_corridor)')
-    p.add_argument('--strategies', nargs='+', help='default: paper nearest')
-    p.add_argument('--seeds', nargs='+', type=int, default=[0, 1, 2])
-    p.add_argument('--table', help='print the table of an earlier bench.json and exit')
-    p.add_argument('--speed', type=float, default=2.0, help='sim speed factor (default 2)')
-    p.add_argument('--max-iterations', type=int, default=50)
-    p.add_argument('--timeout', type=float, default=1500.0, help='wall seconds per run')
-    p.add_argument('--out', help='folder for the runs (default runs/bench-<timestamp>)')
-    p.add_argument('--set', action='append', default=[], help='passed on to the demo')
-    args = p.parse_args(argv)
-    if args.worlds is None:
-        args.worlds = all_worlds() if args.full else DEFAULT_WORLDS
-    args.worlds = [resolve_world(w) for w in args.worlds]
-    if args.strategies is None:
-        args.strategies = list(STRATEGIES) if args.full else DEFAULT_STRATEGIES
-    return args
+    p.add_argument('--smoke', action='store_true',
+                   help='the smoke suite (10 small generated worlds); bench/results untouched')
+    p.add_argument('--out', help='sweep folder (default runs/bench-explore-<timestamp>)')
+    p.add_argument('--jobs', type=int, help='processes (default: the CPU count)')
+    p.add_argument('--ray', nargs='?', const='auto', help='run on Ray (auto or an address)')
+    p.add_argument('--resume', action='store_true', help='continue the sweep in --out')
+    p.add_argument('--ground-truth-pose', action='store_true',
+                   help='true pose instead of SLAM (not the standard suite)')
+    p.add_argument('--max-iterations', type=int, help="default: the suite's")
+    p.add_argument('--job-timeout', type=float, default=900.0,
+                   help='wall seconds per run (default 900)')
+    p.add_argument('--shared', help='shared folder (default $ASLAM_SHARED or ../shared)')
+    p.add_argument('--table', metavar='DIR', help='print the table of an earlier sweep and exit')
+    return p.parse_args(argv)
 
 
-def world_label(world):
-    return pathlib.Path(world).stem if world.endswith(('.yaml', '.yml')) else world
+def percentile(values, q):
+    from aslam_eval.sweeps.results import percentile as pct
+    return pct(values, q)
 
 
-def run_one(args, world, strategy, seed, out):
-    cmd = [sys.executable, str(DEMO), '--world', world, '--strategy', strategy, '--seed',
-           str(seed), '--speed', str(args.speed), '--max-iterations', str(args.max_iterations),
-           '--out', str(out), '--no-bag', '--no-bridge', '--timeout', str(args.timeout)]
-    for item in args.set:
-        cmd += ['--set', item]
-    t0 = time.monotonic()
-    with open(out.parent / f'{out.name}.log', 'w') as log:
-        try:
-            subprocess.run(cmd, stdout=log, stderr=subprocess.STDOUT,
-                           timeout=args.timeout + 300)
-        except subprocess.TimeoutExpired:
-            pass
-    wall = time.monotonic() - t0
-    try:
-        report = json.loads((out / 'report.json').read_text())
-    except (OSError, ValueError):
-        report = {'status': 'NO REPORT'}
-    report['bench_wall_s'] = wall
-    return report
+def _ratio(a, b):
+    return a / b if a is not None and b else None
 
 
-def _mean(values):
-    values = [v for v in values if v is not None]
-    return statistics.fmean(values) if values else None
+def _diff(a, b):
+    return a - b if a is not None and b is not None else None
 
 
-def _fmt(value, spec='.1f'):
-    return '-' if value is None else format(value, spec)
-
-
-def summary(rows):
-    """Return one dict per world × strategy: counts and means over seeds (None = no data)."""
+def rows_per_strategy(runs):
+    """Return one bench row per strategy (baseline comparisons against nearest)."""
     groups = {}
-    for r in rows:
-        groups.setdefault((r['world_label'], r['strategy']), []).append(r)
-    p95 = {key: _mean([r.get('path_length_to_95pct_m') for r in g]) for key, g in groups.items()}
-    out = []
-    for (w, s), g in groups.items():
-        cov = [r.get('coverage_pct') for r in g]
-        base = p95.get((w, BASELINE))
-        out.append({
-            'world': w, 'strategy': s, 'runs': len(g),
-            'done': sum(r.get('status') == 'DONE' for r in g),
-            'home': sum(bool(r.get('finished_at_home')) for r in g),
-            'cov %': _mean(cov), 'min %': min((c for c in cov if c is not None), default=None),
-            'reach %': _mean([r.get('reachable_coverage_pct') for r in g]),
-            'iter': _mean([r.get('iterations') for r in g]),
-            'expl m': _mean([r.get('exploration_path_m') for r in g]),
-            'path m': _mean([r.get('path_length_m') for r in g]), 'path95': p95[(w, s)],
-            '/nearest': p95[(w, s)] / base if p95[(w, s)] and base else None,
-            'sim s': _mean([r.get('sim_duration_s') for r in g]),
-            'wall s': _mean([r.get('bench_wall_s') for r in g]),
-            'coll': sum(r.get('collisions') or 0 for r in g)})
-    return out
+    for r in runs:
+        groups.setdefault(r['strategy'], []).append(r)
+    rows = []
+    for strategy, g in groups.items():
+        speed = [r['sim_duration_s'] / r['wall_duration_s'] for r in g
+                 if r.get('sim_duration_s') and r.get('wall_duration_s')]
+        rows.append({
+            'strategy': strategy, 'runs': len(g),
+            'failures': sum(r.get('status') != 'DONE' for r in g),
+            'sweep_errors': sum(r.get('status') in SWEEP_STATUSES for r in g),
+            'coverage_p5': percentile([r.get('coverage_pct') for r in g], 5),
+            'coverage_median': percentile([r.get('coverage_pct') for r in g], 50),
+            'collisions': sum(r.get('collisions') or 0 for r in g),
+            'runs_with_collisions': sum(bool(r.get('collisions')) for r in g),
+            'path_over_oracle_median': percentile([r.get('path_over_oracle') for r in g], 50),
+            'path_over_oracle_p90': percentile([r.get('path_over_oracle') for r in g], 90),
+            'iterations_median': percentile([r.get('iterations') for r in g], 50),
+            'realtime_factor_median': percentile(speed, 50),
+            'wall_median_s': percentile([r.get('job_wall_s') for r in g], 50),
+            'wall_p90_s': percentile([r.get('job_wall_s') for r in g], 90)})
+    base = next((r for r in rows if r['strategy'] == BASELINE), None)
+    for row in rows:
+        row['coverage_vs_nearest_pt'] = _diff(row['coverage_median'],
+                                              base and base['coverage_median'])
+        row['path_over_oracle_vs_nearest'] = _ratio(row['path_over_oracle_median'],
+                                                    base and base['path_over_oracle_median'])
+    return rows
+
+
+COLUMNS = (('strategy', 'strategy', '<13', 's'), ('runs', 'runs', '>4', 'd'),
+           ('failures', 'fail', '>4', 'd'), ('sweep_errors', 'err', '>3', 'd'),
+           ('coverage_p5', 'cov p5', '>6', '.1f'), ('coverage_median', 'cov med', '>7', '.1f'),
+           ('coverage_vs_nearest_pt', 'Δnear', '>6', '+.1f'),
+           ('collisions', 'coll', '>4', 'd'), ('runs_with_collisions', 'c-runs', '>6', 'd'),
+           ('path_over_oracle_median', 'p/o med', '>7', '.2f'),
+           ('path_over_oracle_p90', 'p/o p90', '>7', '.2f'),
+           ('path_over_oracle_vs_nearest', '/near', '>5', '.2f'),
+           ('iterations_median', 'iter', '>5', '.0f'),
+           ('realtime_factor_median', 'x rt', '>5', '.0f'),
+           ('wall_median_s', 'wall med', '>8', '.0f'), ('wall_p90_s', 'wall p90', '>8', '.0f'))
 
 
 def table(rows):
-    """Return the results table: one line per world × strategy (means over seeds)."""
-    lines_in = summary(rows)
-    p95 = {(x['world'], x['strategy']): x['path95'] for x in lines_in}
-    head = (f"{'world':<18} {'strategy':<12} {'runs':>4} {'done':>4} {'home':>4} "
-            f"{'cov %':>7} {'min %':>7} {'reach %':>7} {'iter':>5} {'expl m':>7} "
-            f"{'path m':>7} {'path95':>7} {'/nearest':>8} {'sim s':>7} {'wall s':>7} "
-            f"{'coll':>4}")
+    head = ' '.join(format(title, align) for _, title, align, _ in COLUMNS)
     lines = [head, '-' * len(head)]
-    for x in lines_in:
-        lines.append(
-            f"{x['world']:<18} {x['strategy']:<12} {x['runs']:>4} {x['done']:>4} "
-            f"{x['home']:>4} {_fmt(x['cov %'], '.2f'):>7} {_fmt(x['min %'], '.2f'):>7} "
-            f"{_fmt(x['reach %'], '.2f'):>7} {_fmt(x['iter']):>5} {_fmt(x['expl m']):>7} "
-            f"{_fmt(x['path m']):>7} {_fmt(x['path95']):>7} {_fmt(x['/nearest'], '.2f'):>8} "
-            f"{_fmt(x['sim s'], '.0f'):>7} {_fmt(x['wall s'], '.0f'):>7} {x['coll']:>4}")
-    if any(w == 'paper_corridor' for w, _ in p95):
-        lines.append(f"{'(Mihalik 2022)':<18} {'paper':<12} {1:>4} {'':>4} {'':>4} "
-                     f"{99.55:>7.2f} {'':>7} {'':>7} {13:>5.1f} {30.3:>7.1f}")
-    lines.append('')
-    for w in dict.fromkeys(w for w, _ in p95):
-        paper, nearest = p95.get((w, 'paper')), p95.get((w, BASELINE))
-        if paper is not None and nearest is not None:
-            verdict = 'no worse' if paper <= nearest else 'WORSE'
-            lines.append(f'{w}: path to 95 % coverage, paper {paper:.1f} m vs nearest '
-                         f'{nearest:.1f} m ({paper / nearest:.2f}x): paper {verdict}')
+    for row in rows:
+        cells = []
+        for key, _, align, spec in COLUMNS:
+            value = row.get(key)
+            cells.append(format('-' if value is None else format(value, spec), align))
+        lines.append(' '.join(cells))
     return '\n'.join(lines)
+
+
+def wall_lines(runs, total_s):
+    """Return the total and per-run wall time lines and the five slowest runs."""
+    walls = [r.get('job_wall_s') for r in runs if r.get('job_wall_s') is not None]
+    p = {q: percentile(walls, q) for q in (5, 50, 90, 100)}
+
+    def f(v):
+        return '-' if v is None else f'{v:.0f}'
+    lines = [f'total wall {total_s / 60:.1f} min for {len(runs)} runs (target for the standard '
+             f'suite: {TARGET_S / 60:.0f} min on 2 cores; {os.cpu_count()} cores here)',
+             f'per-run wall s: p5 {f(p[5])}, median {f(p[50])}, p90 {f(p[90])}, '
+             f'max {f(p[100])}; sum {sum(walls) / 60:.1f} min of run time']
+    slow = sorted((r for r in runs if r.get('job_wall_s') is not None),
+                  key=lambda r: -r['job_wall_s'])[:5]
+    lines += [f"  slow: {r['world_label']} {r['strategy']}: {r['job_wall_s']:.0f} s, "
+              f"{r.get('status')}, {r.get('iterations')} iterations" for r in slow]
+    return lines
 
 
 def main(argv=None):
     args = parse_args(sys.argv[1:] if argv is None else argv)
     if args.table:
-        print(table(json.loads(pathlib.Path(args.table).read_text())))
+        runs = json.loads((pathlib.Path(args.table) / 'results.json').read_text())
+        print(table(rows_per_strategy(runs)))
         return 0
-    if not DEMO.exists():
-        sys.exit(f'{DEMO} is not installed: run `make setup` first')
+    from aslam_eval import sweep
+    name = 'smoke' if args.smoke else 'standard'
     stamp = datetime.datetime.now().strftime('%Y%m%d-%H%M%S')
-    out_root = pathlib.Path(args.out or ROOT / 'runs' / f'bench-{stamp}')
-    out_root.mkdir(parents=True, exist_ok=True)
-    combos = [(w, s, k) for w in args.worlds for s in args.strategies for k in args.seeds]
-    rows = []
-    for i, (world, strategy, seed) in enumerate(combos, 1):
-        label = world_label(world)
-        out = out_root / f'{label}-{strategy}-{seed}'
-        report = run_one(args, world, strategy, seed, out)
-        report.update(world_label=label, strategy=strategy, seed=seed)
-        rows.append(report)
-        print(f"[{i}/{len(combos)}] {label} {strategy} seed {seed}: {report.get('status')} "
-              f"coverage {_fmt(report.get('coverage_pct'), '.2f')} % in "
-              f"{report.get('iterations', '-')} iterations, "
-              f"{_fmt(report.get('path_length_m'))} m, collisions {report.get('collisions')}, "
-              f"{report['bench_wall_s']:.0f} s wall  ({out})", flush=True)
-    (out_root / 'bench.json').write_text(json.dumps(rows, indent=2, default=str) + '\n')
+    out = pathlib.Path(args.out or ROOT / 'runs' / f'bench-explore-{name}-{stamp}')
+    argv = ['--suite', name, '--out', str(out), '--job-timeout', str(args.job_timeout)]
+    for flag, value in (('--jobs', args.jobs), ('--max-iterations', args.max_iterations),
+                        ('--shared', args.shared)):
+        if value is not None:
+            argv += [flag, str(value)]
+    if args.ray:
+        argv += ['--ray', args.ray]
+    if args.resume:
+        argv.append('--resume')
+    if args.ground_truth_pose:
+        argv.append('--ground-truth-pose')
+    t0 = time.monotonic()
+    code = sweep.main(argv)
+    total_s = time.monotonic() - t0
+    if code not in (0, 130):
+        return code
+    runs = json.loads((out / 'results.json').read_text()) if (out / 'results.json').exists() \
+        else []
+    rows = rows_per_strategy(runs)
+    pose = 'ground-truth pose' if args.ground_truth_pose else 'full SLAM'
     print()
-    print(f'exploration benchmark, speed {args.speed:g}, max_iterations {args.max_iterations} '
-          f'(paper on paper_corridor: 99.55 % in 13 iterations, 30.3 m); baseline: {BASELINE}')
+    print(f'exploration benchmark, {name} suite, {pose}; baseline: {BASELINE} in the same run')
     print(table(rows))
-    from results import write as write_results
-    write_results('bench_explore', summary(rows),
+    print('\n'.join(wall_lines(runs, total_s)))
+    print(f'summary: {out / "summary.html"}')
+    if code == 130:
+        print('interrupted: bench/results not written; finish with --resume --out', out)
+        return code
+    if args.smoke:
+        print('(smoke suite: bench/results/bench_explore.json not written)')
+        return 0
+    from results import write as write_results  # the script's folder is on sys.path
+    walls = [r.get('job_wall_s') for r in runs]
+    write_results('bench_explore', rows,
                   baseline={BASELINE: 'the nearest-frontier strategy in the same run '
-                            '(/nearest = path to 95 % over its)',
-                            'Mihalik et al. 2022, paper_corridor': '99.55 % in 13 iterations, '
-                            '30.3 m'},
-                  notes=f'speed {args.speed:g}, max_iterations {args.max_iterations}, seeds '
-                        f'{" ".join(map(str, args.seeds))}; means over seeds; runs in '
-                        f'{out_root.name}/.')
+                            '(Δnear: median coverage minus its, points; /near: median path / '
+                            'oracle over its)'},
+                  notes=f'standard suite ({len({r["world_label"] for r in runs})} worlds, '
+                        f'{len(runs)} runs), {pose}, --jobs {args.jobs or os.cpu_count()}; '
+                        f'total wall {total_s / 60:.1f} min (target 60 min on 2 cores); '
+                        f'per-run wall median {percentile(walls, 50) or 0:.0f} s, p90 '
+                        f'{percentile(walls, 90) or 0:.0f} s; sweep folder {out.name}/.')
     return 0
 
 
