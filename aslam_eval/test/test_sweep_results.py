@@ -82,10 +82,13 @@ def test_csv_and_json_hold_every_row(tmp_path):
                                  'wall_s': 1.0}) for j in _jobs(tmp_path)]
     rows[0]['job']['start'] = rows[0]['start'] = (1.0, 2.5, 0.25)
     rows[1]['coverage_pct'] = float('nan')
+    rows[1]['iterations'] = np.int64(12)             # run_job may hand back numpy scalars
+    rows[1]['collisions'] = np.float64(2.0)
     results.write(rows, tmp_path)
     loaded = json.loads((tmp_path / 'results.json').read_text())
     assert len(loaded) == 6 and loaded[2]['coverage_pct'] == 92.0
     assert loaded[1]['coverage_pct'] is None        # NaN is not JSON
+    assert loaded[1]['iterations'] == 12 and loaded[1]['collisions'] == 2.0
     with open(tmp_path / 'results.csv', newline='') as f:
         table = list(csv.DictReader(f))
     assert list(table[0]) == list(results.FIELDS)
@@ -117,6 +120,17 @@ def test_summary_html_links_every_run_and_has_plots(tmp_path):
     assert '&lt;x&gt;' in text and '<script' not in text       # escaped, no JS
     assert text.count('class="bad"') == 3                     # two FAILED, one CRASHED
     assert '<td>info_gain</td><td>coverage_pct</td><td>0</td>' in text
+    assert '<h2>Per world</h2>' in text and '<td>small_rooms</td><td>7</td><td>3</td>' in text
+
+
+def test_world_stats_real_time_factor(tmp_path):
+    rows = []
+    for job, (sim, wall) in zip(_jobs(tmp_path, ('paper',)), [(100, 2), (90, 3), (80, None)]):
+        report = _report(job, 90.0) | {'sim_duration_s': sim, 'wall_duration_s': wall}
+        rows.append(results.make_row(job, {'status': 'DONE', 'report': report, 'wall_s': 1}))
+    (w,) = results.world_stats(rows)
+    assert (w['world'], w['runs'], w['failures']) == ('small_rooms', 3, 0)
+    assert w['realtime_factor_median'] == pytest.approx(40.0)     # of 50 and 30
 
 
 def test_summary_of_no_rows(tmp_path):

@@ -61,6 +61,9 @@ def _atomic_write(path, text):
 
 
 def _jsonable(value):
+    """Return value with numpy scalars as Python numbers and NaN / inf as None."""
+    if hasattr(value, 'item') and callable(value.item) and not isinstance(value, (list, dict)):
+        value = value.item()
     if isinstance(value, float) and not math.isfinite(value):
         return None
     if isinstance(value, dict):
@@ -159,3 +162,22 @@ def strategy_stats(rows):
             stats[key] = distribution(r.get(key) for r in group)
         out.append(stats)
     return out
+
+
+def realtime_factor(row):
+    """Return sim_duration_s / wall_duration_s of a run (None without both)."""
+    sim, wall = row.get('sim_duration_s'), row.get('wall_duration_s')
+    return sim / wall if sim and wall else None
+
+
+def world_stats(rows):
+    """Return one dict per world: runs, failures, median coverage and real-time factor."""
+    groups = {}
+    for row in rows:
+        groups.setdefault(row.get('world_label'), []).append(row)
+    return [{'world': world, 'runs': len(g), 'failures': sum(failed(r) for r in g),
+             'coverage_median': percentile([r.get('coverage_pct') for r in g], 50),
+             'realtime_factor_median': percentile([realtime_factor(r) for r in g], 50),
+             'oracle_tour_m': percentile([r.get('oracle_tour_m') for r in g], 50),
+             'wall_median_s': percentile([r.get('job_wall_s') for r in g], 50)}
+            for world, g in groups.items()]

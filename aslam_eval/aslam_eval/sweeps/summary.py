@@ -1,8 +1,9 @@
 """summary.html and its PNG plots: per strategy coverage, path / oracle, collisions, failures.
 
 Plain HTML (no scripts): a p5 / median / p90 table per strategy, four plots made with
-matplotlib's Agg backend, and a table of every run linking to its report.png (paths relative
-to the sweep folder, so the folder can be moved or served as it is).
+matplotlib's Agg backend, a table per world (median coverage and real-time factor), and a
+table of every run linking to its report.png (paths relative to the sweep folder, so the
+folder can be moved or served as it is).
 """
 
 import html
@@ -102,6 +103,19 @@ def _stats_table(stats):
     return lines
 
 
+def _worlds_table(rows):
+    head = ('world', 'runs', 'failures', 'coverage median', 'real-time factor median',
+            'oracle tour m', 'wall median s')
+    keys = ('world', 'runs', 'failures', 'coverage_median', 'realtime_factor_median',
+            'oracle_tour_m', 'wall_median_s')
+    lines = ['<table>', '<tr>' + ''.join(f'<th>{h}</th>' for h in head) + '</tr>']
+    for w in results.world_stats(rows):
+        lines.append('<tr>' + ''.join(f'<td>{html.escape(fmt(w[k], 1))}</td>' for k in keys) +
+                     '</tr>')
+    lines.append('</table>')
+    return lines
+
+
 def _runs_table(rows, out_dir):
     lines = ['<table>', '<tr><th>#</th>' +
              ''.join(f'<th>{c}</th>' for c in RUN_COLUMNS) + '<th>report</th></tr>']
@@ -145,6 +159,8 @@ def write(rows, out_dir, title='aslam sweep', notes=''):
             '<a href="results.json">results.json</a>.</p>',
             '<h2>Per strategy</h2>', *_stats_table(stats),
             '<div>' + ''.join(f'<img src="{n}" alt="{n}">' for n in images) + '</div>',
+            '<h2>Per world</h2>', '<p>Real-time factor: simulated over wall seconds of a '
+            'run.</p>', *_worlds_table(rows),
             '<h2>Every run</h2>', *_runs_table(rows, out_dir)]
     text = ('<!DOCTYPE html>\n<html><head><meta charset="utf-8">'
             f'<title>{html.escape(title)}</title><style>{STYLE}</style></head><body>\n' +
