@@ -3,7 +3,7 @@
 Runs ``sweep --suite standard`` (every map in ../shared/data/maps + 100 generated worlds, 10
 with walking people, × paper, nearest, explore_lite, info_gain, seed 0, full SLAM; headless
 lockstep explorations with run_job, --jobs processes) and prints one table per strategy: runs,
-failures (status other than DONE: FAILED, ABORTED, and the sweep's ERROR, CRASHED, TIMEOUT),
+failures (status other than DONE) and of them sweep errors (no report: killed, died, raised),
 coverage p5 / median, collisions (total and runs with any), exploration path / oracle tour
 median / p90, iterations median, the median real-time factor (sim / wall seconds per run) and
 the per-run wall median / p90. The baseline is ``nearest`` in the same run: each strategy's
@@ -29,7 +29,6 @@ import time
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 BASELINE = 'nearest'
 TARGET_S = 3600.0
-SWEEP_STATUSES = ('ERROR', 'CRASHED', 'TIMEOUT')
 
 
 def parse_args(argv):
@@ -75,7 +74,7 @@ def rows_per_strategy(runs):
         rows.append({
             'strategy': strategy, 'runs': len(g),
             'failures': sum(r.get('status') != 'DONE' for r in g),
-            'sweep_errors': sum(r.get('status') in SWEEP_STATUSES for r in g),
+            'sweep_errors': sum(bool(r.get('sweep_error')) for r in g),
             'coverage_p5': percentile([r.get('coverage_pct') for r in g], 5),
             'coverage_median': percentile([r.get('coverage_pct') for r in g], 50),
             'collisions': sum(r.get('collisions') or 0 for r in g),

@@ -22,7 +22,7 @@ def test_smoke_sweep_of_ten_generated_worlds(tmp_path):
     rows = json.loads((out / 'results.json').read_text())
     assert len(rows) == 10 and len({r['world_label'] for r in rows}) == 10
     assert len(list((out / 'worlds').glob('*.yaml'))) == 10
-    bad = [r for r in rows if r['status'] in ('ERROR', 'CRASHED', 'TIMEOUT')]
+    bad = [r for r in rows if r['sweep_error']]
     assert not bad, bad
     assert all(r['coverage_pct'] is not None and r['coverage_pct'] > 0 for r in rows), rows
     assert {r['pose_source'] for r in rows} != {'ground_truth'}      # full SLAM by default

@@ -128,6 +128,12 @@ def load_backend(args):
 def generate_worlds(specs, out):
     """Write the gen: worlds once into out/worlds; return {spec: run_job world}."""
     gen = [s for s in specs if s.kind == 'gen']
+    count = [0]
+
+    def progress(text):
+        count[0] += 1
+        print(f'[sweep] world {count[0]}: {text}', flush=True)
+
     if gen:
         from aslam_eval import worldgen
         print(f'[sweep] {len(gen)} generated worlds into {out / "worlds"}', flush=True)
@@ -135,7 +141,7 @@ def generate_worlds(specs, out):
     else:
         generate = write = None
     try:
-        return jobs_mod.prepare_worlds(specs, out, generate, write)
+        return jobs_mod.prepare_worlds(specs, out, generate, write, progress)
     except ValueError as exc:
         raise UsageError(f'--worlds: {exc}') from None
 

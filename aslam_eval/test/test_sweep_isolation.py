@@ -22,7 +22,8 @@ def test_garbage_world_and_timeout_are_rows_and_the_sweep_continues(tmp_path):
     rows = {r['world_label']: r for r in json.loads((out / 'results.json').read_text())}
     bad, good = rows['garbage'], rows['small_rooms']
     assert bad['status'] in ('ERROR', 'CRASHED') and bad['message'], bad
-    assert good['status'] not in ('ERROR', 'CRASHED', 'TIMEOUT'), good
+    assert bad['sweep_error'] == bad['status'] and 'garbage.yaml' in bad['message'], bad
+    assert good['sweep_error'] is None, good
     assert good['coverage_pct'] is not None and good['report_png']
     assert good['pose_source'] and good['world'] == 'small_rooms'
     assert '[2/2]' in run.stdout
@@ -37,4 +38,4 @@ def test_a_run_past_the_job_timeout_is_killed(tmp_path):
     run = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
     assert run.returncode == 0, run.stdout + run.stderr
     (row,) = json.loads((out / 'results.json').read_text())
-    assert row['status'] == 'TIMEOUT' and row['job_wall_s'] < 30, row
+    assert row['status'] == row['sweep_error'] == 'TIMEOUT' and row['job_wall_s'] < 30, row

@@ -20,7 +20,7 @@ def test_two_jobs_as_ray_tasks(tmp_path, capsys):
         ray.shutdown()
     rows = json.loads((tmp_path / 'results.json').read_text())
     assert [r['strategy'] for r in rows] == ['nearest', 'paper']
-    assert all(r['status'] not in worker.SWEEP_STATUSES for r in rows), rows
+    assert all(r['sweep_error'] is None and r['coverage_pct'] is not None for r in rows), rows
     assert all((tmp_path / 'runs' / 'small_rooms' / f'{s}-s0' / 'report.json').is_file()
                for s in ('nearest', 'paper'))
     assert 'on Ray (auto)' in capsys.readouterr().out

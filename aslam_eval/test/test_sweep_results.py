@@ -43,7 +43,7 @@ def test_percentile_skips_missing():
 def test_rows_of_a_report_and_of_a_timeout(tmp_path):
     ok, lost = _jobs(tmp_path, ('paper',), (0, 1))
     row = results.make_row(ok, {'status': 'DONE', 'report': _report(ok, 97.0), 'wall_s': 3.0})
-    assert row['coverage_pct'] == 97.0 and row['status'] == 'DONE'
+    assert row['coverage_pct'] == 97.0 and row['status'] == 'DONE' and row['sweep_error'] is None
     assert row['run_dir'] == str(ok.run_dir) and row['report_png'].endswith('report.png')
     assert row['job'] == ok.job and row['job_wall_s'] == 3.0 and row['world_spec'] == 'small_rooms'
     row = results.make_row(lost, {'status': worker.TIMEOUT, 'report': None, 'wall_s': 60.0,
@@ -51,7 +51,12 @@ def test_rows_of_a_report_and_of_a_timeout(tmp_path):
     assert (row['status'], row['strategy'], row['seed'], row['coverage_pct']) == \
         ('TIMEOUT', 'paper', 1, None)
     assert row['pose_source'] == 'slam' and row['report_png'] is None
+    assert row['sweep_error'] == 'TIMEOUT'
     assert '60 s' in row['message']
+    # run_job's own TIMEOUT (sim time ran out) comes with a report: not the sweep's
+    row = results.make_row(ok, {'status': 'TIMEOUT', 'wall_s': 9.0,
+                                'report': _report(ok, 60.0, status='TIMEOUT')})
+    assert row['status'] == 'TIMEOUT' and row['sweep_error'] is None
 
 
 def test_strategy_stats_per_strategy(tmp_path):

@@ -10,6 +10,7 @@ runs, so every job on that world reads the same files.
 from dataclasses import dataclass
 import pathlib
 import re
+import time
 
 GEN_KINDS = ('office', 'warehouse', 'hall', 'mixed')
 _GEN = re.compile(r'^gen:([a-z]+):(\d+)(?::(\d+(?:\.\d+)?)x(\d+(?:\.\d+)?))?$')
@@ -75,11 +76,12 @@ def unique_labels(specs):
     return labels
 
 
-def prepare_worlds(specs, out_dir, generate, write):
+def prepare_worlds(specs, out_dir, generate, write, progress=None):
     """Generate the gen: worlds into out_dir/worlds once; return {spec.text: run_job world}.
 
     generate(kind, seed, size) and write(world, out_dir, name) are worldgen's functions; a
     world already written there (a resumed sweep) is reused, not generated again.
+    progress(text) is called once per world generated.
     """
     worlds_dir = pathlib.Path(out_dir) / 'worlds'
     resolved = {}
@@ -93,8 +95,11 @@ def prepare_worlds(specs, out_dir, generate, write):
             resolved[spec.text] = str(existing)
             continue
         worlds_dir.mkdir(parents=True, exist_ok=True)
+        t0 = time.monotonic()
         world = generate(spec.name, spec.seed, size=spec.size_m)
         resolved[spec.text] = str(write(world, str(worlds_dir), name))
+        if progress:
+            progress(f'{spec.text} -> {resolved[spec.text]} ({time.monotonic() - t0:.1f} s)')
     return resolved
 
 

@@ -1,8 +1,11 @@
 """One row per run (its report's fields, its run directory and job spec), and their statistics.
 
 results.json holds the rows as they are (the job spec as a dict); results.csv the same rows
-with one column per field (start as "x y yaw", empty for None). Both are rewritten at every
-job end, through a temporary file, so an interrupted sweep leaves whole files.
+with one column per field (start as "x y yaw", empty for None). A run that gave no report
+(the sweep's TIMEOUT, CRASHED, ERROR) has its status also in ``sweep_error``, which tells it
+apart from run_job's own statuses (DONE, FAILED, ABORTED, and TIMEOUT for sim time run out).
+Both files are rewritten at every job end, through a temporary file, so an interrupted sweep
+leaves whole files.
 """
 
 import csv
@@ -11,16 +14,14 @@ import math
 import os
 import pathlib
 
-from aslam_eval.sweeps import worker
-
 REPORT_FIELDS = (
     'world', 'strategy', 'seed', 'status', 'coverage_pct', 'reachable_coverage_pct',
     'iterations', 'path_length_m', 'exploration_path_m', 'collisions', 'ate_rmse_m',
     'finished_at_home', 'sim_duration_s', 'wall_duration_s', 'oracle_tour_m',
     'path_over_oracle', 'map_accuracy', 'path_length_to_95pct_m', 'path_length_to_99pct_m',
     'pose_source', 'people', 'message')
-RUN_FIELDS = ('id', 'world_spec', 'world_label', 'run_dir', 'report_png', 'job_wall_s',
-              'max_iterations', 'ground_truth_pose', 'max_sim_s', 'start', 'job')
+RUN_FIELDS = ('sweep_error', 'id', 'world_spec', 'world_label', 'run_dir', 'report_png',
+              'job_wall_s', 'max_iterations', 'ground_truth_pose', 'max_sim_s', 'start', 'job')
 FIELDS = REPORT_FIELDS + RUN_FIELDS
 SUCCESS = 'DONE'
 
@@ -35,6 +36,9 @@ def make_row(job, outcome):
                    people=spec['people'],
                    pose_source='ground_truth' if spec['ground_truth_pose'] else 'slam')
     row['status'] = outcome.get('status') or row['status']
+    # run_job has statuses of its own (its TIMEOUT: sim time ran out); this says the sweep
+    # made the row because the run gave no report (killed, died, raised)
+    row['sweep_error'] = row['status'] if not report else None
     row['message'] = outcome.get('message') or row['message'] or ''
     png = job.run_dir / 'report.png'
     row.update(id=job.id, world_spec=job.world_spec, world_label=job.world_label,
@@ -154,7 +158,7 @@ def strategy_stats(rows):
         stats = {'strategy': strategy, 'runs': len(group),
                  'done': statuses.get(SUCCESS, 0),
                  'failures': sum(failed(r) for r in group),
-                 'sweep_errors': sum(statuses.get(s, 0) for s in worker.SWEEP_STATUSES),
+                 'sweep_errors': sum(bool(r.get('sweep_error')) for r in group),
                  'statuses': statuses,
                  'collisions_total': sum(r.get('collisions') or 0 for r in group),
                  'pose_sources': sorted({str(r.get('pose_source')) for r in group})}

@@ -15,7 +15,6 @@ import traceback
 ERROR = 'ERROR'        # run_job refused the job (bad input: ValueError)
 CRASHED = 'CRASHED'    # run_job raised, or its process died
 TIMEOUT = 'TIMEOUT'    # the job ran past --job-timeout and was killed
-SWEEP_STATUSES = (ERROR, CRASHED, TIMEOUT)
 
 
 def default_runner():
