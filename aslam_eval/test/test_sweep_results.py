@@ -37,6 +37,7 @@ def test_percentile_matches_numpy_linear(values):
 def test_percentile_skips_missing():
     assert results.percentile([None, float('nan'), 2.0, None, 4.0], 50) == 3.0
     assert results.percentile([None], 50) is None
+    assert results.percentile([{'a': 1}, '7', 1.0, True], 50) == 1.0
     assert results.distribution([]) == {'p5': None, 'median': None, 'p90': None, 'n': 0}
 
 
@@ -89,6 +90,7 @@ def test_csv_and_json_hold_every_row(tmp_path):
     rows[1]['coverage_pct'] = float('nan')
     rows[1]['iterations'] = np.int64(12)             # run_job may hand back numpy scalars
     rows[1]['collisions'] = np.float64(2.0)
+    rows[2]['map_accuracy'] = {'true_walls_found_pct': 99.1, 'tolerance_cells': 1}
     results.write(rows, tmp_path)
     loaded = json.loads((tmp_path / 'results.json').read_text())
     assert len(loaded) == 6 and loaded[2]['coverage_pct'] == 92.0
@@ -99,6 +101,8 @@ def test_csv_and_json_hold_every_row(tmp_path):
     assert list(table[0]) == list(results.FIELDS)
     assert table[0]['start'] == '1 2.5 0.25' and table[1]['start'] == ''
     assert json.loads(table[0]['job'])['strategy'] == 'paper'
+    assert json.loads(table[2]['map_accuracy']) == {'tolerance_cells': 1,
+                                                    'true_walls_found_pct': 99.1}
     assert [float(r['coverage_pct']) for r in table[2:]] == [92.0, 90.0, 91.0, 92.0]
     assert not list(tmp_path.glob('*.tmp'))
 

@@ -82,13 +82,16 @@ def write_json(rows, path):
 
 
 def csv_cell(key, value):
-    """Return value as one CSV cell: None empty, start 'x y yaw', the job spec as JSON."""
+    """Return value as one CSV cell: None empty, start 'x y yaw', dicts and lists as JSON.
+
+    (The job spec is one; map_accuracy, in run_job's report, is another.)
+    """
     if value is None:
         return ''
     if key == 'start':
         return ' '.join(f'{v:g}' for v in value)
-    if key == 'job':
-        return json.dumps(value, sort_keys=True)
+    if isinstance(value, (dict, list, tuple)):
+        return json.dumps(_jsonable(value), sort_keys=True)
     return value
 
 
@@ -109,9 +112,17 @@ def write(rows, out_dir):
     write_csv(rows, pathlib.Path(out_dir) / 'results.csv')
 
 
+def _number(value):
+    try:
+        float(value)
+    except (TypeError, ValueError):
+        return False
+    return not isinstance(value, (str, bytes))
+
+
 def percentile(values, q):
     """Return the q-th percentile (0–100, linear between order statistics) or None if empty."""
-    data = sorted(float(v) for v in values if v is not None and math.isfinite(float(v)))
+    data = sorted(float(v) for v in values if _number(v) and math.isfinite(float(v)))
     if not data:
         return None
     pos = (len(data) - 1) * q / 100.0
