@@ -85,11 +85,13 @@ def test_each_failure_is_its_own_row(tmp_path):
     assert not _alive(grandchild), 'the hung run left a process behind'
     assert got[2]['status'] == worker.CRASHED
     assert got[2]['message'] == 'worker process killed by SIGKILL: about to die'
-    assert got[3]['status'] == worker.CRASHED and got[3]['message'] == 'lost its map'
+    assert got[3]['status'] == worker.CRASHED
+    assert got[3]['message'] == 'RuntimeError: the planner …'
     assert got[4] | {'wall_s': 0} == {'status': worker.ERROR, 'report': None, 'wall_s': 0,
                                       'message': 'ValueError: garbage.yaml: not a map YAML'}
     log = (todo[3].run_dir / 'sweep.log').read_text()
     assert 'Traceback' in log and 'RuntimeError' in log      # the whole error stays on disk
+    assert 'ValueError: garbage.yaml' in (todo[4].run_dir / 'sweep.log').read_text()
     assert 'a run writes to stdout' in (todo[0].run_dir / 'sweep.log').read_text()
 
 

@@ -99,4 +99,4 @@ def _outcome(ray, ref, job, wall_s):
         return ray.get(ref)
     except Exception as exc:  # noqa: BLE001 (RayTaskError, WorkerCrashedError, ...)
         return {'status': worker.CRASHED, 'report': None, 'wall_s': wall_s,
-                'message': f'ray: {worker.last_line(exc)}'}
+                'message': f'ray: {worker.error_line(exc)}'}

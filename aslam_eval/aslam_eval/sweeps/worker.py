@@ -2,7 +2,8 @@
 
 Shared by the process pool and the Ray backend, so a job gives the same row either way.
 run_job's own failures come back as an outcome, never as an exception: bad input
-(ValueError) is status ERROR, any other exception CRASHED, both with the error's last line.
+(ValueError) is status ERROR, any other exception CRASHED, both with the error's line
+('ValueError: …', the last line of its traceback).
 """
 
 import contextlib
@@ -23,11 +24,15 @@ def default_runner():
     return run_job
 
 
-def last_line(exc):
-    """Return the last line of exc's traceback text ('ValueError: no such map')."""
-    lines = [s for s in ''.join(traceback.format_exception_only(type(exc), exc)).splitlines()
-             if s.strip()]
-    return lines[-1].strip() if lines else type(exc).__name__
+def error_line(exc):
+    """Return the exception's line of a traceback, on one line: 'ValueError: no such map'.
+
+    A message of several lines (a YAML parser's, with its caret) keeps its first, then ' …'.
+    """
+    lines = [s.strip() for s in str(exc).splitlines() if s.strip()]
+    if not lines:
+        return type(exc).__name__
+    return f'{type(exc).__name__}: {lines[0]}' + (' …' if len(lines) > 1 else '')
 
 
 @contextlib.contextmanager
@@ -67,10 +72,11 @@ def execute(job, runner=None):
         try:
             report = runner(dict(job))
         except ValueError as exc:
-            status, message = ERROR, last_line(exc)
+            print(f'{type(exc).__name__}: {exc}')          # the whole message, in sweep.log
+            status, message = ERROR, error_line(exc)
         except Exception as exc:  # noqa: BLE001 (any failure of one run is that run's row)
             traceback.print_exc()
-            status, message = CRASHED, last_line(exc)
+            status, message = CRASHED, error_line(exc)
     if report is not None and not isinstance(report, dict):
         report, status, message = None, CRASHED, f'run_job returned {type(report).__name__}'
     if report is not None:
