@@ -8,7 +8,8 @@ from aslam_eval import sweep
 from aslam_eval.sweeps import worker
 
 
-def test_two_jobs_as_ray_tasks(tmp_path, capsys):
+def test_two_jobs_as_ray_tasks(tmp_path, capsys, monkeypatch):
+    monkeypatch.setenv('RAY_raylet_start_wait_time_s', '120')    # slow on a loaded machine
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
     try:
         args = sweep.parse_args(['--worlds', 'small_rooms', '--strategies', 'nearest', 'paper',

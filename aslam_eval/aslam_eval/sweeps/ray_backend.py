@@ -14,6 +14,7 @@ import time
 from aslam_eval.sweeps import worker
 
 POLL_S = 1.0
+RAYLET_WAIT_S = 120
 
 
 def available():
@@ -31,9 +32,13 @@ def connect(address, num_cpus=None):
     Return True when this call started it, False when Ray was already initialised in this
     process (then that instance is used as it is, and left running).
     """
+    import os
+
     import ray
     if ray.is_initialized():
         return False
+    # a loaded machine can take longer than Ray's default 10 s to register its raylet
+    os.environ.setdefault('RAY_raylet_start_wait_time_s', str(RAYLET_WAIT_S))
     kwargs = {'log_to_driver': False, 'include_dashboard': False}
     if address == 'auto':
         if num_cpus:
