@@ -30,7 +30,7 @@ MAX_ITERATIONS = 60
 SMOKE_WORLDS = 10
 SMOKE_SIZE_M = (12, 10)
 SMOKE_STRATEGIES = ('paper', 'nearest')
-SMOKE_MAX_ITERATIONS = 6
+SMOKE_MAX_ITERATIONS = 4
 
 
 @dataclass(frozen=True)
