@@ -244,31 +244,34 @@ def run(args, specs, runner):
         print(progress.line(row), flush=True)
 
     timeout_s = args.job_timeout or None
-    interrupted = False
+    stopped = None
     previous = signal.signal(signal.SIGTERM, _stop_on_sigterm)
     t0 = time.monotonic()
     try:
-        if args.ray:
+        if args.ray and todo:
             from aslam_eval.sweeps import ray_backend
             ray_backend.run(todo, on_result, timeout_s=timeout_s, runner=runner,
                             address=args.ray, num_cpus=args.jobs, shutdown=ray_started)
-        else:
+        elif todo:
             from aslam_eval.sweeps import pool
             pool.run(todo, on_result, args.jobs or os.cpu_count() or 1, timeout_s, runner)
     except KeyboardInterrupt:
-        interrupted = True
+        stopped = 'interrupted'
+    except Exception as exc:  # noqa: BLE001 (a lost Ray cluster, a full disk: keep the rows)
+        from aslam_eval.sweeps import worker
+        stopped = f'stopped by {worker.error_line(exc)}'
     finally:
         signal.signal(signal.SIGTERM, previous)
     wall = time.monotonic() - t0
     # a second Ctrl-C while the summary is written would leave it half done
     previous_int = signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
-        return _finish(args, all_jobs, ordered(), out, pose, backend, wall, interrupted)
+        return _finish(args, all_jobs, ordered(), out, pose, backend, wall, stopped)
     finally:
         signal.signal(signal.SIGINT, previous_int)
 
 
-def _finish(args, all_jobs, final, out, pose, backend, wall, interrupted):
+def _finish(args, all_jobs, final, out, pose, backend, wall, stopped):
     """Write the results and summary, print the per-strategy table; return the exit code."""
     results.write(final, out)
     note = (f'{pose}; max_iterations {args.max_iterations}; {backend}; '
@@ -277,10 +280,10 @@ def _finish(args, all_jobs, final, out, pose, backend, wall, interrupted):
     print('\n'.join(strategy_lines(final)))
     print(f'[sweep] {note}')
     print(f'[sweep] wrote {out / "results.csv"}, {out / "results.json"}, {html_path}')
-    if interrupted:
-        print(f'[sweep] interrupted: {len(all_jobs) - len(final)} runs not finished; '
+    if stopped:
+        print(f'[sweep] {stopped}: {len(all_jobs) - len(final)} runs not finished; '
               f'continue with --resume', flush=True)
-        return 130
+        return 130 if stopped == 'interrupted' else 1
     return 0
 
 

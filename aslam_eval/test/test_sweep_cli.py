@@ -129,3 +129,21 @@ def test_ctrl_c_writes_what_finished_then_resume_completes(tmp_path, capsys):
     assert _sweep(base[:-4] + ['--seeds', '0', '1', '--out', str(out), '--resume']) == 0
     assert [r['seed'] for r in json.loads((out / 'results.json').read_text())] == [0, 1]
     assert _calls(out) == ['nearest 0', 'nearest 1', 'nearest 9']
+
+
+def test_a_failing_backend_keeps_the_finished_rows(tmp_path, capsys, monkeypatch):
+    from aslam_eval.sweeps import pool, worker
+    real_run = pool.run
+
+    def run_one_then_fail(todo, on_result, processes, timeout_s, runner):
+        real_run(todo[:1], on_result, processes, timeout_s, runner)
+        raise ConnectionError('cluster lost\ndetails')
+
+    monkeypatch.setattr(pool, 'run', run_one_then_fail)
+    out = tmp_path / 'sw'
+    assert _sweep(['--worlds', 'small_rooms', '--strategies', 'nearest', '--seeds', '0', '1',
+                   '--out', str(out)]) == 1
+    assert [r['seed'] for r in json.loads((out / 'results.json').read_text())] == [0]
+    assert '[sweep] stopped by ConnectionError: cluster lost …: 1 runs not finished' in \
+        capsys.readouterr().out
+    assert worker.error_line(ConnectionError('')) == 'ConnectionError'
