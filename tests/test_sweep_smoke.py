@@ -1,23 +1,24 @@
-"""The smoke sweep: 10 small generated worlds, real explorations, 2 jobs, under 2 minutes."""
+"""The smoke sweep: 10 small generated worlds, real explorations, 2 jobs (about 1-2 minutes).
+
+Its speed is measured by bench/bench_explore.py --smoke, not here.
+"""
 
 import json
 import pathlib
 import subprocess
 import sys
-import time
+
+import pytest
 
 from aslam_testing import executable
 
-BUDGET_S = 120
 
-
+@pytest.mark.timeout(900)
 def test_smoke_sweep_of_ten_generated_worlds(tmp_path):
     out = tmp_path / 'smoke'
     cmd = [sys.executable, str(executable('aslam_eval', 'sweep')), '--suite', 'smoke',
            '--strategies', 'nearest', '--jobs', '2', '--job-timeout', '90', '--out', str(out)]
-    t0 = time.monotonic()
-    run = subprocess.run(cmd, capture_output=True, text=True, timeout=BUDGET_S + 60)
-    wall = time.monotonic() - t0
+    run = subprocess.run(cmd, capture_output=True, text=True, timeout=840)
     assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
     rows = json.loads((out / 'results.json').read_text())
     assert len(rows) == 10 and len({r['world_label'] for r in rows}) == 10
@@ -32,5 +33,4 @@ def test_smoke_sweep_of_ten_generated_worlds(tmp_path):
     assert len(links) == 10 and all((out / link).is_file() for link in links)
     assert all((out / name).is_file() for name in ('coverage.png', 'results.csv'))
     assert '[10/10]' in run.stdout and 'ETA' in run.stdout
-    assert wall < BUDGET_S, f'smoke sweep took {wall:.0f} s'
     assert pathlib.Path(rows[0]['run_dir']).is_relative_to(out)
