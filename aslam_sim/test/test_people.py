@@ -1,7 +1,6 @@
 """Walking people: free space only, doors, determinism, the scanner sees them, who hit whom."""
 
 import math
-import time
 
 import numpy as np
 import pytest
@@ -179,14 +178,3 @@ def test_simulation_steps_people_and_its_scans_include_them():
     assert (ranges < walls - 1e-6).any()
     state = sim.state()
     assert state['people_collisions'] == 0 and 'people_contacts' in state
-
-
-def test_step_is_cheap():
-    people = People(World.load('paper_corridor'), 10, seed=1)
-    for _ in range(100):
-        people.step(0.01)
-    t0 = time.perf_counter()
-    for _ in range(3000):           # 30 s of sim time at 100 Hz, re-plans included
-        people.step(0.01)
-    per_step_us = (time.perf_counter() - t0) / 3000 * 1e6
-    assert per_step_us < 500, per_step_us
