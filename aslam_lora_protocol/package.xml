@@ -7,6 +7,7 @@
   <maintainer email="dev@aslam.invalid">aslam developers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>aslam_common</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
 
   <test_depend>python3-pytest</test_depend>

@@ -20,12 +20,12 @@ Plain asyncio in one daemon thread; no ROS.
 import asyncio
 import hmac
 import ipaddress
-import os
 import pathlib
 import re
-import stat
 import threading
 from urllib.parse import parse_qsl, urlencode, urlsplit, urlunsplit
+
+from aslam_common.private_file import PrivateFileError, read_private_file
 
 MAX_HEAD_BYTES = 16384
 HEAD_TIMEOUT_S = 10.0
@@ -37,23 +37,15 @@ BROWSER_BLOCKED_PORTS = (10080, 6697, 6669, 6668, 6667, 6666, 6665, 6566, 5061, 
                          3659, 2049, 1723, 1720, 1719)
 
 
-class TokenFileError(ValueError):
+class TokenFileError(PrivateFileError):
     """A token file that cannot be used; the message is one line naming the file."""
 
 
 def read_token_file(path):
     """Return the token in path (surrounding whitespace stripped); it must be 0600 or 0400."""
     path = pathlib.Path(path).expanduser()
-    try:
-        fd = os.open(path, os.O_RDONLY)
-    except OSError as exc:
-        raise TokenFileError(f'cannot read {path} ({exc.strerror})') from None
-    with os.fdopen(fd, 'rb') as f:
-        mode = stat.S_IMODE(os.fstat(f.fileno()).st_mode)
-        if mode not in (0o600, 0o400):
-            raise TokenFileError(f'{path} has mode {mode:04o}; a token file must be 0600 or '
-                                 f'0400 (run: chmod 600 {path})')
-        token = f.read(4096).decode('utf-8', 'replace').strip()
+    raw = read_private_file(path, 'token file', error=TokenFileError)
+    token = raw.decode('utf-8', 'replace').strip()
     if len(token) < MIN_TOKEN_CHARS:
         raise TokenFileError(f'{path} holds a token of {len(token)} characters, need >= '
                              f'{MIN_TOKEN_CHARS}')
