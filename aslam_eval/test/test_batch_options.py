@@ -77,7 +77,7 @@ def test_cli_exit_code_2_from_the_executable(tmp_path):
     (['--world', 'no_such_world'], 'no_such_world'),
     (['--world', 'small_rooms', '--seed', 'x'], '--seed'),
     (['--world', 'small_rooms', '--strategy', 'best'], 'strategy'),
-    (['--world', 'small_rooms', '--people', '2'], 'people'),
+    (['--world', 'small_rooms', '--people', '-1'], 'people'),
     (['--world', 'small_rooms', '--start', '1', '2'], '--start'),
     (['--world', 'small_rooms', '--no-such-option'], 'no-such-option'),
 ])

@@ -10,7 +10,7 @@ from aslam_tools import run_report
 JOB = {'world': 'small_rooms', 'start': None, 'strategy': 'paper', 'seed': 0,
        'max_iterations': 50}
 BATCH_FIELDS = ('wall_duration_s', 'sim_duration_s', 'real_time_factor', 'pose_source',
-                'people')
+                'people', 'people_collisions', 'people_contacts')
 # run.json fields the demo writes (aslam_bringup/demo.py Demo.run)
 DEMO_RUN_FIELDS = ('world', 'world_path', 'strategy', 'seed', 'status', 'message', 'iterations',
                    'scans_integrated', 'sim_duration_s', 'wall_duration_s', 'collisions', 'aoi',

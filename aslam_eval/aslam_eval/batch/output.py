@@ -26,6 +26,8 @@ class Recorder:
         self.path_log = ([], [])
         self.exploration_path_m = None
         self.collisions = 0
+        self.people_collisions = 0   # collisions the robot's motion made into a person
+        self.people_contacts = 0     # persons who walked into the robot
 
     def on_truth(self, t, pose):
         if self.ground_truth:
@@ -127,5 +129,6 @@ def write_outputs(run, status, message, sim_s, wall_s):
         wall_duration_s=wall_s, sim_duration_s=sim_s,
         real_time_factor=round(sim_s / wall_s, 3) if wall_s > 0 else None,
         pose_source='ground_truth' if j['ground_truth_pose'] else 'slam',
-        people=j['people'])
+        people=j['people'], people_collisions=rec.people_collisions,
+        people_contacts=rec.people_contacts)
     return run_report.write_report(out, data, report=report)

@@ -24,6 +24,7 @@ from aslam_lidar_driver.core.config import DriverConfig
 from aslam_planner.config import PlannerNodeConfig
 from aslam_planner.core.path_planner import PlannerConfig
 from aslam_sim.config import SimConfig
+from aslam_sim.people import People
 from aslam_slam.config import SlamNodeConfig, SlamParameters
 
 from . import params
@@ -32,6 +33,7 @@ from .output import Recorder, write_outputs
 from .sim import WorldSide
 from .stack import ExplorerSide, FrontierSide, PlannerSide, SlamSide, TruthSlamSide
 
+PEOPLE_SEED_OFFSET = 6   # the job seed's other streams use seed + 0..5 (sim.WorldSide)
 JOB_KEYS = ('world', 'start', 'strategy', 'seed', 'max_iterations', 'out', 'people',
             'ground_truth_pose', 'max_sim_s', 'progress')
 
@@ -70,14 +72,6 @@ def check_job(job):
         pathlib.Path(j['out']).mkdir(parents=True, exist_ok=True)
     except (OSError, TypeError) as exc:
         raise ValueError(f"out {j['out']!r}: cannot create it ({exc})") from None
-    if j['people'] > 0:
-        try:
-            import aslam_sim.people  # noqa: F401
-        except ImportError:
-            raise ValueError('people: walking people need aslam_sim.people, which this '
-                             'install does not have') from None
-        raise ValueError('people: aslam_sim.people exists but is not wired into '
-                         'explore_batch yet')
     return j
 
 
@@ -112,7 +106,12 @@ class BatchRun:
         self.sim_cfg, self.slam_node = sim, slam[SlamNodeConfig]
         self.ex_node, self.base_cfg, self.driver_cfg = ex[ExplorerNodeConfig], base, driver
         key = hashlib.sha256(f'aslam-eval-batch-{seed}'.encode()).digest()
-        self.ws = WorldSide(world, tuple(start), sim, driver, base, key, seed)
+        people = None
+        if j['people']:
+            # PeopleError is a ValueError: a world with no room for a person is bad input
+            people = People(world, j['people'], seed=seed + PEOPLE_SEED_OFFSET,
+                            avoid_xy=start[:2])
+        self.ws = WorldSide(world, tuple(start), sim, driver, base, key, seed, people)
         self.host = BaseDriverHost(self.ws.host, base, self.on_odom)
         core = slam[SlamParameters].to_core()
         if j['ground_truth_pose']:
@@ -146,7 +145,7 @@ class BatchRun:
         self.rec.on_map(msg)
 
     def scan(self):
-        ranges, angles = self.ws.lidar.scan(self.ws.body.true_pose)
+        ranges, angles = self.ws.scan()
         result, map_now = self.slam.process_scan(self.now, ranges, angles)
         self.explorer.on_scan(self.now)
         if result is None:
@@ -218,5 +217,8 @@ class BatchRun:
             k += 1
         sim_s = self.now
         wall_s = time.monotonic() - wall0
-        self.rec.collisions = self.ws.body.collisions
+        body = self.ws.body
+        self.rec.collisions = body.collisions
+        self.rec.people_collisions = body.people_collisions
+        self.rec.people_contacts = body.people_contacts
         return write_outputs(self, status, message, sim_s, wall_s)

@@ -8,6 +8,10 @@ step the host link polls, the channel delivers, the firmware runs and the body m
 LD-OEM emulator's scan is one revolution of ``angle_step_deg`` beams every ``1/motor_hz`` s of
 sim time, ranged from the true pose when the revolution ends, quantised to the USP range
 unit (1/256 m) and cut at the driver's range_max_m, as the driver publishes it.
+
+Walking people (aslam_sim.people.People, optional) step with the body as
+aslam_sim.simulation.Simulation steps them: the people first (yielding to the robot disc),
+then the body against their discs; the LiDAR sees their discs.
 """
 
 import math
@@ -52,12 +56,16 @@ class LidarModel:
         self.range_max_m = driver_cfg.range_max_m
         self.mount = tuple(laser_mount)
 
-    def scan(self, true_pose):
-        """Return (ranges float32 with inf = no return, angles) from the robot's true pose."""
+    def scan(self, true_pose, discs=None):
+        """Return (ranges float32 with inf = no return, angles) from the robot's true pose.
+
+        discs: optional (N, 3) x, y, radius of walking people, seen like walls.
+        """
         x, y, th = true_pose
         mx, my, myaw = self.mount
         c, s = math.cos(th), math.sin(th)
-        r = self.scanner.scan(x + c * mx - s * my, y + s * mx + c * my, th + myaw, self.angles)
+        r = self.scanner.scan(x + c * mx - s * my, y + s * mx + c * my, th + myaw, self.angles,
+                              discs=discs)
         finite = np.isfinite(r) & (r > 0)
         raw = np.where(finite, np.clip(np.rint(np.where(finite, r, 0.0) / USP_RANGE_UNIT_M),
                                        1, 65535), 0)
@@ -71,8 +79,10 @@ class WorldSide:
 
     dt_s = PHYSICS_DT_S
 
-    def __init__(self, world, start_pose, sim_cfg, driver_cfg, base_cfg, key, seed):
+    def __init__(self, world, start_pose, sim_cfg, driver_cfg, base_cfg, key, seed,
+                 people=None):
         p = sim_cfg
+        self.people = people     # aslam_sim.people.People or None
         self.body = RobotBody(world, start_pose, p.robot_radius_m, p.limits, p.wheel, p.slip,
                               seed=p.seed)
         self.lidar = LidarModel(world, p, driver_cfg, p.laser_mount)
@@ -106,5 +116,19 @@ class WorldSide:
         for frame in self.firmware.step(now):
             self.channel.send('base', frame, now)
 
+    def discs(self):
+        """Return the people's (N, 3) discs, or None without people."""
+        return self.people.discs() if self.people is not None else None
+
+    def scan(self):
+        """Return the LiDAR's (ranges, angles) from the body's true pose, people included."""
+        return self.lidar.scan(self.body.true_pose, self.discs())
+
     def step_body(self):
-        self.body.step(self.dt_s)
+        """Step the people (if any, yielding to the robot) and then the body against them."""
+        if self.people is None:
+            self.body.step(self.dt_s)
+            return
+        x, y, _ = self.body.true_pose
+        self.people.step(self.dt_s, robot_disc=(x, y, self.body.radius_m))
+        self.body.step(self.dt_s, self.people.discs())
