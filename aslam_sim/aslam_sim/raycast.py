@@ -7,15 +7,26 @@ flight and looks up the cell each crossing enters. The range is the distance to 
 crossing that enters a wall, so it is exact, never a sampled approximation, and no ray leaks
 through a diagonal one-cell wall. Glass cells pass a beam through with a given probability
 (the beam then continues past the whole panel); anything else stops it.
+
+Empty space is skipped first (sphere tracing): a point in a cell whose centre is e cells
+from the nearest non-free cell centre (Euclidean distance transform, cached on the world) is
+more than e - sqrt(2) cells from every non-free cell, so the beam moves on that far before
+the exact crossings are enumerated again. No crossing that enters a non-free cell lies in a
+skipped stretch, so the first one found is the one the full enumeration finds: the same
+floats (t0 + k * dt for the same k), the same hits and glass draws, a fraction of the work.
 """
 
 import math
 
 import numpy as np
+from scipy.ndimage import distance_transform_edt
 
 FREE, WALL, GLASS = 0, 1, 2
 MAX_GLASS_CROSSINGS = 4
 _EPS_M = 1e-9
+SKIP_MARGIN_CELLS = 1.5     # > sqrt(2): the two half-diagonals of the point's and the wall's cell
+SKIP_STEPS = 6              # sphere-tracing steps between two exact windows
+EXACT_WINDOW_CELLS = 8      # exact window after skipping (the hit is usually in it)
 
 
 def cell_codes(world):
@@ -28,12 +39,29 @@ def cell_codes(world):
     return codes
 
 
+def free_skip(world):
+    """Return per cell how far (m) a beam may move from any point in it, meeting no wall.
+
+    0 in non-free cells and next to them; cached on the world like cell_codes.
+    """
+    codes = cell_codes(world)
+    skip = getattr(world, '_raycast_skip', None)
+    if skip is None or skip.shape != codes.shape:
+        # outside the raster counts as wall (code_at clips onto the border): pad with it
+        free = np.pad(codes == FREE, 1, constant_values=False)
+        edt = distance_transform_edt(free)[1:-1, 1:-1]
+        skip = np.maximum(edt - SKIP_MARGIN_CELLS, 0.0) * world.resolution
+        world._raycast_skip = skip
+    return skip
+
+
 class _Rays:
     """Per-beam constants of the traversal, in cell units relative to the raster origin."""
 
-    def __init__(self, world, x, y, angles):
+    def __init__(self, world, x, y, angles, skip_empty=True):
         res = world.resolution
         self.codes = cell_codes(world)
+        self.skip = free_skip(world).ravel() if skip_empty else None
         self.flat = self.codes.ravel()
         self.h, self.w = self.codes.shape
         self.res = res
@@ -55,11 +83,20 @@ class _Rays:
         self.sx = np.where(self.c > 0, 1, -1)
         self.sy = np.where(self.s > 0, 1, -1)
 
+    def flat_index(self, ix, iy):
+        """Return the flat raster index of cells (ix, iy), clipped onto the raster (in place).
+
+        Cells outside the raster clip onto its border, which World keeps as wall (minimum
+        and maximum: the same as np.clip, without its per-call overhead).
+        """
+        np.minimum(np.maximum(ix, 0, out=ix), self.w - 1, out=ix)
+        np.minimum(np.maximum(iy, 0, out=iy), self.h - 1, out=iy)
+        iy *= self.w
+        iy += ix
+        return iy
+
     def code_at(self, ix, iy):
-        # cells outside the raster clip onto its border, which World keeps as wall
-        ix = np.clip(ix, 0, self.w - 1)
-        iy = np.clip(iy, 0, self.h - 1)
-        return self.flat[iy * self.w + ix]
+        return self.flat[self.flat_index(np.array(ix, np.int64), np.array(iy, np.int64))]
 
     def cell_of_point(self, idx, t):
         px = self.gx + self.c[idx] * t / self.res
@@ -78,6 +115,8 @@ class _Rays:
         first[stop0] = t_start[stop0]
         active = np.flatnonzero(~stop0 & (t_start < t_end))
         lo = t_start.copy()
+        if self.skip is not None and passable == FREE:
+            return self._first_stop_skipping(idx, lo, t_end, active, first)
         window = 16 * self.res
         while active.size:
             b = idx[active]
@@ -91,6 +130,40 @@ class _Rays:
             lo[active] = hi
             active = active[~found & (hi < t_end[active])]
             window = min(window * 2, 256 * self.res)
+        return first
+
+    def _first_stop_skipping(self, idx, lo, t_end, active, first):
+        """first_stop's search for FREE: skip empty space, then exact windows, repeat."""
+        skip, res = self.skip, self.res
+        window = EXACT_WINDOW_CELLS * res
+        while active.size:
+            # sphere tracing: only beams that still move take another step
+            moving = active
+            for _ in range(SKIP_STEPS):
+                b = idx[moving]
+                t = lo[moving]
+                ix = np.floor(self.gx + self.c[b] * (t / res)).astype(np.int64)
+                iy = np.floor(self.gy + self.s[b] * (t / res)).astype(np.int64)
+                step = skip[self.flat_index(ix, iy)]
+                go = step > 0.0
+                moving = moving[go]
+                if not moving.size:
+                    break
+                lo[moving] = np.minimum(t[go] + step[go], t_end[moving])
+            active = active[lo[active] < t_end[active]]   # free up to the end: no hit
+            if not active.size:
+                break
+            b = idx[active]
+            hi = np.minimum(lo[active] + window, t_end[active])
+            n = int(math.ceil(window / res)) + 2
+            t_hit = np.minimum(
+                self._crossings(b, lo[active], hi, n, self.tx0, self.dtx, True, FREE),
+                self._crossings(b, lo[active], hi, n, self.ty0, self.dty, False, FREE))
+            found = np.isfinite(t_hit)
+            first[active[found]] = t_hit[found]
+            lo[active] = hi
+            active = active[~found & (hi < t_end[active])]
+            window = min(window * 2, 256 * res)
         return first
 
     def _crossings(self, b, lo, hi, n, t0, dt, along_x, passable):
@@ -112,7 +185,7 @@ class _Rays:
             iy = np.where(self.sy[b][:, None] > 0, line, line - 1)
             ix = np.floor(self.gx + self.c[b][:, None] * np.where(valid, t, 0.0) / self.res)
             ix = ix.astype(np.int64)
-        stop = valid & (self.code_at(ix, iy) != passable)
+        stop = valid & (self.flat[self.flat_index(ix, iy)] != passable)   # fresh ix, iy
         any_stop = stop.any(axis=1)
         out = np.full(b.size, np.inf)
         j = np.argmax(stop, axis=1)
@@ -120,14 +193,16 @@ class _Rays:
         return out
 
 
-def cast_rays(world, x, y, world_angles_rad, max_range_m, glass_transmit_prob=0.0, rng=None):
+def cast_rays(world, x, y, world_angles_rad, max_range_m, glass_transmit_prob=0.0, rng=None,
+              skip_empty=True):
     """Return the distance (m) to the first wall along each world-frame angle, inf if none.
 
     A ray that meets glass passes through it with glass_transmit_prob (drawn from rng per
     crossing, at most MAX_GLASS_CROSSINGS times) and otherwise returns from the glass.
+    skip_empty=False enumerates every crossing (the previous implementation, for checks).
     """
     angles = np.asarray(world_angles_rad, dtype=np.float64).ravel()
-    rays = _Rays(world, float(x), float(y), angles)
+    rays = _Rays(world, float(x), float(y), angles, skip_empty)
     all_idx = np.arange(angles.size)
     t_end = np.full(angles.size, float(max_range_m))
     ranges = rays.first_stop(all_idx, np.zeros(angles.size), t_end, FREE)
