@@ -8,24 +8,26 @@ crossing that enters a wall, so it is exact, never a sampled approximation, and 
 through a diagonal one-cell wall. Glass cells pass a beam through with a given probability
 (the beam then continues past the whole panel); anything else stops it.
 
-Empty space is skipped first (sphere tracing): a point in a cell whose centre is e cells
-from the nearest non-free cell centre (Euclidean distance transform, cached on the world) is
-more than e - sqrt(2) cells from every non-free cell, so the beam moves on that far before
-the exact crossings are enumerated again. No crossing that enters a non-free cell lies in a
-skipped stretch, so the first one found is the one the full enumeration finds: the same
-floats (t0 + k * dt for the same k), the same hits and glass draws, a fraction of the work.
+Empty space is skipped first (sphere tracing): a point in a cell whose square is e cells
+from the nearest non-free cell's square (a Euclidean distance transform, cached on the
+world) can move on almost e cells before the exact crossings are enumerated again (a window
+of EXACT_WINDOW_CELLS, growing). No crossing that enters a non-free cell lies in a skipped
+stretch, so the first one found is the one the full enumeration finds: the same floats
+(t0 + k * dt for the same k), the same hits and glass draws, for a fraction of the work.
 """
 
 import math
 
 import numpy as np
-from scipy.ndimage import distance_transform_edt
+from scipy.ndimage import binary_dilation, distance_transform_edt
 
 FREE, WALL, GLASS = 0, 1, 2
 MAX_GLASS_CROSSINGS = 4
 _EPS_M = 1e-9
-SKIP_MARGIN_CELLS = 1.5     # > sqrt(2): the two half-diagonals of the point's and the wall's cell
+SKIP_MARGIN_CELLS = 0.05    # kept clear of the exact square distance (float rounding)
 SKIP_STEPS = 6              # sphere-tracing steps between two exact windows
+SKIP_ROUNDS = 100
+WINDOW_GROWTH = 2
 EXACT_WINDOW_CELLS = 8      # exact window after skipping (the hit is usually in it)
 
 
@@ -42,14 +44,19 @@ def cell_codes(world):
 def free_skip(world):
     """Return per cell how far (m) a beam may move from any point in it, meeting no wall.
 
-    0 in non-free cells and next to them; cached on the world like cell_codes.
+    The distance between the cell's square and the nearest non-free cell's square: a
+    non-free cell dx, dy cells away is hypot(max(|dx| - 1, 0), max(|dy| - 1, 0)) cells off,
+    which is the centre distance to the non-free cells grown by one cell (3 x 3), less
+    SKIP_MARGIN_CELLS for rounding. 0 in non-free cells and next to them; cached on the
+    world like cell_codes.
     """
     codes = cell_codes(world)
     skip = getattr(world, '_raycast_skip', None)
     if skip is None or skip.shape != codes.shape:
         # outside the raster counts as wall (code_at clips onto the border): pad with it
-        free = np.pad(codes == FREE, 1, constant_values=False)
-        edt = distance_transform_edt(free)[1:-1, 1:-1]
+        blocked = np.pad(codes != FREE, 2, constant_values=True)
+        grown = binary_dilation(blocked, np.ones((3, 3), bool))
+        edt = distance_transform_edt(~grown)[2:-2, 2:-2]
         skip = np.maximum(edt - SKIP_MARGIN_CELLS, 0.0) * world.resolution
         world._raycast_skip = skip
     return skip
@@ -136,20 +143,20 @@ class _Rays:
         """first_stop's search for FREE: skip empty space, then exact windows, repeat."""
         skip, res = self.skip, self.res
         window = EXACT_WINDOW_CELLS * res
+        rounds = 0
+        gx, gy = self.gx, self.gy
         while active.size:
-            # sphere tracing: only beams that still move take another step
-            moving = active
-            for _ in range(SKIP_STEPS):
-                b = idx[moving]
-                t = lo[moving]
-                ix = np.floor(self.gx + self.c[b] * (t / res)).astype(np.int64)
-                iy = np.floor(self.gy + self.s[b] * (t / res)).astype(np.int64)
-                step = skip[self.flat_index(ix, iy)]
-                go = step > 0.0
-                moving = moving[go]
-                if not moving.size:
-                    break
-                lo[moving] = np.minimum(t[go] + step[go], t_end[moving])
+            if rounds < SKIP_ROUNDS:
+                # sphere tracing, SKIP_STEPS steps of every beam in flight (0 at a wall)
+                b = idx[active]
+                cx, sy = self.c[b] / res, self.s[b] / res
+                t, te = lo[active], t_end[active]
+                for _ in range(SKIP_STEPS):
+                    ix = np.floor(cx * t + gx).astype(np.int64)
+                    iy = np.floor(sy * t + gy).astype(np.int64)
+                    t = np.minimum(t + skip[self.flat_index(ix, iy)], te)
+                lo[active] = t
+            rounds += 1
             active = active[lo[active] < t_end[active]]   # free up to the end: no hit
             if not active.size:
                 break
@@ -163,7 +170,7 @@ class _Rays:
             first[active[found]] = t_hit[found]
             lo[active] = hi
             active = active[~found & (hi < t_end[active])]
-            window = min(window * 2, 256 * res)
+            window = min(window * WINDOW_GROWTH, 256 * res)
         return first
 
     def _crossings(self, b, lo, hi, n, t0, dt, along_x, passable):

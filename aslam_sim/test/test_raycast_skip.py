@@ -105,10 +105,12 @@ def test_skip_map_is_zero_at_walls_and_conservative():
     skip = free_skip(world)
     assert skip.shape == world.occupied.shape
     assert (skip[world.occupied] == 0).all()
-    # no wall cell lies within skip of a free cell's centre plus its half diagonal
-    walls = np.argwhere(world.occupied) * world.resolution
+    # skip is less than the distance between the cell's square and every wall cell's square
+    walls = np.argwhere(world.occupied)
     rng = np.random.default_rng(0)
-    for iy, ix in np.argwhere(skip > 0)[rng.integers((skip > 0).sum(), size=200)]:
-        d = np.hypot(*(walls - np.array([iy, ix]) * world.resolution).T).min()
-        assert skip[iy, ix] < d - math.sqrt(2) * world.resolution + 1e-12
+    for iy, ix in np.argwhere(skip > 0)[rng.integers((skip > 0).sum(), size=300)]:
+        gap = np.maximum(np.abs(walls - (iy, ix)) - 1, 0)
+        d = np.hypot(gap[:, 0], gap[:, 1]).min() * world.resolution
+        assert skip[iy, ix] < d
+        assert skip[iy, ix] > d - 0.1 * world.resolution      # and not much less
     assert skip.max() > 0
