@@ -79,8 +79,22 @@ def sample_polyline(path, step_m):
     return np.concatenate(pieces)
 
 
+def _clearance_near(grid, resolution, cells, reach_m):
+    """Return (clearance, (y0, x0)): clearance_m of the crop of grid around cells (in it).
+
+    The crop holds every cell within reach_m of a cell, so each clearance there below
+    reach_m is the whole grid's (its nearest occupied cell is in the crop: the same cell
+    offset, the same float), and one at or above it is so in the whole grid too. The
+    distance transform of a crop around the path instead of the whole map, every map.
+    """
+    m = int(np.ceil(reach_m / resolution)) + 1
+    y0, x0 = np.maximum(cells.min(axis=0) - m, 0)
+    y1, x1 = np.minimum(cells.max(axis=0) + m + 1, grid.shape)
+    return clearance_m(grid[y0:y1, x0:x1], resolution), (int(y0), int(x0))
+
+
 def first_blocked_point(path_xy, robot_xy, data, resolution, origin_xy, lethal_radius_m,
-                        occupied_thresh=65, free_thresh=25):
+                        occupied_thresh=65, free_thresh=25, crop=True):
     """Return the first (x, y) of the remaining path on a lethal cell, or None when clear.
 
     ``data`` is an OccupancyGrid array (H, W) of -1 / 0..100. The remaining path (from the
@@ -88,26 +102,40 @@ def first_blocked_point(path_xy, robot_xy, data, resolution, origin_xy, lethal_r
     lethal. Lethal samples at the start of the remaining path (the robot is already in the
     inflation there: a new plan would start in it too) count only where they come nearer a
     wall than the robot is now; after the first clear sample every lethal one counts.
+    crop: the distance map only around the path and the robot (_clearance_near; the same
+    answer, False maps the whole grid).
     """
     path = remaining_path(path_xy, robot_xy)
     if len(path) == 0:
         return None
     grid = ternary_grid(data, occupied_thresh, free_thresh)
     geometry = GridGeometry(float(resolution), tuple(origin_xy), grid.shape)
-    clearance = clearance_m(grid, geometry.resolution)
     points = sample_polyline(path, 0.5 * geometry.resolution)
     cells = geometry.world_to_cell(points)
     inside = geometry.contains(cells)
+    robot_cell = None
+    if robot_xy is not None:
+        robot_cell = geometry.world_to_cell(np.asarray(robot_xy, float).reshape(1, 2))
+        if not geometry.contains(robot_cell)[0]:
+            robot_cell = None
+    used = np.concatenate([cells[inside]] + ([robot_cell] if robot_cell is not None else []))
+    corner = np.zeros(2, np.int64)
+    if crop and len(used):
+        # clearances are compared with lethal_radius_m and (inside it) with the robot's
+        # less DEEPER_M: exact below lethal_radius_m + DEEPER_M is enough
+        clearance, corner = _clearance_near(grid, geometry.resolution, used,
+                                            lethal_radius_m + DEEPER_M)
+    else:
+        clearance = clearance_m(grid, geometry.resolution)
     near = np.full(len(points), np.inf, np.float32)       # clearance of each sample [m]
-    near[inside] = clearance[cells[inside, 0], cells[inside, 1]]
+    near[inside] = clearance[cells[inside, 0] - corner[0], cells[inside, 1] - corner[1]]
     hit = (near < lethal_radius_m) | (near <= 0.0)       # or on an occupied cell
     clear = np.flatnonzero(~hit)
     start = clear[0] if len(clear) else len(points)       # the robot's own inflated run
     robot_near = np.inf
-    if robot_xy is not None:
-        robot_cell = geometry.world_to_cell(np.asarray(robot_xy, float).reshape(1, 2))
-        if geometry.contains(robot_cell)[0]:
-            robot_near = float(clearance[robot_cell[0, 0], robot_cell[0, 1]])
+    if robot_cell is not None:
+        robot_near = float(clearance[robot_cell[0, 0] - corner[0],
+                                     robot_cell[0, 1] - corner[1]])
     deeper = np.flatnonzero(hit[:start] & (near[:start] < robot_near - DEEPER_M))
     if len(deeper):
         return tuple(float(v) for v in points[deeper[0]])
