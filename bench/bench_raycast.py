@@ -1,8 +1,15 @@
-"""Ray-casting throughput: vectorised grid traversal vs a naive per-beam Python loop.
+"""Ray-casting time per scan: naive per-beam loop vs the full crossing enumeration vs skipping.
 
-Both cast the same 720-beam, 12 m scans from the same random poses in paper_corridor (and a
-real map), measured in this run; the table also checks that they agree beam for beam.
-Target: >= 200 scans/s on one core (10x a 20 Hz device). Run: python bench/bench_raycast.py
+Three implementations cast the same 720-beam, 30 m scans (explore_batch's LiDAR: the sim's
+scan_range_max_m) from the same random poses in the built-in worlds, a generated office and
+a real map: ``cast_rays_naive`` (a per-beam Python loop, no glass), ``cast_rays(...,
+skip_empty=False)`` (the previous implementation: every x / y line crossing enumerated) and
+``cast_rays`` (empty space skipped on the distance transform first). Times are CPU time per
+scan (robust on a shared machine). The table checks the results beam for beam: new vs previous
+with glass on (same hits, max |range difference|, same glass draws: the generators end in the
+same state) and new vs naive (no glass: naive is the reference traversal).
+
+    python bench/bench_raycast.py [--scans 200] [--naive-scans 5]
 """
 
 import argparse
@@ -13,12 +20,13 @@ import time
 import numpy as np
 from results import write as write_results
 
-from aslam_sim.raycast import Scanner, cast_rays, cast_rays_naive
+from aslam_sim.raycast import cast_rays, cast_rays_naive
 from aslam_sim.world import World
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 N_BEAMS = 720
-RANGE_M = 12.0
+RANGE_M = 30.0
+GLASS_P = 0.5
 
 
 def random_poses(world, n, seed):
@@ -30,16 +38,21 @@ def random_poses(world, n, seed):
     return list(zip(xs + jitter[0], ys + jitter[1], rng.uniform(-math.pi, math.pi, n)))
 
 
-def scans_per_s(cast, world, poses, angles):
-    t0 = time.perf_counter()
-    out = [cast(world, x, y, angles + yaw, RANGE_M) for x, y, yaw in poses]
-    return len(poses) / (time.perf_counter() - t0), out
+def timed(cast, poses, angles):
+    """Return (CPU ms per scan, [ranges], end states of the per-pose generators)."""
+    out, states = [], []
+    t0 = time.process_time()
+    for i, (x, y, yaw) in enumerate(poses):
+        rng = np.random.default_rng(i)
+        out.append(cast(x, y, angles + yaw, rng))
+        states.append(rng.random())
+    return (time.process_time() - t0) * 1e3 / len(poses), out, states
 
 
-def agreement(fast, slow):
+def agreement(a_list, b_list):
     """Return (share of beams with the same hit / no-hit, max |difference| of hits in m)."""
     same, total, worst = 0, 0, 0.0
-    for a, b in zip(fast, slow):
+    for a, b in zip(a_list, b_list):
         fa, fb = np.isfinite(a), np.isfinite(b)
         same += int((fa == fb).sum())
         total += a.size
@@ -49,47 +62,74 @@ def agreement(fast, slow):
     return same / total, worst
 
 
+def worlds():
+    out = [World.load('paper_corridor'), World.load('small_rooms')]
+    try:
+        from aslam_eval.worldgen import generate
+    except ImportError:
+        pass
+    else:
+        out.append(generate('office', 0))
+    warehouse = ROOT.parent / 'shared' / 'data' / 'maps' / 'warehouse.yaml'
+    if warehouse.is_file():
+        out.append(World.load(warehouse))
+    return out
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument('--scans', type=int, default=200, help='vectorised scans per world')
+    parser.add_argument('--scans', type=int, default=200, help='scans per world')
     parser.add_argument('--naive-scans', type=int, default=5, help='naive scans per world')
     args = parser.parse_args()
     angles = -math.pi + np.arange(N_BEAMS) * (2 * math.pi / N_BEAMS)
-    worlds = [World.builtin('paper_corridor')]
-    warehouse = ROOT.parent / 'shared' / 'data' / 'maps' / 'warehouse.yaml'
-    if warehouse.is_file():
-        worlds.append(World.load(warehouse))
     rows = []
-    for world in worlds:
+    for world in worlds():
         poses = random_poses(world, args.scans, seed=1)
-        cast_rays(world, *poses[0][:2], angles, RANGE_M)           # warm the code cache
-        fast_rate, fast = scans_per_s(cast_rays, world, poses, angles)
-        slow_rate, slow = scans_per_s(cast_rays_naive, world, poses[:args.naive_scans], angles)
-        same, worst = agreement(fast[:args.naive_scans], slow)
-        rows.append((world.name, 'naive per-beam loop (baseline)', slow_rate, '', ''))
-        rows.append((world.name, 'vectorised traversal', fast_rate,
-                     f'{fast_rate / slow_rate:.0f}x', f'{same:.4%} / {worst:.1e} m'))
-        scanner = Scanner(world, n_beams=N_BEAMS, range_max_m=RANGE_M, noise_std_m=0.01,
-                          dropout_prob=0.01, glass_transmit_prob=0.5, seed=2)
-        t0 = time.perf_counter()
-        for x, y, yaw in poses:
-            scanner.scan(x, y, yaw)
-        rows.append((world.name, 'Scanner.scan (noise, dropout, glass)',
-                     len(poses) / (time.perf_counter() - t0), '', ''))
-    print(f'ray casting: {N_BEAMS} beams/scan, {RANGE_M:g} m range, one core '
-          f'(target >= 200 scans/s)')
-    header = ('world', 'method', 'scans/s', 'speed-up', 'agree (hit/no-hit, max diff)')
-    widths = (16, 38, 10, 9, 28)
-    print('  '.join(h.ljust(w) for h, w in zip(header, widths)))
-    print('  '.join('-' * w for w in widths))
-    for name, method, rate, speedup, agree in rows:
-        print('  '.join([name.ljust(widths[0]), method.ljust(widths[1]),
-                         f'{rate:10.1f}', speedup.rjust(widths[3]), agree]))
-    write_results('bench_raycast', [dict(zip(header, (n, m, round(r, 1), s, a)))
-                                    for n, m, r, s, a in rows],
-                  baseline={'naive per-beam loop': 'cast_rays_naive, same poses, same run'},
-                  notes=f'{N_BEAMS} beams per scan, {RANGE_M:g} m range, one core; '
-                        'target >= 200 scans/s.')
+        cast_rays(world, *poses[0][:2], angles, RANGE_M)           # the cached maps
+
+        def new(x, y, a, rng, glass=GLASS_P, world=world):
+            return cast_rays(world, x, y, a, RANGE_M, glass, rng)
+
+        def previous(x, y, a, rng, world=world):
+            return cast_rays(world, x, y, a, RANGE_M, GLASS_P, rng, skip_empty=False)
+
+        def naive_cast(x, y, a, rng, world=world):
+            return cast_rays_naive(world, x, y, a, RANGE_M)
+
+        naive_ms, naive, _ = timed(naive_cast, poses[:args.naive_scans], angles)
+        prev_ms, prev, prev_states = timed(previous, poses, angles)
+        new_ms, fast, new_states = timed(new, poses, angles)
+        same, worst = agreement(fast, prev)
+        _, no_glass, _ = timed(lambda x, y, a, rng: new(x, y, a, rng, 0.0),
+                               poses[:args.naive_scans], angles)
+        same_n, worst_n = agreement(no_glass, naive)
+        draws = 'same' if new_states == prev_states else 'DIFFERENT'
+        name = world.name
+        rows.append({'world': name, 'method': 'naive per-beam loop', 'ms/scan': round(naive_ms, 2),
+                     'speed-up': '', 'agree': ''})
+        rows.append({'world': name, 'method': 'previous: every crossing',
+                     'ms/scan': round(prev_ms, 2), 'speed-up': f'{naive_ms / prev_ms:.0f}x',
+                     'agree': ''})
+        rows.append({'world': name, 'method': 'new: skip empty space',
+                     'ms/scan': round(new_ms, 2),
+                     'speed-up': f'{prev_ms / new_ms:.2f}x vs previous',
+                     'agree': f'vs previous {same:.4%} / {worst:.1e} m, draws {draws}; '
+                              f'vs naive {same_n:.4%} / {worst_n:.1e} m'})
+    print(f'ray casting: {N_BEAMS} beams/scan, {RANGE_M:g} m range, glass p {GLASS_P}, one '
+          'core, CPU ms per scan')
+    keys = list(rows[0])
+    widths = {k: max(len(k), *(len(str(r[k])) for r in rows)) for k in keys}
+    print('  '.join(k.ljust(widths[k]) for k in keys))
+    for r in rows:
+        print('  '.join(str(r[k]).ljust(widths[k]) for k in keys))
+    write_results('bench_raycast', rows,
+                  baseline={'previous': 'cast_rays(skip_empty=False), same poses, same run',
+                            'naive': 'cast_rays_naive, first poses, same run'},
+                  notes=f'{N_BEAMS} beams per scan, {RANGE_M:g} m range, glass transmission '
+                        f'{GLASS_P}, CPU time on one core; agree = share of beams with the '
+                        'same hit / no-hit, max |range difference| of hits. "previous" runs '
+                        "with this commit's cheaper cell clipping (np.clip had ~15 % of a "
+                        'scan), so it is a little faster than the code before it.')
 
 
 if __name__ == '__main__':
