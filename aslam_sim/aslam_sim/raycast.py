@@ -7,15 +7,28 @@ flight and looks up the cell each crossing enters. The range is the distance to 
 crossing that enters a wall, so it is exact, never a sampled approximation, and no ray leaks
 through a diagonal one-cell wall. Glass cells pass a beam through with a given probability
 (the beam then continues past the whole panel); anything else stops it.
+
+Empty space is skipped first (sphere tracing): a point in a cell whose square is e cells
+from the nearest non-free cell's square (a Euclidean distance transform, cached on the
+world) can move on almost e cells before the exact crossings are enumerated again (a window
+of EXACT_WINDOW_CELLS, growing). No crossing that enters a non-free cell lies in a skipped
+stretch, so the first one found is the one the full enumeration finds: the same floats
+(t0 + k * dt for the same k), the same hits and glass draws, for a fraction of the work.
 """
 
 import math
 
 import numpy as np
+from scipy.ndimage import binary_dilation, distance_transform_edt
 
 FREE, WALL, GLASS = 0, 1, 2
 MAX_GLASS_CROSSINGS = 4
 _EPS_M = 1e-9
+SKIP_MARGIN_CELLS = 0.05    # kept clear of the exact square distance (float rounding)
+SKIP_STEPS = 6              # sphere-tracing steps between two exact windows
+SKIP_ROUNDS = 100
+WINDOW_GROWTH = 2
+EXACT_WINDOW_CELLS = 8      # exact window after skipping (the hit is usually in it)
 
 
 def cell_codes(world):
@@ -28,12 +41,34 @@ def cell_codes(world):
     return codes
 
 
+def free_skip(world):
+    """Return per cell how far (m) a beam may move from any point in it, meeting no wall.
+
+    The distance between the cell's square and the nearest non-free cell's square: a
+    non-free cell dx, dy cells away is hypot(max(|dx| - 1, 0), max(|dy| - 1, 0)) cells off,
+    which is the centre distance to the non-free cells grown by one cell (3 x 3), less
+    SKIP_MARGIN_CELLS for rounding. 0 in non-free cells and next to them; cached on the
+    world like cell_codes.
+    """
+    codes = cell_codes(world)
+    skip = getattr(world, '_raycast_skip', None)
+    if skip is None or skip.shape != codes.shape:
+        # outside the raster counts as wall (code_at clips onto the border): pad with it
+        blocked = np.pad(codes != FREE, 2, constant_values=True)
+        grown = binary_dilation(blocked, np.ones((3, 3), bool))
+        edt = distance_transform_edt(~grown)[2:-2, 2:-2]
+        skip = np.maximum(edt - SKIP_MARGIN_CELLS, 0.0) * world.resolution
+        world._raycast_skip = skip
+    return skip
+
+
 class _Rays:
     """Per-beam constants of the traversal, in cell units relative to the raster origin."""
 
-    def __init__(self, world, x, y, angles):
+    def __init__(self, world, x, y, angles, skip_empty=True):
         res = world.resolution
         self.codes = cell_codes(world)
+        self.skip = free_skip(world).ravel() if skip_empty else None
         self.flat = self.codes.ravel()
         self.h, self.w = self.codes.shape
         self.res = res
@@ -55,11 +90,20 @@ class _Rays:
         self.sx = np.where(self.c > 0, 1, -1)
         self.sy = np.where(self.s > 0, 1, -1)
 
+    def flat_index(self, ix, iy):
+        """Return the flat raster index of cells (ix, iy), clipped onto the raster (in place).
+
+        Cells outside the raster clip onto its border, which World keeps as wall (minimum
+        and maximum: the same as np.clip, without its per-call overhead).
+        """
+        np.minimum(np.maximum(ix, 0, out=ix), self.w - 1, out=ix)
+        np.minimum(np.maximum(iy, 0, out=iy), self.h - 1, out=iy)
+        iy *= self.w
+        iy += ix
+        return iy
+
     def code_at(self, ix, iy):
-        # cells outside the raster clip onto its border, which World keeps as wall
-        ix = np.clip(ix, 0, self.w - 1)
-        iy = np.clip(iy, 0, self.h - 1)
-        return self.flat[iy * self.w + ix]
+        return self.flat[self.flat_index(np.array(ix, np.int64), np.array(iy, np.int64))]
 
     def cell_of_point(self, idx, t):
         px = self.gx + self.c[idx] * t / self.res
@@ -78,6 +122,8 @@ class _Rays:
         first[stop0] = t_start[stop0]
         active = np.flatnonzero(~stop0 & (t_start < t_end))
         lo = t_start.copy()
+        if self.skip is not None and passable == FREE:
+            return self._first_stop_skipping(idx, lo, t_end, active, first)
         window = 16 * self.res
         while active.size:
             b = idx[active]
@@ -91,6 +137,40 @@ class _Rays:
             lo[active] = hi
             active = active[~found & (hi < t_end[active])]
             window = min(window * 2, 256 * self.res)
+        return first
+
+    def _first_stop_skipping(self, idx, lo, t_end, active, first):
+        """first_stop's search for FREE: skip empty space, then exact windows, repeat."""
+        skip, res = self.skip, self.res
+        window = EXACT_WINDOW_CELLS * res
+        rounds = 0
+        gx, gy = self.gx, self.gy
+        while active.size:
+            if rounds < SKIP_ROUNDS:
+                # sphere tracing, SKIP_STEPS steps of every beam in flight (0 at a wall)
+                b = idx[active]
+                cx, sy = self.c[b] / res, self.s[b] / res
+                t, te = lo[active], t_end[active]
+                for _ in range(SKIP_STEPS):
+                    ix = np.floor(cx * t + gx).astype(np.int64)
+                    iy = np.floor(sy * t + gy).astype(np.int64)
+                    t = np.minimum(t + skip[self.flat_index(ix, iy)], te)
+                lo[active] = t
+            rounds += 1
+            active = active[lo[active] < t_end[active]]   # free up to the end: no hit
+            if not active.size:
+                break
+            b = idx[active]
+            hi = np.minimum(lo[active] + window, t_end[active])
+            n = int(math.ceil(window / res)) + 2
+            t_hit = np.minimum(
+                self._crossings(b, lo[active], hi, n, self.tx0, self.dtx, True, FREE),
+                self._crossings(b, lo[active], hi, n, self.ty0, self.dty, False, FREE))
+            found = np.isfinite(t_hit)
+            first[active[found]] = t_hit[found]
+            lo[active] = hi
+            active = active[~found & (hi < t_end[active])]
+            window = min(window * WINDOW_GROWTH, 256 * res)
         return first
 
     def _crossings(self, b, lo, hi, n, t0, dt, along_x, passable):
@@ -112,7 +192,7 @@ class _Rays:
             iy = np.where(self.sy[b][:, None] > 0, line, line - 1)
             ix = np.floor(self.gx + self.c[b][:, None] * np.where(valid, t, 0.0) / self.res)
             ix = ix.astype(np.int64)
-        stop = valid & (self.code_at(ix, iy) != passable)
+        stop = valid & (self.flat[self.flat_index(ix, iy)] != passable)   # fresh ix, iy
         any_stop = stop.any(axis=1)
         out = np.full(b.size, np.inf)
         j = np.argmax(stop, axis=1)
@@ -120,14 +200,16 @@ class _Rays:
         return out
 
 
-def cast_rays(world, x, y, world_angles_rad, max_range_m, glass_transmit_prob=0.0, rng=None):
+def cast_rays(world, x, y, world_angles_rad, max_range_m, glass_transmit_prob=0.0, rng=None,
+              skip_empty=True):
     """Return the distance (m) to the first wall along each world-frame angle, inf if none.
 
     A ray that meets glass passes through it with glass_transmit_prob (drawn from rng per
     crossing, at most MAX_GLASS_CROSSINGS times) and otherwise returns from the glass.
+    skip_empty=False enumerates every crossing (the previous implementation, for checks).
     """
     angles = np.asarray(world_angles_rad, dtype=np.float64).ravel()
-    rays = _Rays(world, float(x), float(y), angles)
+    rays = _Rays(world, float(x), float(y), angles, skip_empty)
     all_idx = np.arange(angles.size)
     t_end = np.full(angles.size, float(max_range_m))
     ranges = rays.first_stop(all_idx, np.zeros(angles.size), t_end, FREE)
