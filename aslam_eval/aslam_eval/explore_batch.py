@@ -24,7 +24,7 @@ def parse_args(argv):
     p.add_argument('--start', nargs=3, type=float, metavar=('X', 'Y', 'YAW'),
                    help="start pose (default: the world's own, as the demo picks it)")
     p.add_argument('--strategy', default='paper',
-                   help='goal selection: paper | nearest | explore_lite | info_gain')
+                   help='goal selection: paper | nearest | explore_lite | info_gain | aslam')
     p.add_argument('--seed', type=int, default=0, help='seed of the simulator and k-means')
     p.add_argument('--max-iterations', type=int, default=50, help="the paper's k (default 50)")
     p.add_argument('--out', required=True, help='output directory')

@@ -5,7 +5,7 @@ explorer:
   ros__parameters:
     # goals dispatched before returning home (the paper's k); a change applies to the running exploration too (>= 1)
     max_iterations: 50
-    # goal-selection strategy passed to the frontier node; a change applies to the next SelectGoal of the running exploration too (one of paper, nearest, explore_lite, info_gain)
+    # goal-selection strategy passed to the frontier node; a change applies to the next SelectGoal of the running exploration too (one of paper, nearest, explore_lite, info_gain, aslam)
     strategy: paper
     # robot pose (SLAM) this close to the goal counts as arrived (m; > 0)
     arrival_tolerance_m: 0.3

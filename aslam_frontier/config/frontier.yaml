@@ -3,7 +3,7 @@
 # (see aslam_bringup/config/).
 frontier:
   ros__parameters:
-    # default strategy (a request may name another) (one of paper, nearest, explore_lite, info_gain)
+    # default strategy (a request may name another) (one of paper, nearest, explore_lite, info_gain, aslam)
     strategy: paper
     # number of k-means++ clusters (fewer candidates: one cluster each) (>= 1)
     k: 7
@@ -41,10 +41,12 @@ frontier:
     potential_scale: 3.0
     # explore_lite: weight of the frontier size (1/m; >= 0)
     gain_scale: 1.0
-    # info_gain: sensor range counted for unknown cells (m; >= 0)
+    # info_gain and aslam: sensor range counted for unknown cells (m; >= 0)
     info_radius_m: 3.0
-    # info_gain: path-length decay (1/m; >= 0)
+    # info_gain and aslam: path-length decay (1/m; >= 0)
     info_lambda: 0.2
+    # aslam: clusters in the look-ahead tour (the most information x path-length decay; every order tried) (range [1, 5])
+    tour_k: 4
     # robot radius (the robot YAML sets it for every node) (m; >= 0)
     robot_radius_m: 0.25
     # clearance margin added to robot_radius_m (the robot YAML sets it for every node) (m; >= 0)

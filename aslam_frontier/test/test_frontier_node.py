@@ -132,7 +132,8 @@ def test_strategy_is_applied_at_runtime_and_bad_sets_are_refused(processes, clie
     assert params.set_one('strategy', 'nearest').successful
     assert call(client, request()).frontiers.strategy == 'nearest'
     for name, value, reason in (
-            ('strategy', 'bogus', "'bogus' is not one of paper, nearest, explore_lite, info_gain"),
+            ('strategy', 'bogus',
+             "'bogus' is not one of paper, nearest, explore_lite, info_gain, aslam"),
             ('k', 3, 'read-only'),
             ('robot_radius_m', 0.3, 'read-only'),
             ('use_sim_time', True, 'only be set at start-up')):

@@ -28,7 +28,7 @@ def world():
     return g
 
 
-@pytest.mark.parametrize('strategy', ['paper', 'nearest', 'explore_lite', 'info_gain'])
+@pytest.mark.parametrize('strategy', ['paper', 'nearest', 'explore_lite', 'info_gain', 'aslam'])
 def test_every_strategy_returns_a_reachable_candidate(strategy):
     result = select_goal(world(), RES, (0.0, 0.0), (3.5, 1.0),
                          config=SelectionConfig(strategy=strategy))

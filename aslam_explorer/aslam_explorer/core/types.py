@@ -102,7 +102,7 @@ class FollowCode(enum.IntEnum):
 GOAL_FAULT_CODES = frozenset({FollowCode.BLOCKED, FollowCode.TIMEOUT})
 
 
-STRATEGIES = ('paper', 'nearest', 'explore_lite', 'info_gain')   # aslam_frontier's
+STRATEGIES = ('paper', 'nearest', 'explore_lite', 'info_gain', 'aslam')   # aslam_frontier's
 @dataclass(frozen=True)
 class ExplorerConfig:
     """Tuning of the loop; times are ROS time (simulated seconds in simulation)."""

@@ -91,9 +91,14 @@ class SelectionConfig:
                                    low=0.0)
     gain_scale: float = param(1.0, 'explore_lite: weight of the frontier size', unit='1/m',
                               low=0.0)
-    info_radius_m: float = param(3.0, 'info_gain: sensor range counted for unknown cells',
+    info_radius_m: float = param(3.0, 'info_gain and aslam: sensor range counted for unknown '
+                                 'cells',
                                  unit='m', low=0.0)
-    info_lambda: float = param(0.2, 'info_gain: path-length decay', unit='1/m', low=0.0)
+    info_lambda: float = param(0.2, 'info_gain and aslam: path-length decay', unit='1/m',
+                               low=0.0)
+    tour_k: int = param(4, 'aslam: clusters in the look-ahead tour (the most information x '
+                        'path-length decay; every order tried)', low=1,
+                        high=strategies.MAX_TOUR_K)
 
     @property
     def unknown_clearance_m(self):
@@ -115,6 +120,8 @@ class SelectionConfig:
             value = getattr(self, f.name)
             if f.type is float and f.name != 'blacklist_expiry_s':
                 require(value >= 0.0, f.name, f'must be >= 0, got {value!r}')
+        require(1 <= self.tour_k <= strategies.MAX_TOUR_K, 'tour_k',
+                f'must be in [1, {strategies.MAX_TOUR_K}], got {self.tour_k!r}')
         require(self.max_reachability_checks >= 0, 'max_reachability_checks',
                 f'must be >= 0, got {self.max_reachability_checks!r}')
         return self
@@ -222,7 +229,7 @@ def _home(home_xy, strategy, message, **extra):
 
 
 def _scores(strategy, grid, geometry, cells, xy, labels, centres, robot_xy, config,
-            free_space, label, robot_cell):
+            free_space, label, robot_cell, allowed):
     if strategy == 'paper':
         return strategies.paper_scores(xy, labels, robot_xy)
     if strategy == 'explore_lite':
@@ -234,6 +241,11 @@ def _scores(strategy, grid, geometry, cells, xy, labels, centres, robot_xy, conf
         path_m = free_space.path_length_m(robot_cell, label, cells)
     if strategy == 'nearest':
         return strategies.nearest_scores(path_m)
+    if strategy == 'aslam':
+        return strategies.aslam_scores(
+            grid, cells, labels, path_m, geometry.resolution, allowed,
+            lambda cell, to: free_space.distances_from(cell, label, to),
+            config.info_radius_m, config.info_lambda, config.tour_k)[0]
     return strategies.info_gain_scores(grid, cells, path_m, geometry.resolution,
                                        config.info_radius_m, config.info_lambda)
 
@@ -249,12 +261,12 @@ def _select(mask, grid, geometry, robot_xy, home_xy, aoi, config, free_space, re
     labels, centres = cluster_candidates(xy, config.k, config.seed)
     label, robot_cell = free_space.component(robot_xy, config.escape_m) \
         if free_space is not None else (0, None)
-    scores = _scores(strategy, grid, geometry, cells, xy, labels, centres, robot_xy, config,
-                     free_space, label, robot_cell)
     inside = in_aoi(xy, aoi)
-    eligible = inside & (scores > 0 if strategy in ('paper', 'info_gain')
-                         else np.isfinite(scores))
     banned = blacklist.mask(xy, now_s) if blacklist is not None else np.zeros(n, bool)
+    scores = _scores(strategy, grid, geometry, cells, xy, labels, centres, robot_xy, config,
+                     free_space, label, robot_cell, inside & ~banned)
+    eligible = inside & (scores > 0 if strategy in ('paper', 'info_gain', 'aslam')
+                         else np.isfinite(scores))
     eligible &= ~banned
     ranked = np.argsort(-scores, kind='stable')
     order = ranked[eligible[ranked]].tolist()

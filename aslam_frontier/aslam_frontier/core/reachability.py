@@ -114,14 +114,32 @@ class FreeSpace:
         """
         key = (tuple(from_cell), label)
         if key not in self._distance:
-            cost = (self.labels == label).astype(np.int32)
-            dist = tcod.path.maxarray(cost.shape, dtype=np.int32)
-            dist[tuple(from_cell)] = 0
-            tcod.path.dijkstra2d(dist, cost, CARDINAL, DIAGONAL, out=dist)
-            unreached = dist == np.iinfo(np.int32).max
-            field = dist.astype(float) * (self.geometry.resolution / CARDINAL)
-            field[unreached] = np.inf
-            self._distance = {key: field}
-        field = self._distance[key]
+            self._distance = {key: self._field(from_cell, label)}
+        return self._lookup(self._distance[key], label, cells)
+
+    def distances_from(self, cell, label, cells):
+        """Return path lengths [m] from any cell to cells (N, 2) inside component label.
+
+        Like path_length_m, but cell may lie off the component (it starts from its nearest
+        component cell, plus that straight offset), and the field is not cached (the cache
+        keeps the robot's).
+        """
+        near, offset = self.snap([cell], label)
+        if not np.isfinite(offset[0]):
+            return np.full(len(np.asarray(cells).reshape(-1, 2)), np.inf)
+        field = self._field(tuple(int(v) for v in near[0]), label)
+        return self._lookup(field, label, cells) + offset[0]
+
+    def _field(self, from_cell, label):
+        cost = (self.labels == label).astype(np.int32)
+        dist = tcod.path.maxarray(cost.shape, dtype=np.int32)
+        dist[tuple(from_cell)] = 0
+        tcod.path.dijkstra2d(dist, cost, CARDINAL, DIAGONAL, out=dist)
+        unreached = dist == np.iinfo(np.int32).max
+        field = dist.astype(float) * (self.geometry.resolution / CARDINAL)
+        field[unreached] = np.inf
+        return field
+
+    def _lookup(self, field, label, cells):
         near, offset = self.snap(cells, label)
         return field[near[:, 0], near[:, 1]] + offset
