@@ -2,9 +2,9 @@
 
 standard: every map YAML in <shared>/data/maps (the real building maps of SOURCES.md) and 100
 generated worlds (seeds 1001–1100, the kinds office, warehouse, hall, mixed in turn, every
-tenth with 3 walking people) × the strategies paper, nearest, explore_lite, info_gain, seed 0,
-with full SLAM (a sweep uses the ground-truth pose only with --ground-truth-pose, and every
-row's pose_source says which was used).
+tenth with 3 walking people) × the strategies paper, nearest, explore_lite, info_gain and
+aslam, seed 0, with full SLAM (a sweep uses the ground-truth pose only with
+--ground-truth-pose, and every row's pose_source says which was used).
 smoke: 10 small generated worlds (12 × 10 m, one of them with a walking person) × paper and
 nearest, for the tests and ``bench_explore --smoke``.
 
@@ -21,7 +21,7 @@ import sys
 
 from aslam_eval.sweeps.jobs import GEN_KINDS
 
-STRATEGIES = ('paper', 'nearest', 'explore_lite', 'info_gain')
+STRATEGIES = ('paper', 'nearest', 'explore_lite', 'info_gain', 'aslam')
 GENERATED = 100
 GENERATED_SEED0 = 1001
 PEOPLE_EVERY = 10          # every tenth generated world has walking people

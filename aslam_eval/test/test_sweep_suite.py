@@ -23,7 +23,7 @@ def test_standard_suite_is_every_shared_map_and_100_generated_worlds():
     assert len({w.seed for w in gen}) == 100
     assert [w.people for w in gen].count(None) == 90
     assert {w.people for w in gen if w.people is not None} == {suite.PEOPLE}
-    assert s.strategies == ('paper', 'nearest', 'explore_lite', 'info_gain')
+    assert s.strategies == ('paper', 'nearest', 'explore_lite', 'info_gain', 'aslam')
     assert s.seeds == (0,)
     assert suite.standard().worlds == s.worlds          # fixed, not drawn afresh
 
