@@ -5,7 +5,6 @@ selections (for the goal weights), the simulator's collision counter and /clock.
 lands in plain Python lists; the demo turns them into files when the run is over.
 """
 
-import bisect
 import math
 import time
 
@@ -17,28 +16,21 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import UInt32
 
+from aslam_bringup.run_record import RunRecord
 from aslam_common.ros.conversions import stamp_s, yaw_of
 from aslam_common.ros.qos import LATCHED_QOS
 from aslam_msgs.action import Explore, FollowPath
 from aslam_msgs.msg import ExplorationStatus, FrontierArray
 
 
-class RunMonitor(Node):
-    """Action client for /explore plus recorders of trajectories, status and goals."""
+class RunMonitor(Node, RunRecord):
+    """Action client for /explore; records what the report needs (run_record.RunRecord)."""
 
     def __init__(self, context=None):
         super().__init__('aslam_demo', context=context)
-        self.ground_truth, self.trajectory = [], []      # (t, x, y, yaw)
-        self.coverage_timeline = []                      # (sim t, explorer coverage %)
-        self.dispatches = []                             # (sim t, iteration, x, y)
-        self.selections = []                             # (x, y, weight) of chosen goals
-        self.collisions = 0
-        self.path_m = 0.0                                # true distance travelled so far
-        self.path_log = ([], [])                         # (ground-truth stamps, path m then)
-        self.truth_coverage_timeline = []                # metrics.timeline_row: (map stamp,
-        self.map_msg = None                              #  AOI %, true path m, reachable %)
+        RunRecord.__init__(self)
+        self.map_msg = None         # the latest /map, decoded only when coverage is sampled
         self._sampled_map = None
-        self.exploration_path_m = None                   # true path until the return home
         self.sim_time = None
         self.status = None
         self.status_wall = -math.inf       # time.monotonic() the last status came
@@ -82,17 +74,6 @@ class RunMonitor(Node):
         t0, x0, y0, _ = gt[i]
         return t1 > t0 and math.hypot(x1 - x0, y1 - y0) / (t1 - t0) < stopped_mps
 
-    def path_at(self, t):
-        """Return the true path [m] travelled by time t (interpolated in the ground truth)."""
-        stamps, path = self.path_log
-        i = bisect.bisect_right(stamps, t)
-        if i == 0:
-            return path[0] if path else self.path_m
-        if i == len(stamps):
-            return path[-1]
-        f = (t - stamps[i - 1]) / (stamps[i] - stamps[i - 1])
-        return path[i - 1] + f * (path[i] - path[i - 1])
-
     def sample_coverage(self, world, aoi, start_xy, robot_radius_m, only_new=False):
         """Append the latest map's coverage against ground truth to the timeline.
 
@@ -112,9 +93,7 @@ class RunMonitor(Node):
         cov = metrics.coverage(world, data, info.width, info.height, info.resolution,
                                (info.origin.position.x, info.origin.position.y), aoi=aoi,
                                start_xy=start_xy)
-        stamp = stamp_s(msg.header.stamp)
-        self.truth_coverage_timeline.append(metrics.timeline_row(cov, stamp,
-                                                                 self.path_at(stamp)))
+        self.add_coverage(cov, stamp_s(msg.header.stamp))
         return cov
 
     def on_clock(self, msg):
@@ -122,33 +101,23 @@ class RunMonitor(Node):
 
     def on_ground_truth(self, msg):
         p, q = msg.pose.pose.position, msg.pose.pose.orientation
-        if self.ground_truth:
-            _, x0, y0, _ = self.ground_truth[-1]
-            self.path_m += math.hypot(p.x - x0, p.y - y0)
-        t = stamp_s(msg.header.stamp)
-        self.ground_truth.append((t, p.x, p.y, yaw_of(q)))
-        if not self.path_log[0] or t > self.path_log[0][-1]:
-            self.path_log[0].append(t)
-            self.path_log[1].append(self.path_m)
+        self.add_truth(stamp_s(msg.header.stamp), p.x, p.y, yaw_of(q))
 
     def on_slam_pose(self, msg):
         p, q = msg.pose.pose.position, msg.pose.pose.orientation
-        self.trajectory.append((stamp_s(msg.header.stamp), p.x, p.y, yaw_of(q)))
+        self.add_slam_pose(stamp_s(msg.header.stamp), p.x, p.y, yaw_of(q))
 
     def on_collisions(self, msg):
         self.collisions = int(msg.data)
 
     def on_frontiers(self, msg):
         if not msg.go_home and msg.selected >= 0:
-            self.selections.append((msg.goal.x, msg.goal.y,
-                                    float(msg.frontiers[msg.selected].weight)))
+            self.add_selection(msg.goal.x, msg.goal.y, msg.frontiers[msg.selected].weight)
 
     def on_status(self, msg):
         self.status = msg
         self.status_wall = time.monotonic()
         t = stamp_s(msg.header.stamp)
-        if not self.coverage_timeline or t - self.coverage_timeline[-1][0] >= 1.0:
-            self.coverage_timeline.append((t, float(msg.coverage_pct)))
         if msg.state == ExplorationStatus.PAUSED and msg.iteration > 0:   # not the start-up
             if self.pauses and self.pauses[-1][1] is None:
                 self.pauses[-1][3] = msg.message          # the ages grow: keep the latest too
@@ -156,27 +125,6 @@ class RunMonitor(Node):
                 self.pauses.append([t, None, msg.message, msg.message])
         elif self.pauses and self.pauses[-1][1] is None:
             self.pauses[-1][1] = t
-        if msg.state == ExplorationStatus.RETURNING_HOME and self.exploration_path_m is None:
-            self.exploration_path_m = round(self.path_m, 3)
-        if msg.state == ExplorationStatus.MOVING and (
-                not self.dispatches or self.dispatches[-1][1] != msg.iteration):
-            self.dispatches.append((t, int(msg.iteration), msg.goal.x, msg.goal.y))
-
-    def weight_of(self, x, y):
-        """Return the weight the frontier node gave the goal at (x, y), None if unseen."""
-        for gx, gy, w in reversed(self.selections):
-            if math.hypot(gx - x, gy - y) < 1e-3:
-                return w
-        return None
-
-    def goals(self, reach_tolerance_m):
-        """Return [{iteration, x, y, weight, reached}]; reached = the true pose got there."""
-        out = []
-        for k, (t0, iteration, x, y) in enumerate(self.dispatches):
-            t1 = self.dispatches[k + 1][0] if k + 1 < len(self.dispatches) else math.inf
-            near = [math.hypot(gx - x, gy - y) for t, gx, gy, _ in self.ground_truth
-                    if t0 <= t <= t1]
-            out.append({'iteration': iteration, 'x': round(x, 3), 'y': round(y, 3),
-                        'weight': self.weight_of(x, y),
-                        'reached': bool(near) and min(near) <= reach_tolerance_m})
-        return out
+        self.add_status(t, msg.coverage_pct, msg.iteration, (msg.goal.x, msg.goal.y),
+                        moving=msg.state == ExplorationStatus.MOVING,
+                        returning_home=msg.state == ExplorationStatus.RETURNING_HOME)

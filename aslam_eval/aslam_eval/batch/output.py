@@ -1,68 +1,44 @@
 """What the demo's RunMonitor records, and the run directory the demo writes, for a batch run.
 
-The Recorder takes the same inputs as aslam_bringup.run_monitor.RunMonitor (ground truth at
-the sim's rate, SLAM poses, exploration status every explorer tick, the goal selections, each
-published map for coverage against ground truth) and ``write_outputs`` writes run.json with
+The Recorder is the demo's RunRecord (aslam_bringup.run_record), fed what RunMonitor gets
+from its subscriptions (ground truth at the sim's rate, SLAM poses, exploration status every
+explorer tick, the goal selections, each published map for coverage against ground truth),
+and ``write_outputs`` writes run.json with
 the demo's fields, map.yaml/pgm, trajectory.tum and ground_truth.tum, then report.json and
 report.png through aslam_tools.run_report, plus the batch's own report fields.
 """
 
-import bisect
 import json
-import math
 
+from aslam_bringup.run_record import RunRecord
 from aslam_explorer.core.types import State
 
 
-class Recorder:
-    """Trajectories, status timeline, goals and coverage samples of one run."""
+class Recorder(RunRecord):
+    """The demo's RunRecord, fed from the lockstep loop instead of subscriptions."""
 
     def __init__(self, world, scenario, job):
+        super().__init__()
         self.world, self.scenario, self.job = world, scenario, job
-        self.ground_truth, self.trajectory = [], []
-        self.coverage_timeline, self.truth_coverage_timeline = [], []
-        self.dispatches, self.selections = [], []
-        self.path_m = 0.0
-        self.path_log = ([], [])
-        self.exploration_path_m = None
-        self.collisions = 0
         self.people_collisions = 0   # collisions the robot's motion made into a person
         self.people_contacts = 0     # persons who walked into the robot
 
     def on_truth(self, t, pose):
-        if self.ground_truth:
-            _, x0, y0, _ = self.ground_truth[-1]
-            self.path_m += math.hypot(pose[0] - x0, pose[1] - y0)
-        self.ground_truth.append((t, *map(float, pose)))
-        self.path_log[0].append(t)
-        self.path_log[1].append(self.path_m)
+        self.add_truth(t, *pose)
 
     def on_slam_pose(self, t, pose):
-        self.trajectory.append((t, *map(float, pose)))
+        self.add_slam_pose(t, *pose)
 
     def on_select(self, goal_xy, weight, go_home):
         if not go_home:
-            self.selections.append((goal_xy[0], goal_xy[1], float(weight)))
+            self.add_selection(goal_xy[0], goal_xy[1], weight)
 
     def on_status(self, t, explorer):
         core = explorer.core
-        state, it, goal = core.phase.state, core.progress.iteration, core.progress.goal_xy
-        if not self.coverage_timeline or t - self.coverage_timeline[-1][0] >= 1.0:
-            self.coverage_timeline.append((t, float(explorer.coverage.pct)))
-        if state == State.RETURNING_HOME and self.exploration_path_m is None:
-            self.exploration_path_m = round(self.path_m, 3)
-        if state == State.MOVING and (not self.dispatches or self.dispatches[-1][1] != it):
-            self.dispatches.append((t, int(it), float(goal[0]), float(goal[1])))
-
-    def path_at(self, t):
-        stamps, path = self.path_log
-        i = bisect.bisect_right(stamps, t)
-        if i == 0:
-            return path[0] if path else self.path_m
-        if i == len(stamps):
-            return path[-1]
-        f = (t - stamps[i - 1]) / (stamps[i] - stamps[i - 1])
-        return path[i - 1] + f * (path[i] - path[i - 1])
+        state = core.phase.state
+        self.add_status(t, explorer.coverage.pct, core.progress.iteration,
+                        core.progress.goal_xy, moving=state == State.MOVING,
+                        returning_home=state == State.RETURNING_HOME)
 
     def on_map(self, msg):
         from aslam_sim import metrics
@@ -70,25 +46,7 @@ class Recorder:
         h, w = msg.data.shape
         cov = metrics.coverage(self.world, msg.data.ravel(), w, h, msg.resolution,
                                msg.origin_xy, aoi=s.aoi, start_xy=s.start_pose[:2])
-        self.truth_coverage_timeline.append(metrics.timeline_row(cov, msg.stamp,
-                                                                 self.path_at(msg.stamp)))
-
-    def weight_of(self, x, y):
-        for gx, gy, w in reversed(self.selections):
-            if math.hypot(gx - x, gy - y) < 1e-3:
-                return w
-        return None
-
-    def goals(self, reach_tolerance_m):
-        out = []
-        for k, (t0, iteration, x, y) in enumerate(self.dispatches):
-            t1 = self.dispatches[k + 1][0] if k + 1 < len(self.dispatches) else math.inf
-            near = [math.hypot(gx - x, gy - y) for t, gx, gy, _ in self.ground_truth
-                    if t0 <= t <= t1]
-            out.append({'iteration': iteration, 'x': round(x, 3), 'y': round(y, 3),
-                        'weight': self.weight_of(x, y),
-                        'reached': bool(near) and min(near) <= reach_tolerance_m})
-        return out
+        self.add_coverage(cov, msg.stamp)
 
 
 def write_outputs(run, status, message, sim_s, wall_s):
