@@ -46,6 +46,10 @@ def parse_args(argv):
                    help='wall seconds per run (default 900)')
     p.add_argument('--shared', help='shared folder (default $ASLAM_SHARED or ../shared)')
     p.add_argument('--table', metavar='DIR', help='print the table of an earlier sweep and exit')
+    p.add_argument('--write', action='store_true',
+                   help='with --table: also write bench/results/bench_explore.json from that '
+                        'sweep, its worlds named in the notes (for a sweep that is not the '
+                        'standard suite, e.g. a sample of it)')
     return p.parse_args(argv)
 
 
@@ -75,8 +79,8 @@ def rows_per_strategy(runs):
             'strategy': strategy, 'runs': len(g),
             'failures': sum(r.get('status') != 'DONE' for r in g),
             'sweep_errors': sum(bool(r.get('sweep_error')) for r in g),
-            'coverage_p5': percentile([r.get('coverage_pct') for r in g], 5),
-            'coverage_median': percentile([r.get('coverage_pct') for r in g], 50),
+            'coverage_p5': percentile([r.get('reachable_coverage_pct') for r in g], 5),
+            'coverage_median': percentile([r.get('reachable_coverage_pct') for r in g], 50),
             'collisions': sum(r.get('collisions') or 0 for r in g),
             'runs_with_collisions': sum(bool(r.get('collisions')) for r in g),
             'path_over_oracle_median': percentile([r.get('path_over_oracle') for r in g], 50),
@@ -137,11 +141,28 @@ def wall_lines(runs, total_s):
     return lines
 
 
+def write_from_sweep(folder, runs):
+    """Write bench_explore.json from a finished (or interrupted) sweep folder's results."""
+    from results import write as write_results  # the script's folder is on sys.path
+    worlds = sorted({r['world_label'] for r in runs})
+    walls = [r.get('job_wall_s') for r in runs]
+    pose = sorted({str(r.get('pose_source')) for r in runs})
+    write_results('bench_explore', rows_per_strategy(runs),
+                  baseline={BASELINE: 'the nearest-frontier strategy in the same sweep'},
+                  notes=f'from the sweep folder {folder.name}/ (NOT the standard suite unless '
+                        f'its worlds are): {len(worlds)} worlds ({", ".join(worlds)}), '
+                        f'{len(runs)} runs, pose source {"/".join(pose)}; per-run wall median '
+                        f'{percentile(walls, 50) or 0:.0f} s, p90 {percentile(walls, 90) or 0:.0f}'
+                        f' s, sum {sum(w or 0 for w in walls) / 60:.1f} min.')
+
+
 def main(argv=None):
     args = parse_args(sys.argv[1:] if argv is None else argv)
     if args.table:
         runs = json.loads((pathlib.Path(args.table) / 'results.json').read_text())
         print(table(rows_per_strategy(runs)))
+        if args.write:
+            write_from_sweep(pathlib.Path(args.table), runs)
         return 0
     from aslam_eval import sweep
     name = 'smoke' if args.smoke else 'standard'

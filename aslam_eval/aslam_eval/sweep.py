@@ -172,7 +172,7 @@ class Progress:
         width = len(str(self.total))
         return (f'[{self.done:>{width}}/{self.total}] {row["world_label"]} {row["strategy"]} '
                 f'seed {row["seed"]}: {row["status"]} coverage '
-                f'{_fmt(row.get("coverage_pct"), ".1f")} % wall '
+                f'{_fmt(row.get("reachable_coverage_pct"), ".1f")} % wall '
                 f'{_fmt(row.get("job_wall_s"), ".0f")} s | elapsed {_clock(elapsed)} '
                 f'ETA {_clock(eta)}' +
                 (f' | {row["message"]}' if results.failed(row) and row.get('message') else ''))
@@ -184,8 +184,8 @@ def strategy_lines(rows):
              f'{"path/oracle med":>15} {"coll":>5} {"wall med s":>10}']
     for s in results.strategy_stats(rows):
         lines.append(f'{str(s["strategy"]):<13} {s["runs"]:>4} {s["failures"]:>4} '
-                     f'{_fmt(s["coverage_pct"]["p5"], ".1f"):>7} '
-                     f'{_fmt(s["coverage_pct"]["median"], ".1f"):>7} '
+                     f'{_fmt(s["reachable_coverage_pct"]["p5"], ".1f"):>7} '
+                     f'{_fmt(s["reachable_coverage_pct"]["median"], ".1f"):>7} '
                      f'{_fmt(s["path_over_oracle"]["median"], ".2f"):>15} '
                      f'{s["collisions_total"]:>5} '
                      f'{_fmt(s["job_wall_s"]["median"], ".0f"):>10}')

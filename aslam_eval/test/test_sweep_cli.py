@@ -24,7 +24,8 @@ def _ok(job):
     if job['seed'] == 9:
         time.sleep(120)                      # a long run the interrupt finds running
     report = {'world': job['world'], 'strategy': job['strategy'], 'seed': job['seed'],
-              'status': 'DONE', 'coverage_pct': 50.0 + job['seed'], 'collisions': 0,
+              'status': 'DONE', 'coverage_pct': 50.0 + job['seed'],
+              'reachable_coverage_pct': 50.0 + job['seed'], 'collisions': 0,
               'pose_source': 'ground_truth' if job['ground_truth_pose'] else 'slam'}
     (out / 'report.json').write_text(json.dumps(report))
     (out / 'report.png').write_bytes(b'png')

@@ -191,7 +191,7 @@ def world_stats(rows):
     for row in rows:
         groups.setdefault(row.get('world_label'), []).append(row)
     return [{'world': world, 'runs': len(g), 'failures': sum(failed(r) for r in g),
-             'coverage_median': percentile([r.get('coverage_pct') for r in g], 50),
+             'coverage_median': percentile([r.get('reachable_coverage_pct') for r in g], 50),
              'realtime_factor_median': percentile([realtime_factor(r) for r in g], 50),
              'oracle_tour_m': percentile([r.get('oracle_tour_m') for r in g], 50),
              'wall_median_s': percentile([r.get('job_wall_s') for r in g], 50)}

@@ -12,7 +12,8 @@ import pathlib
 
 from aslam_eval.sweeps import results
 
-PLOTS = (('coverage_pct', 'coverage.png', 'coverage (coverage_pct, %)'),
+PLOTS = (('reachable_coverage_pct', 'coverage.png',
+          'coverage of the reachable free space (reachable_coverage_pct, %)'),
          ('path_over_oracle', 'path_over_oracle.png', 'exploration path / oracle tour'),
          ('collisions', 'collisions.png', 'collisions per run'))
 RUN_COLUMNS = ('world_label', 'strategy', 'seed', 'status', 'coverage_pct',
