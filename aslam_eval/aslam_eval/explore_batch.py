@@ -4,7 +4,8 @@ Runs the same core code the ROS nodes run (world, LiDAR model, base firmware and
 LoRa link, base driver host side, SLAM, goal selection, planner, explorer) with the demo's
 parameters, and writes what the demo writes to OUT: run.json, map.yaml/map.pgm,
 trajectory.tum, ground_truth.tum, report.json, report.png. Exit code 0 when the exploration
-finished DONE, 1 otherwise, 2 on bad options or a bad world.
+finished DONE, 1 otherwise, 2 on bad options or a bad world; Ctrl-C or SIGTERM ends the run
+with status INTERRUPTED after writing the files (exit code 130 or 143).
 """
 
 import argparse
@@ -40,6 +41,7 @@ def parse_args(argv):
 def main(argv=None):
     args = parse_args(sys.argv[1:] if argv is None else argv)
     from aslam_eval.batch import run_job
+    from aslam_eval.batch.run import raise_on_sigterm
     from aslam_sim.world import WorldError
     job = {'world': args.world, 'start': args.start, 'strategy': args.strategy,
            'seed': args.seed, 'max_iterations': args.max_iterations, 'out': args.out,
@@ -48,6 +50,7 @@ def main(argv=None):
         job['max_sim_s'] = args.max_sim_s
     if not args.quiet:
         job['progress'] = lambda line: print(f'[explore_batch] {line}', flush=True)
+    raise_on_sigterm()
     try:
         report = run_job(job)
     except (ValueError, WorldError) as exc:
@@ -58,6 +61,8 @@ def main(argv=None):
           f"{report['collisions']}, ATE {report['ate_rmse_m']} m, sim "
           f"{report['sim_duration_s']:.0f} s in {report['wall_duration_s']:.1f} s wall "
           f"({report['real_time_factor']}x); report {args.out}/report.json", flush=True)
+    if report['status'] == 'INTERRUPTED':       # files written; the shell's codes for signals
+        return 143 if 'SIGTERM' in report.get('message', '') else 130
     return 0 if report['status'] == 'DONE' else 1
 
 

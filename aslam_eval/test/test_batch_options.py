@@ -1,6 +1,7 @@
 """explore_batch: determinism for a seed, the ground-truth pose option, bad input."""
 
 import json
+import signal
 import subprocess
 import sys
 
@@ -8,6 +9,7 @@ import pytest
 
 from aslam_eval.batch import run_job
 from aslam_eval.explore_batch import main
+from aslam_testing import executable
 
 WALL_FIELDS = ('wall_duration_s', 'real_time_factor', 'total_wall_s')
 
@@ -91,3 +93,22 @@ def test_cli_bad_input_exits_2_with_one_line(tmp_path, capsys, args, word):
     lines = err.strip().splitlines()
     assert len(lines) == 1 and word in lines[0] and 'Traceback' not in err, err
     assert lines[0].startswith('explore_batch: ')
+
+
+@pytest.mark.parametrize('sig, code', [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
+def test_a_signal_mid_run_still_writes_the_report_map_and_trajectory(tmp_path, sig, code):
+    out = tmp_path / 'run'
+    proc = subprocess.Popen([sys.executable, str(executable('aslam_eval', 'explore_batch')),
+                             '--world', 'paper_corridor', '--out', str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    for line in proc.stdout:                          # wait until the loop is running
+        if 'iteration 1/' in line:
+            break
+    proc.send_signal(sig)
+    stdout, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == code, stderr[-2000:]
+    report = json.loads((out / 'report.json').read_text())
+    assert report['status'] == 'INTERRUPTED' and signal.Signals(sig).name in report['message']
+    for name in ('map.yaml', 'map.pgm', 'trajectory.tum', 'ground_truth.tum', 'report.png'):
+        assert (out / name).is_file(), name
+    assert report['sim_duration_s'] > 0 and 'Traceback' not in stderr

@@ -13,6 +13,8 @@ Finished, or when max_sim_s (default: the demo's --timeout at its --speed) has p
 import hashlib
 import math
 import pathlib
+import signal
+import threading
 import time
 
 from aslam_base_lora.config import BaseDriverConfig
@@ -129,6 +131,7 @@ class BatchRun:
         self.rec = Recorder(world, sc, j)
         self.explorer.on_select = self.rec.on_select
         self.now = 0.0
+        self.interrupted = None   # the signal that ended the run early, if one did
 
     # ---- message fan-out (what the topics connect) ------------------------------------------
     def on_odom(self, stamp, pose, twist):
@@ -174,10 +177,27 @@ class BatchRun:
         max_steps = int(math.ceil(j['max_sim_s'] / dt))
         self.explorer.start(0.0, self.scenario.aoi, j['max_iterations'], j['strategy'],
                             str(self.out / 'map'))
-        shown = None
         status, message = 'TIMEOUT', f"exploration not finished after {j['max_sim_s']:g} s " \
                                      'of sim time'
         k = 0
+        try:
+            status, message = self._loop(k, max_steps, every, wall0, say, status, message)
+        except (KeyboardInterrupt, RunInterruptedError) as exc:
+            _hold_signals()          # a second Ctrl-C must not cut the files short
+            name = getattr(exc, 'name', 'SIGINT')
+            status, message = 'INTERRUPTED', f'interrupted by {name} at sim t={self.now:.1f} s'
+            self.interrupted = getattr(exc, 'signum', signal.SIGINT)
+        sim_s = self.now
+        wall_s = time.monotonic() - wall0
+        body = self.ws.body
+        self.rec.collisions = body.collisions
+        self.rec.people_collisions = body.people_collisions
+        self.rec.people_contacts = body.people_contacts
+        return write_outputs(self, status, message, sim_s, wall_s)
+
+    def _loop(self, k, max_steps, every, wall0, say, status, message):
+        """Step the run until the explorer finishes or max_steps; return (status, message)."""
+        shown, dt = None, self.ws.dt_s
         while k <= max_steps:
             self.now = now = round(k * dt, 9)
             pending, self.pending[:] = list(self.pending), []
@@ -215,10 +235,26 @@ class BatchRun:
                 break
             self.ws.step_body()
             k += 1
-        sim_s = self.now
-        wall_s = time.monotonic() - wall0
-        body = self.ws.body
-        self.rec.collisions = body.collisions
-        self.rec.people_collisions = body.people_collisions
-        self.rec.people_contacts = body.people_contacts
-        return write_outputs(self, status, message, sim_s, wall_s)
+        return status, message
+
+
+class RunInterruptedError(Exception):
+    """A termination signal (SIGTERM) while a run is going: end it and write its files."""
+
+    def __init__(self, signum):
+        super().__init__(signum)
+        self.signum = signum
+        self.name = signal.Signals(signum).name
+
+
+def raise_on_sigterm():
+    """Make SIGTERM end a run like Ctrl-C does (the run's files are still written)."""
+    def handler(signum, _frame):
+        raise RunInterruptedError(signum)
+    signal.signal(signal.SIGTERM, handler)
+
+
+def _hold_signals():
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
