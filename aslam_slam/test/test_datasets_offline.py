@@ -22,14 +22,14 @@ def logs():
 
 def test_carmen_reader_on_intel_and_csail(logs):
     intel = carmen.read(logs / 'intel-corrected.log.gz')
-    assert len(intel.scans) == 906 and len(intel.scans[0].ranges_m) == 180
+    assert len(intel.scans) == 910 and len(intel.scans[0].ranges_m) == 180
     assert intel.scans[0].angle_increment_rad == pytest.approx(math.radians(1.0))
     assert intel.scans[0].angle_min_rad == pytest.approx(-math.pi / 2)
     assert np.isinf(np.concatenate([s.ranges_m for s in intel.scans])).any()   # 81.83 m
     # 841 ODOM lines have no stamp; 854 step back (jitter): dropped (test_log_quirks)
     assert len(intel.odometry) == 14541 - 841 - 854
     assert intel.notes['skip_reasons'] == {'ODOM without timestamp': 841}
-    assert intel.reference.shape == (906, 4) and intel.notes['backward_stamps'] == 4
+    assert intel.reference.shape == (910, 4) and intel.notes['backward_stamps'] == 4
     assert intel.duration_s == pytest.approx(2651, abs=1.0)
     csail = carmen.read(logs / 'mit-csail.clf')
     assert len(csail.scans) == 1988 and len(csail.scans[0].ranges_m) == 361

@@ -69,16 +69,17 @@ def test_carmen_reader_skips_one_beam_garbage_and_non_finite_lines(tmp_path):
 def test_carmen_reader_repairs_duplicated_and_backward_stamps(tmp_path):
     log = tmp_path / 'stamps.log'
     stamps = [1.0, 2.0, 2.0, 2.0, 3.0, 2.5, 4.0, 4.0]   # quantized, then one steps back
+    # the scan stepping back keeps its data: its stamp moves up to 3.0, then is re-spaced
     log.write_text(''.join(_flaser(t, x=0.1 * k) for k, t in enumerate(stamps)))
     rec = carmen.read(log)
     got = [s.stamp_s for s in rec.scans]
-    assert got == pytest.approx([1.0, 2.0, 2 + 1 / 3, 2 + 2 / 3, 3.0, 4.0, 4.6])
+    assert got == pytest.approx([1.0, 2.0, 2 + 1 / 3, 2 + 2 / 3, 3.0, 3.5, 4.0, 4.5])
     assert rec.notes['backward_stamps'] == 1 and rec.notes['backward_stamp_lines'] == [6]
-    assert rec.notes['respaced_stamps'] == 3
+    assert rec.notes['respaced_stamps'] == 4
     # the laser lines' odometry and reference poses move with their scans
     assert [o.stamp_s for o in rec.odometry] == pytest.approx(got)
     assert rec.reference[:, 0].tolist() == pytest.approx(got)
-    assert rec.reference[5, 1] == pytest.approx(0.6)        # the scan of line 7
+    assert rec.reference[5, 1] == pytest.approx(0.5)        # the kept scan of line 6
 
 
 def test_a_cut_gz_log_is_an_error_naming_the_file_and_line(tmp_path):
@@ -112,9 +113,9 @@ def test_breezy_reader_skips_short_lines_and_repairs_stamps(tmp_path):
     assert n['skipped_lines'] == 2 and n['skipped_line_numbers'] == [5, 9]
     assert n['skip_reasons'] == {'short line': 1, 'last line cut (file truncated?)': 1}
     assert n['backward_stamps'] == 1 and n['backward_stamp_lines'] == [6]
-    assert n['respaced_stamps'] == 1
+    assert n['respaced_stamps'] == 2
     stamps = [s.stamp_s for s in rec.scans]
-    assert len(stamps) == 6 and np.all(np.diff(stamps) > 0)
+    assert len(stamps) == 7 and np.all(np.diff(stamps) > 0)
     assert [o.stamp_s for o in rec.odometry] == stamps
 
 
@@ -141,7 +142,7 @@ def test_quantized_stamps_of_a_real_log_are_respaced_within_their_quantum(tmp_pa
 def test_real_logs_quirks_as_the_readers_report_them():
     intel = carmen.read(LOGS / 'intel-corrected.log.gz').notes
     assert intel['skipped_lines'] == 841 and intel['backward_stamps'] == 4
-    assert intel['respaced_stamps'] == 0
+    assert intel['respaced_stamps'] == 4      # the 4 that stepped back, kept
     assert intel['odom_backward_stamps'] == 854 and intel['odom_respaced_stamps'] == 2459
     csail = carmen.read(LOGS / 'mit-csail.clf').notes
     assert csail['skipped_lines'] == csail['backward_stamps'] == csail['respaced_stamps'] == 0
@@ -172,12 +173,12 @@ def test_offline_slam_reports_quirks_in_one_warning_and_report_json(tmp_path):
     warning = [w for w in run.stderr.splitlines() if 'warning' in w]
     assert len(warning) == 1 and 'quirky.clf' in warning[0], run.stderr
     assert '2 line(s) skipped' in warning[0] and 'first at line(s) 6, 7' in warning[0]
-    assert '1 scan(s) dropped: stamp stepped back' in warning[0]
+    assert '1 scan stamp(s) stepped back: moved up to the one before' in warning[0]
     report = json.loads((out / 'report.json').read_text())
     assert report['skipped_lines'] == 2 and report['skipped_line_numbers'] == [6, 7]
     assert report['skip_reasons'] == {'fewer than 2 beams': 1, 'unparsable': 1}
     assert report['backward_stamps'] == 1 and report['backward_stamp_lines'] == [23]
-    assert report['respaced_stamps'] == 1 and report['scans'] == 29
+    assert report['respaced_stamps'] == 2 and report['scans'] == 30
 
 
 @pytest.mark.parametrize('content, expected', [

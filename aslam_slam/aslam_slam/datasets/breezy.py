@@ -95,10 +95,10 @@ def read(path, robot=BreezyRobot(), name=None):
     except OSError as exc:
         raise LogFormatError(f'{path}: cannot read: {exc.strerror or exc}') from None
     notes = {'format': 'breezy', **skipped.notes()}
-    kept, new_stamps, repairs = repair_stamps(stamps)
+    kept, new_stamps, repairs = repair_stamps(stamps, keep_backward=True)
+    back = repairs.pop('backward_indices')
     notes.update(repairs)
-    dropped = np.setdiff1d(np.arange(len(stamps)), kept)
-    notes['backward_stamp_lines'] = [lines[k] for k in dropped[:10]]
+    notes['backward_stamp_lines'] = [lines[k] for k in back[:10]]
     left = [left[k] for k in kept]
     right = [right[k] for k in kept]
     ranges = [ranges[k] for k in kept]

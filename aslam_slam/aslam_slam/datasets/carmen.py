@@ -147,10 +147,10 @@ def read(path, no_return_m=80.0, range_min_m=0.0, name=None):
     except OSError as exc:
         raise LogFormatError(f'{path}: cannot read: {exc.strerror or exc}') from None
     notes = {'format': 'carmen', **skipped.notes()}
-    kept, stamps, repairs = repair_stamps([s.stamp_s for s in scans])
+    kept, stamps, repairs = repair_stamps([s.stamp_s for s in scans], keep_backward=True)
+    back = repairs.pop('backward_indices')
     notes.update(repairs)
-    dropped = np.setdiff1d(np.arange(len(scans)), kept)
-    notes['backward_stamp_lines'] = [scan_lines[k] for k in dropped[:10]]
+    notes['backward_stamp_lines'] = [scan_lines[k] for k in back[:10]]
     scans = [scans[k] for k in kept]
     laser_odometry = [laser_odometry[k] for k in kept]
     reference = [reference[k] for k in kept]
@@ -159,6 +159,7 @@ def read(path, no_return_m=80.0, range_min_m=0.0, name=None):
         reference[k] = (float(t), *reference[k][1:])
     if odometry:
         kept, stamps, repairs = repair_stamps([o.stamp_s for o in odometry])
+        repairs.pop('backward_indices')
         notes.update({f'odom_{k}': v for k, v in repairs.items()})
         odometry = [odometry[k] for k in kept]
         for sample, t in zip(odometry, stamps):

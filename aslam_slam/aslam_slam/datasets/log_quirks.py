@@ -3,9 +3,12 @@
 - Lines that do not parse (garbage, a one-beam scan, a non-finite stamp or pose) are skipped
   and counted by reason, with the first few line numbers (:class:`SkippedLines`); a bad last
   line without its newline is counted as a cut one (a text file cut short).
-- Stamps that step back (Intel: 4 scans up to 0.86 s behind the one before) are out of step
-  with the odometry, so those samples are dropped: the fewest that leave the rest in order,
-  so one stamp far ahead drops itself, not the rest of the log.
+- Stamps that step back (Intel: 4 scans up to 0.86 s behind the one before): a scan keeps
+  its data and its stamp is moved up to the one before (then re-spaced with it, below):
+  dropping scans of a sparse log widens the gap the registration has to bridge (Intel from
+  scans alone went from 0.14 m to 11 m with those 4 scans dropped). Odometry samples that
+  step back are dropped instead: the fewest that leave the rest in order, so one stamp far
+  ahead drops itself, not the rest of the log.
 - Runs of equal stamps (duplicated or quantized clocks: hundreds of scans on one stamp) are
   re-spaced evenly between that stamp and the next distinct one (the last run at the mean
   period before it), so time increases strictly and the odometry can be interpolated.
@@ -100,13 +103,25 @@ def respace_equal_stamps(stamps_s):
     return t, changed
 
 
-def repair_stamps(stamps_s):
-    """Return (kept index array, their repaired stamps, notes dict) for one stream of stamps."""
+def repair_stamps(stamps_s, keep_backward=False):
+    """Return (kept index array, their repaired stamps, notes dict) for one stream of stamps.
+
+    keep_backward (scans): a stamp behind the one before is moved up to it instead of its
+    sample being dropped; notes['backward_indices'] lists the samples concerned either way.
+    """
     t = np.asarray(stamps_s, dtype=float)
-    drop = backward_steps(t)
-    kept = np.flatnonzero(~drop)
-    new, respaced = respace_equal_stamps(t[kept])
-    return kept, new, {'backward_stamps': int(drop.sum()), 'respaced_stamps': int(respaced)}
+    if keep_backward:
+        back = np.zeros(t.size, dtype=bool)
+        if t.size:
+            back[1:] = t[1:] < np.maximum.accumulate(t)[:-1]
+        kept = np.arange(t.size)
+        new, respaced = respace_equal_stamps(np.maximum.accumulate(t) if t.size else t)
+    else:
+        back = backward_steps(t)
+        kept = np.flatnonzero(~back)
+        new, respaced = respace_equal_stamps(t[kept])
+    return kept, new, {'backward_stamps': int(back.sum()), 'respaced_stamps': int(respaced),
+                       'backward_indices': np.flatnonzero(back)}
 
 
 def summary(notes):
@@ -117,7 +132,8 @@ def summary(notes):
         reasons = ', '.join(f'{n} {why}' for why, n in notes.get('skip_reasons', {}).items())
         first = ', '.join(str(n) for n in notes.get('skipped_line_numbers', []))
         parts.append(f'{skipped} line(s) skipped ({reasons}; first at line(s) {first})')
-    for key, what in (('backward_stamps', 'scan(s) dropped: stamp stepped back'),
+    for key, what in (('backward_stamps', 'scan stamp(s) stepped back: moved up to the one '
+                                          'before'),
                       ('respaced_stamps', 'scan stamp(s) re-spaced: duplicated or quantized'),
                       ('odom_backward_stamps', 'odometry sample(s) dropped: stamp stepped back'),
                       ('odom_respaced_stamps', 'odometry stamp(s) re-spaced')):
