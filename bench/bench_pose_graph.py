@@ -2,10 +2,11 @@
 
 Graphs (each exported as nodes, edges and information; every optimiser starts from the same
 poses in the same run):
-- Intel, scans alone: the graph the global pass leaves (sequential edges of the front end,
-  its online loop edges and every closure the pass found, outliers included; all loop edges
-  robust), started from the front end's poses (before the pass). ATE RMSE of the keyframes
-  against the GMapping-corrected reference.
+- Intel, scans alone: the two graphs the global pass optimises, recorded as it builds them:
+  the front end's graph (sequential edges, online loop edges) plus the wide search's closures,
+  outliers included, from the front end's poses; then that graph plus the closures searched
+  again around its result, from that result (all loop edges robust). ATE RMSE of the
+  keyframes against the GMapping-corrected reference.
 - MIT CSAIL with its raw odometry: the online graph (sequential edges + the loop closures the
   front end kept), started from the sequential edges chained from the first keyframe (the
   loops must pull the drift out). Revisit consistency (median m, no reference).
@@ -117,23 +118,40 @@ def export(graph, initial):
 
 # --- the graphs ---------------------------------------------------------------------------
 
-def intel_graph():
-    """Return (graph after the global pass, front-end poses, metric(poses), notes)."""
+def intel_graphs():
+    """Return the global pass's two graphs on Intel scans alone, as it optimised them.
+
+    The pass optimises twice (global_pass.optimize_robust): the front end's graph plus the
+    wide search's closures, from the front end's poses; then that graph plus the closures
+    searched around its result, from that result. Both are recorded as the pass builds them
+    and returned as (name, graph, start poses, metric(poses), notes).
+    """
     from aslam_slam import evaluation, pipeline
+    from aslam_slam.core import global_pass
     from aslam_slam.core.slam import SlamConfig
     from aslam_slam.datasets import carmen
     rec = carmen.read(LOGS / 'intel-corrected.log.gz')
-    front = {}
-    run = pipeline.run(rec, SlamConfig(), use_odometry=False, finalize=True,
-                       after_scans=lambda s: front.update(poses=s.keyframe_poses()))
+    calls = []
+    original = global_pass.optimize_robust
+
+    def recording(graph, config):
+        calls.append((_copy(graph, graph.poses.copy()), graph.poses.copy()))
+        return original(graph, config)
+    global_pass.optimize_robust = recording
+    try:
+        run = pipeline.run(rec, SlamConfig(), use_odometry=False, finalize=True)
+    finally:
+        global_pass.optimize_robust = original
     slam = run.slam
     stamps = slam.keyframe_stamps()
 
     def metric(poses):
         return evaluation.ate(np.column_stack((stamps, poses)), rec.reference)['rmse_m']
-    return slam.graph, front['poses'], metric, {
-        'pass_ate_keyframes': metric(slam.keyframe_poses()), 'pass_s': run.finalize_s,
-        'metric': 'ATE RMSE m (keyframes)'}
+    notes = {'pass_ate_keyframes': metric(slam.keyframe_poses()), 'pass_s': run.finalize_s,
+             'pass_optimisations': len(calls), 'metric': 'ATE RMSE m (keyframes)'}
+    names = ('Intel, pass 1st optimisation', 'Intel, pass last optimisation')
+    return [(name, graph, start, metric, notes)
+            for name, (graph, start) in zip(names, (calls[0], calls[-1]))]
 
 
 def csail_graph():
@@ -246,7 +264,7 @@ def main(argv=None):
     graphs = []
     if not args.quick:
         _say('Intel scans alone, with the global pass ...')
-        graphs.append(('Intel, scans alone (pass)', *intel_graph()))
+        graphs += intel_graphs()
         _say('MIT CSAIL with raw odometry ...')
         graphs.append(('MIT CSAIL, raw odometry', *csail_graph()))
     for f in FALSE_FRACTIONS:
