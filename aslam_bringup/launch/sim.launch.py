@@ -86,7 +86,7 @@ def generate_launch_description():
                           'key_file': LaunchConfiguration('key_file')}.items())
     offboard = IncludeLaunchDescription(
         PythonLaunchDescriptionSource(share('launch', 'offboard.launch.py')),
-        launch_arguments={'use_sim_time': 'true', 'foxglove_host': '127.0.0.1',
+        launch_arguments={'use_sim_time': 'true', 'foxglove_address': '127.0.0.1',
                           'robot_params_file': LaunchConfiguration('robot_params_file'),
                           'foxglove': LaunchConfiguration('foxglove'),
                           'bag': LaunchConfiguration('bag')}.items())
