@@ -4,7 +4,6 @@ import numpy as np
 import pytest
 from scipy import ndimage
 
-from aslam_sim import coverage as old_coverage
 from aslam_sim.metrics import (
     coverage,
     exploration_path_m,
@@ -125,14 +124,6 @@ def test_reachable_mask_is_cached_and_returned_as_a_copy():
     w.occupied = w.occupied.copy()
     w.occupied[:, 10] = True                               # a new wall: recomputed
     assert reachable_free_mask(w).sum() == 90
-
-
-def test_the_old_module_name_forwards_to_metrics():
-    w = room_world()
-    grid = np.zeros(w.shape, np.int8)
-    old = old_coverage.coverage(w, grid, w.shape[1], w.shape[0], 0.1, w.origin_xy,
-                                robot_radius_m=0.3)
-    assert old == coverage(w, grid, w.shape[1], w.shape[0], 0.1, w.origin_xy)
 
 
 def test_paper_corridor_blank_map_is_zero():
