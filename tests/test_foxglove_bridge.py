@@ -193,8 +193,9 @@ def test_default_bind_is_loopback_and_foreign_origins_are_refused(tmp_path, ros_
         assert asyncio.run(_server_info(url, origin='http://localhost:3000'))['name'] == 'aslam'
         assert asyncio.run(_server_info(url))['op'] == 'serverInfo'     # no Origin: no browser
         assert wait_for(lambda: "origin 'https://evil.example' not allowed" in node.output(), 10)
-        internal = int(re.search(r'SDK server behind it on 127\.0\.0\.1:(\d+)',
-                                 node.output()).group(1))
+        sdk = r'SDK server behind it on 127\.0\.0\.1:(\d+)'     # stdout: may come later
+        assert wait_for(lambda: re.search(sdk, node.output()), 10)
+        internal = int(re.search(sdk, node.output()).group(1))
         assert internal in BROWSER_BLOCKED_PORTS and _listen_addresses(internal) == {'127.0.0.1'}
         assert 'to other machines' not in node.output()
     finally:

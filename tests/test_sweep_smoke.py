@@ -22,7 +22,8 @@ def test_smoke_sweep_of_ten_generated_worlds(tmp_path):
     assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
     rows = json.loads((out / 'results.json').read_text())
     assert len(rows) == 10 and len({r['world_label'] for r in rows}) == 10
-    assert len(list((out / 'worlds').glob('*.yaml'))) == 10
+    worlds = [p for p in (out / 'worlds').glob('*.yaml') if not p.stem.endswith('_glass')]
+    assert len(worlds) == 10                     # (+ a _glass map beside a world with glass)
     bad = [r for r in rows if r['sweep_error']]
     assert not bad, bad
     assert all(r['coverage_pct'] is not None and r['coverage_pct'] > 0 for r in rows), rows

@@ -246,6 +246,9 @@ def run(args, specs, runner):
     timeout_s = args.job_timeout or None
     stopped = None
     previous = signal.signal(signal.SIGTERM, _stop_on_sigterm)
+    # Ctrl-C stops the sweep even when a shell started it with SIGINT ignored (a background
+    # job): Python leaves an ignored SIGINT ignored
+    previous_sigint = signal.signal(signal.SIGINT, signal.default_int_handler)
     t0 = time.monotonic()
     try:
         if args.ray and todo:
@@ -262,6 +265,7 @@ def run(args, specs, runner):
         stopped = f'stopped by {worker.error_line(exc)}'
     finally:
         signal.signal(signal.SIGTERM, previous)
+        signal.signal(signal.SIGINT, previous_sigint)
     wall = time.monotonic() - t0
     # a second Ctrl-C while the summary is written would leave it half done
     previous_int = signal.signal(signal.SIGINT, signal.SIG_IGN)

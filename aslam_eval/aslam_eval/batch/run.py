@@ -248,10 +248,15 @@ class RunInterruptedError(Exception):
 
 
 def raise_on_sigterm():
-    """Make SIGTERM end a run like Ctrl-C does (the run's files are still written)."""
+    """Make SIGTERM end a run like Ctrl-C does (the run's files are still written).
+
+    SIGINT gets Python's own handler back too: a shell starts background jobs with SIGINT
+    ignored, and Python then leaves it ignored, so Ctrl-C (or kill -INT) would do nothing.
+    """
     def handler(signum, _frame):
         raise RunInterruptedError(signum)
     signal.signal(signal.SIGTERM, handler)
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 def _hold_signals():
