@@ -26,6 +26,7 @@
   <exec_depend>python3-pil</exec_depend>
   <exec_depend>python3-serial</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-numba</exec_depend>
 
   <test_depend>aslam_testing</test_depend>
   <test_depend>python3-pytest</test_depend>

@@ -21,6 +21,7 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-pil</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-numba</exec_depend>
   <!-- pip-only (requirements.txt, no rosdep key): kiss-icp; gtsam for the optional GTSAM
        back end (core/gtsam_backend.py, imported on first use) -->
 

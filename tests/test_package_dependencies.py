@@ -20,7 +20,8 @@ PYTHON_PACKAGES = sorted(p.parent.name for p in ROOT.glob('aslam_*/package.xml')
 # rosbags, mcap, foxglove and tcod come from requirements.txt; see README).
 ROSDEP_KEYS = {'numpy': 'python3-numpy', 'scipy': 'python3-scipy', 'sklearn': 'python3-sklearn',
                'yaml': 'python3-yaml', 'PIL': 'python3-pil', 'serial': 'python3-serial',
-               'matplotlib': 'python3-matplotlib', 'skimage': 'python3-skimage'}
+               'matplotlib': 'python3-matplotlib', 'skimage': 'python3-skimage',
+               'numba': 'python3-numba'}
 
 
 def ros_package_names():
