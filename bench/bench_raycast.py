@@ -1,13 +1,16 @@
-"""Ray-casting time per scan: naive per-beam loop vs the full crossing enumeration vs skipping.
+"""Ray-casting time per scan: naive loop vs numpy (every crossing, skipping) vs compiled.
 
-Three implementations cast the same 720-beam, 30 m scans (explore_batch's LiDAR: the sim's
+Four implementations cast the same 720-beam, 30 m scans (explore_batch's LiDAR: the sim's
 scan_range_max_m) from the same random poses in the built-in worlds, a generated office and
 a real map: ``cast_rays_naive`` (a per-beam Python loop, no glass), ``cast_rays(...,
-skip_empty=False)`` (the previous implementation: every x / y line crossing enumerated) and
-``cast_rays`` (empty space skipped on the distance transform first). Times are CPU time per
-scan (robust on a shared machine). The table checks the results beam for beam: new vs previous
-with glass on (same hits, max |range difference|, same glass draws: the generators end in the
-same state) and new vs naive (no glass: naive is the reference traversal).
+skip_empty=False, compiled=False)`` (numpy: every x / y line crossing enumerated),
+``cast_rays(..., compiled=False)`` (numpy, empty space skipped on the distance transform
+first) and ``cast_rays`` (the default: the same traversal compiled with numba,
+raycast_kernel). Times are CPU time per scan (robust on a shared machine), compile time
+excluded (one warm-up scan). The table checks the results beam for beam against the numpy
+full enumeration with glass on (same hits, max |range difference|, same glass draws: the
+generators end in the same state) and the default against naive (no glass: naive is the
+reference traversal).
 
     python bench/bench_raycast.py [--scans 200] [--naive-scans 5]
 """
@@ -90,30 +93,43 @@ def main():
         def new(x, y, a, rng, glass=GLASS_P, world=world):
             return cast_rays(world, x, y, a, RANGE_M, glass, rng)
 
+        def skipping(x, y, a, rng, world=world):
+            return cast_rays(world, x, y, a, RANGE_M, GLASS_P, rng, compiled=False)
+
         def previous(x, y, a, rng, world=world):
-            return cast_rays(world, x, y, a, RANGE_M, GLASS_P, rng, skip_empty=False)
+            return cast_rays(world, x, y, a, RANGE_M, GLASS_P, rng, skip_empty=False,
+                             compiled=False)
 
         def naive_cast(x, y, a, rng, world=world):
             return cast_rays_naive(world, x, y, a, RANGE_M)
 
         naive_ms, naive, _ = timed(naive_cast, poses[:args.naive_scans], angles)
         prev_ms, prev, prev_states = timed(previous, poses, angles)
+        skip_ms, skipped, skip_states = timed(skipping, poses, angles)
         new_ms, fast, new_states = timed(new, poses, angles)
+        same_s, worst_s = agreement(skipped, prev)
         same, worst = agreement(fast, prev)
         _, no_glass, _ = timed(lambda x, y, a, rng: new(x, y, a, rng, 0.0),
                                poses[:args.naive_scans], angles)
         same_n, worst_n = agreement(no_glass, naive)
         draws = 'same' if new_states == prev_states else 'DIFFERENT'
+        draws_s = 'same' if skip_states == prev_states else 'DIFFERENT'
         name = world.name
         rows.append({'world': name, 'method': 'naive per-beam loop', 'ms/scan': round(naive_ms, 2),
                      'speed-up': '', 'agree': ''})
-        rows.append({'world': name, 'method': 'previous: every crossing',
+        rows.append({'world': name, 'method': 'numpy: every crossing',
                      'ms/scan': round(prev_ms, 2), 'speed-up': f'{naive_ms / prev_ms:.0f}x',
                      'agree': ''})
-        rows.append({'world': name, 'method': 'new: skip empty space',
+        rows.append({'world': name, 'method': 'numpy: skip empty space',
+                     'ms/scan': round(skip_ms, 2),
+                     'speed-up': f'{prev_ms / skip_ms:.2f}x vs every crossing',
+                     'agree': f'vs every crossing {same_s:.4%} / {worst_s:.1e} m, '
+                              f'draws {draws_s}'})
+        rows.append({'world': name, 'method': 'compiled (default)',
                      'ms/scan': round(new_ms, 2),
-                     'speed-up': f'{prev_ms / new_ms:.2f}x vs previous',
-                     'agree': f'vs previous {same:.4%} / {worst:.1e} m, draws {draws}; '
+                     'speed-up': f'{skip_ms / new_ms:.1f}x vs numpy skip, '
+                                 f'{naive_ms / new_ms:.0f}x vs naive',
+                     'agree': f'vs every crossing {same:.4%} / {worst:.1e} m, draws {draws}; '
                               f'vs naive {same_n:.4%} / {worst_n:.1e} m'})
     print(f'ray casting: {N_BEAMS} beams/scan, {RANGE_M:g} m range, glass p {GLASS_P}, one '
           'core, CPU ms per scan')
@@ -123,13 +139,14 @@ def main():
     for r in rows:
         print('  '.join(str(r[k]).ljust(widths[k]) for k in keys))
     write_results('bench_raycast', rows,
-                  baseline={'previous': 'cast_rays(skip_empty=False), same poses, same run',
+                  baseline={'every crossing': 'cast_rays(skip_empty=False, compiled=False), '
+                                            'same poses, same run',
                             'naive': 'cast_rays_naive, first poses, same run'},
                   notes=f'{N_BEAMS} beams per scan, {RANGE_M:g} m range, glass transmission '
                         f'{GLASS_P}, CPU time on one core; agree = share of beams with the '
-                        'same hit / no-hit, max |range difference| of hits. "previous" runs '
-                        "with this commit's cheaper cell clipping (np.clip had ~15 % of a "
-                        'scan), so it is a little faster than the code before it.')
+                        'same hit / no-hit, max |range difference| of hits. The compiled '
+                        'kernel is timed after a warm-up scan (its one-off compile, cached '
+                        'on disk, is not in the figure).')
 
 
 if __name__ == '__main__':

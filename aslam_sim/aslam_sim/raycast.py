@@ -14,12 +14,18 @@ world) can move on almost e cells before the exact crossings are enumerated agai
 of EXACT_WINDOW_CELLS, growing). No crossing that enters a non-free cell lies in a skipped
 stretch, so the first one found is the one the full enumeration finds: the same floats
 (t0 + k * dt for the same k), the same hits and glass draws, for a fraction of the work.
+
+By default the traversal runs compiled, one beam at a time (raycast_kernel.first_stop: the
+same crossings, cells and skips in numba); ``compiled=False`` runs the numpy version above,
+the reference the tests and bench_raycast compare it with.
 """
 
 import math
 
 import numpy as np
 from scipy.ndimage import binary_dilation, distance_transform_edt
+
+from . import raycast_kernel
 
 FREE, WALL, GLASS = 0, 1, 2
 MAX_GLASS_CROSSINGS = 4
@@ -29,6 +35,7 @@ SKIP_STEPS = 6              # sphere-tracing steps between two exact windows
 SKIP_ROUNDS = 100
 WINDOW_GROWTH = 2
 EXACT_WINDOW_CELLS = 8      # exact window after skipping (the hit is usually in it)
+_NO_SKIP = np.zeros(0)
 
 
 def cell_codes(world):
@@ -65,8 +72,9 @@ def free_skip(world):
 class _Rays:
     """Per-beam constants of the traversal, in cell units relative to the raster origin."""
 
-    def __init__(self, world, x, y, angles, skip_empty=True):
+    def __init__(self, world, x, y, angles, skip_empty=True, compiled=True):
         res = world.resolution
+        self.compiled = compiled
         self.codes = cell_codes(world)
         self.skip = free_skip(world).ravel() if skip_empty else None
         self.flat = self.codes.ravel()
@@ -116,6 +124,15 @@ class _Rays:
         The cell containing the point at t_start counts too (distance t_start); inf if the
         ray stays in passable cells up to t_end.
         """
+        if self.compiled:
+            first = np.empty(idx.size)
+            raycast_kernel.first_stop(
+                self.flat, _NO_SKIP if self.skip is None else self.skip, self.w, self.h,
+                self.gx, self.gy, self.res, self.c, self.s, self.x_line0, self.y_line0,
+                self.tx0, self.ty0, self.dtx, self.dty, np.asarray(idx, np.int64),
+                np.asarray(t_start, np.float64), np.asarray(t_end, np.float64),
+                int(passable), first)
+            return first
         first = np.full(idx.size, np.inf)
         ix, iy = self.cell_of_point(idx, t_start + _EPS_M)
         stop0 = self.code_at(ix, iy) != passable
@@ -201,15 +218,16 @@ class _Rays:
 
 
 def cast_rays(world, x, y, world_angles_rad, max_range_m, glass_transmit_prob=0.0, rng=None,
-              skip_empty=True):
+              skip_empty=True, compiled=True):
     """Return the distance (m) to the first wall along each world-frame angle, inf if none.
 
     A ray that meets glass passes through it with glass_transmit_prob (drawn from rng per
     crossing, at most MAX_GLASS_CROSSINGS times) and otherwise returns from the glass.
-    skip_empty=False enumerates every crossing (the previous implementation, for checks).
+    skip_empty=False enumerates every crossing; compiled=False runs the numpy traversal (both
+    kept as references for checks and benches).
     """
     angles = np.asarray(world_angles_rad, dtype=np.float64).ravel()
-    rays = _Rays(world, float(x), float(y), angles, skip_empty)
+    rays = _Rays(world, float(x), float(y), angles, skip_empty, compiled)
     all_idx = np.arange(angles.size)
     t_end = np.full(angles.size, float(max_range_m))
     ranges = rays.first_stop(all_idx, np.zeros(angles.size), t_end, FREE)

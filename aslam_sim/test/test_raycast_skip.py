@@ -1,5 +1,8 @@
 """The empty-space skipping raycaster gives what the full crossing enumeration gives.
 
+Four variants: numpy or compiled (raycast_kernel), each with and without skipping; the
+numpy full enumeration is the reference.
+
 Many random poses (some next to walls, some at cell corners) in several worlds: built-ins,
 a glass box, a random clutter world with one-cell and diagonal walls; the same hits, the
 same ranges, the same glass transmission draws for a seed, and the naive loop agrees too.
@@ -70,12 +73,14 @@ def test_skipping_equals_full_enumeration_and_naive(name):
         for max_range, p_glass in ((30.0, 0.5), (3.0, 0.0), (12.0, 1.0)):
             angles = beams + (0.0 if i % 4 == 0 else yaw)
             old = cast_rays(world, x, y, angles, max_range, p_glass,
-                            np.random.default_rng(i), skip_empty=False)
-            new = cast_rays(world, x, y, angles, max_range, p_glass,
-                            np.random.default_rng(i), skip_empty=True)
-            assert np.array_equal(np.isfinite(old), np.isfinite(new))
+                            np.random.default_rng(i), skip_empty=False, compiled=False)
             hit = np.isfinite(old)
-            np.testing.assert_allclose(new[hit], old[hit], rtol=0, atol=1e-9)
+            for skip_empty, compiled in ((True, False), (False, True), (True, True)):
+                new = cast_rays(world, x, y, angles, max_range, p_glass,
+                                np.random.default_rng(i), skip_empty=skip_empty,
+                                compiled=compiled)
+                assert np.array_equal(np.isfinite(old), np.isfinite(new))
+                np.testing.assert_allclose(new[hit], old[hit], rtol=0, atol=1e-9)
             if p_glass == 0.0 and not world.glass.any():
                 naive = cast_rays_naive(world, x, y, angles, max_range)
                 both = np.isfinite(naive) & hit
@@ -90,8 +95,8 @@ def test_scanner_output_and_draws_unchanged_for_a_seed(monkeypatch):
     full_cast = raycast.cast_rays
     for x, y, yaw in poses(world, 30, 3):
         a = fast.scan(x, y, yaw)
-        monkeypatch.setattr(raycast, 'cast_rays',
-                            lambda *args, **k: full_cast(*args, **k, skip_empty=False))
+        monkeypatch.setattr(raycast, 'cast_rays', lambda *args, **k: full_cast(
+            *args, **k, skip_empty=False, compiled=False))
         b = full.scan(x, y, yaw)
         monkeypatch.setattr(raycast, 'cast_rays', full_cast)
         assert np.array_equal(np.isfinite(a), np.isfinite(b))
