@@ -84,6 +84,21 @@ def body_twist(w, geometry):
     return float(vx), float(vy), float(wz)
 
 
+def _wheel_speeds_f(vx, vy, wz, geometry):
+    """wheel_speeds as a list of floats (the same values; the 100 Hz loop's form)."""
+    r, L = geometry.radius_m, geometry.lx_m + geometry.ly_m
+    return [(vx - vy - L * wz) / r, (vx + vy + L * wz) / r,
+            (vx - vy + L * wz) / r, (vx + vy - L * wz) / r]
+
+
+def _body_twist_f(w, geometry):
+    """body_twist on a sequence of floats (the same sums in the same order)."""
+    r, L = geometry.radius_m, geometry.lx_m + geometry.ly_m
+    fl, fr, rr, rl = w
+    return (r / 4.0 * (fl + rl + rr + fr), r / 4.0 * (-fl + rl - rr + fr),
+            r / (4.0 * L) * (-fl - rl + rr + fr))
+
+
 def integrate_pose(pose, vx, vy, wz, dt_s):
     """Advance a pose by a body-frame twist over dt (midpoint heading, exact for small dt)."""
     x, y, th = pose
@@ -130,6 +145,7 @@ class RobotBody:
             raise ValueError('slip noise_std and bias_std must be >= 0')
         self._rng = np.random.default_rng(seed)
         self._bias = self._rng.normal(0.0, self.slip.bias_std, 4)
+        self._bias_f = self._bias.tolist()
         pose = world.start_pose if start_pose is None else start_pose
         self.true_pose = tuple(float(v) for v in pose)
         self.start_pose = self.true_pose
@@ -224,13 +240,17 @@ class RobotBody:
         cvy = _ramp(cvy, tvy, lim.max_lin_acc_mps2 * dt_s)
         cwz = _ramp(cwz, twz, lim.max_ang_acc_radps2 * dt_s)
         self.commanded_velocity = (cvx, cvy, cwz)
-        w_cmd = wheel_speeds(cvx, cvy, cwz, self.geometry)
-        if not w_cmd.any():
+        geo = self.geometry
+        w_cmd = _wheel_speeds_f(cvx, cvy, cwz, geo)
+        if not any(w != 0.0 for w in w_cmd):
             self.body_velocity = (0.0, 0.0, 0.0)
             return
-        noise = self._rng.normal(0.0, self.slip.noise_std, 4) if self.slip.noise_std else 0.0
-        w_true = w_cmd * (1.0 + self._bias + noise)
-        vx, vy, wz = body_twist(w_true, self.geometry)
+        if self.slip.noise_std:
+            noise = self._rng.normal(0.0, self.slip.noise_std, 4).tolist()
+            w_true = [w * (1.0 + b + n) for w, b, n in zip(w_cmd, self._bias_f, noise)]
+        else:
+            w_true = [w * (1.0 + b + 0.0) for w, b in zip(w_cmd, self._bias_f)]
+        vx, vy, wz = _body_twist_f(w_true, geo)
         new_pose = integrate_pose(self.true_pose, vx, vy, wz, dt_s)
         translating = (new_pose[0], new_pose[1]) != self.true_pose[:2]
         if translating and not self.world.is_free_disc(new_pose[0], new_pose[1], self.radius_m):
@@ -246,7 +266,7 @@ class RobotBody:
             # it slides along the wall; the push into it stalls: the encoders see the slide
             new_pose = slid
             vx, vy, wz = _body_twist_between(self.true_pose, new_pose, dt_s)
-            w_cmd = wheel_speeds(vx, vy, wz, self.geometry)
+            w_cmd = _wheel_speeds_f(vx, vy, wz, geo)
         if discs is not None and self._into_person(new_pose, discs):
             # a person in the way: the body stops dead and the wheels stall, as at a wall
             self.commanded_velocity = (0.0, 0.0, 0.0)
@@ -259,8 +279,8 @@ class RobotBody:
                                                 new_pose[1] - self.true_pose[1])
         self.true_pose = new_pose
         self.body_velocity = (vx, vy, wz)
-        self.wheel_angles_rad = self.wheel_angles_rad + w_cmd * dt_s
-        ovx, ovy, owz = body_twist(w_cmd, self.geometry)
+        self.wheel_angles_rad = self.wheel_angles_rad + np.array(w_cmd) * dt_s
+        ovx, ovy, owz = _body_twist_f(w_cmd, geo)
         self.odom_pose = integrate_pose(self.odom_pose, ovx, ovy, owz, dt_s)
 
     def odom_in_world(self):

@@ -15,6 +15,8 @@ from aslam_common import map_io
 
 from . import worlds
 
+CLEARANCE_MARGIN_CELLS = 0.05   # disc_clearance is kept this far inside the exact distance
+
 DEFAULT_ROBOT_RADIUS_M = 0.25
 HALF_DIAGONAL = math.sqrt(0.5)   # in cells
 
@@ -183,15 +185,35 @@ class World:
         hit = self.occupied[np.clip(iy, 0, h - 1), np.clip(ix, 0, w - 1)]
         return np.where(inside, hit, True)
 
+    def disc_clearance(self):
+        """Return per cell a distance (m) within which no occupied cell lies, from any point in it.
+
+        The distance between the cell's square and the nearest occupied cell's square (the
+        centre distance to the occupied cells grown by one cell, as raycast.free_skip does),
+        less CLEARANCE_MARGIN_CELLS for rounding; cached. A disc of radius below it, centred
+        in the cell, touches no occupied cell: is_free_disc's shortcut.
+        """
+        clear = getattr(self, '_disc_clearance', None)
+        if clear is None or clear.shape != self.occupied.shape:
+            blocked = np.pad(self.occupied, 2, constant_values=True)
+            grown = ndimage.binary_dilation(blocked, np.ones((3, 3), bool))
+            edt = ndimage.distance_transform_edt(~grown)[2:-2, 2:-2]
+            clear = np.maximum(edt - CLEARANCE_MARGIN_CELLS, 0.0) * self.resolution
+            self._disc_clearance = clear
+        return clear
+
     def is_free_disc(self, x, y, radius_m):
         """Return True if a disc at (x, y) touches no occupied cell (exact square-disc test)."""
         res = self.resolution
-        ix, iy = self.world_to_cell(x, y)
-        ix, iy = int(ix), int(iy)
+        # the scalar form of world_to_cell (the same floats, without numpy's per-call cost)
+        ix = math.floor((float(x) - self.origin_xy[0]) / res)
+        iy = math.floor((float(y) - self.origin_xy[1]) / res)
         n = int(math.ceil(radius_m / res)) + 1
         h, w = self.occupied.shape
         if ix - n < 0 or iy - n < 0 or ix + n >= w or iy + n >= h:
             return False
+        if self.disc_clearance()[iy, ix] > radius_m:
+            return True
         window = self.occupied[iy - n:iy + n + 1, ix - n:ix + n + 1]
         if not window.any():
             return True

@@ -216,3 +216,23 @@ def test_reachable_floor_mask_is_cached_per_start_and_radius_and_returned_as_a_c
     assert right[:, 16:].sum() > 300 and not right[:, :15].any()
     assert w.reachable_floor_mask((0.5, 0.5), 0.4).sum() < w.reachable_floor_mask(
         (0.5, 0.5), 0.2).sum() + 1
+
+
+@pytest.mark.parametrize('seed', [0, 1])
+def test_is_free_disc_shortcut_gives_the_exact_answer(seed):
+    """The disc_clearance shortcut answers what the exact square-disc test answers."""
+    rng = np.random.default_rng(seed)
+    occ = rng.random((80, 110)) < 0.01
+    occ[:1, :] = occ[-1:, :] = occ[:, :1] = occ[:, -1:] = True
+    occ[30:33, 20:70] = True
+    fast = World(occ, 0.05, (0.4, -1.3))
+    exact = World(occ, 0.05, (0.4, -1.3))
+    exact._disc_clearance = np.zeros(occ.shape)     # never takes the shortcut
+    xs = rng.uniform(0.4, 0.4 + 110 * 0.05, 3000)
+    ys = rng.uniform(-1.3, -1.3 + 80 * 0.05, 3000)
+    radii = rng.choice([0.05, 0.12, 0.25, 0.3], 3000)
+    answers = [(fast.is_free_disc(x, y, r), exact.is_free_disc(x, y, r))
+               for x, y, r in zip(xs, ys, radii)]
+    assert all(a == b for a, b in answers)
+    assert 100 < sum(a for a, _ in answers) < 2900      # both answers occur
+    assert (fast.disc_clearance()[occ] == 0).all()
