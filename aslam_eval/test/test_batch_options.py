@@ -11,7 +11,8 @@ from aslam_eval.batch import run_job
 from aslam_eval.explore_batch import main
 from aslam_testing import executable
 
-WALL_FIELDS = ('wall_duration_s', 'real_time_factor', 'total_wall_s')
+WALL_FIELDS = ('wall_duration_s', 'real_time_factor', 'total_wall_s', 'cpu_duration_s',
+               'cpu_real_time_factor')
 
 
 def short_job(out, **extra):

@@ -7,7 +7,8 @@ import numpy as np
 from aslam_eval.batch import run_job
 from aslam_eval.batch.run import BatchRun, check_job
 
-WALL_FIELDS = ('wall_duration_s', 'real_time_factor', 'total_wall_s')
+WALL_FIELDS = ('wall_duration_s', 'real_time_factor', 'total_wall_s', 'cpu_duration_s',
+               'cpu_real_time_factor')
 
 
 def job(out, **extra):

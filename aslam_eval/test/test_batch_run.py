@@ -9,7 +9,8 @@ from aslam_tools import run_report
 
 JOB = {'world': 'small_rooms', 'start': None, 'strategy': 'paper', 'seed': 0,
        'max_iterations': 50}
-BATCH_FIELDS = ('wall_duration_s', 'sim_duration_s', 'real_time_factor', 'pose_source',
+BATCH_FIELDS = ('wall_duration_s', 'sim_duration_s', 'real_time_factor', 'cpu_duration_s',
+                'cpu_real_time_factor', 'pose_source',
                 'people', 'people_collisions', 'people_contacts', 'oracle_tour_m',
                 'oracle_seen_pct', 'path_over_oracle')
 # run.json fields the demo writes (aslam_bringup/demo.py Demo.run)
@@ -38,6 +39,9 @@ def test_small_world_finishes_done_with_high_coverage(run):
     assert report['sim_duration_s'] > 10.0
     assert report['real_time_factor'] == pytest.approx(
         report['sim_duration_s'] / report['wall_duration_s'], rel=1e-2)
+    assert 0 < report['cpu_duration_s'] <= report['wall_duration_s'] * 1.05 + 0.1
+    assert report['cpu_real_time_factor'] == pytest.approx(
+        report['sim_duration_s'] / report['cpu_duration_s'], rel=1e-2)
 
 
 def test_run_dir_holds_what_the_demo_writes(run):

@@ -49,8 +49,12 @@ class Recorder(RunRecord):
         self.add_coverage(cov, msg.stamp)
 
 
-def write_outputs(run, status, message, sim_s, wall_s):
-    """Write the run directory of a finished BatchRun; return the report dict."""
+def write_outputs(run, status, message, sim_s, wall_s, cpu_s=None):
+    """Write the run directory of a finished BatchRun; return the report dict.
+
+    wall_s and cpu_s: the exploration loop's wall and process CPU time (CPU time is what a
+    busy machine does not inflate; cpu_real_time_factor = sim_s / cpu_s).
+    """
     from aslam_bringup.demo import REACH_TOLERANCE_M
     from aslam_slam import evaluation
     from aslam_tools import run_report
@@ -86,6 +90,8 @@ def write_outputs(run, status, message, sim_s, wall_s):
     report.update(
         wall_duration_s=wall_s, sim_duration_s=sim_s,
         real_time_factor=round(sim_s / wall_s, 3) if wall_s > 0 else None,
+        cpu_duration_s=cpu_s,
+        cpu_real_time_factor=round(sim_s / cpu_s, 3) if cpu_s else None,
         pose_source='ground_truth' if j['ground_truth_pose'] else 'slam',
         people=j['people'], people_collisions=rec.people_collisions,
         people_contacts=rec.people_contacts)

@@ -173,7 +173,7 @@ class BatchRun:
             'tick': _ticks(self.ex_node.tick_period_s, dt),
             'truth': _ticks(1.0 / self.sim_cfg.ground_truth_rate_hz, dt),
         }
-        wall0 = time.monotonic()
+        wall0, cpu0 = time.monotonic(), time.process_time()
         max_steps = int(math.ceil(j['max_sim_s'] / dt))
         self.explorer.start(0.0, self.scenario.aoi, j['max_iterations'], j['strategy'],
                             str(self.out / 'map'))
@@ -189,11 +189,12 @@ class BatchRun:
             self.interrupted = getattr(exc, 'signum', signal.SIGINT)
         sim_s = self.now
         wall_s = time.monotonic() - wall0
+        cpu_s = time.process_time() - cpu0
         body = self.ws.body
         self.rec.collisions = body.collisions
         self.rec.people_collisions = body.people_collisions
         self.rec.people_contacts = body.people_contacts
-        return write_outputs(self, status, message, sim_s, wall_s)
+        return write_outputs(self, status, message, sim_s, wall_s, cpu_s)
 
     def _loop(self, k, max_steps, every, wall0, say, status, message):
         """Step the run until the explorer finishes or max_steps; return (status, message)."""

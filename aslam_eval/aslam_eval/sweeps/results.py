@@ -17,7 +17,7 @@ import pathlib
 REPORT_FIELDS = (
     'world', 'strategy', 'seed', 'status', 'coverage_pct', 'reachable_coverage_pct',
     'iterations', 'path_length_m', 'exploration_path_m', 'collisions', 'ate_rmse_m',
-    'finished_at_home', 'sim_duration_s', 'wall_duration_s', 'oracle_tour_m',
+    'finished_at_home', 'sim_duration_s', 'wall_duration_s', 'cpu_duration_s', 'oracle_tour_m',
     'path_over_oracle', 'map_accuracy', 'path_length_to_95pct_m', 'path_length_to_99pct_m',
     'pose_source', 'people', 'message')
 RUN_FIELDS = ('sweep_error', 'id', 'world_spec', 'world_label', 'run_dir', 'report_png',
@@ -179,9 +179,9 @@ def strategy_stats(rows):
     return out
 
 
-def realtime_factor(row):
-    """Return sim_duration_s / wall_duration_s of a run (None without both)."""
-    sim, wall = row.get('sim_duration_s'), row.get('wall_duration_s')
+def realtime_factor(row, over='wall_duration_s'):
+    """Return sim_duration_s / wall_duration_s (or over cpu_duration_s) of a run, or None."""
+    sim, wall = row.get('sim_duration_s'), row.get(over)
     return sim / wall if sim and wall else None
 
 
@@ -193,6 +193,8 @@ def world_stats(rows):
     return [{'world': world, 'runs': len(g), 'failures': sum(failed(r) for r in g),
              'coverage_median': percentile([r.get('reachable_coverage_pct') for r in g], 50),
              'realtime_factor_median': percentile([realtime_factor(r) for r in g], 50),
+             'cpu_realtime_factor_median': percentile(
+                 [realtime_factor(r, 'cpu_duration_s') for r in g], 50),
              'oracle_tour_m': percentile([r.get('oracle_tour_m') for r in g], 50),
              'wall_median_s': percentile([r.get('job_wall_s') for r in g], 50)}
             for world, g in groups.items()]

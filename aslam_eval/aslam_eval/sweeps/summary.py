@@ -106,9 +106,9 @@ def _stats_table(stats):
 
 def _worlds_table(rows):
     head = ('world', 'runs', 'failures', 'coverage median', 'real-time factor median',
-            'oracle tour m', 'wall median s')
+            'sim / CPU median', 'oracle tour m', 'wall median s')
     keys = ('world', 'runs', 'failures', 'coverage_median', 'realtime_factor_median',
-            'oracle_tour_m', 'wall_median_s')
+            'cpu_realtime_factor_median', 'oracle_tour_m', 'wall_median_s')
     lines = ['<table>', '<tr>' + ''.join(f'<th>{h}</th>' for h in head) + '</tr>']
     for w in results.world_stats(rows):
         lines.append('<tr>' + ''.join(f'<td>{html.escape(fmt(w[k], 1))}</td>' for k in keys) +
