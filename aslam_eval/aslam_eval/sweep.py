@@ -59,6 +59,12 @@ def parse_args(argv):
     p.add_argument('--job-timeout', type=float, default=DEFAULT_JOB_TIMEOUT_S, metavar='S',
                    help=f'wall seconds per job, then TIMEOUT (default {DEFAULT_JOB_TIMEOUT_S:g}'
                         f'; 0 = none)')
+    p.add_argument('--budget', choices=jobs_mod.BUDGETS,
+                   help='fixed: --max-iterations / --max-sim-s for every world; area: both '
+                        "grow with each world's reachable area (1 iteration per "
+                        f'{jobs_mod.M2_PER_ITERATION:g} m², {jobs_mod.SIM_S_PER_M2:g} sim s '
+                        'per m², never below the fixed ones; default: area with --suite '
+                        'standard, else fixed)')
     p.add_argument('--resume', action='store_true',
                    help='continue a sweep in --out: skip runs whose report.json exists')
     return p.parse_args(argv)
@@ -76,6 +82,10 @@ def settle(args):
         args.seeds = args.seeds if args.seeds is not None else list(s.seeds)
         if args.max_iterations is None:
             args.max_iterations = s.max_iterations
+        if args.budget is None and args.suite == 'standard':
+            args.budget = 'area'
+    if args.budget is None:
+        args.budget = 'fixed'
     for name in ('worlds', 'strategies'):
         if not getattr(args, name):
             raise UsageError(f'--{name} is required (or give --suite)')
@@ -204,7 +214,7 @@ def run(args, specs, runner):
     all_jobs = jobs_mod.expand(specs, args.strategies, args.seeds, out, worlds=worlds,
                                max_iterations=args.max_iterations, people=args.people,
                                ground_truth_pose=args.ground_truth_pose,
-                               max_sim_s=args.max_sim_s)
+                               max_sim_s=args.max_sim_s, budget=args.budget)
     rows = {}
     if args.resume:
         for job in all_jobs:
@@ -220,10 +230,12 @@ def run(args, specs, runner):
         {'argv': sys.argv, 'worlds': [s.text for s in specs], 'strategies': args.strategies,
          'seeds': args.seeds, 'max_iterations': args.max_iterations, 'people': args.people,
          'ground_truth_pose': args.ground_truth_pose, 'max_sim_s': args.max_sim_s,
+         'budget': args.budget,
          'job_timeout_s': args.job_timeout, 'jobs': len(all_jobs)}, indent=1) + '\n')
     print(f'[sweep] {len(all_jobs)} runs ({len(specs)} worlds × {len(args.strategies)} '
           f'strategies × {len(args.seeds)} seeds), {len(rows)} done before, {len(todo)} to '
-          f'run on {backend}, {pose}, max_iterations {args.max_iterations}', flush=True)
+          f'run on {backend}, {pose}, max_iterations {args.max_iterations}'
+          + (' (at least; grows with the area)' if args.budget == 'area' else ''), flush=True)
     ray_started = False
     if args.ray and todo:
         from aslam_eval.sweeps import ray_backend
@@ -278,7 +290,9 @@ def run(args, specs, runner):
 def _finish(args, all_jobs, final, out, pose, backend, wall, stopped):
     """Write the results and summary, print the per-strategy table; return the exit code."""
     results.write(final, out)
-    note = (f'{pose}; max_iterations {args.max_iterations}; {backend}; '
+    limits = (f'max_iterations {args.max_iterations}' if args.budget == 'fixed' else
+              f'limits grow with the reachable area (max_iterations >= {args.max_iterations})')
+    note = (f'{pose}; {limits}; {backend}; '
             f'{len(final)} of {len(all_jobs)} runs finished; wall {_clock(wall)}')
     html_path = summary.write(final, out, title=f'sweep {out.name}', notes=note)
     print('\n'.join(strategy_lines(final)))

@@ -93,3 +93,25 @@ def test_done_means_report_json_exists(tmp_path):
     job.run_dir.mkdir(parents=True)
     (job.run_dir / 'report.json').write_text('{}')
     assert job.done()
+
+
+def test_area_budget_grows_with_the_world_and_never_shrinks(tmp_path):
+    from aslam_eval import worldgen
+    small = jobs.reachable_area_m2('small_rooms')
+    big_yaml = worldgen.write(worldgen.generate('office', 3, (40.0, 30.0)), tmp_path, 'big')
+    big = jobs.reachable_area_m2(str(big_yaml))
+    assert 10.0 < small < 200.0 and big > 5 * small
+    # the small world keeps the fixed limits; the big one gets more of both
+    assert jobs.area_budget(small, 60, 1800.0) == (60, 1800.0)
+    iterations, sim_s = jobs.area_budget(big, 60, 1800.0)
+    assert iterations == max(60, -(-big // jobs.M2_PER_ITERATION))
+    assert sim_s == max(1800.0, round(jobs.SIM_S_PER_M2 * big, 1)) and sim_s > 1800.0
+    specs = [jobs.parse_world(t, BUILTIN) for t in ('small_rooms', str(big_yaml))]
+    worlds = {'small_rooms': 'small_rooms', str(big_yaml): str(big_yaml)}
+    out = jobs.expand(specs, ['paper'], [0], tmp_path, worlds=worlds, max_iterations=60,
+                      budget='area')
+    assert [(j.job['max_iterations'], j.job['max_sim_s']) for j in out] == \
+        [jobs.area_budget(small, 60), jobs.area_budget(big, 60)]
+    with pytest.raises(ValueError, match='budget'):
+        jobs.expand(specs, ['paper'], [0], tmp_path, worlds=worlds, max_iterations=1,
+                    budget='huge')

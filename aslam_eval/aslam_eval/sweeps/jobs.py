@@ -8,11 +8,20 @@ runs, so every job on that world reads the same files.
 """
 
 from dataclasses import dataclass
+import math
 import pathlib
 import re
 import time
 
 GEN_KINDS = ('office', 'warehouse', 'hall', 'mixed')
+BUDGETS = ('fixed', 'area')
+# --budget area: a world's run limits grow with its reachable free area A (m²):
+# max_iterations = max(the sweep's, A / M2_PER_ITERATION), max_sim_s = max(the sweep's or
+# run_job's default, SIM_S_PER_M2 * A). About twice what exploration took on the suite's
+# finished runs (16-46 m² per iteration and 1.3-1.8 sim s per m² on buildings over 150 m²),
+# so a big floor ends by exploring, not by a limit sized for the paper's corridor.
+M2_PER_ITERATION = 10.0
+SIM_S_PER_M2 = 3.0
 _GEN = re.compile(r'^gen:([a-z]+):(\d+)(?::(\d+(?:\.\d+)?)x(\d+(?:\.\d+)?))?$')
 _PEOPLE = re.compile(r'^(.*)@people=(\d+)$')
 
@@ -121,17 +130,42 @@ class Job:
         return (self.run_dir / 'report.json').is_file()
 
 
+def reachable_area_m2(world_arg, start=None):
+    """Return the reachable free area (m²) of run_job's world argument from its start."""
+    from aslam_bringup import scenario as scenarios
+    from aslam_sim.metrics import reachable_free_mask
+    sc, world = scenarios.resolve(world_arg, start)
+    return float(reachable_free_mask(world, sc.start_pose[:2]).sum()) * world.resolution ** 2
+
+
+def area_budget(area_m2, max_iterations, max_sim_s=None):
+    """Return (max_iterations, max_sim_s) of --budget area for a world of area_m2 (above)."""
+    from aslam_bringup import demo
+    if max_sim_s is None:
+        d = demo.parse_args([])
+        max_sim_s = d.timeout * d.speed           # run_job's default
+    return (max(int(max_iterations), math.ceil(area_m2 / M2_PER_ITERATION)),
+            max(float(max_sim_s), round(SIM_S_PER_M2 * area_m2, 1)))
+
+
 def expand(specs, strategies, seeds, out_dir, *, worlds, max_iterations, people=0,
-           ground_truth_pose=False, max_sim_s=None, start=None):
+           ground_truth_pose=False, max_sim_s=None, start=None, budget='fixed'):
     """Return every Job of specs × strategies × seeds, in that order.
 
     worlds: {spec.text: what run_job's ``world`` gets} (from prepare_worlds); runs go to
-    out_dir/runs/<world label>/<strategy>-s<seed>.
+    out_dir/runs/<world label>/<strategy>-s<seed>. budget 'area' raises each world's
+    max_iterations and max_sim_s with its reachable area (area_budget).
     """
+    if budget not in BUDGETS:
+        raise ValueError(f'budget {budget!r}: not one of {", ".join(BUDGETS)}')
     labels = unique_labels(specs)
     runs = pathlib.Path(out_dir) / 'runs'
     jobs = []
+    base_iterations, base_sim_s = max_iterations, max_sim_s
     for spec in specs:
+        if budget == 'area':
+            max_iterations, max_sim_s = area_budget(
+                reachable_area_m2(worlds[spec.text], start), base_iterations, base_sim_s)
         for strategy in strategies:
             for seed in seeds:
                 label = labels[spec.text]
