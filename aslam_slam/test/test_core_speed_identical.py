@@ -1,9 +1,10 @@
 """The SLAM core's speed changes leave every per-scan pose as it was.
 
-Each speed change keeps its previous form selectable (refine.TREE_OPTIONS = {} is scipy's
-default k-d tree the refinement built before); a short Intel stretch (with odometry, where
-the refinement and loop closure run) and a simulated corridor drive (360° scans, the
-robot's 3 m refinement warm-up) give the same poses both ways.
+Each speed change keeps its previous form selectable (refine.MapIndexReference with
+refine.TREE_OPTIONS = {} is the KISS-ICP thinning and scipy's default k-d tree the refinement
+built before); a short Intel stretch (with odometry, where the refinement and loop closure
+run) and a simulated corridor drive (360° scans, the robot's 3 m refinement warm-up) give
+the same poses both ways.
 """
 
 import dataclasses
@@ -34,6 +35,7 @@ def poses(recording, config, n_scans):
 def both_ways(monkeypatch, recording, config, n_scans):
     new, slam_new = poses(recording, config, n_scans)
     monkeypatch.setattr(refine, 'TREE_OPTIONS', {})
+    monkeypatch.setattr(registration, 'MapIndex', refine.MapIndexReference)
     old, slam_old = poses(recording, config, n_scans)
     return new, old, slam_new, slam_old
 
@@ -76,7 +78,7 @@ def test_sim_sequence_poses_unchanged(monkeypatch):
 def test_map_index_finds_the_nearest_point(options, monkeypatch):
     monkeypatch.setattr(refine, 'TREE_OPTIONS', options)
     rng = np.random.default_rng(0)
-    index = refine.MapIndex(rng.uniform(0, 10, (3000, 2)))
+    index = refine.MapIndexReference(rng.uniform(0, 10, (3000, 2)))
     q = rng.uniform(0, 10, (500, 2))
     d, i = index.tree.query(q, distance_upper_bound=0.3)
     brute = np.hypot(*(q[:, None, :] - index.points[None, :, :]).transpose(2, 0, 1))

@@ -1,0 +1,112 @@
+"""The SLAM core's compiled kernels against the numpy / KISS-ICP / scipy references they replace.
+
+Random inputs (with points sharing cells, duplicates and queries outside the map) and real
+ones (MIT CSAIL's local map and scans after 150 scans with odometry): the same values, bit
+for bit where the kernel does the same float operations.
+"""
+
+import numpy as np
+import pytest
+
+from aslam_slam.core import refine
+from aslam_slam.core.degeneracy import scan_normals
+from aslam_slam.core.slam import Slam, SlamConfig
+
+
+@pytest.fixture(scope='module')
+def csail():
+    """Return MIT CSAIL's local map after 150 scans and [(ranges, angles, registered pose)]."""
+    from aslam_slam.datasets import carmen
+    from aslam_testing import SHARED
+    rec = carmen.read(SHARED / 'data' / 'logs' / 'mit-csail.clf')
+    slam = Slam(SlamConfig())
+    scans = []
+    for kind, item in rec.events():
+        if kind == 'odom':
+            slam.add_odometry(item.stamp_s, item.pose, item.twist)
+            continue
+        result = slam.process_scan(item.stamp_s, item.ranges_m, item.angles_rad,
+                                   rec.laser_mount)
+        if result is not None:
+            scans.append((np.asarray(item.ranges_m), np.asarray(item.angles_rad),
+                          slam.registration.pose))
+        if len(scans) >= 150:
+            break
+    return slam.registration.local_map_points(), scans
+
+
+def random_clouds():
+    rng = np.random.default_rng(7)
+    for n in (1, 2, 50, 3000, 20000):
+        pts = np.round(rng.uniform(-15.0, 25.0, (n, 2)), 3)     # many points share cells
+        yield np.concatenate((pts, pts[:n // 10], pts[:n // 10] + 1e-7))   # duplicates
+    yield np.array([[0.05, 0.1], [0.0999999, 0.1], [-0.05, -0.0], [-1e-12, 0.0]])  # edges
+
+
+def assert_same_index(points):
+    new, ref = refine.MapIndex(points), refine.MapIndexReference(points)
+    assert len(new) == len(ref)
+    assert sorted(map(tuple, new.points)) == sorted(map(tuple, ref.points))
+    return new, ref
+
+
+def assert_same_queries(new, ref, queries, bound):
+    d_new, i_new = new.query(queries, bound)
+    d_ref, i_ref = ref.query(queries, bound)
+    hit = np.isfinite(d_ref)
+    assert np.array_equal(np.isfinite(d_new), hit)
+    assert np.array_equal(d_new, d_ref)
+    assert np.array_equal(i_new[~hit], i_ref[~hit])           # len(index) for a miss
+    assert np.array_equal(new.points[i_new[hit]], ref.points[i_ref[hit]])
+    return int(hit.sum())
+
+
+@pytest.mark.parametrize('points', list(random_clouds()), ids=lambda p: f'{len(p)} points')
+def test_map_index_keeps_kiss_icps_points_and_finds_scipys_nearest(points):
+    new, ref = assert_same_index(points)
+    rng = np.random.default_rng(len(points))
+    lo, hi = points.min(axis=0) - 1.0, points.max(axis=0) + 1.0
+    queries = np.concatenate((rng.uniform(lo, hi, (2000, 2)), points[:200] + 0.01,
+                              [[1e6, 1e6], [-1e6, 0.0]]))
+    for bound in (0.05, 0.3, 1.0):
+        assert_same_queries(new, ref, queries, bound)
+
+
+def test_map_index_on_a_real_local_map(csail):
+    local_map, scans = csail
+    assert len(local_map) > 5000
+    new, ref = assert_same_index(local_map)
+    from aslam_common import se2
+    hits = 0
+    for ranges, angles, pose in scans[::10]:
+        ok = np.isfinite(ranges) & (ranges < 40.0)
+        body = np.column_stack((ranges[ok] * np.cos(angles[ok]), ranges[ok] * np.sin(angles[ok])))
+        hits += assert_same_queries(new, ref, se2.transform_points(pose, body), 0.3)
+    assert hits > 1000                 # most scan points find a map point
+
+
+def test_point_to_line_same_with_either_index(csail):
+    local_map, scans = csail
+    new, ref = refine.MapIndex(local_map), refine.MapIndexReference(local_map)
+    rng = np.random.default_rng(3)
+    moved = 0
+    for ranges, angles, pose in scans[-40:]:
+        ok = np.isfinite(ranges) & (ranges < 40.0)
+        body = np.column_stack((ranges[ok] * np.cos(angles[ok]), ranges[ok] * np.sin(angles[ok])))
+        idx, normals = scan_normals(body)
+        start = tuple(np.asarray(pose) + rng.normal(0.0, (0.05, 0.05, 0.01)))
+        a = refine.point_to_line(new, body[idx], normals, start)
+        b = refine.point_to_line(ref, body[idx], normals, start)
+        assert a.pose == b.pose and a.iterations == b.iterations
+        assert a.inlier_fraction == b.inlier_fraction
+        assert np.array_equal(a.information, b.information)
+        moved += np.hypot(a.pose[0] - start[0], a.pose[1] - start[1]) > 0.01
+    assert moved > 10                  # the refinement did something on these scans
+
+
+def test_empty_map_index_misses_everything():
+    index = refine.MapIndex(np.zeros((0, 2)))
+    d, _ = index.query(np.zeros((3, 2)), 0.3)
+    assert len(index) == 0 and np.isinf(d).all()
+    assert refine.point_to_line(index, np.zeros((20, 2)), np.zeros((20, 2)),
+                                (1.0, 2.0, 0.5)).pose == (1.0, 2.0, 0.5)
