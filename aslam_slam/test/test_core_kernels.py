@@ -8,7 +8,7 @@ for bit where the kernel does the same float operations.
 import numpy as np
 import pytest
 
-from aslam_slam.core import refine
+from aslam_slam.core import correlative, refine
 from aslam_slam.core.degeneracy import scan_normals
 from aslam_slam.core.slam import Slam, SlamConfig
 
@@ -110,3 +110,57 @@ def test_empty_map_index_misses_everything():
     assert len(index) == 0 and np.isinf(d).all()
     assert refine.point_to_line(index, np.zeros((20, 2)), np.zeros((20, 2)),
                                 (1.0, 2.0, 0.5)).pose == (1.0, 2.0, 0.5)
+
+
+def reference_fine(points, resolution=0.05, sigma=0.08, margin=2.0):
+    """Return the fine field LikelihoodField built before its kernel: the numpy dilation."""
+    lo = points.min(axis=0) - margin
+    shape = np.ceil((points.max(axis=0) + margin - lo) / resolution).astype(int) + 1
+    hits = np.zeros((shape[1], shape[0]), np.float32)
+    ij = ((points - lo) / resolution).astype(int)
+    hits[ij[:, 1], ij[:, 0]] = 1.0
+    box = ((int(ij[:, 1].min()), int(ij[:, 1].max()) + 1),
+           (int(ij[:, 0].min()), int(ij[:, 0].max()) + 1))
+    return correlative.gaussian_dilation(hits, sigma / resolution, support=box, binary=True)
+
+
+def field_clouds():
+    rng = np.random.default_rng(11)
+    yield np.array([[0.0, 0.0]])
+    yield np.array([[0.0, 0.0], [0.01, 0.0], [0.3, 0.2]])
+    for n in (10, 400, 5000):
+        yield rng.uniform(-4.0, 6.0, (n, 2))
+    t = np.linspace(0.0, 1.0, 3000)[:, None]
+    yield np.concatenate((t * (8.0, 0.0), t * (0.0, 5.0), t * (8.0, 5.0)))     # walls
+
+
+@pytest.mark.parametrize('points', list(field_clouds()), ids=lambda p: f'{len(p)} points')
+@pytest.mark.parametrize('margin, sigma', [(2.0, 0.08), (0.0, 0.06), (0.1, 0.2)])
+def test_likelihood_field_kernels_equal_the_numpy_passes(points, margin, sigma):
+    field = correlative.LikelihoodField(points, 0.05, sigma, margin_m=margin)
+    assert np.array_equal(field.fine, reference_fine(points, 0.05, sigma, margin))
+    assert np.array_equal(field.coarse, field.coarse_reference())
+    rng = np.random.default_rng(len(points))
+    field.set_unknown(rng.random(field.fine.shape) < 0.3, 0.25)    # the other coarse path
+    assert np.array_equal(field.coarse, field.coarse_reference())
+
+
+def test_likelihood_field_kernels_on_real_local_maps(csail):
+    local_map, scans = csail
+    for _, _, pose in scans[::30]:
+        (x0, y0), (x1, y1) = box = ((pose[0] - 12.3, pose[1] - 12.3),
+                                    (pose[0] + 12.3, pose[1] + 12.3))   # as the coarse search
+        field = correlative.LikelihoodField(local_map, 0.05, 0.08, margin_m=1.8, bounds=box)
+        x, y = local_map[:, 0], local_map[:, 1]
+        inside = local_map[(x >= x0) & (x <= x1) & (y >= y0) & (y <= y1)]
+        assert field.fine.size > 100000 and field.fine.max() == 1.0
+        assert np.array_equal(field.fine, reference_fine(inside, 0.05, 0.08, 1.8))
+        assert np.array_equal(field.coarse, field.coarse_reference())
+
+
+def test_hit_field_leaves_its_work_array_zeroed():
+    rng = np.random.default_rng(5)
+    for _ in range(3):
+        correlative.LikelihoodField(rng.uniform(0.0, 5.0, (300, 2)))
+        first, _ = correlative._scratch(1)
+        assert not first.any()

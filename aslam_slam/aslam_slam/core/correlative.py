@@ -13,7 +13,9 @@ Used where the prior is poor: scans without odometry and loop-closure candidates
 from dataclasses import dataclass
 from functools import lru_cache
 import math
+import threading
 
+import numba
 import numpy as np
 
 from aslam_common import se2
@@ -59,7 +61,7 @@ def _dilate(image, sigma_cells, reach, binary=False):
     with the binary first pass a field builds ~14 % faster on Intel's fields (single large
     crops vary either way). The same products and maxima: the same floats.
     """
-    weights = np.exp(-0.5 * (np.arange(1, reach + 1) / sigma_cells) ** 2).astype(np.float32)
+    weights = _weights(sigma_cells, reach)
     if binary:
         first = _first_pass_binary(image, weights)
     else:
@@ -67,6 +69,76 @@ def _dilate(image, sigma_cells, reach, binary=False):
         first = _pass_rows(src, src.copy(), weights)
     src = np.ascontiguousarray(first.T)
     return _pass_rows(src, src.copy(), weights).T
+
+
+def _weights(sigma_cells, reach):
+    """Return the float32 Gaussian weights w_d of shifts d = 1 … reach (as _dilate has them)."""
+    return np.exp(-0.5 * (np.arange(1, reach + 1) / sigma_cells) ** 2).astype(np.float32)
+
+
+_SCRATCH = threading.local()      # _hit_field's zeroed work arrays, kept between calls
+
+
+def _scratch(size, name='hits'):
+    """Return this thread's (float32, bool) zeroed work arrays ``name`` of at least size cells.
+
+    Kept between calls: fresh arrays of a field's size cost a page fault per 4 KiB on
+    first touch (~600 per MIT CSAIL field, more than the kernel's own work). 'hits' are
+    left zeroed by their user (_hit_field); 'row' holds garbage.
+    """
+    buf = getattr(_SCRATCH, name, None)
+    if buf is None or len(buf[0]) < size:
+        buf = (np.zeros(size, np.float32), np.zeros(size, np.bool_))
+        setattr(_SCRATCH, name, buf)
+    return buf
+
+
+def _hit_field(iy, ix, h, w, weights):
+    """Return the (h, w) gaussian_dilation(hits, binary=True) of hit cells (iy, ix)."""
+    return _hit_field_kernel(iy, ix, h, w, weights, _scratch(h * w)[0])
+
+
+@numba.njit(cache=True)
+def _hit_field_kernel(iy, ix, h, w, weights, first):
+    """Return _hit_field's field; first: a zeroed flat work array (left zeroed).
+
+    The same two passes as gaussian_dilation: along axis 0 every cell gets the largest w_d
+    of a hit d rows away (the nearest's; 1 on a hit), written from the hits only; along
+    axis 1 out = max over d of w_d · first d columns away, the same float32 products, on
+    the rows first reaches. Shifts stop at the edges, as the crop's do (it holds every cell
+    within reach of a hit).
+    """
+    reach = len(weights)
+    used = np.zeros(h, np.bool_)
+    for k in range(len(iy)):
+        i, j = iy[k], ix[k]
+        first[i * w + j] = 1.0
+        used[i] = True
+        for d in range(1, reach + 1):
+            v = weights[d - 1]
+            for r in (i - d, i + d):
+                if 0 <= r < h:
+                    used[r] = True
+                    if first[r * w + j] < v:
+                        first[r * w + j] = v
+    out = np.zeros((h, w), np.float32)
+    rx = min(reach, w - 1)
+    for i in range(h):
+        if not used[i]:
+            continue
+        src = first[i * w:(i + 1) * w]
+        dst = out[i]
+        for j in range(w):
+            dst[j] = src[j]
+        for d in range(1, rx + 1):
+            wd = weights[d - 1]
+            for j in range(w - d):
+                dst[j] = max(dst[j], wd * src[j + d])
+            for j in range(d, w):
+                dst[j] = max(dst[j], wd * src[j - d])
+        for j in range(w):
+            src[j] = 0.0                     # leave the work array zeroed
+    return out
 
 
 def _pass_rows(src, out, weights):
@@ -125,15 +197,16 @@ class LikelihoodField:
         hi = pts.max(axis=0) + margin_m
         self.origin = lo
         shape = np.ceil((hi - lo) / resolution_m).astype(int) + 1
-        hits = np.zeros((shape[1], shape[0]), np.float32)   # [iy, ix]
         ij = ((pts - lo) / resolution_m).astype(int)
-        hits[ij[:, 1], ij[:, 0]] = 1.0
         box = ((int(ij[:, 1].min()), int(ij[:, 1].max()) + 1),
                (int(ij[:, 0].min()), int(ij[:, 0].max()) + 1))
         sigma_cells = sigma_m / resolution_m
-        self.fine = gaussian_dilation(hits, sigma_cells, support=box, binary=True)
         reach = int(math.ceil(3.0 * sigma_cells))
-        self._fine_support = grow_box(box, reach, reach, hits.shape)   # fine is 0 outside
+        # = gaussian_dilation(hits, sigma_cells, support=box, binary=True) of the hit image
+        # (hits[iy, ix] = 1), built from the hits in one compiled kernel (the same floats)
+        self.fine = _hit_field(np.ascontiguousarray(ij[:, 1]), np.ascontiguousarray(ij[:, 0]),
+                               int(shape[1]), int(shape[0]), _weights(sigma_cells, reach))
+        self._fine_support = grow_box(box, reach, reach, self.fine.shape)   # 0 outside
         self._build_coarse()
 
     def set_unknown(self, unknown_mask, value):
@@ -161,12 +234,26 @@ class LikelihoodField:
         if box is None:
             return
         (y0, y1), (x0, x1) = box
+        # the crop, zero-padded by k − 1 (coarse_reference), in one compiled kernel
+        _block_max(self.fine, y0, y1, x0, x1, k, self.coarse,
+                   _scratch((y1 - y0) * (x1 - x0), 'row')[0])
+
+    def coarse_reference(self):
+        """Return the block-max level as numpy computes it (the reference of _block_max)."""
+        k = self.block
+        coarse = np.zeros(self.fine.shape, np.float32)
+        box = nonzero_box(self.fine, k - 1, 0) if self._fine_support is None \
+            else grow_box(self._fine_support, k - 1, 0, self.fine.shape)
+        if box is None:
+            return coarse
+        (y0, y1), (x0, x1) = box
         fine = self.fine[y0:y1, x0:x1]
         h, w = fine.shape
         pad = np.zeros((h + k - 1, w + k - 1), np.float32)
         pad[:h, :w] = fine
         row = _window_max(pad, k, 1)             # row[i, j] = max(pad[i, j:j+k])
-        self.coarse[y0:y1, x0:x1] = _window_max(row, k, 0)   # … then max(row[i:i+k, j])
+        coarse[y0:y1, x0:x1] = _window_max(row, k, 0)   # … then max(row[i:i+k, j])
+        return coarse
 
     def release(self):
         """Drop the cached padded arrays (padded() builds them again when asked)."""
@@ -204,6 +291,40 @@ class LikelihoodField:
         vals = np.full(ij.shape[:-1], self.outside_value, np.float32)
         vals[ok] = field[ij[..., 1][ok], ij[..., 0][ok]]
         return vals
+
+
+@numba.njit(cache=True)
+def _block_max(fine, y0, y1, x0, x1, k, out, row):
+    """Write out[i, j] = max(fine[i:i+k, j:j+k]) for the crop [y0:y1, x0:x1].
+
+    Cells past the crop count as 0 (the zero padding of LikelihoodField.coarse_reference;
+    the crop holds every nonzero cell). row: a work array of at least the crop's cells.
+    Maxima are exact in any order: the same floats.
+    """
+    h, w = y1 - y0, x1 - x0
+    r = row[:h * w].reshape(h, w)
+    zero = np.float32(0.0)
+    for i in range(h):                       # r[i, j] = max(fine[i, j:j+k]), 0 past the crop
+        src = fine[y0 + i, x0:x1]
+        dst = r[i]
+        for j in range(w):
+            dst[j] = src[j]
+        for c in range(1, k):
+            for j in range(max(w - c, 0)):
+                dst[j] = max(dst[j], src[j + c])
+            for j in range(max(w - c, 0), w):
+                dst[j] = max(dst[j], zero)
+    for i in range(h):                       # out[i, j] = max(r[i:i+k, j])
+        dst = out[y0 + i, x0:x1]
+        for j in range(w):
+            dst[j] = r[i, j]
+        for c in range(1, k):
+            if i + c < h:
+                for j in range(w):
+                    dst[j] = max(dst[j], r[i + c, j])
+            else:
+                for j in range(w):
+                    dst[j] = max(dst[j], zero)
 
 
 def _window_max(a, k, axis):
