@@ -95,12 +95,16 @@ def _scratch(size, name='hits'):
 
 def _hit_field(iy, ix, h, w, weights):
     """Return the (h, w) gaussian_dilation(hits, binary=True) of hit cells (iy, ix)."""
-    return _hit_field_kernel(iy, ix, h, w, weights, _scratch(h * w)[0])
+    # numpy's zeros (calloc): pages the field never writes stay the shared zero page, as
+    # before; the kernel's own zeros would write them all (measured ~15 % slower matches)
+    out = np.zeros((h, w), np.float32)
+    _hit_field_kernel(iy, ix, h, w, weights, _scratch(h * w)[0], out)
+    return out
 
 
 @numba.njit(cache=True)
-def _hit_field_kernel(iy, ix, h, w, weights, first):
-    """Return _hit_field's field; first: a zeroed flat work array (left zeroed).
+def _hit_field_kernel(iy, ix, h, w, weights, first, out):
+    """Write _hit_field's field into out (zeros); first: a zeroed flat work array (left so).
 
     The same two passes as gaussian_dilation: along axis 0 every cell gets the largest w_d
     of a hit d rows away (the nearest's; 1 on a hit), written from the hits only; along
@@ -121,7 +125,6 @@ def _hit_field_kernel(iy, ix, h, w, weights, first):
                     used[r] = True
                     if first[r * w + j] < v:
                         first[r * w + j] = v
-    out = np.zeros((h, w), np.float32)
     rx = min(reach, w - 1)
     for i in range(h):
         if not used[i]:
@@ -138,7 +141,6 @@ def _hit_field_kernel(iy, ix, h, w, weights, first):
                 dst[j] = max(dst[j], wd * src[j - d])
         for j in range(w):
             src[j] = 0.0                     # leave the work array zeroed
-    return out
 
 
 def _pass_rows(src, out, weights):
