@@ -8,7 +8,7 @@ for bit where the kernel does the same float operations.
 import numpy as np
 import pytest
 
-from aslam_slam.core import correlative, refine
+from aslam_slam.core import block_search, correlative, refine
 from aslam_slam.core.degeneracy import scan_normals
 from aslam_slam.core.slam import Slam, SlamConfig
 
@@ -164,3 +164,45 @@ def test_hit_field_leaves_its_work_array_zeroed():
         correlative.LikelihoodField(rng.uniform(0.0, 5.0, (300, 2)))
         first, _ = correlative._scratch(1)
         assert not first.any()
+
+
+@pytest.mark.parametrize('n', [1, 7, 8, 9, 120, 128, 129, 300, 1000, 4097])
+def test_gather_means_sum_as_numpy_does(n):
+    rng = np.random.default_rng(n)
+    flat = (rng.random(5000) ** 3).astype(np.float32)      # many magnitudes: order matters
+    base = rng.integers(-50, 5050, (6, n))                 # some cells clipped at both ends
+    rows = rng.integers(0, 6, 400)
+    offs = rng.integers(-100, 100, 400)
+    got = block_search.gather_means(flat, base, rows, offs)
+    want = block_search.gather_means_reference(flat, base, rows, offs)
+    assert got.dtype == want.dtype == np.float32
+    assert np.array_equal(got, want)
+
+
+def test_pairwise_order_is_not_the_plain_order():
+    # (the test above would pass with any order if float32 sums were exact)
+    rng = np.random.default_rng(1)
+    a = (rng.random(1000) ** 3).astype(np.float32)
+    plain = np.float32(0.0)
+    for v in a:
+        plain += v
+    assert plain != a.sum() == block_search._pairwise_sum(a, 0, len(a))
+
+
+def test_matches_on_real_scans_equal_the_numpy_scores(csail, monkeypatch):
+    local_map, scans = csail
+    field = correlative.LikelihoodField(local_map, 0.05, 0.08, margin_m=2.5)
+    rng = np.random.default_rng(2)
+    cases = []
+    for ranges, angles, pose in scans[::15]:
+        ok = np.isfinite(ranges) & (ranges < 40.0)
+        body = np.column_stack((ranges[ok] * np.cos(angles[ok]), ranges[ok] * np.sin(angles[ok])))
+        guess = tuple(np.asarray(pose) + rng.normal(0.0, (0.2, 0.2, 0.05)))
+        for kw in ({'max_levels': 0}, {'alternative_m': 0.4}, {'window_xy_m': 0.3}):
+            cases.append((body, guess, kw))
+    found = [repr(correlative.match(field, body, guess, **kw)) for body, guess, kw in cases]
+    monkeypatch.setattr(correlative, 'gather_means', block_search.gather_means_reference)
+    monkeypatch.setattr(block_search, 'gather_means', block_search.gather_means_reference)
+    want = [repr(correlative.match(field, body, guess, **kw)) for body, guess, kw in cases]
+    assert found == want
+    assert len({f.split('score=')[1][:6] for f in found}) > 5      # varied, real matches

@@ -7,6 +7,7 @@ queue finds the best-bounded blocks without scoring all of them (correlative.mat
 
 from functools import lru_cache
 
+import numba
 import numpy as np
 
 
@@ -71,6 +72,121 @@ def bound_levels(coarse, block, levels, fill, support=None):
         out.append(full)
         prev = col
     return out
+
+
+def gather_means(flat, base, rows, offs):
+    """Return out[m] = mean of flat at cells base[rows[m]] + offs[m] (clipped into flat).
+
+    The score of every candidate of the correlative search: base (Y, N) holds each rotated
+    point's flat cell, offs the candidates' translations. One compiled kernel without the
+    (M, N) temporaries of gather_means_reference and the same float32 values: numpy's
+    pairwise summation (_pairwise_sum) in float32, then / N.
+    """
+    return _gather_means(flat, np.ascontiguousarray(base, dtype=np.int64),
+                         np.ascontiguousarray(rows, dtype=np.int64),
+                         np.ascontiguousarray(offs, dtype=np.int64))
+
+
+def gather_means_reference(flat, base, rows, offs):
+    """Return gather_means(...) computed with numpy (take, sum along the points, / N)."""
+    cells = base.take(rows, axis=0) + offs[:, None]
+    return flat.take(cells, mode='clip').sum(axis=1) / base.shape[1]
+
+
+@numba.njit(cache=True)
+def _gather_means(flat, base, rows, offs):
+    n = base.shape[1]
+    last = flat.shape[0] - 1
+    out = np.empty(len(rows), np.float32)
+    buf = np.empty(n, np.float32)
+    nf = np.float32(n)
+    for m in range(len(rows)):
+        r, o = rows[m], offs[m]
+        for i in range(n):
+            c = min(max(base[r, i] + o, 0), last)
+            buf[i] = flat[c]
+        out[m] = (np.float32(0.0) + _pairwise_sum(buf, 0, n)) / nf
+    return out
+
+
+@numba.njit(cache=True)
+def _block_sum(a, lo, n):
+    """Return numpy's pairwise float32 sum of a[lo:lo + n] for n <= 128 (one block).
+
+    Plain below 8 values; else 8 running sums, combined pairwise, then the rest one by one.
+    """
+    if n < 8:
+        res = np.float32(0.0)
+        for i in range(n):
+            res += a[lo + i]
+        return res
+    r0, r1, r2, r3 = a[lo], a[lo + 1], a[lo + 2], a[lo + 3]
+    r4, r5, r6, r7 = a[lo + 4], a[lo + 5], a[lo + 6], a[lo + 7]
+    i = 8
+    while i < n - (n % 8):
+        r0 += a[lo + i]
+        r1 += a[lo + i + 1]
+        r2 += a[lo + i + 2]
+        r3 += a[lo + i + 3]
+        r4 += a[lo + i + 4]
+        r5 += a[lo + i + 5]
+        r6 += a[lo + i + 6]
+        r7 += a[lo + i + 7]
+        i += 8
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < n:
+        res += a[lo + i]
+        i += 1
+    return res
+
+
+@numba.njit(cache=True)
+def _pairwise_sum(a, lo, n):
+    """Return the float32 sum of a[lo:lo + n] in the order numpy's add.reduce takes it.
+
+    numpy's pairwise summation: blocks of up to 128 (_block_sum); a longer run is split at
+    a multiple of 8 near its half, left sum + right sum. The split runs on an explicit
+    stack (a recursive kernel loaded from numba's cache crashes).
+    """
+    if n <= 128:
+        return _block_sum(a, lo, n)
+    depth = 64
+    los = np.empty(depth, np.int64)
+    ns = np.empty(depth, np.int64)
+    halves = np.empty(depth, np.int64)
+    stage = np.zeros(depth, np.int64)       # 0 new, 1 left pending, 2 right pending
+    left = np.empty(depth, np.float32)
+    top = 0
+    los[0], ns[0], stage[0] = lo, n, 0
+    value = np.float32(0.0)
+    have = False                            # value holds a finished child's sum
+    while True:
+        if have:
+            if top < 0:
+                return value
+            if stage[top] == 1:
+                left[top] = value
+                stage[top] = 2
+                have = False
+                top += 1
+                los[top], ns[top], stage[top] = los[top - 1] + halves[top - 1], \
+                    ns[top - 1] - halves[top - 1], 0
+            else:
+                value = left[top] + value
+                top -= 1
+            continue
+        m = ns[top]
+        if m <= 128:
+            value = _block_sum(a, los[top], m)
+            have = True
+            top -= 1
+            continue
+        n2 = m // 2
+        n2 -= n2 % 8
+        halves[top] = n2
+        stage[top] = 1
+        top += 1
+        los[top], ns[top], stage[top] = los[top - 1], n2, 0
 
 
 def best_first(values):
@@ -158,10 +274,9 @@ class BlockQueue:
     def _score(self, level, nodes):
         # (take along an axis, and take without its bounds check, are ~40 % faster than
         # fancy indexing and the checked take: every cell is inside by construction)
-        cells = self.base.take(nodes[:, 0], axis=0)
-        cells += self.cell_off[nodes[:, 1], nodes[:, 2]][:, None]
         self.evaluated += len(nodes)
-        return self.bounds[level].take(cells, mode='clip').sum(axis=1) / self.n_points
+        return gather_means(self.bounds[level], self.base, nodes[:, 0],
+                            self.cell_off[nodes[:, 1], nodes[:, 2]])
 
     def _split(self, grow):
         """Replace the inner nodes grow (indices) by their up to four children."""

@@ -19,7 +19,13 @@ import numba
 import numpy as np
 
 from aslam_common import se2
-from aslam_slam.core.block_search import BlockQueue, bound_levels, grow_box, nonzero_box
+from aslam_slam.core.block_search import (
+    BlockQueue,
+    bound_levels,
+    gather_means,
+    grow_box,
+    nonzero_box,
+)
 
 
 @dataclass(frozen=True)
@@ -436,7 +442,6 @@ def match(field, points_xy, guess, window_xy_m=1.0, window_yaw_rad=0.35, yaw_ste
     base_iy = np.floor((ry - field.origin[1]) / res).astype(np.int32)
     n_blk = int(math.ceil(window_xy_m / (k * res)))
     offs, ox, oy = _block_corners(n_blk, k)                 # (T,) block corners, fine cells
-    n = pts.shape[0]
     n_t = len(ox)
     h, w = field.fine.shape
     # Keep every gathered cell inside the arrays: clamp the points' cells by the search
@@ -449,24 +454,20 @@ def match(field, points_xy, guess, window_xy_m=1.0, window_yaw_rad=0.35, yaw_ste
     # outside value), which reads the same values at the cost of two copies.
     pad = 0 if min(w, h) >= 2 * reach + 1 else reach
     wp = w + 2 * pad
-    base = (base_iy + pad) * wp + (base_ix + pad)           # (Y, N) flat index
+    base = ((base_iy + pad) * wp + (base_ix + pad)).astype(np.int64)   # (Y, N) flat index
     n_keep = batch * max_batches + 1
     queue = None
     if max_levels > 0 and n_blk >= 4 and n_t * len(yaws) > 4 * n_keep:
         levels = min(max_levels, int(math.log2((2 * n_blk + 1) / 2)))
         fine, bounds = field.padded(pad, levels)
-        queue = BlockQueue(bounds, base.astype(np.int64), offs.astype(np.int64), wp,
+        queue = BlockQueue(bounds, base, offs.astype(np.int64), wp,
                             min_score)
         evaluated = 0
     else:
         fine, (coarse,) = field.padded(pad)
         toff = (oy * wp + ox).astype(np.int64)               # (T,)
-        base64 = base.astype(np.int64)
-        scores = np.empty((len(yaws), n_t), np.float32)
-        chunk = max(1, 200000 // (n_t * n))
-        for a0 in range(0, len(yaws), chunk):
-            idx = base64[a0:a0 + chunk, None, :] + toff[None, :, None]
-            scores[a0:a0 + chunk] = coarse.take(idx, mode='clip').sum(axis=2) / n
+        scores = gather_means(coarse, base, np.repeat(np.arange(len(yaws)), n_t),
+                              np.tile(toff, len(yaws))).reshape(len(yaws), n_t)
         if rank_all or alternative_m > 0.0 or scores.size <= n_keep:
             order = np.argsort(scores, axis=None)[::-1]
         else:
@@ -481,8 +482,7 @@ def match(field, points_xy, guess, window_xy_m=1.0, window_yaw_rad=0.35, yaw_ste
         # (B, k², N) fine cells of every offset inside each block: (best score, its pose, size)
         a, t = np.divmod(blocks, n_t)
         off = (oy[t][:, None] + fy[None, :]) * wp + (ox[t][:, None] + fx[None, :])
-        cells = base.take(a, axis=0)[:, None, :] + off[:, :, None]    # inside: unchecked
-        sc = fine.take(cells, mode='clip').sum(axis=2) / n
+        sc = gather_means(fine, base, np.repeat(a, off.shape[1]), off.ravel()).reshape(off.shape)
         bi, fi = np.unravel_index(int(np.argmax(sc)), sc.shape)
         pose = (guess[0] + float(ox[t[bi]] + fx[fi]) * res,
                 guess[1] + float(oy[t[bi]] + fy[fi]) * res, float(se2.wrap_angle(yaws[a[bi]])))
