@@ -10,7 +10,8 @@ Intel with drifted odometry (seed 1), which give the real-time factors, run one 
   revisit consistency (median distance between scans of the same place and heading taken far
   apart in time; a broken loop doubles walls), baseline the odometry alone on the same
   keyframes. Each row gives the report's ``lost`` flag and ``lost_scans`` (– when the report
-  has none), the time per scan (all per-scan work: median, p90) and the real-time factor
+  has none), the time per scan (all per-scan work: median, p90; wall, the scan's CPU time
+  beside it) and the real-time factor
   (recording time / processing time, the global pass included; CPU time beside it).
 - Intel scans alone, previous design (coarse_ambiguity_gap 0, local_map_keyframes 0,
   s2s_keyframes 0) as its baseline; published for Intel (Kümmerle et al. 2009, mean relative
@@ -132,6 +133,9 @@ def job_log(log, mode, seed=None, gap=None, threshold=None):
                scans=len(rec.scans), duration=rec.duration_s,
                rss_half=next((c for c in calls if c is not None), None), rss_end=_rss_mb(),
                grid=slam.grid().shape)
+    if 'cpu' in run.timing_ms:             # the scans' CPU time: wall time also counts waits
+        cpu = run.timing_ms['cpu']
+        out.update(cpu_median=float(np.median(cpu)), cpu_p90=float(np.percentile(cpu, 90)))
     traj = slam.trajectory()
     if ref is not None:
         out['value'] = evaluation.ate(traj, ref)['rmse_m']
@@ -246,8 +250,17 @@ def _log_row(v, metric, value, baseline, note, case=None):
     """Return a row of the table for one run of job_log."""
     what = INPUTS[v['mode']] + (f', seed {v["seed"]}' if v['seed'] is not None else '')
     return (case or LOG_NAMES[v['log']], what, metric, value, baseline, _flag(v),
-            f'{v["ms_median"]:.2f}', f'{v["ms_p90"]:.2f}',
+            _ms(v, 'median'), _ms(v, 'p90'),
             f'{v["rtf_total"]:.0f}× (CPU {v["rtf_total_cpu"]:.0f}×)', note)
+
+
+def _ms(v, stat):
+    """Return a per-scan time cell: wall ms (the scan's CPU ms beside it, when measured).
+
+    On a shared machine the wall time also counts waiting for a core; the CPU time does not.
+    """
+    wall = f'{v[f"ms_{stat}"]:.2f}'
+    return wall if f'cpu_{stat}' not in v else f'{wall} (CPU {v[f"cpu_{stat}"]:.2f})'
 
 
 def _cell(c):

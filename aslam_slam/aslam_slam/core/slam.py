@@ -137,7 +137,7 @@ class ScanResult:
     prior_weight: float       # share of the weak direction taken from the prior
     used_odometry: bool
     covariance: np.ndarray    # 3 × 3 (x, y, yaw), map frame
-    timing_ms: dict
+    timing_ms: dict           # stage → wall ms; 'cpu': the scan's CPU ms (this thread)
     rest_keyframe: bool = False   # the keyframe is the view where the robot came to rest
 
 
@@ -219,7 +219,7 @@ class Slam:
     def process_scan(self, stamp_s, ranges_m, angles_rad, mount=(0.0, 0.0, 0.0)):
         """Process one scan; return a ScanResult (None if the scan had too few points)."""
         cfg = self.config
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         rays = scan_to_rays(ranges_m, angles_rad, cfg.range_min_m, cfg.range_max_m, mount,
                             cfg.no_return_clear_m)
         points = rays.hit_points
@@ -302,7 +302,8 @@ class Slam:
             covariance=self._covariance(pose, result),
             timing_ms={'preprocess': (t1 - t0) * 1e3, 'coarse': (t2 - t1) * 1e3,
                        'registration': (t3 - t2) * 1e3, 'loop': (t4 - t3) * 1e3,
-                       'map': (t5 - t4) * 1e3, 'total': (t5 - t0) * 1e3},
+                       'map': (t5 - t4) * 1e3, 'total': (t5 - t0) * 1e3,
+                       'cpu': (time.thread_time() - c0) * 1e3},   # this thread's CPU time
             rest_keyframe=rest)
 
     def global_pass_due(self):
