@@ -68,5 +68,8 @@ echo "[setup] colcon build"
 colcon --log-base log build --symlink-install --base-paths . --build-base build --install-base install \
   --cmake-args -DPython3_EXECUTABLE="$VENV/bin/python" -DBUILD_TESTING=OFF >"$ROOT/log/colcon-build.txt" 2>&1 || {
     echo "[setup] colcon build failed:"; tail -60 "$ROOT/log/colcon-build.txt"; exit 1; }
+echo "[setup] compiling the numba kernels (cached beside the built modules)"
+( set +u; source "$ROOT/scripts/activate.sh" && python scripts/warm_numba.py ) || {
+    echo "[setup] compiling the numba kernels failed"; exit 1; }
 echo "$BUILD_WANT" > "$BUILD_STAMP"
 echo "[setup] done. Activate with: source scripts/activate.sh"

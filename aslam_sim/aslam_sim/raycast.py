@@ -330,6 +330,7 @@ class Scanner:
         self.dropout_prob = float(dropout_prob)
         self.glass_transmit_prob = float(glass_transmit_prob)
         self.rng = np.random.default_rng(seed)
+        raycast_kernel.warm_up()     # the kernel's one-off load, before the first scan
         # default beams: n_beams evenly over a full turn starting at -pi (LaserScan angle_min)
         self.angles_rad = -math.pi + np.arange(self.n_beams) * (2.0 * math.pi / self.n_beams)
 

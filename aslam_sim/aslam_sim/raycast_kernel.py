@@ -100,3 +100,14 @@ def first_stop(flat, skip, w, h, gx, gy, res, c, s, x_line0, y_line0, tx0, ty0, 
                 out[j] = t
                 break
             lo = t
+
+
+def warm_up():
+    """Compile (or load from numba's cache) first_stop now, with the dtypes cast_rays uses.
+
+    The first call in a process costs 0.4-0.7 s even with a warm cache (1-2 s without):
+    Scanner calls this when it is built, so no scan a node serves waits for it.
+    """
+    f8, i8 = np.zeros(1), np.zeros(1, np.int64)
+    first_stop(np.zeros(1, np.uint8), f8, 1, 1, 0.5, 0.5, 1.0, f8 + 1.0, f8, i8, i8,
+               f8, f8, f8 + 1.0, f8 + 1.0, i8, f8, f8 + 1.0, 0, np.empty(1))
