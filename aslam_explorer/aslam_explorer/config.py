@@ -37,6 +37,10 @@ class ExplorerNodeConfig:
         'odom', 'frame of the paths sent to the base: odom (transformed with map→odom from '
         '/tf, or estimated from slam/pose and /odom) or map (the base driver moves it)',
         choices=('odom', 'map'))
+    laser_mount: tuple = param(
+        (0.0, 0.0, 0.0), '[x, y, yaw] of the laser on the robot for the scan guard, used until '
+        'base_frame → the scan frame comes on /tf_static', unit='m, m, rad', length=3)
+    base_frame: str = param('base_link', 'robot frame (parent of the laser on /tf_static)')
     map_frame: str = param('map', 'frame of the map, goals and paths')
     odom_frame: str = param('odom', 'odometry frame (child of map_frame on /tf)')
 

@@ -33,7 +33,7 @@ except ImportError:     # no tf2_msgs wheel on pip installs: the pose then comes
 
 from aslam_common.ros.conversions import path_to_msg, yaw_of
 from aslam_common.ros.params import NodeParameters
-from aslam_common.ros.qos import MAP_QOS, SENSOR_QOS, TF_QOS
+from aslam_common.ros.qos import MAP_QOS, SENSOR_QOS, TF_QOS, TF_STATIC_QOS
 from aslam_common.ros.runner import main_for
 from aslam_explorer.config import ExplorerConfig, ExplorerNodeConfig
 from aslam_explorer.core.blocked import distance_along_path
@@ -52,7 +52,7 @@ from aslam_explorer.core.types import (
     SelectGoal,
     State,
 )
-from aslam_explorer.core.watch import frontier_commands, path_commands
+from aslam_explorer.core.watch import frontier_commands, path_commands, scan_commands
 from aslam_msgs.action import Explore
 from aslam_msgs.action import FollowPath as FollowPathAction
 from aslam_msgs.msg import BaseStatus, ExplorationStatus
@@ -94,6 +94,8 @@ class ExplorerNode(Node):
         self.follow_xy = None                           # map-frame points sent to the base
         self.last_path_check = -math.inf
         self.goal_frontier = None                       # candidate cell the goal was chosen for
+        self.mounts = {}                                # laser frame → (x, y, yaw) on base
+        self.last_scan = None                           # (ranges, angles, mount) guarded last
         self.clock_watch = (None, time.monotonic())
         self.waiting_calls = []                         # calls to a service not up (yet)
         self.last_result = None
@@ -109,6 +111,7 @@ class ExplorerNode(Node):
         self.create_subscription(Odometry, 'odom', self.on_odom, 10)
         if TFMessage is not None:
             self.create_subscription(TFMessage, '/tf', self.on_tf, TF_QOS)
+            self.create_subscription(TFMessage, '/tf_static', self.on_tf_static, TF_STATIC_QOS)
         self.create_subscription(PoseWithCovarianceStamped, 'slam/pose', self.on_slam_pose, 10)
         self.create_subscription(UInt32, 'slam/scans_integrated', self.on_scans_integrated, 10)
         self.create_subscription(BaseStatus, 'base/status', self.on_base_status, 10)
@@ -176,8 +179,30 @@ class ExplorerNode(Node):
             data, resolution, origin = self.grid
             self.coverage = map_coverage(data, resolution, origin, self.current_aoi())
 
-    def on_scan(self, _msg):
-        self.core.on_scan(self.now())
+    def on_scan(self, msg):
+        """Feed the watchdog, and the scan guard on the path ahead (watch.scan_commands)."""
+        now = self.now()
+        self.core.on_scan(now)
+        ranges = np.asarray(msg.ranges, dtype=float)
+        angles = msg.angle_min + msg.angle_increment * np.arange(len(ranges))
+        if msg.range_max > msg.range_min:
+            ranges[~((ranges >= msg.range_min) & (ranges <= msg.range_max))] = np.inf
+        mount = self.mounts.get(msg.header.frame_id.strip('/'), self.p.laser_mount)
+        self.last_scan = (ranges, angles, mount)     # a new path is checked against it too
+        if not self.core.guarding or self.follow_xy is None:
+            return
+        cmds = scan_commands(self.core, self.follow_xy, ranges, angles, self.grid, now, mount)
+        if cmds:
+            self.get_logger().info(self.core.message)
+        self.run(cmds)
+
+    def on_tf_static(self, msg):
+        """Record base_frame → laser mounts (the scan guard puts returns in the map with them)."""
+        for t in msg.transforms:
+            if t.header.frame_id.strip('/') == self.p.base_frame:
+                tr = t.transform.translation
+                self.mounts[t.child_frame_id.strip('/')] = (tr.x, tr.y,
+                                                            yaw_of(t.transform.rotation))
 
     def on_odom(self, msg):
         p = msg.pose.pose.position
@@ -189,7 +214,8 @@ class ExplorerNode(Node):
             mx, my, myaw = self.map_to_odom
             c, s = math.cos(myaw), math.sin(myaw)
             self.pose_stamp_ns = stamp_ns
-            self.core.on_pose(now, (mx + c * p.x - s * p.y, my + s * p.x + c * p.y))
+            self.core.on_pose(now, (mx + c * p.x - s * p.y, my + s * p.x + c * p.y),
+                              myaw + yaw_of(msg.pose.pose.orientation))
 
     def fresh_tf(self, now):
         """Return True unless the last map→odom is older than its silence limit.
@@ -218,7 +244,7 @@ class ExplorerNode(Node):
                                       (p.x, p.y, yaw_of(msg.pose.pose.orientation)))
         if stamp_ns >= self.pose_stamp_ns:
             self.pose_stamp_ns = stamp_ns
-            self.core.on_pose(self.now(), (p.x, p.y))
+            self.core.on_pose(self.now(), (p.x, p.y), yaw_of(msg.pose.pose.orientation))
 
     def on_scans_integrated(self, msg):
         self.scans_integrated = msg.data
@@ -410,6 +436,14 @@ class ExplorerNode(Node):
             self.follow_xy = truncate_polyline(
                 [(ps.pose.position.x, ps.pose.position.y) for ps in cmd.path.poses],
                 cmd.max_length_m)
+        if self.follow_xy is not None and self.last_scan is not None:
+            ranges, angles, mount = self.last_scan      # never send a path it obstructs
+            held = scan_commands(self.core, self.follow_xy, ranges, angles, self.grid,
+                                 self.now(), mount)
+            if held:
+                self.get_logger().info(self.core.message)
+                self.run(held)
+                return
         goal = FollowPathAction.Goal(path=self.path_for_base(cmd.path, cmd.max_length_m),
                                      max_speed_mps=self.p.max_speed_mps)
 

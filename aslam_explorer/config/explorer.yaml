@@ -79,6 +79,22 @@ explorer:
     replan_deviation_m: 0.12
     # this close to a goal whose frontier the latest /map has seen (at most 5 frontier cells left within 1 m of its candidate cell), stop and select the next goal instead of driving the last stretch there and back; 0 = off (m; >= 0)
     seen_stop_m: 1.5
+    # while moving, check every scan against the corridor of the path just ahead: a return there that the /map does not explain (a person stepping in) stops the base at once (one CANCEL frame); it goes on with a new path once the corridor is clear
+    scan_guard: true
+    # length of that corridor along the path from the robot (m; > 0)
+    guard_lookahead_m: 1.0
+    # corridor half-width = robot_radius_m + this (a person walking in at 1 m/s during the reaction time) (m; >= 0)
+    guard_margin_m: 0.2
+    # a return this close to an occupied /map cell is a mapped wall (the planner keeps the path off it), not an obstruction (m; >= 0)
+    guard_explained_m: 0.1
+    # returns in the corridor that make an obstruction (fewer: noise) (>= 1)
+    guard_min_returns: 3
+    # corridor clear in every scan for this long: re-plan from the fresh pose and go on (s; >= 0)
+    guard_clear_s: 0.5
+    # still obstructed after this long stopped: re-plan anyway (the map may hold the obstacle by then; a budget of max_replans_per_goal of its own, then the goal fails) (s; > 0)
+    guard_wait_s: 5.0
+    # cells where returns obstructed the path are not explained by the /map for this long after (a person standing still is mapped within seconds, yet still a person) (s; >= 0)
+    guard_memory_s: 10.0
     # robot radius of the blocked-path check (lethal = radius + margin, as the planner's; set from the robot YAML) (m; >= 0)
     robot_radius_m: 0.25
     # inflation margin of the blocked-path check (as the planner's; set from the robot YAML) (m; >= 0)
@@ -101,6 +117,10 @@ explorer:
     clock_stall_timeout_s: 30.0
     # frame of the paths sent to the base: odom (transformed with map→odom from /tf, or estimated from slam/pose and /odom) or map (the base driver moves it) (one of odom, map)
     path_frame: odom
+    # [x, y, yaw] of the laser on the robot for the scan guard, used until base_frame → the scan frame comes on /tf_static (m, m, rad)
+    laser_mount: [0.0, 0.0, 0.0]
+    # robot frame (parent of the laser on /tf_static)
+    base_frame: base_link
     # frame of the map, goals and paths
     map_frame: map
     # odometry frame (child of map_frame on /tf)

@@ -17,6 +17,12 @@ from aslam_lora_protocol.host_link import TERMINAL_STATES
 from .path_refresh import drift_m, mean_pose, points_ahead, to_odom
 
 SUCCEEDED, BLOCKED, CANCELLED, LINK_LOST, DELIVERY_FAILED, TIMEOUT, REJECTED = range(7)
+# A cancel is how the explorer stops the base (a person on the path): a CANCEL lost on the
+# half-duplex channel (it met the base's own telemetry) would wait for the link's ack timeout
+# to be sent again, ~0.4 s more of driving. Unacknowledged after CANCEL_REPEAT_S, one more copy
+# goes out at once (one 13-byte frame, ~46 ms at SF7/125 kHz).
+CANCEL_REPEAT_S = 0.15
+CANCEL_COPIES = 2
 
 
 def result_code(path):
@@ -53,6 +59,8 @@ class FollowGoal:
     def __init__(self, path, timeout_s, map_points=None, sent_map_odom=None):
         self.path, self.timeout_s = path, timeout_s
         self.cancel_sent = False
+        self.cancel_sent_s = None       # when the (first) CANCEL was queued
+        self.cancels = 0                # CANCEL frames queued for it
         self.silent_since = None
         self.last_feedback = None
         self.map_points, self.sent_map_odom = map_points, sent_map_odom
@@ -80,10 +88,14 @@ def check_goal(goal, link, cfg, now, cancel_requested, map_odom_recent, odom_his
     """
     p = goal.path
     if cancel_requested and not goal.cancel_sent:
-        goal.cancel_sent = True
+        goal.cancel_sent, goal.cancel_sent_s, goal.cancels = True, now, 1
         link.cancel_path(now)
         if p.state == m.PATH_SENDING:
             p.state = m.PATH_CANCELLED      # the CANCEL still goes out for partial chunks
+    elif (goal.cancel_sent and goal.cancels < CANCEL_COPIES and p.state not in TERMINAL_STATES
+          and now - goal.cancel_sent_s >= CANCEL_REPEAT_S * goal.cancels):
+        goal.cancels += 1
+        link.cancel_path(now)               # not acknowledged yet: one more copy at once
     if p.state in TERMINAL_STATES:
         return Check(finish=result_code(p))
     out = Check(refreshed=refresh_path(goal, link, cfg, now, map_odom_recent, odom_history))

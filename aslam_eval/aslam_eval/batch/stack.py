@@ -24,7 +24,7 @@ from aslam_explorer.core.coverage import map_coverage
 from aslam_explorer.core.explorer import Explorer
 from aslam_explorer.core.frames import MapOdomEstimator, truncate_polyline
 from aslam_explorer.core.types import FollowCode, Phase
-from aslam_explorer.core.watch import frontier_commands, path_commands
+from aslam_explorer.core.watch import frontier_commands, path_commands, scan_commands
 from aslam_frontier.core.goal_selection import GoalSelector
 from aslam_frontier.core.reachability import FreeSpace
 from aslam_frontier.core.strategies import STRATEGIES
@@ -62,12 +62,14 @@ class SlamSide:
         self.maps = MapPublication()
         self.last_tf_stamp = 0.0
         self.bad_scans = 0
+        self.last_scan = None             # (ranges, angles): the /scan the explorer also reads
 
     def add_odometry(self, stamp, pose, twist):
         self.odom_inbox.append((stamp, pose, twist))
 
     def process_scan(self, stamp, ranges, angles):
         """Register a scan; return (ScanResult or None, publish the map now)."""
+        self.last_scan = (ranges, angles)
         if self.last_scan_stamp is not None and stamp <= self.last_scan_stamp:
             return None, False
         for sample in self.odom_inbox:
@@ -151,6 +153,7 @@ class TruthSlamSide(SlamSide):
         self.rest = RestDetector(core_config.rest)
 
     def process_scan(self, stamp, ranges, angles):
+        self.last_scan = (ranges, angles)
         if self.last_scan_stamp is not None and stamp <= self.last_scan_stamp:
             return None, False
         self.odom_inbox.clear()
@@ -304,8 +307,17 @@ class ExplorerSide:
     def current_aoi(self):
         return self.core.aoi if self.core.phase != Phase.IDLE else self.p.area
 
-    def on_scan(self, now):
+    def on_scan(self, now, ranges=None, angles=None):
+        """Feed /scan to the watchdog and the scan guard on the path ahead (watch.scan_commands).
+
+        Without ranges the scan is the one the SLAM side was just given (the same /scan).
+        """
         self.core.on_scan(now)
+        if ranges is None and self.slam.last_scan is not None:
+            ranges, angles = self.slam.last_scan
+        if ranges is not None:
+            self.run(scan_commands(self.core, self.follow_xy, ranges, angles, self.grid, now,
+                                   self.p.laser_mount), now)
 
     def on_odom(self, stamp, pose, now):
         self.core.on_odom(now, pose[:2])
@@ -315,7 +327,7 @@ class ExplorerSide:
             c, s = math.cos(myaw), math.sin(myaw)
             self.pose_stamp = stamp
             self.core.on_pose(now, (mx + c * pose[0] - s * pose[1],
-                                    my + s * pose[0] + c * pose[1]))
+                                    my + s * pose[0] + c * pose[1]), myaw + pose[2])
 
     def on_tf(self, stamp, map_to_odom):
         self.map_to_odom = tuple(map_to_odom)
@@ -326,7 +338,7 @@ class ExplorerSide:
             self.frames.add_slam_pose(stamp, pose)
         if stamp >= self.pose_stamp:
             self.pose_stamp = stamp
-            self.core.on_pose(now, pose[:2])
+            self.core.on_pose(now, pose[:2], pose[2])
 
     # ---- the clock and the action ------------------------------------------------------------
     def start(self, now, aoi, max_iterations, strategy, save_map_path):
@@ -379,6 +391,12 @@ class ExplorerSide:
             if moved is not None:
                 cut, frame_is_map = moved, False
         self.follow = [rid, None]
+        if self.slam.last_scan is not None:     # never send a path the last scan obstructs
+            held = scan_commands(self.core, self.follow_xy, *self.slam.last_scan, self.grid, now,
+                                 self.p.laser_mount)
+            if held:
+                self.run(held, now)
+                return
 
         def on_result(code, message):
             if self.follow is not None and self.follow[0] == rid:

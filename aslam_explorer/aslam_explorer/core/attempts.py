@@ -7,7 +7,7 @@ Plain mutable records, one per goal attempt and one per home run; the state mach
 from dataclasses import dataclass, field
 import math
 
-REPLAN_KINDS = ('blocked', 'drift')
+REPLAN_KINDS = ('blocked', 'drift', 'obstructed')
 
 
 @dataclass
@@ -27,6 +27,20 @@ class GoalAttempt:
     monitor: object = None                # monitors.GoalMonitor once dispatched
     segmented: bool = False               # the piece in flight is not the whole path
     replans: dict = field(default_factory=lambda: dict.fromkeys(REPLAN_KINDS, 0))
+    hold: object = None                   # Hold while stopped for something in the scan
+
+
+@dataclass
+class Hold:
+    """The base stopped because a live scan return lay in the corridor of the path ahead.
+
+    ``since``: when it was stopped; ``clear_since``: since when every scan found the corridor
+    clear (None while obstructed); ``where``: the last return found there (map frame).
+    """
+
+    since: float
+    where: tuple
+    clear_since: float = None
 
 
 @dataclass

@@ -29,9 +29,10 @@ monitors (silence, progress), requests, attempts.
 
 import math
 
-from aslam_explorer.core.attempts import GoalAttempt, HomeRun
+from aslam_explorer.core.attempts import GoalAttempt, Hold, HomeRun
 from aslam_explorer.core.monitors import SENSOR_NAMES, GoalMonitor, SensorWatchdog
 from aslam_explorer.core.requests import Requests
+from aslam_explorer.core.scan_guard import RecentObstacles
 from aslam_explorer.core.types import (
     GOAL_FAULT_CODES,
     TERMINAL_STATES,
@@ -74,12 +75,14 @@ class Explorer:
         self.message = 'idle'
         self.progress = Progress()
         self.robot_xy = None
+        self.robot_yaw = None                     # map frame, when the pose source gives it
         self.home_xy = None
         silences = {'scan': c.scan_silence_s, 'odom': c.odom_silence_s,
                     'pose': c.pose_silence_s, 'map': c.map_silence_s,
                     'map_to_odom': c.map_to_odom_silence_s, 'base': c.base_silence_s}
         self.watchdog = SensorWatchdog({k: v for k, v in silences.items() if v > 0})
         self.req = Requests()
+        self.recent_obstacles = RecentObstacles(keep_s=c.guard_memory_s)
         # the run's goal (Explore action or autostart), set again by start()
         self.aoi = None
         self.max_iterations = c.max_iterations
@@ -139,6 +142,7 @@ class Explorer:
         self.save_map_path = save_map_path
         self.home_xy = tuple(home_xy) if home_xy is not None else None
         self.req = Requests()
+        self.recent_obstacles.clear()
         self.goal = GoalAttempt()
         self.home = HomeRun()
         self.started_at = now
@@ -205,10 +209,19 @@ class Explorer:
         """Note the base driver's status (/base/status); optional: watched once fed."""
         self.watchdog.mark('base', now)
 
-    def on_pose(self, now, map_xy):
-        """Latest robot position in the map frame."""
+    def on_pose(self, now, map_xy, yaw=None):
+        """Latest robot position in the map frame (and heading, for the scan guard)."""
         self.watchdog.mark('pose', now)
         self.robot_xy = (float(map_xy[0]), float(map_xy[1]))
+        if yaw is not None:
+            self.robot_yaw = float(yaw)
+
+    @property
+    def robot_pose(self):
+        """Return the robot (x, y, yaw) in the map frame, or None until both are known."""
+        if self.robot_xy is None or self.robot_yaw is None:
+            return None
+        return (*self.robot_xy, self.robot_yaw)
 
     def on_odom(self, now, odom_xy):
         """Wheel odometry position (odom frame); accumulates the distance travelled."""
@@ -329,6 +342,71 @@ class Explorer:
             return self._cancel_follow() + [self._home_plan_request(now, 'replan')]
         return self._cancel_follow() + [self._request_plan(now, 'replan', target)]
 
+    @property
+    def guarding(self):
+        """True while scans should be checked against the path: it is followed, or held."""
+        return self.config.scan_guard and (self._following() or self._holding())
+
+    def on_path_obstructed(self, now, where_xy, ahead_m):
+        """Stop the base: a live scan return lies in the corridor of the path just ahead.
+
+        A return the /map does not explain (watch.scan_commands: a person stepping onto the
+        path, seen long before SLAM maps it, if ever) stops the base at once (CancelFollow:
+        one CANCEL frame) and holds the goal: the robot waits until the corridor is clear for
+        guard_clear_s, then a path from the fresh pose goes out (on_path_clear); still
+        obstructed after guard_wait_s, it is re-planned anyway (budget 'obstructed').
+        """
+        c = self.config
+        if not c.scan_guard:
+            return []
+        where = (float(where_xy[0]), float(where_xy[1]))
+        if self._following():
+            self.goal.hold = Hold(now, where)
+            self.progress.obstructions += 1
+            self.message = (f'obstacle {ahead_m:.2f} m ahead on the path at ({where[0]:.2f}, '
+                            f'{where[1]:.2f}) in the scan: base stopped, waiting for it to '
+                            'clear')
+            return self._cancel_follow()
+        if self._holding():
+            self.goal.hold.clear_since = None
+            self.goal.hold.where = where
+        return []
+
+    def on_path_clear(self, now):
+        """Note a scan with the corridor ahead clear; once clear for guard_clear_s, go on."""
+        if not self._holding():
+            return []
+        hold = self.goal.hold
+        if hold.clear_since is None:
+            hold.clear_since = now
+        if now - hold.clear_since < self.config.guard_clear_s:
+            return []
+        return self._end_hold(now, f'path clear again after {now - hold.since:.1f} s stopped')
+
+    def _holding(self):
+        """Return True while stopped for an obstruction with nothing else under way."""
+        return (self.goal.hold is not None and self.phase in DRIVING
+                and self.req.follow_id is None and self.req.call is None
+                and self.req.wake is None)
+
+    def _end_hold(self, now, why, cleared=True):
+        """Plan from the fresh pose to the held target (or give up on it); return commands."""
+        c = self.config
+        self.goal.hold = None
+        home = self.phase == Phase.RETURNING_HOME
+        if not cleared:
+            if self.goal.replans['obstructed'] >= c.max_replans_per_goal:
+                if home:
+                    self.home.last_error = why
+                    return self._later(now, self._plan_home, c.home_retry_s)
+                return self._goal_failed(now, why)
+            self.goal.replans['obstructed'] += 1
+        self.message = f'{why}: planning again from ({self.robot_xy[0]:.2f}, ' \
+                       f'{self.robot_xy[1]:.2f})'
+        if home:
+            return [self._home_plan_request(now, 'replan')]
+        return [self._request_plan(now, 'replan', self.goal.goal_xy)]
+
     def on_path_progress(self, now, along_m):
         """How far along the path being followed the robot is [m] (progress on a detour)."""
         if self.goal.monitor is not None and self._following():
@@ -441,6 +519,10 @@ class Explorer:
                 return [self._request_select(now)]
         if self._following():
             return self._check_motion(now)
+        if self._holding() and now - self.goal.hold.since >= self.config.guard_wait_s:
+            held_s = now - self.goal.hold.since
+            return self._end_hold(now, f'path still obstructed after {held_s:.1f} s stopped',
+                                  cleared=False)
         return []
 
     def _check_sensors(self, now):
@@ -551,6 +633,7 @@ class Explorer:
     def _follow(self, path, length_m):
         """Send (the first segment_m of) a path; long paths go out segment by segment."""
         self.req.follow_id = rid = self.req.new_id()
+        self.goal.hold = None
         segment_m = self.config.segment_m
         self.goal.segmented = (segment_m > 0
                                and length_m > segment_m + self.config.arrival_tolerance_m)

@@ -205,6 +205,31 @@ class ExplorerConfig:
         1.5, 'this close to a goal whose frontier the latest /map has seen (at most 5 frontier '
         'cells left within 1 m of its candidate cell), stop and select the next goal instead '
         'of driving the last stretch there and back; 0 = off', unit='m', low=0.0)
+    scan_guard: bool = param(
+        True, 'while moving, check every scan against the corridor of the path just ahead: a '
+        'return there that the /map does not explain (a person stepping in) stops the base at '
+        'once (one CANCEL frame); it goes on with a new path once the corridor is clear')
+    guard_lookahead_m: float = param(
+        1.0, 'length of that corridor along the path from the robot', unit='m', gt=0.0)
+    guard_margin_m: float = param(
+        0.2, 'corridor half-width = robot_radius_m + this (a person walking in at 1 m/s '
+        'during the reaction time)', unit='m', low=0.0)
+    guard_explained_m: float = param(
+        0.1, 'a return this close to an occupied /map cell is a mapped wall (the planner keeps '
+        'the path off it), not an obstruction', unit='m', low=0.0)
+    guard_min_returns: int = param(
+        3, 'returns in the corridor that make an obstruction (fewer: noise)', low=1)
+    guard_clear_s: float = param(
+        0.5, 'corridor clear in every scan for this long: re-plan from the fresh pose and go on',
+        unit='s', low=0.0)
+    guard_wait_s: float = param(
+        5.0, 'still obstructed after this long stopped: re-plan anyway (the map may hold the '
+        'obstacle by then; a budget of max_replans_per_goal of its own, then the goal fails)',
+        unit='s', gt=0.0)
+    guard_memory_s: float = param(
+        10.0, 'cells where returns obstructed the path are not explained by the /map for this '
+        'long after (a person standing still is mapped within seconds, yet still a person)',
+        unit='s', low=0.0)
     robot_radius_m: float = param(
         0.25, 'robot radius of the blocked-path check (lethal = radius + margin, as the '
         "planner's; set from the robot YAML)", unit='m', low=0.0)
@@ -317,5 +342,6 @@ class Progress:
     goals_blacklisted: int = 0            # goals sent to the frontier blacklist since a clear
     goals_failed: int = 0                 # goals abandoned so far
     replans: int = 0                      # re-plans because the map blocked the path
+    obstructions: int = 0                 # stops for a scan return in the path's corridor
     goals_seen_early: int = 0             # goals left near the end once their frontier was seen
     goals: list = field(default_factory=list)

@@ -1,0 +1,224 @@
+"""Check each live scan against the corridor of the path just ahead (no ROS).
+
+The blocked-path check (blocked.py) sees only what SLAM put in the last /map, at the map
+period and only after a keyframe: a person walking onto the path shows up there late, or
+not at all. This check runs on every scan instead. The scan's returns are put in the map
+frame from the robot's latest pose; a return counts when it lies in the corridor of the path
+just ahead (within ``half_width_m`` of the remaining path, up to ``lookahead_m`` along it from
+the robot, the robot's own position included as the corridor's start; its far end is round),
+is not behind the robot, and is not explained by the map: no occupied /map cell within
+``explained_m`` (a wall the planner already keeps the path off), unless the cell obstructed
+the path lately (RecentObstacles: a person standing still gets mapped, yet is a person).
+``min_returns`` such returns make an obstruction. Every path is also checked against the
+last scan before it goes to the base (the wiring), so none is sent into a person.
+
+No ROS here: the node and the batch runner pass plain arrays; watch.scan_commands feeds the
+answer to the Explorer core (on_path_obstructed / on_path_clear).
+"""
+
+from dataclasses import dataclass
+import math
+
+import numpy as np
+
+from aslam_explorer.core.blocked import distance_along_path
+
+OCCUPIED = 65         # /map values at or above this are occupied (as the planner reads them)
+
+
+@dataclass(frozen=True)
+class Obstruction:
+    """What the scan found in the corridor: the return nearest along the path, and count."""
+
+    where_xy: tuple        # the return first along the path (map frame)
+    ahead_m: float         # its distance along the corridor from the robot
+    returns: int           # returns in the corridor, not explained by the map
+
+
+def scan_points(ranges, angles, pose, mount=(0.0, 0.0, 0.0), range_min_m=0.0):
+    """Return the finite returns of a scan as (N, 2) map-frame points.
+
+    pose: the robot (x, y, yaw) in the map frame; mount: the laser (x, y, yaw) on the robot.
+    Non-finite ranges (no return) and ranges below range_min_m are dropped.
+    """
+    r = np.asarray(ranges, float).ravel()
+    a = np.asarray(angles, float).ravel()
+    keep = np.isfinite(r) & (r > max(range_min_m, 0.0))
+    r, a = r[keep], a[keep]
+    x, y, yaw = pose
+    mx, my, myaw = mount
+    c, s = math.cos(yaw), math.sin(yaw)
+    lx, ly = x + c * mx - s * my, y + s * mx + c * my
+    b = a + yaw + myaw
+    return np.column_stack([lx + r * np.cos(b), ly + r * np.sin(b)])
+
+
+def corridor_path(path_xy, robot_xy, lookahead_m):
+    """Return (line, direction): the corridor's centre line and the path's heading there.
+
+    The line starts at the robot (which may be off the path by tracking error), goes to the
+    nearest point of the path and follows the path for lookahead_m of arc length from there
+    (less where the path ends): (N, 2) float, N >= 1. direction is the unit vector of the
+    path at that nearest point (None for a path of fewer than two distinct points).
+    """
+    robot = np.asarray(robot_xy, float).reshape(2)
+    path = np.asarray(path_xy, float).reshape(-1, 2)
+    if len(path) == 0:
+        return robot.reshape(1, 2), None
+    if len(path) == 1:
+        return np.vstack([robot, path[0]]), None
+    along = distance_along_path(path, robot)
+    seg = np.hypot(*np.diff(path, axis=0).T)
+    cum = np.concatenate([[0.0], np.cumsum(seg)])
+    end = along + max(lookahead_m, 0.0)
+
+    def at(d):
+        k = int(np.clip(np.searchsorted(cum, d, side='right') - 1, 0, len(seg) - 1))
+        t = 0.0 if seg[k] == 0 else min(max((d - cum[k]) / seg[k], 0.0), 1.0)
+        return path[k] + t * (path[k + 1] - path[k]), k
+    here, k = at(along)
+    inner = path[(cum > along) & (cum < end)]
+    line = np.concatenate([robot.reshape(1, 2), here.reshape(1, 2), inner.reshape(-1, 2),
+                           at(min(end, cum[-1]))[0].reshape(1, 2)])
+    keep = np.concatenate([[True], np.hypot(*np.diff(line, axis=0).T) > 1e-9])
+    moving = np.flatnonzero(seg[k:] > 1e-9)
+    direction = None
+    if len(moving):
+        j = k + moving[0]
+        direction = (path[j + 1] - path[j]) / seg[j]
+    return line[keep], direction
+
+
+def in_corridor(points, line, half_width_m, direction=None):
+    """Return (mask, along) of points within half_width_m of the polyline line, not behind.
+
+    along is each point's arc length to its projection on line (inf where outside). A point
+    near the line's start (along <= half_width_m) and behind the robot (line[0]) with respect
+    to direction, the path's heading, is outside: the robot moves away from it.
+    """
+    pts = np.asarray(points, float).reshape(-1, 2)
+    n = len(pts)
+    if n == 0:
+        return np.zeros(0, bool), np.zeros(0)
+    if len(line) == 1:
+        d = np.hypot(*(pts - line[0]).T)
+        return d <= half_width_m, np.where(d <= half_width_m, 0.0, np.inf)
+    a, b = line[:-1], line[1:]
+    ab = b - a
+    length2 = (ab * ab).sum(axis=1)
+    rel = pts[:, None, :] - a[None, :, :]                                  # (N, M, 2)
+    t = np.clip((rel * ab[None]).sum(axis=2) / np.where(length2 > 0, length2, 1.0)[None],
+                0.0, 1.0)
+    gap = np.hypot(*(rel - t[..., None] * ab[None]).transpose(2, 0, 1))      # (N, M)
+    k = np.argmin(gap, axis=1)
+    rows = np.arange(n)
+    cum = np.concatenate([[0.0], np.cumsum(np.sqrt(length2))])
+    along = cum[k] + t[rows, k] * np.sqrt(length2[k])
+    inside = gap[rows, k] <= half_width_m
+    if direction is not None:
+        behind = ((pts - line[0]) @ np.asarray(direction, float)) < 0.0
+        inside &= ~(behind & (along <= half_width_m))
+    return inside, np.where(inside, along, np.inf)
+
+
+def explained_by_map(points, data, resolution, origin_xy, near_m, occupied=OCCUPIED):
+    """Return a mask of the points with an occupied /map cell within near_m (a mapped wall).
+
+    data: OccupancyGrid values (H, W), row 0 = lowest y. Points outside the grid are not
+    explained. The test is on cell centres within ceil(near_m / resolution) cells of the
+    point's cell, at most near_m + half a cell diagonal from the point.
+    """
+    pts = np.asarray(points, float).reshape(-1, 2)
+    out = np.zeros(len(pts), bool)
+    if data is None or len(pts) == 0:
+        return out
+    grid = np.asarray(data)
+    h, w = grid.shape
+    res = float(resolution)
+    col = np.floor((pts[:, 0] - origin_xy[0]) / res).astype(np.int64)
+    row = np.floor((pts[:, 1] - origin_xy[1]) / res).astype(np.int64)
+    m = int(math.ceil(max(near_m, 0.0) / res))
+    for dy in range(-m, m + 1):
+        for dx in range(-m, m + 1):
+            if (max(abs(dx), abs(dy)) - 1) * res > near_m and (dx or dy):
+                continue
+            r, c = row + dy, col + dx
+            ok = (r >= 0) & (r < h) & (c >= 0) & (c < w)
+            hit = np.zeros(len(pts), bool)
+            hit[ok] = grid[r[ok], c[ok]] >= occupied
+            out |= hit
+    return out
+
+
+class RecentObstacles:
+    """Cells where corridor returns made an obstruction lately: the /map explains none there.
+
+    A person who stops by the robot is mapped by SLAM within seconds (a keyframe at rest);
+    the map would then "explain" the person as a wall and the robot would drive on into them.
+    Cells of cell_m (map frame) are remembered for keep_s after their last obstruction; a
+    return in one of them or in a neighbour is not explained by the map.
+    """
+
+    def __init__(self, cell_m=0.05, keep_s=10.0):
+        self.cell_m, self.keep_s = float(cell_m), float(keep_s)
+        self.cells = {}                   # (ix, iy) -> time last seen obstructing
+
+    def _keys(self, points):
+        return np.floor(np.asarray(points, float).reshape(-1, 2) / self.cell_m).astype(np.int64)
+
+    def add(self, points, now):
+        """Remember the cells of points (N, 2) as obstructing at now; forget stale ones."""
+        for ix, iy in self._keys(points).tolist():
+            self.cells[(ix, iy)] = now
+        stale = [k for k, t in self.cells.items() if now - t > self.keep_s]
+        for k in stale:
+            del self.cells[k]
+
+    def contains(self, points, now):
+        """Return a mask of points in (or next to) a cell remembered within keep_s of now."""
+        keys = self._keys(points)
+        out = np.zeros(len(keys), bool)
+        if not self.cells:
+            return out
+        for i, (ix, iy) in enumerate(keys.tolist()):
+            out[i] = any(now - self.cells.get((ix + dx, iy + dy), -math.inf) <= self.keep_s
+                         for dx in (-1, 0, 1) for dy in (-1, 0, 1))
+        return out
+
+    def clear(self):
+        self.cells.clear()
+
+
+def find_obstruction(path_xy, robot_xy, points, half_width_m, lookahead_m, grid=None,
+                     explained_m=0.1, min_returns=3, recent=None, now=0.0):
+    """Return the Obstruction in the corridor of the path just ahead, or None when clear.
+
+    points: (N, 2) scan returns in the map frame (scan_points); grid: the latest /map as
+    (data, resolution, origin_xy) or None (then no return is explained by it); recent: a
+    RecentObstacles whose cells the map does not explain, updated with this obstruction.
+    """
+    if path_xy is None or robot_xy is None:
+        return None
+    pts = np.asarray(points, float).reshape(-1, 2)
+    robot = np.asarray(robot_xy, float)
+    reach = lookahead_m + half_width_m + 1e-6
+    pts = pts[np.hypot(*(pts - robot).T) <= reach] if len(pts) else pts
+    if len(pts) < min_returns:
+        return None
+    line, direction = corridor_path(path_xy, robot, lookahead_m)
+    inside, along = in_corridor(pts, line, half_width_m, direction)
+    if inside.sum() < min_returns:
+        return None
+    if grid is not None:
+        explained = explained_by_map(pts, grid[0], grid[1], grid[2], explained_m)
+        if recent is not None:
+            explained &= ~recent.contains(pts, now)
+        inside &= ~explained
+    count = int(inside.sum())
+    if count < max(min_returns, 1):
+        return None
+    if recent is not None:
+        recent.add(pts[inside], now)
+    first = int(np.argmin(np.where(inside, along, np.inf)))
+    return Obstruction((float(pts[first, 0]), float(pts[first, 1])), float(along[first]),
+                       count)

@@ -1,0 +1,164 @@
+"""The scan guard: returns in the corridor of the path ahead stop the base; clear, it goes on."""
+
+import math
+
+import numpy as np
+
+from aslam_explorer.core.explorer import Explorer
+from aslam_explorer.core.scan_guard import (
+    RecentObstacles,
+    explained_by_map,
+    find_obstruction,
+    scan_points,
+)
+from aslam_explorer.core.types import CancelFollow, ExplorerConfig, FollowPath, Phase, PlanPath
+from aslam_explorer.core.watch import scan_commands
+
+PATH = np.column_stack([np.linspace(0.0, 5.0, 101), np.zeros(101)])     # along +x
+HALF_M, AHEAD_M = 0.45, 1.0
+
+
+def disc(cx, cy, r=0.2, n=40):
+    """Return points on the near half of a person's outline (what a scan from x < cx sees)."""
+    a = np.linspace(0.5 * math.pi, 1.5 * math.pi, n)
+    return np.column_stack([cx + r * np.cos(a), cy + r * np.sin(a)])
+
+
+def test_scan_points_put_returns_in_the_map_frame():
+    pts = scan_points([1.0, np.inf, 2.0, 0.01], [0.0, 0.5, math.pi / 2, 1.0],
+                      (1.0, 2.0, math.pi / 2), (0.1, 0.0, 0.0), range_min_m=0.05)
+    np.testing.assert_allclose(pts, [[1.0, 3.1], [-1.0, 2.1]], atol=1e-9)
+
+
+def test_a_person_ahead_on_the_path_obstructs_it():
+    found = find_obstruction(PATH, (0.5, 0.0), disc(1.3, 0.1), HALF_M, AHEAD_M)
+    assert found is not None and found.returns >= 3
+    assert 0.55 < found.ahead_m < 0.65 and abs(found.where_xy[0] - 1.1) < 0.01
+
+
+def test_beside_beyond_and_behind_the_corridor_is_clear():
+    robot = (0.5, 0.0)
+    assert find_obstruction(PATH, robot, disc(1.3, 0.9), HALF_M, AHEAD_M) is None   # beside
+    assert find_obstruction(PATH, robot, disc(2.2, 0.0), HALF_M, AHEAD_M) is None   # beyond
+    behind = np.column_stack([np.full(10, 0.3), np.linspace(-0.2, 0.2, 10)])
+    assert find_obstruction(PATH, robot, behind, HALF_M, AHEAD_M) is None
+    # the same points just ahead of the robot do obstruct it; two returns are noise
+    assert find_obstruction(PATH, robot, behind + [0.4, 0.0], HALF_M, AHEAD_M) is not None
+    assert find_obstruction(PATH, robot, behind[:2] + [0.4, 0.0], HALF_M, AHEAD_M) is None
+
+
+def test_the_corridor_follows_the_path_round_a_corner():
+    path = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 3.0]])
+    person = disc(1.0, 1.6) + [0.2, 0.0]             # ahead after the corner, 1.4 m on
+    assert find_obstruction(path, (0.5, 0.0), person, HALF_M, 2.0) is not None
+    assert find_obstruction(path, (0.5, 0.0), person, HALF_M, 0.9) is None
+
+
+def wall_map():
+    """Return a 6 x 2 m /map (0.05 m cells, origin (-0.5, -1)) with a wall row at y = 0.35 m."""
+    data = np.zeros((40, 120), np.int8)
+    data[27, :] = 100
+    return data, 0.05, (-0.5, -1.0)
+
+
+def test_returns_on_a_mapped_wall_are_explained_and_a_remembered_person_is_not():
+    data, res, origin = wall_map()
+    wall = np.column_stack([np.linspace(0.6, 1.4, 30), np.full(30, 0.36)])
+    assert explained_by_map(wall, data, res, origin, 0.1).all()
+    assert find_obstruction(PATH, (0.5, 0.0), wall, HALF_M, AHEAD_M) is not None
+    assert find_obstruction(PATH, (0.5, 0.0), wall, HALF_M, AHEAD_M,
+                            (data, res, origin)) is None
+    # a person seen obstructing, then mapped by SLAM (standing still): still a person
+    person = disc(1.3, 0.0)
+    recent = RecentObstacles(keep_s=10.0)
+    assert find_obstruction(PATH, (0.5, 0.0), person, HALF_M, AHEAD_M, (data, res, origin),
+                            recent=recent, now=1.0) is not None
+    mapped = data.copy()
+    for x, y in person:
+        mapped[int((y - origin[1]) / res), int((x - origin[0]) / res)] = 100
+    grid = (mapped, res, origin)
+    assert find_obstruction(PATH, (0.5, 0.0), person, HALF_M, AHEAD_M, grid) is None
+    assert find_obstruction(PATH, (0.5, 0.0), person, HALF_M, AHEAD_M, grid,
+                            recent=recent, now=5.0) is not None
+    assert find_obstruction(PATH, (0.5, 0.0), person, HALF_M, AHEAD_M, grid,
+                            recent=recent, now=16.0) is None      # forgotten after keep_s
+
+
+def following_explorer(**overrides):
+    """Return (explorer, t, FollowPath) with a goal 4 m ahead being followed."""
+    ex = Explorer(ExplorerConfig(map_settle_s=0.0, map_wait_s=0.0, **overrides))
+    t = 0.0
+    ex.start(t, home_xy=(0.0, 0.0))
+    for name in ('scan', 'odom', 'map'):
+        getattr(ex, 'on_' + name)(t) if name != 'odom' else ex.on_odom(t, (0.0, 0.0))
+    ex.on_pose(t, (0.0, 0.0), 0.0)
+    cmds = ex.tick(t) + ex.tick(t)
+    select = next(c for c in cmds if type(c).__name__ == 'SelectGoal')
+    cmds = ex.on_goal_selected(t, select.request_id, True, False, (4.0, 0.0))
+    plan = next(c for c in cmds if isinstance(c, PlanPath))
+    cmds = ex.on_path_planned(t, plan.request_id, True, PATH, 5.0)
+    follow = next(c for c in cmds if isinstance(c, FollowPath))
+    ex.on_follow_feedback(t, follow.request_id, True)
+    return ex, t, follow
+
+
+def test_the_core_stops_waits_for_a_clear_corridor_and_plans_again():
+    ex, t, follow = following_explorer(guard_clear_s=0.5, guard_wait_s=5.0)
+    assert ex.guarding and ex.phase == Phase.MOVING
+    cmds = ex.on_path_obstructed(t + 1.0, (1.1, 0.0), 0.6)
+    assert cmds == [CancelFollow()] and ex.progress.obstructions == 1
+    assert 'base stopped' in ex.message and ex.guarding          # held: still checked
+    assert ex.on_path_obstructed(t + 1.2, (1.0, 0.0), 0.5) == []  # no second stop
+    assert ex.on_path_clear(t + 1.4) == []
+    assert ex.on_path_obstructed(t + 1.6, (1.0, 0.0), 0.5) == []  # back: the clock restarts
+    assert ex.on_path_clear(t + 1.8) == []
+    assert ex.on_path_clear(t + 2.2) == []
+    cmds = ex.on_path_clear(t + 2.35)
+    assert len(cmds) == 1 and isinstance(cmds[0], PlanPath) and cmds[0].goal_xy == (4.0, 0.0)
+    assert ex.req.kind == 'replan' and ex.phase == Phase.MOVING
+    cmds = ex.on_path_planned(t + 2.4, cmds[0].request_id, True, PATH, 4.0)
+    assert [type(c) for c in cmds] == [FollowPath] and ex.goal.hold is None
+    assert ex.progress.iteration == 1                           # the same goal, no new one
+
+
+def test_still_obstructed_it_plans_anyway_then_gives_the_goal_up():
+    ex, t, _ = following_explorer(guard_wait_s=2.0, max_replans_per_goal=1)
+    ex.on_path_obstructed(t + 1.0, (1.1, 0.0), 0.6)
+    ex.on_odom(t + 2.0, (0.0, 0.0))
+    ex.on_scan(t + 2.0)
+    ex.on_pose(t + 2.0, (0.0, 0.0), 0.0)
+    assert ex.tick(t + 2.0) == []
+    for now in (t + 2.5, t + 3.0):
+        for name in ('scan', 'map', 'map_to_odom'):
+            getattr(ex, 'on_' + name)(now)
+        ex.on_odom(now, (0.0, 0.0))
+        ex.on_pose(now, (0.0, 0.0), 0.0)
+    cmds = ex.tick(t + 3.0)
+    assert [type(c) for c in cmds] == [PlanPath] and 'still obstructed' in ex.message
+    follow = next(c for c in ex.on_path_planned(t + 3.1, cmds[0].request_id, True, PATH, 4.0)
+                  if isinstance(c, FollowPath))
+    ex.on_path_obstructed(t + 3.5, (1.1, 0.0), 0.6)             # the same person again
+    for name in ('scan', 'map', 'map_to_odom'):
+        getattr(ex, 'on_' + name)(t + 5.6)
+    ex.on_odom(t + 5.6, (0.0, 0.0))
+    ex.on_pose(t + 5.6, (0.0, 0.0), 0.0)
+    cmds = ex.tick(t + 5.6)                                     # budget spent: goal failed
+    assert ex.phase == Phase.SETTLING and ex.progress.goals_failed == 1
+    assert follow.request_id != ex.req.follow_id
+
+
+def test_the_guard_off_never_stops_the_base():
+    ex, t, _ = following_explorer(scan_guard=False)
+    assert not ex.guarding
+    assert ex.on_path_obstructed(t + 1.0, (1.1, 0.0), 0.6) == []
+
+
+def test_scan_commands_turn_one_scan_into_a_stop():
+    ex, t, follow = following_explorer()
+    angles = np.radians(np.arange(-180.0, 180.0, 0.5))
+    ranges = np.full(len(angles), np.inf)
+    assert scan_commands(ex, PATH, ranges, angles, None, t + 0.2) == []
+    ranges[np.abs(angles) < 0.15] = 0.9                         # a person 0.9 m ahead
+    cmds = scan_commands(ex, PATH, ranges, angles, None, t + 0.4)
+    assert cmds == [CancelFollow()] and ex.goal.hold is not None
+    assert scan_commands(ex, None, ranges, angles, None, t + 0.6) == []
