@@ -162,3 +162,19 @@ def test_scan_commands_turn_one_scan_into_a_stop():
     cmds = scan_commands(ex, PATH, ranges, angles, None, t + 0.4)
     assert cmds == [CancelFollow()] and ex.goal.hold is not None
     assert scan_commands(ex, None, ranges, angles, None, t + 0.6) == []
+
+
+def test_things_on_free_cells_are_remembered_new_walls_on_unknown_ones_are_not():
+    data, res, origin = wall_map()
+    data[:, 60:] = -1                                  # x >= 2.5 m not seen yet
+    recent = RecentObstacles(keep_s=10.0)
+    walker = disc(1.5, -0.7)                           # beside the corridor, on free cells
+    new_wall = np.column_stack([np.full(20, 2.8), np.linspace(-0.9, -0.3, 20)])
+    assert find_obstruction(PATH, (0.5, 0.0), np.vstack([walker, new_wall]), HALF_M, AHEAD_M,
+                            (data, res, origin), recent=recent, now=1.0) is None
+    assert recent.contains(walker, 1.0).all() and not recent.contains(new_wall, 1.0).any()
+    # the walker mapped where it stood (a ghost) is still not explained by the map
+    for x, y in walker:
+        data[int((y - origin[1]) / res), int((x - origin[0]) / res)] = 100
+    assert explained_by_map(walker, data, res, origin, 0.1).all()
+    assert recent.contains(walker, 2.0).all() and not recent.contains(walker, 11.5).any()

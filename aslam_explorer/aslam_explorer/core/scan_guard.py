@@ -24,6 +24,8 @@ import numpy as np
 from aslam_explorer.core.blocked import distance_along_path
 
 OCCUPIED = 65         # /map values at or above this are occupied (as the planner reads them)
+FREE = 25             # /map values in [0, FREE) are free
+MARK_RANGE_M = 3.0    # returns this close to the robot are watched for things that move
 
 
 @dataclass(frozen=True)
@@ -151,12 +153,15 @@ def explained_by_map(points, data, resolution, origin_xy, near_m, occupied=OCCUP
 
 
 class RecentObstacles:
-    """Cells where corridor returns made an obstruction lately: the /map explains none there.
+    """Cells where something that moves was seen lately: the /map explains no return there.
 
-    A person who stops by the robot is mapped by SLAM within seconds (a keyframe at rest);
-    the map would then "explain" the person as a wall and the robot would drive on into them.
-    Cells of cell_m (map frame) are remembered for keep_s after their last obstruction; a
-    return in one of them or in a neighbour is not explained by the map.
+    A person who stops by the robot, or walks beside it, is mapped by SLAM within seconds
+    (keyframes); the map would then "explain" the person as a wall and the robot would drive
+    on into them. A return on a cell the /map holds as free, with no occupied cell near, is
+    something that moved in (a wall seen for the first time lies on unknown cells, not free
+    ones); so is one that obstructed the path. Cells of cell_m (map frame) are remembered for
+    keep_s after they were last seen so; a return in one of them or in a neighbour is not
+    explained by the map.
     """
 
     def __init__(self, cell_m=0.05, keep_s=10.0):
@@ -189,20 +194,42 @@ class RecentObstacles:
         self.cells.clear()
 
 
+def on_free_cells(points, data, resolution, origin_xy):
+    """Return a mask of the points on a cell the /map (H, W) holds as free (not unknown)."""
+    pts = np.asarray(points, float).reshape(-1, 2)
+    grid = np.asarray(data)
+    col = np.floor((pts[:, 0] - origin_xy[0]) / resolution).astype(np.int64)
+    row = np.floor((pts[:, 1] - origin_xy[1]) / resolution).astype(np.int64)
+    ok = (row >= 0) & (row < grid.shape[0]) & (col >= 0) & (col < grid.shape[1])
+    out = np.zeros(len(pts), bool)
+    values = grid[row[ok], col[ok]]
+    out[ok] = (values >= 0) & (values < FREE)
+    return out
+
+
 def find_obstruction(path_xy, robot_xy, points, half_width_m, lookahead_m, grid=None,
                      explained_m=0.1, min_returns=3, recent=None, now=0.0):
     """Return the Obstruction in the corridor of the path just ahead, or None when clear.
 
     points: (N, 2) scan returns in the map frame (scan_points); grid: the latest /map as
     (data, resolution, origin_xy) or None (then no return is explained by it); recent: a
-    RecentObstacles whose cells the map does not explain, updated with this obstruction.
+    RecentObstacles whose cells the map does not explain, updated with this scan (returns
+    within MARK_RANGE_M on free cells far from walls, and the obstruction's returns).
     """
     if path_xy is None or robot_xy is None:
         return None
     pts = np.asarray(points, float).reshape(-1, 2)
     robot = np.asarray(robot_xy, float)
     reach = lookahead_m + half_width_m + 1e-6
-    pts = pts[np.hypot(*(pts - robot).T) <= reach] if len(pts) else pts
+    explained = np.zeros(len(pts), bool)
+    if len(pts) and grid is not None:
+        pts = pts[np.hypot(*(pts - robot).T) <= max(reach, MARK_RANGE_M)]
+        explained = explained_by_map(pts, grid[0], grid[1], grid[2], explained_m)
+        if recent is not None:
+            recent.add(pts[~explained & on_free_cells(pts, *grid)], now)
+            explained &= ~recent.contains(pts, now)
+    near = np.hypot(*(pts - robot).T) <= reach if len(pts) else np.zeros(0, bool)
+    pts, explained = pts[near], explained[near]
     if len(pts) < min_returns:
         return None
     line, direction = corridor_path(path_xy, robot, lookahead_m)
@@ -210,9 +237,6 @@ def find_obstruction(path_xy, robot_xy, points, half_width_m, lookahead_m, grid=
     if inside.sum() < min_returns:
         return None
     if grid is not None:
-        explained = explained_by_map(pts, grid[0], grid[1], grid[2], explained_m)
-        if recent is not None:
-            explained &= ~recent.contains(pts, now)
         inside &= ~explained
     count = int(inside.sum())
     if count < max(min_returns, 1):
