@@ -19,9 +19,10 @@ from .path_refresh import drift_m, mean_pose, points_ahead, to_odom
 SUCCEEDED, BLOCKED, CANCELLED, LINK_LOST, DELIVERY_FAILED, TIMEOUT, REJECTED = range(7)
 # A cancel is how the explorer stops the base (a person on the path): a CANCEL lost on the
 # half-duplex channel (it met the base's own telemetry) would wait for the link's ack timeout
-# to be sent again, ~0.4 s more of driving. Unacknowledged after CANCEL_REPEAT_S (about its
-# round trip), one more copy goes out at once (a short frame, ~46 ms at SF7/125 kHz).
-CANCEL_REPEAT_S = 0.1
+# to be sent again, ~0.4 s more of driving. Unacknowledged after CANCEL_REPEAT_S, one more
+# copy goes out at once (a short frame, ~46 ms at SF7/125 kHz). Not sooner: the base's ACK
+# takes ~0.1 s to come back, and a copy sent then meets it on air and both are lost.
+CANCEL_REPEAT_S = 0.15
 CANCEL_COPIES = 2
 
 
