@@ -178,3 +178,19 @@ def test_things_on_free_cells_are_remembered_new_walls_on_unknown_ones_are_not()
         data[int((y - origin[1]) / res), int((x - origin[0]) / res)] = 100
     assert explained_by_map(walker, data, res, origin, 0.1).all()
     assert recent.contains(walker, 2.0).all() and not recent.contains(walker, 11.5).any()
+
+
+def test_a_wall_mapped_late_is_forgotten_after_keep_s():
+    data, res, origin = wall_map()
+    data[27, :] = 0                                    # the wall not in the map yet
+    wall = np.column_stack([np.linspace(0.6, 1.4, 30), np.full(30, 0.36)])
+    recent = RecentObstacles(keep_s=10.0)
+    grid = (data, res, origin)
+    assert find_obstruction(PATH, (0.5, 0.0), wall, HALF_M, AHEAD_M, grid, recent=recent,
+                            now=1.0) is not None
+    data[27, :] = 100                                  # SLAM maps it
+    for now in (2.0, 6.0, 10.0):                       # still remembered, not refreshed
+        assert find_obstruction(PATH, (0.5, 0.0), wall, HALF_M, AHEAD_M, grid, recent=recent,
+                                now=now) is not None
+    assert find_obstruction(PATH, (0.5, 0.0), wall, HALF_M, AHEAD_M, grid, recent=recent,
+                            now=11.5) is None

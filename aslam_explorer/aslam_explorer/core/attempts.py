@@ -50,6 +50,8 @@ class HomeRun:
     ``exact``: the path asked last goes to the start pose itself (tolerance 0); only when that
     fails is it asked again within the home tolerance. ``escape``: the attempts with the
     inflation margin are spent; home is planned with the robot radius alone (the last try).
+    ``waits``: times the scan guard's re-plans home were spent (people in the way); the first
+    max_home_attempts of them do not count as path attempts.
     """
 
     active: bool = False
@@ -58,3 +60,4 @@ class HomeRun:
     last_error: str = ''
     exact: bool = False
     escape: bool = False
+    waits: int = 0                # rounds of waiting out an obstructed path home

@@ -397,7 +397,12 @@ class Explorer:
         if not cleared:
             if self.goal.replans['obstructed'] >= c.max_replans_per_goal:
                 if home:
+                    # people about are no reason to give up on home: a few rounds of
+                    # waiting do not spend the path attempts (the map's faults)
                     self.home.last_error = why
+                    if self.home.waits < c.max_home_attempts:
+                        self.home.waits += 1
+                        self.home.attempts -= 1
                     return self._later(now, self._plan_home, c.home_retry_s)
                 return self._goal_failed(now, why)
             self.goal.replans['obstructed'] += 1

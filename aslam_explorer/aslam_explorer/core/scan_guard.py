@@ -159,9 +159,9 @@ class RecentObstacles:
     (keyframes); the map would then "explain" the person as a wall and the robot would drive
     on into them. A return on a cell the /map holds as free, with no occupied cell near, is
     something that moved in (a wall seen for the first time lies on unknown cells, not free
-    ones); so is one that obstructed the path. Cells of cell_m (map frame) are remembered for
-    keep_s after they were last seen so; a return in one of them or in a neighbour is not
-    explained by the map.
+    ones); so is one that obstructed the path while the map did not hold it. Cells of cell_m
+    (map frame) are remembered for keep_s after they were last seen so; a return in one of
+    them or in a neighbour is not explained by the map.
     """
 
     def __init__(self, cell_m=0.05, keep_s=10.0):
@@ -221,15 +221,15 @@ def find_obstruction(path_xy, robot_xy, points, half_width_m, lookahead_m, grid=
     pts = np.asarray(points, float).reshape(-1, 2)
     robot = np.asarray(robot_xy, float)
     reach = lookahead_m + half_width_m + 1e-6
-    explained = np.zeros(len(pts), bool)
+    mapped = explained = np.zeros(len(pts), bool)     # by the map alone / taking recent in
     if len(pts) and grid is not None:
         pts = pts[np.hypot(*(pts - robot).T) <= max(reach, MARK_RANGE_M)]
-        explained = explained_by_map(pts, grid[0], grid[1], grid[2], explained_m)
+        mapped = explained = explained_by_map(pts, grid[0], grid[1], grid[2], explained_m)
         if recent is not None:
-            recent.add(pts[~explained & on_free_cells(pts, *grid)], now)
-            explained &= ~recent.contains(pts, now)
+            recent.add(pts[~mapped & on_free_cells(pts, *grid)], now)
+            explained = mapped & ~recent.contains(pts, now)
     near = np.hypot(*(pts - robot).T) <= reach if len(pts) else np.zeros(0, bool)
-    pts, explained = pts[near], explained[near]
+    pts, explained, mapped = pts[near], explained[near], mapped[near]
     if len(pts) < min_returns:
         return None
     line, direction = corridor_path(path_xy, robot, lookahead_m)
@@ -242,7 +242,9 @@ def find_obstruction(path_xy, robot_xy, points, half_width_m, lookahead_m, grid=
     if count < max(min_returns, 1):
         return None
     if recent is not None:
-        recent.add(pts[inside], now)
+        # what the map alone does not hold; returns it holds are not refreshed, so a wall
+        # mapped late (or where someone stood) is forgotten after keep_s
+        recent.add(pts[inside & ~mapped], now)
     first = int(np.argmin(np.where(inside, along, np.inf)))
     return Obstruction((float(pts[first, 0]), float(pts[first, 1])), float(along[first]),
                        count)
