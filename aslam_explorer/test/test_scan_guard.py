@@ -194,3 +194,37 @@ def test_a_wall_mapped_late_is_forgotten_after_keep_s():
                                 now=now) is not None
     assert find_obstruction(PATH, (0.5, 0.0), wall, HALF_M, AHEAD_M, grid, recent=recent,
                             now=11.5) is None
+
+
+def feed(ex, now):
+    """Keep every input fresh at now (no pause)."""
+    for name in ('scan', 'map', 'map_to_odom'):
+        getattr(ex, 'on_' + name)(now)
+    ex.on_odom(now, (2.0, 0.0))
+    ex.on_pose(now, (2.0, 0.0), 0.0)
+
+
+def test_people_in_the_way_home_do_not_use_up_the_home_attempts():
+    ex = Explorer(ExplorerConfig(map_settle_s=0.0, map_wait_s=0.0, guard_wait_s=1.0,
+                                 max_replans_per_goal=0, home_retry_s=1.0))
+    ex.start(0.0, home_xy=(0.0, 0.0))
+    feed(ex, 0.0)
+    cmds = ex.tick(0.0) + ex.tick(0.0)
+    select = next(c for c in cmds if type(c).__name__ == 'SelectGoal')
+    plan = next(c for c in ex.on_goal_selected(0.0, select.request_id, True, True, (0, 0))
+                if isinstance(c, PlanPath))
+    assert ex.phase == Phase.RETURNING_HOME and ex.home.attempts == 1
+    t = 0.0
+    for round_ in range(ex.config.max_home_attempts + 1):
+        cmds = ex.on_path_planned(t, plan.request_id, True, PATH[::-1] * [0.4, 0], 2.0)
+        assert any(isinstance(c, FollowPath) for c in cmds)
+        assert ex.on_path_obstructed(t + 0.2, (1.5, 0.0), 0.5) == [CancelFollow()]
+        t += 1.5
+        feed(ex, t)
+        assert ex.tick(t) == []                       # waits home_retry_s, no attempt spent
+        t += 1.5
+        feed(ex, t)
+        plan = next(c for c in ex.tick(t) if isinstance(c, PlanPath))
+        spent = ex.home.attempts - 1
+        assert spent == (0 if round_ < ex.config.max_home_attempts else 1)
+    assert ex.home.waits == ex.config.max_home_attempts and ex.phase == Phase.RETURNING_HOME
