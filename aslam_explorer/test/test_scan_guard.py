@@ -228,3 +228,12 @@ def test_people_in_the_way_home_do_not_use_up_the_home_attempts():
         spent = ex.home.attempts - 1
         assert spent == (0 if round_ < ex.config.max_home_attempts else 1)
     assert ex.home.waits == ex.config.max_home_attempts and ex.phase == Phase.RETURNING_HOME
+
+
+def test_a_short_first_step_of_the_path_does_not_turn_the_corridor_round():
+    # the planner's first step from the start cell: 3 cm down, then the path goes along +x
+    path = np.array([[0.0, 0.0], [0.0, -0.03], [0.6, -0.1], [2.0, -0.1]])
+    person = disc(0.4, 0.3)                            # 0.2 m ahead, beside the path
+    assert find_obstruction(path, (0.0, 0.0), person, HALF_M, AHEAD_M) is not None
+    behind = disc(-0.45, 0.0)
+    assert find_obstruction(path, (0.0, 0.0), behind, HALF_M, AHEAD_M) is None

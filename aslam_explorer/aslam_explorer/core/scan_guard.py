@@ -26,6 +26,7 @@ from aslam_explorer.core.blocked import distance_along_path
 OCCUPIED = 65         # /map values at or above this are occupied (as the planner reads them)
 FREE = 25             # /map values in [0, FREE) are free
 MARK_RANGE_M = 3.0    # returns this close to the robot are watched for things that move
+HEADING_M = 0.3       # the path's heading at the robot: the chord over this much of it
 
 
 @dataclass(frozen=True)
@@ -60,8 +61,8 @@ def corridor_path(path_xy, robot_xy, lookahead_m):
 
     The line starts at the robot (which may be off the path by tracking error), goes to the
     nearest point of the path and follows the path for lookahead_m of arc length from there
-    (less where the path ends): (N, 2) float, N >= 1. direction is the unit vector of the
-    path at that nearest point (None for a path of fewer than two distinct points).
+    (less where the path ends): (N, 2) float, N >= 1. direction is the unit vector from that
+    nearest point to the point HEADING_M further along (None for a path with no length).
     """
     robot = np.asarray(robot_xy, float).reshape(2)
     path = np.asarray(path_xy, float).reshape(-1, 2)
@@ -78,16 +79,16 @@ def corridor_path(path_xy, robot_xy, lookahead_m):
         k = int(np.clip(np.searchsorted(cum, d, side='right') - 1, 0, len(seg) - 1))
         t = 0.0 if seg[k] == 0 else min(max((d - cum[k]) / seg[k], 0.0), 1.0)
         return path[k] + t * (path[k + 1] - path[k]), k
-    here, k = at(along)
+    here = at(along)[0]
     inner = path[(cum > along) & (cum < end)]
     line = np.concatenate([robot.reshape(1, 2), here.reshape(1, 2), inner.reshape(-1, 2),
                            at(min(end, cum[-1]))[0].reshape(1, 2)])
     keep = np.concatenate([[True], np.hypot(*np.diff(line, axis=0).T) > 1e-9])
-    moving = np.flatnonzero(seg[k:] > 1e-9)
-    direction = None
-    if len(moving):
-        j = k + moving[0]
-        direction = (path[j + 1] - path[j]) / seg[j]
+    # the heading of the next HEADING_M of path (a chord: the planner's first step from the
+    # start cell may point anywhere, a few centimetres long)
+    chord = at(min(along + HEADING_M, cum[-1]))[0] - here
+    norm = float(np.hypot(*chord))
+    direction = chord / norm if norm > 1e-6 else None
     return line[keep], direction
 
 
