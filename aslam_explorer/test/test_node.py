@@ -78,6 +78,7 @@ class FakeStack(Node):
         self.target = None
         self.arrived = None
         self.speed_mps = 1.0
+        self.scan_obstacle = None            # m ahead of the robot, seen in the scan
         self.publish_map()
 
     def publish_map(self):
@@ -104,7 +105,7 @@ class FakeStack(Node):
                 self.arrived.set_result(True)
         self.publish_map()
         stamp = self.get_clock().now().to_msg()
-        self.scan_pub.publish(LaserScan())
+        self.scan_pub.publish(self.scan())
         odom = Odometry()
         odom.header.stamp = stamp
         ox, oy, oyaw = _se2(_inv(MAP_TO_ODOM), (*self.robot, 0.0))
@@ -118,6 +119,19 @@ class FakeStack(Node):
         pose.pose.pose.position.x, pose.pose.pose.position.y = self.robot
         if self.slam_on:
             self.pose_pub.publish(pose)
+
+    def scan(self):
+        """Return the scan: empty, or returns scan_obstacle m ahead (+x, ±8°) when it is set."""
+        msg = LaserScan()
+        if self.scan_obstacle is None:
+            return msg
+        msg.header.frame_id = 'laser'
+        msg.angle_min, msg.angle_increment = -math.pi, math.radians(0.5)
+        msg.range_min, msg.range_max = 0.05, 30.0
+        angles = msg.angle_min + msg.angle_increment * np.arange(720)
+        msg.ranges = np.where(np.abs(angles) < math.radians(8.0), self.scan_obstacle,
+                              np.inf).astype(np.float32).tolist()
+        return msg
 
     def start_planner(self):
         self.create_service(PlanPath, 'planner/plan_path', self.plan)
@@ -257,6 +271,33 @@ def test_cancelling_the_explore_goal_stops_the_base_and_aborts(rclpy_context, ex
     assert result.status == ExplorationStatus.ABORTED and result.message == 'cancelled'
     assert wait_for(lambda: stack.cancels == 1, 10, spin=spin)
     assert stack.target is None and stack.robot[0] < 1.0
+    executor.shutdown()
+    stack.destroy_node()
+
+
+@pytest.mark.timeout(60)
+def test_something_in_the_scan_ahead_stops_the_base_until_it_is_gone(rclpy_context, explorer):
+    node = explorer({'tick_period_s': 0.05, 'map_settle_s': 0.0, 'map_wait_s': 0.3,
+                     'segment_m': 0.0, 'guard_clear_s': 0.3})
+    stack = FakeStack(rclpy_context, goals=[(3.0, 0.0)])
+    stack.speed_mps = 0.2
+    executor, client, spin = explore_client(stack, node)
+    sent = client.send_goal_async(Explore.Goal())
+    assert wait_for(sent.done, 10, spin=spin) and sent.result().accepted
+    assert wait_for(lambda: stack.follows and stack.target is not None, 20, spin=spin), \
+        node.output()
+    stack.scan_obstacle = 0.8                        # a person steps in 0.8 m ahead
+    assert wait_for(lambda: stack.cancels == 1, 10, spin=spin), node.output()
+    assert stack.target is None and len(stack.follows) == 1
+    assert wait_for(lambda: stack.status and 'in the scan' in stack.status[-1].message, 10,
+                    spin=spin)
+    stopped_at = stack.robot[0]
+    for _ in range(20):                              # still there: the base stays stopped
+        spin(0.05)
+    assert len(stack.follows) == 1 and stack.robot[0] == stopped_at
+    stack.scan_obstacle = None                       # gone: a new path from where it stands
+    assert wait_for(lambda: len(stack.follows) == 2, 10, spin=spin), node.output()
+    assert abs(stack.plans[-1].start.pose.position.x - stopped_at) < 0.25
     executor.shutdown()
     stack.destroy_node()
 
