@@ -92,12 +92,14 @@ def corridor_path(path_xy, robot_xy, lookahead_m):
     return line[keep], direction
 
 
-def in_corridor(points, line, half_width_m, direction=None):
+def in_corridor(points, line, half_width_m, direction=None, near_m=0.0):
     """Return (mask, along) of points within half_width_m of the polyline line, not behind.
 
     along is each point's arc length to its projection on line (inf where outside). A point
     near the line's start (along <= half_width_m) and behind the robot (line[0]) with respect
-    to direction, the path's heading, is outside: the robot moves away from it.
+    to direction, the path's heading, is outside: the robot moves away from it. A point within
+    near_m of the robot and not behind it is inside too (someone walking at the robot from
+    the side reaches it before it can stop, from anywhere nearer).
     """
     pts = np.asarray(points, float).reshape(-1, 2)
     n = len(pts)
@@ -121,6 +123,11 @@ def in_corridor(points, line, half_width_m, direction=None):
     if direction is not None:
         behind = ((pts - line[0]) @ np.asarray(direction, float)) < 0.0
         inside &= ~(behind & (along <= half_width_m))
+        if near_m > 0.0:
+            near = np.hypot(*(pts - line[0]).T)
+            bubble = (near <= near_m) & ~behind
+            along = np.where(inside, along, np.where(bubble, near, along))
+            inside |= bubble
     return inside, np.where(inside, along, np.inf)
 
 
@@ -209,19 +216,20 @@ def on_free_cells(points, data, resolution, origin_xy):
 
 
 def find_obstruction(path_xy, robot_xy, points, half_width_m, lookahead_m, grid=None,
-                     explained_m=0.1, min_returns=3, recent=None, now=0.0):
+                     explained_m=0.1, min_returns=3, recent=None, now=0.0, near_m=0.0):
     """Return the Obstruction in the corridor of the path just ahead, or None when clear.
 
     points: (N, 2) scan returns in the map frame (scan_points); grid: the latest /map as
     (data, resolution, origin_xy) or None (then no return is explained by it); recent: a
     RecentObstacles whose cells the map does not explain, updated with this scan (returns
-    within MARK_RANGE_M on free cells far from walls, and the obstruction's returns).
+    within MARK_RANGE_M on free cells far from walls, and the obstruction's returns); near_m:
+    returns this close to the robot and ahead of it count too (in_corridor).
     """
     if path_xy is None or robot_xy is None:
         return None
     pts = np.asarray(points, float).reshape(-1, 2)
     robot = np.asarray(robot_xy, float)
-    reach = lookahead_m + half_width_m + 1e-6
+    reach = max(lookahead_m + half_width_m, near_m) + 1e-6
     mapped = explained = np.zeros(len(pts), bool)     # by the map alone / taking recent in
     if len(pts) and grid is not None:
         pts = pts[np.hypot(*(pts - robot).T) <= max(reach, MARK_RANGE_M)]
@@ -234,7 +242,7 @@ def find_obstruction(path_xy, robot_xy, points, half_width_m, lookahead_m, grid=
     if len(pts) < min_returns:
         return None
     line, direction = corridor_path(path_xy, robot, lookahead_m)
-    inside, along = in_corridor(pts, line, half_width_m, direction)
+    inside, along = in_corridor(pts, line, half_width_m, direction, near_m)
     if inside.sum() < min_returns:
         return None
     if grid is not None:

@@ -55,7 +55,8 @@ def scan_commands(core, follow_xy, ranges, angles, grid, now, mount=(0.0, 0.0, 0
     points = scan_points(ranges, angles, pose, mount, range_min_m)
     found = find_obstruction(follow_xy, pose[:2], points, c.robot_radius_m + c.guard_margin_m,
                              c.guard_lookahead_m, grid, c.guard_explained_m,
-                             c.guard_min_returns, core.recent_obstacles, now)
+                             c.guard_min_returns, core.recent_obstacles, now,
+                             c.robot_radius_m + c.guard_near_m)
     if found is None:
         return core.on_path_clear(now)
     return core.on_path_obstructed(now, found.where_xy, found.ahead_m)
