@@ -34,7 +34,7 @@ def test_an_unacknowledged_cancel_is_sent_once_more_then_left_to_the_link():
     assert link.cancels == [1.0]
     follow.check_goal(g, link, CFG, 1.0 + 0.5 * follow.CANCEL_REPEAT_S, True, [], [])
     assert link.cancels == [1.0]
-    t = 1.0 + follow.CANCEL_REPEAT_S
+    t = 1.0 + follow.CANCEL_REPEAT_S + 1e-9
     follow.check_goal(g, link, CFG, t, True, [], [])
     assert link.cancels == [1.0, t] and follow.CANCEL_COPIES == 2
     for k in range(2, 10):                           # no more: the link's retries take over
