@@ -237,3 +237,13 @@ def test_a_short_first_step_of_the_path_does_not_turn_the_corridor_round():
     assert find_obstruction(path, (0.0, 0.0), person, HALF_M, AHEAD_M) is not None
     behind = disc(-0.45, 0.0)
     assert find_obstruction(path, (0.0, 0.0), behind, HALF_M, AHEAD_M) is None
+
+
+def test_something_that_never_moves_is_not_remembered_for_good():
+    recent = RecentObstacles(keep_s=10.0)
+    spot = np.array([[1.0, 1.0]])
+    for now in np.arange(0.0, 29.0, 0.2):             # seen so in every scan for 29 s
+        recent.add(spot, now)
+        assert recent.contains(spot, now).all()
+    recent.add(spot, 30.2)
+    assert not recent.contains(spot, 30.2).any()      # MAX_AGE x keep_s after the first

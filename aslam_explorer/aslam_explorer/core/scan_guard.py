@@ -168,13 +168,17 @@ class RecentObstacles:
     on into them. A return on a cell the /map holds as free, with no occupied cell near, is
     something that moved in (a wall seen for the first time lies on unknown cells, not free
     ones); so is one that obstructed the path while the map did not hold it. Cells of cell_m
-    (map frame) are remembered for keep_s after they were last seen so; a return in one of
-    them or in a neighbour is not explained by the map.
+    (map frame) are remembered for keep_s after they were last seen so, and never longer
+    than MAX_AGE × keep_s after the first time: a static thing the map holds a little off
+    (a thin wall, SLAM drift) cannot hold the robot for good. A return in one of them or in
+    a neighbour is not explained by the map.
     """
+
+    MAX_AGE = 3.0
 
     def __init__(self, cell_m=0.05, keep_s=10.0):
         self.cell_m, self.keep_s = float(cell_m), float(keep_s)
-        self.cells = {}                   # (ix, iy) -> time last seen obstructing
+        self.cells = {}                   # (ix, iy) -> (first seen, last seen) so
 
     def _keys(self, points):
         return np.floor(np.asarray(points, float).reshape(-1, 2) / self.cell_m).astype(np.int64)
@@ -182,10 +186,15 @@ class RecentObstacles:
     def add(self, points, now):
         """Remember the cells of points (N, 2) as obstructing at now; forget stale ones."""
         for ix, iy in self._keys(points).tolist():
-            self.cells[(ix, iy)] = now
-        stale = [k for k, t in self.cells.items() if now - t > self.keep_s]
+            first = self.cells.get((ix, iy), (now, now))[0]
+            self.cells[(ix, iy)] = (first, now)
+        stale = [k for k, v in self.cells.items() if not self._live(v, now)]
         for k in stale:
             del self.cells[k]
+
+    def _live(self, times, now):
+        first, last = times
+        return now - last <= self.keep_s and now - first <= self.MAX_AGE * self.keep_s
 
     def contains(self, points, now):
         """Return a mask of points in (or next to) a cell remembered within keep_s of now."""
@@ -193,8 +202,9 @@ class RecentObstacles:
         out = np.zeros(len(keys), bool)
         if not self.cells:
             return out
+        never = (-math.inf, -math.inf)
         for i, (ix, iy) in enumerate(keys.tolist()):
-            out[i] = any(now - self.cells.get((ix + dx, iy + dy), -math.inf) <= self.keep_s
+            out[i] = any(self._live(self.cells.get((ix + dx, iy + dy), never), now)
                          for dx in (-1, 0, 1) for dy in (-1, 0, 1))
         return out
 
@@ -235,7 +245,10 @@ def find_obstruction(path_xy, robot_xy, points, half_width_m, lookahead_m, grid=
         pts = pts[np.hypot(*(pts - robot).T) <= max(reach, MARK_RANGE_M)]
         mapped = explained = explained_by_map(pts, grid[0], grid[1], grid[2], explained_m)
         if recent is not None:
-            recent.add(pts[~mapped & on_free_cells(pts, *grid)], now)
+            # moved in: on a free cell with no wall within twice explained_m (a wall the
+            # map holds a cell or two off is no one walking in)
+            clear = ~explained_by_map(pts, grid[0], grid[1], grid[2], 2.0 * explained_m)
+            recent.add(pts[clear & on_free_cells(pts, *grid)], now)
             explained = mapped & ~recent.contains(pts, now)
     near = np.hypot(*(pts - robot).T) <= reach if len(pts) else np.zeros(0, bool)
     pts, explained, mapped = pts[near], explained[near], mapped[near]
