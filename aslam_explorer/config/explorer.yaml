@@ -85,7 +85,7 @@ explorer:
     guard_lookahead_m: 1.0
     # corridor half-width = robot_radius_m + this (a person walking in at 1 m/s during the reaction time) (m; >= 0)
     guard_margin_m: 0.2
-    # also stop for a return this close to the robot (robot_radius_m + this from its centre) anywhere ahead of it, not only on the path: someone walking at the robot from the side at 1 m/s is there before it stops from nearer (m; >= 0)
+    # also stop for something that moved in (a return on a free map cell) this close to the robot (robot_radius_m + this from its centre) anywhere ahead of it, not only on the path: someone walking at the robot from the side at 1 m/s is there before it stops from nearer (m; >= 0)
     guard_near_m: 0.5
     # a return this close to an occupied /map cell is a mapped wall (the planner keeps the path off it), not an obstruction (m; >= 0)
     guard_explained_m: 0.1

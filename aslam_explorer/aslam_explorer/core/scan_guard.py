@@ -92,14 +92,12 @@ def corridor_path(path_xy, robot_xy, lookahead_m):
     return line[keep], direction
 
 
-def in_corridor(points, line, half_width_m, direction=None, near_m=0.0):
+def in_corridor(points, line, half_width_m, direction=None):
     """Return (mask, along) of points within half_width_m of the polyline line, not behind.
 
     along is each point's arc length to its projection on line (inf where outside). A point
     near the line's start (along <= half_width_m) and behind the robot (line[0]) with respect
-    to direction, the path's heading, is outside: the robot moves away from it. A point within
-    near_m of the robot and not behind it is inside too (someone walking at the robot from
-    the side reaches it before it can stop, from anywhere nearer).
+    to direction, the path's heading, is outside: the robot moves away from it.
     """
     pts = np.asarray(points, float).reshape(-1, 2)
     n = len(pts)
@@ -123,11 +121,6 @@ def in_corridor(points, line, half_width_m, direction=None, near_m=0.0):
     if direction is not None:
         behind = ((pts - line[0]) @ np.asarray(direction, float)) < 0.0
         inside &= ~(behind & (along <= half_width_m))
-        if near_m > 0.0:
-            near = np.hypot(*(pts - line[0]).T)
-            bubble = (near <= near_m) & ~behind
-            along = np.where(inside, along, np.where(bubble, near, along))
-            inside |= bubble
     return inside, np.where(inside, along, np.inf)
 
 
@@ -233,7 +226,9 @@ def find_obstruction(path_xy, robot_xy, points, half_width_m, lookahead_m, grid=
     (data, resolution, origin_xy) or None (then no return is explained by it); recent: a
     RecentObstacles whose cells the map does not explain, updated with this scan (returns
     within MARK_RANGE_M on free cells far from walls, and the obstruction's returns); near_m:
-    returns this close to the robot and ahead of it count too (in_corridor).
+    returns this close to the robot and ahead of it count too, off the path as well, when
+    they are of something that moved in (in recent): someone walking at the robot from the
+    side reaches it before it can stop from anywhere nearer.
     """
     if path_xy is None or robot_xy is None:
         return None
@@ -255,7 +250,13 @@ def find_obstruction(path_xy, robot_xy, points, half_width_m, lookahead_m, grid=
     if len(pts) < min_returns:
         return None
     line, direction = corridor_path(path_xy, robot, lookahead_m)
-    inside, along = in_corridor(pts, line, half_width_m, direction, near_m)
+    inside, along = in_corridor(pts, line, half_width_m, direction)
+    if near_m > 0.0 and direction is not None and recent is not None and grid is not None:
+        near = np.hypot(*(pts - line[0]).T)
+        bubble = ((near <= near_m) & ((pts - line[0]) @ direction >= 0.0) & ~inside
+                  & recent.contains(pts, now))
+        along = np.where(bubble, near, along)
+        inside |= bubble
     if inside.sum() < min_returns:
         return None
     if grid is not None:

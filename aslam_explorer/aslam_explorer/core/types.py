@@ -215,9 +215,10 @@ class ExplorerConfig:
         0.2, 'corridor half-width = robot_radius_m + this (a person walking in at 1 m/s '
         'during the reaction time)', unit='m', low=0.0)
     guard_near_m: float = param(
-        0.5, 'also stop for a return this close to the robot (robot_radius_m + this from its '
-        'centre) anywhere ahead of it, not only on the path: someone walking at the robot '
-        'from the side at 1 m/s is there before it stops from nearer', unit='m', low=0.0)
+        0.5, 'also stop for something that moved in (a return on a free map cell) this close '
+        'to the robot (robot_radius_m + this from its centre) anywhere ahead of it, not only '
+        'on the path: someone walking at the robot from the side at 1 m/s is there before it '
+        'stops from nearer', unit='m', low=0.0)
     guard_explained_m: float = param(
         0.1, 'a return this close to an occupied /map cell is a mapped wall (the planner keeps '
         'the path off it), not an obstruction', unit='m', low=0.0)
