@@ -311,7 +311,7 @@ class Demo:
             if time.monotonic() > deadline:
                 raise TimeoutError(f'no {what} after {timeout_s:g} s')
             if self.executor is not None:
-                self.executor.spin_once(timeout_sec=0.1)
+                self.spin_once(0.1)
             else:
                 time.sleep(0.1)
 
@@ -319,7 +319,7 @@ class Demo:
         """Keep the ROS side going for this long (a pause that still takes messages)."""
         end = time.monotonic() + seconds
         while time.monotonic() < end:
-            self.executor.spin_once(timeout_sec=0.1)
+            self.spin_once(0.1)
 
     # ---- ROS side -----------------------------------------------------------------------------
 
@@ -381,7 +381,7 @@ class Demo:
         shown, last_print, ended_at = None, 0.0, None
         ended = (ExplorationStatus.DONE, ExplorationStatus.ABORTED, ExplorationStatus.FAILED)
         while not result_future.done():
-            self.executor.spin_once(timeout_sec=0.1)
+            self.spin_once(0.1)
             self.inject_fault()
             self.check_processes()
             # a result response lost by DDS (seen after the explorer was frozen and its
@@ -581,7 +581,7 @@ class Demo:
         """Spin until predicate() or timeout_s; return predicate(); no dead-node checks."""
         deadline = time.monotonic() + timeout_s
         while not predicate() and time.monotonic() < deadline:
-            self.executor.spin_once(timeout_sec=0.1)
+            self.spin_once(0.1)
         return predicate()
 
     def spin_quietly(self, seconds):
@@ -694,6 +694,23 @@ class Demo:
         report.update(total_wall_s=round(run['total_wall_s'], 1), map_saved_by=saved_by,
                       **({'fault': run['fault']} if self.fault else {}))
         return run_report.write_report(self.out, run_report.load_run_dir(self.out), report)
+
+    def spin_once(self, timeout_s):
+        """Spin the monitor's executor once; a signal that arrived inside it ends the run.
+
+        The SIGINT/SIGTERM handler raises Interrupted wherever Python runs; inside rclpy's
+        C++ (a message being converted) pybind11 turns it into another error raised from it
+        (seen: TypeError 'Unable to convert function return value'). Unwrap it here.
+        """
+        try:
+            self.executor.spin_once(timeout_sec=timeout_s)
+        except Exception as exc:
+            cause = exc
+            while cause is not None and not isinstance(cause, Interrupted):
+                cause = cause.__cause__ or cause.__context__
+            if cause is None:
+                raise
+            raise cause from None
 
     def close(self):
         if self.context is not None:
