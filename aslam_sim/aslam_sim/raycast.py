@@ -23,14 +23,12 @@ the reference the tests and bench_raycast compare it with.
 import math
 
 import numpy as np
-from scipy.ndimage import binary_dilation, distance_transform_edt
 
 from . import raycast_kernel
 
 FREE, WALL, GLASS = 0, 1, 2
 MAX_GLASS_CROSSINGS = 4
 _EPS_M = 1e-9
-SKIP_MARGIN_CELLS = 0.05    # kept clear of the exact square distance (float rounding)
 SKIP_STEPS = 6              # sphere-tracing steps between two exact windows
 SKIP_ROUNDS = 100
 WINDOW_GROWTH = 2
@@ -54,19 +52,12 @@ def free_skip(world):
     The distance between the cell's square and the nearest non-free cell's square: a
     non-free cell dx, dy cells away is hypot(max(|dx| - 1, 0), max(|dy| - 1, 0)) cells off,
     which is the centre distance to the non-free cells grown by one cell (3 x 3), less
-    SKIP_MARGIN_CELLS for rounding. 0 in non-free cells and next to them; cached on the
-    world like cell_codes.
+    world.CLEARANCE_MARGIN_CELLS for rounding. 0 in non-free cells and next to them; it is
+    World.disc_clearance (cached on the world).
     """
-    codes = cell_codes(world)
-    skip = getattr(world, '_raycast_skip', None)
-    if skip is None or skip.shape != codes.shape:
-        # outside the raster counts as wall (code_at clips onto the border): pad with it
-        blocked = np.pad(codes != FREE, 2, constant_values=True)
-        grown = binary_dilation(blocked, np.ones((3, 3), bool))
-        edt = distance_transform_edt(~grown)[2:-2, 2:-2]
-        skip = np.maximum(edt - SKIP_MARGIN_CELLS, 0.0) * world.resolution
-        world._raycast_skip = skip
-    return skip
+    # glass cells are occupied too (World keeps glass & occupied): codes != FREE is
+    # world.occupied, whose clearance map the body's collision test uses as well
+    return world.disc_clearance()
 
 
 class _Rays:

@@ -69,30 +69,23 @@ class SlipModel:
 
 def wheel_speeds(vx, vy, wz, geometry):
     """Return wheel angular speeds (rad/s) FL, FR, RR, RL for a body twist (inverse kinematics)."""
-    r, L = geometry.radius_m, geometry.sum_lx_ly_m
-    return np.array([vx - vy - L * wz, vx + vy + L * wz,
-                     vx - vy + L * wz, vx + vy - L * wz]) / r
+    return np.array(_wheel_speeds_f(vx, vy, wz, geometry))
 
 
 def body_twist(w, geometry):
     """Return the body twist (vx, vy, wz) from wheel speeds FL, FR, RR, RL (forward kinematics)."""
-    r, L = geometry.radius_m, geometry.sum_lx_ly_m
-    fl, fr, rr, rl = w
-    vx = r / 4.0 * (fl + rl + rr + fr)
-    vy = r / 4.0 * (-fl + rl - rr + fr)
-    wz = r / (4.0 * L) * (-fl - rl + rr + fr)
-    return float(vx), float(vy), float(wz)
+    return tuple(float(v) for v in _body_twist_f(w, geometry))
 
 
 def _wheel_speeds_f(vx, vy, wz, geometry):
-    """wheel_speeds as a list of floats (the same values; the 100 Hz loop's form)."""
+    """Return wheel_speeds as a list of floats (the 100 Hz loop's form, no array)."""
     r, L = geometry.radius_m, geometry.lx_m + geometry.ly_m
     return [(vx - vy - L * wz) / r, (vx + vy + L * wz) / r,
             (vx - vy + L * wz) / r, (vx + vy - L * wz) / r]
 
 
 def _body_twist_f(w, geometry):
-    """body_twist on a sequence of floats (the same sums in the same order)."""
+    """Return body_twist's (vx, vy, wz) for wheel speeds in any sequence (no float cast)."""
     r, L = geometry.radius_m, geometry.lx_m + geometry.ly_m
     fl, fr, rr, rl = w
     return (r / 4.0 * (fl + rl + rr + fr), r / 4.0 * (-fl + rl - rr + fr),
