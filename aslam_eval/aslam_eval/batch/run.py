@@ -150,7 +150,7 @@ class BatchRun:
     def scan(self):
         ranges, angles = self.ws.scan()
         result, map_now = self.slam.process_scan(self.now, ranges, angles)
-        self.explorer.on_scan(self.now)
+        self.explorer.on_scan(self.now, ranges, angles)
         if result is None:
             return
         if result.keyframe:

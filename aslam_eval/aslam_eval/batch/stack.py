@@ -62,14 +62,12 @@ class SlamSide:
         self.maps = MapPublication()
         self.last_tf_stamp = 0.0
         self.bad_scans = 0
-        self.last_scan = None             # (ranges, angles): the /scan the explorer also reads
 
     def add_odometry(self, stamp, pose, twist):
         self.odom_inbox.append((stamp, pose, twist))
 
     def process_scan(self, stamp, ranges, angles):
         """Register a scan; return (ScanResult or None, publish the map now)."""
-        self.last_scan = (ranges, angles)
         if self.last_scan_stamp is not None and stamp <= self.last_scan_stamp:
             return None, False
         for sample in self.odom_inbox:
@@ -153,7 +151,6 @@ class TruthSlamSide(SlamSide):
         self.rest = RestDetector(core_config.rest)
 
     def process_scan(self, stamp, ranges, angles):
-        self.last_scan = (ranges, angles)
         if self.last_scan_stamp is not None and stamp <= self.last_scan_stamp:
             return None, False
         self.odom_inbox.clear()
@@ -272,6 +269,7 @@ class ExplorerSide:
         self.pose_stamp = -math.inf
         self.follow = None                    # [request_id, base goal]
         self.follow_xy = None
+        self.last_scan = None          # (ranges, angles): a new path is checked against it
         self.last_path_check = -math.inf
         self.goal_frontier = None
         self.finished = None
@@ -307,17 +305,12 @@ class ExplorerSide:
     def current_aoi(self):
         return self.core.aoi if self.core.phase != Phase.IDLE else self.p.area
 
-    def on_scan(self, now, ranges=None, angles=None):
-        """Feed /scan to the watchdog and the scan guard on the path ahead (watch.scan_commands).
-
-        Without ranges the scan is the one the SLAM side was just given (the same /scan).
-        """
+    def on_scan(self, now, ranges, angles):
+        """Feed /scan to the watchdog and the scan guard on the path ahead (scan_commands)."""
         self.core.on_scan(now)
-        if ranges is None and self.slam.last_scan is not None:
-            ranges, angles = self.slam.last_scan
-        if ranges is not None:
-            self.run(scan_commands(self.core, self.follow_xy, ranges, angles, self.grid, now,
-                                   self.p.laser_mount), now)
+        self.last_scan = (ranges, angles)
+        self.run(scan_commands(self.core, self.follow_xy, ranges, angles, self.grid, now,
+                               self.p.laser_mount), now)
 
     def on_odom(self, stamp, pose, now):
         self.core.on_odom(now, pose[:2])
@@ -391,8 +384,8 @@ class ExplorerSide:
             if moved is not None:
                 cut, frame_is_map = moved, False
         self.follow = [rid, None]
-        if self.slam.last_scan is not None:     # never send a path the last scan obstructs
-            held = scan_commands(self.core, self.follow_xy, *self.slam.last_scan, self.grid, now,
+        if self.last_scan is not None:     # never send a path the last scan obstructs
+            held = scan_commands(self.core, self.follow_xy, *self.last_scan, self.grid, now,
                                  self.p.laser_mount)
             if held:
                 self.run(held, now)
