@@ -698,19 +698,19 @@ class Demo:
     def spin_once(self, timeout_s):
         """Spin the monitor's executor once; a signal that arrived inside it ends the run.
 
-        The SIGINT/SIGTERM handler raises Interrupted wherever Python runs; inside rclpy's
-        C++ (a message being converted) pybind11 turns it into another error raised from it
-        (seen: TypeError 'Unable to convert function return value'). Unwrap it here.
+        The SIGINT/SIGTERM handler raises Interrupted wherever Python runs. Inside rclpy's
+        C++ (a message being converted) pybind11 replaced it with a TypeError, sometimes
+        with no cause to unwrap ('Unable to convert call argument'), so while the executor
+        spins the handler only notes the signal, and it is raised here once spin returns.
         """
+        _LATCH.in_ros = True
         try:
             self.executor.spin_once(timeout_sec=timeout_s)
-        except Exception as exc:
-            cause = exc
-            while cause is not None and not isinstance(cause, Interrupted):
-                cause = cause.__cause__ or cause.__context__
-            if cause is None:
-                raise
-            raise cause from None
+        finally:
+            _LATCH.in_ros = False
+        if _LATCH.pending is not None:
+            signum, _LATCH.pending = _LATCH.pending, None
+            raise Interrupted(signum)
 
     def close(self):
         if self.context is not None:
@@ -719,7 +719,18 @@ class Demo:
             self.context.try_shutdown()
 
 
+class _Latch:
+    in_ros = False          # the monitor's executor is spinning: raise after it returns
+    pending = None
+
+
+_LATCH = _Latch()
+
+
 def _raise_interrupted(signum, _frame):
+    if _LATCH.in_ros:
+        _LATCH.pending = signum
+        return
     raise Interrupted(signum)
 
 

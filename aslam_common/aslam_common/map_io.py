@@ -215,12 +215,12 @@ def _origin(meta, where):
     return values + [0.0] * (3 - len(values))
 
 
-def _check_image_size(img, image_path):
+def _check_image_size(img, image_path, where=''):
     """Refuse an image too large to hold, or a raw PGM/PPM shorter than its header says."""
     width, height = img.size
     if width < 1 or height < 1 or width * height > MAX_MAP_PIXELS:
-        raise MapFormatError(f'map image {image_path}: {width} x {height} pixels, the limit is '
-                             f'{MAX_MAP_PIXELS:,} (a {MAX_MAP_SIDE_HINT})')
+        raise MapFormatError(f'{where}map image {image_path}: {width} x {height} pixels, the '
+                             f'limit is {MAX_MAP_PIXELS:,} (a {MAX_MAP_SIDE_HINT})')
     if img.format == 'PPM' and getattr(img, 'tile', None):
         # raw P5/P6: the pixel bytes follow the header; a short file is a cut one
         offset = img.tile[0][2]
@@ -229,8 +229,9 @@ def _check_image_size(img, image_path):
         need = offset + width * height * channels * sample_bytes
         have = image_path.stat().st_size
         if img.tile[0][0] == 'raw' and have < need:
-            raise MapFormatError(f'map image {image_path}: truncated: its header says {width} x '
-                                 f'{height}, which needs {need:,} bytes; the file has {have:,}')
+            raise MapFormatError(f'{where}map image {image_path}: truncated: its header says '
+                                 f'{width} x {height}, which needs {need:,} bytes; the file '
+                                 f'has {have:,}')
 
 
 def load_map(yaml_path):
@@ -276,7 +277,7 @@ def load_map(yaml_path):
         image_path = yaml_path.parent / image_path
     try:
         with Image.open(image_path) as img:
-            _check_image_size(img, image_path)
+            _check_image_size(img, image_path, where)
             with warnings.catch_warnings():
                 warnings.simplefilter('error', Image.DecompressionBombWarning)
                 img.load()
@@ -284,13 +285,13 @@ def load_map(yaml_path):
     except MapFormatError:
         raise
     except Image.DecompressionBombError as exc:     # from the header, at open
-        raise MapFormatError(f'map image {image_path}: too large: {_one_line(exc)} (this '
+        raise MapFormatError(f'{where}map image {image_path}: too large: {_one_line(exc)} (this '
                              f'loader takes at most {MAX_MAP_PIXELS:,})') from None
     except OSError as exc:
-        raise MapFormatError(f'cannot read map image {image_path}: '
+        raise MapFormatError(f'{where}cannot read map image {image_path}: '
                              f'{exc.strerror or _one_line(exc)}') from None
     except Exception as exc:  # noqa: BLE001 - any decoder failure on a bad file is bad input
-        raise MapFormatError(f'cannot decode map image {image_path}: '
+        raise MapFormatError(f'{where}cannot decode map image {image_path}: '
                              f'{type(exc).__name__}: {_one_line(exc)}') from None
     known = {'image', 'mode', 'resolution', 'origin', 'negate', 'occupied_thresh', 'free_thresh'}
     return MapImage(data=data, resolution=resolution, origin_xy=(origin[0], origin[1]),

@@ -121,7 +121,7 @@ def test_fuzz_map_loader_parses_or_raises_map_format_error(tmp_path, fmt, cut, i
     try:
         result = load_map(tmp_path / 'f.yaml')
     except MapFormatError as exc:
-        assert 'f.' in str(exc), exc          # names the yaml or the image
+        assert 'f.yaml' in str(exc), exc     # names the yaml (and the image, if that is bad)
     else:
         assert isinstance(result, MapImage) and result.data.dtype == np.int8
     assert time.monotonic() - t0 < 2.0

@@ -12,7 +12,6 @@ FollowPath goal; every other one is read-only.
 """
 
 import math
-import signal
 import time
 
 from geometry_msgs.msg import Point, PoseStamped, PoseWithCovarianceStamped
@@ -34,7 +33,7 @@ except ImportError:     # no tf2_msgs wheel on pip installs: the pose then comes
 from aslam_common.ros.conversions import path_to_msg, yaw_of
 from aslam_common.ros.params import NodeParameters
 from aslam_common.ros.qos import MAP_QOS, SENSOR_QOS, TF_QOS, TF_STATIC_QOS
-from aslam_common.ros.runner import main_for
+from aslam_common.ros.runner import StopSignals, main_for
 from aslam_explorer.config import ExplorerConfig, ExplorerNodeConfig
 from aslam_explorer.core.blocked import distance_along_path
 from aslam_explorer.core.coverage import map_coverage
@@ -552,15 +551,14 @@ class ExplorerNode(Node):
 
 
 def _make_node():
-    """Build the node; SIGINT/SIGTERM then raise KeyboardInterrupt in the spin loop.
+    """Build the node; SIGINT/SIGTERM then end the runner's spin loop with the context live.
 
     rclpy's own handler shuts the context down first, after which the node can no longer
-    send the Explore result; with these the runner calls shutdown() on a live context. The
-    steady tick timer wakes the executor, so the signal is seen within tick_period_s.
+    send the Explore result; with StopSignals the runner calls shutdown() on a live context,
+    and no callback is cut short halfway (a base goal whose handle was never kept).
     """
     node = ExplorerNode()
-    signal.signal(signal.SIGINT, signal.default_int_handler)
-    signal.signal(signal.SIGTERM, signal.default_int_handler)
+    StopSignals.install()
     return node
 
 

@@ -10,6 +10,7 @@ worker computes.
 """
 
 from collections import deque
+import signal
 import sys
 import threading
 
@@ -92,6 +93,29 @@ class Worker:
         self._thread.join(timeout)
 
 
+class StopSignals:
+    """SIGINT/SIGTERM noted, never raised: the spin loop of :func:`run` ends at the next turn.
+
+    Raising from a handler (KeyboardInterrupt) lands wherever Python runs, which may be
+    inside a callback half done (a base goal accepted but its handle not yet kept, so it
+    can never be cancelled) or inside rclpy's C++, where pybind11 replaces it with a
+    TypeError. A node that needs a live context on the way out (to send an action result)
+    calls :meth:`install` instead of keeping rclpy's handler, which shuts the context down.
+    """
+
+    signum = None
+
+    @classmethod
+    def install(cls):
+        cls.signum = None
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, cls._note)
+
+    @classmethod
+    def _note(cls, signum, _frame):
+        cls.signum = signum
+
+
 def run(node_factory, name, args=None):
     """Init rclpy, build the node, spin it until Ctrl-C or shutdown; return the exit code.
 
@@ -110,7 +134,8 @@ def run(node_factory, name, args=None):
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     try:
-        executor.spin()
+        while rclpy.ok() and StopSignals.signum is None:
+            executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except RuntimeError:  # a take racing SIGINT's shutdown (rclpy): a clean stop
