@@ -3,6 +3,7 @@
 import math
 
 import numpy as np
+import pytest
 
 from aslam_explorer.core.explorer import Explorer
 from aslam_explorer.core.scan_guard import (
@@ -247,3 +248,61 @@ def test_something_that_never_moves_is_not_remembered_for_good():
         assert recent.contains(spot, now).all()
     recent.add(spot, 30.2)
     assert not recent.contains(spot, 30.2).any()      # MAX_AGE x keep_s after the first
+
+
+# ---- the fast versions against the cell-by-cell ones they replaced ------------------------
+
+def _explained_cell_by_cell(points, data, resolution, origin_xy, near_m, occupied=65):
+    pts = np.asarray(points, float).reshape(-1, 2)
+    out = np.zeros(len(pts), bool)
+    h, w = data.shape
+    col = np.floor((pts[:, 0] - origin_xy[0]) / resolution).astype(np.int64)
+    row = np.floor((pts[:, 1] - origin_xy[1]) / resolution).astype(np.int64)
+    m = int(math.ceil(max(near_m, 0.0) / resolution))
+    for dy in range(-m, m + 1):
+        for dx in range(-m, m + 1):
+            if (max(abs(dx), abs(dy)) - 1) * resolution > near_m and (dx or dy):
+                continue
+            r, c = row + dy, col + dx
+            ok = (r >= 0) & (r < h) & (c >= 0) & (c < w)
+            hit = np.zeros(len(pts), bool)
+            hit[ok] = data[r[ok], c[ok]] >= occupied
+            out |= hit
+    return out
+
+
+def _contains_one_by_one(recent, points, now):
+    keys = recent._keys(points)
+    never = (-math.inf, -math.inf)
+    return np.array([any(recent._live(recent.cells.get((ix + dx, iy + dy), never), now)
+                         for dx in (-1, 0, 1) for dy in (-1, 0, 1))
+                     for ix, iy in keys.tolist()], bool).reshape(len(keys))
+
+
+@pytest.mark.parametrize('seed', range(6))
+def test_explained_by_map_equals_the_cell_by_cell_test(seed):
+    rng = np.random.default_rng(seed)
+    h, w = rng.integers(5, 60, size=2)
+    data = rng.choice([-1, 0, 100, 70, 30], size=(h, w), p=[0.3, 0.5, 0.1, 0.05, 0.05])
+    data = data.astype(np.int8)
+    res, origin = float(rng.choice([0.05, 0.1, 0.07])), tuple(rng.uniform(-2, 2, 2))
+    # points on, around and far off the grid
+    pts = np.column_stack([rng.uniform(origin[0] - 1, origin[0] + w * res + 1, 400),
+                           rng.uniform(origin[1] - 1, origin[1] + h * res + 1, 400)])
+    for near_m in (0.0, 0.04, 0.1, 0.2, 0.33):
+        assert np.array_equal(explained_by_map(pts, data, res, origin, near_m),
+                              _explained_cell_by_cell(pts, data, res, origin, near_m))
+    far = pts + 100.0
+    assert not explained_by_map(far, data, res, origin, 0.2).any()
+
+
+@pytest.mark.parametrize('seed', range(4))
+def test_recent_contains_equals_the_one_by_one_lookup(seed):
+    rng = np.random.default_rng(seed)
+    recent = RecentObstacles(cell_m=0.05, keep_s=2.0)
+    for t in range(12):
+        recent.add(rng.uniform(-1, 1, size=(rng.integers(0, 30), 2)), float(t) * 0.5)
+    pts = rng.uniform(-1.2, 1.2, size=(500, 2))
+    for now in (5.5, 6.0, 7.0, 9.0, 30.0):
+        assert np.array_equal(recent.contains(pts, now), _contains_one_by_one(recent, pts, now))
+    assert recent.contains(np.zeros((0, 2)), 5.5).shape == (0,)

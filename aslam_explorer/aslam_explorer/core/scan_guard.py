@@ -127,9 +127,13 @@ def in_corridor(points, line, half_width_m, direction=None):
 def explained_by_map(points, data, resolution, origin_xy, near_m, occupied=OCCUPIED):
     """Return a mask of the points with an occupied /map cell within near_m (a mapped wall).
 
-    data: OccupancyGrid values (H, W), row 0 = lowest y. Points outside the grid are not
-    explained. The test is on cell centres within ceil(near_m / resolution) cells of the
-    point's cell, at most near_m + half a cell diagonal from the point.
+    data: OccupancyGrid values (H, W), row 0 = lowest y. The test is on the cells within k
+    cells of the point's cell in x and in y (a square, clipped to the grid), k the largest
+    whole number with (k - 1) cells <= near_m: cell centres at most near_m + half a cell
+    diagonal from the point. A point off the grid is explained only by cells on it.
+
+    Counted with a summed-area table over the points' bounding box, not cell by cell
+    (test_scan_guard checks it gives the cell-by-cell loop's masks).
     """
     pts = np.asarray(points, float).reshape(-1, 2)
     out = np.zeros(len(pts), bool)
@@ -140,17 +144,25 @@ def explained_by_map(points, data, resolution, origin_xy, near_m, occupied=OCCUP
     res = float(resolution)
     col = np.floor((pts[:, 0] - origin_xy[0]) / res).astype(np.int64)
     row = np.floor((pts[:, 1] - origin_xy[1]) / res).astype(np.int64)
-    m = int(math.ceil(max(near_m, 0.0) / res))
-    for dy in range(-m, m + 1):
-        for dx in range(-m, m + 1):
-            if (max(abs(dx), abs(dy)) - 1) * res > near_m and (dx or dy):
-                continue
-            r, c = row + dy, col + dx
-            ok = (r >= 0) & (r < h) & (c >= 0) & (c < w)
-            hit = np.zeros(len(pts), bool)
-            hit[ok] = grid[r[ok], c[ok]] >= occupied
-            out |= hit
-    return out
+    k = square_reach(near_m, res)
+    r0, r1 = max(int(row.min()) - k, 0), min(int(row.max()) + k, h - 1)
+    c0, c1 = max(int(col.min()) - k, 0), min(int(col.max()) + k, w - 1)
+    if r0 > r1 or c0 > c1:
+        return out
+    table = np.zeros((r1 - r0 + 2, c1 - c0 + 2), np.int32)
+    table[1:, 1:] = (grid[r0:r1 + 1, c0:c1 + 1] >= occupied).cumsum(0).cumsum(1)
+    lo_r = np.clip(row - k - r0, 0, r1 - r0 + 1)
+    hi_r = np.clip(row + k - r0 + 1, 0, r1 - r0 + 1)
+    lo_c = np.clip(col - k - c0, 0, c1 - c0 + 1)
+    hi_c = np.clip(col + k - c0 + 1, 0, c1 - c0 + 1)
+    count = table[hi_r, hi_c] - table[lo_r, hi_c] - table[hi_r, lo_c] + table[lo_r, lo_c]
+    return count > 0
+
+
+def square_reach(near_m, resolution):
+    """Return k, the half side in cells of the square explained_by_map looks in."""
+    m = int(math.ceil(max(near_m, 0.0) / resolution))
+    return max([j for j in range(m + 1) if j == 0 or (j - 1) * resolution <= near_m])
 
 
 class RecentObstacles:
@@ -193,12 +205,21 @@ class RecentObstacles:
         """Return a mask of points in (or next to) a cell remembered within keep_s of now."""
         keys = self._keys(points)
         out = np.zeros(len(keys), bool)
-        if not self.cells:
+        live = [k for k, v in self.cells.items() if self._live(v, now)]
+        if not live or not len(keys):
             return out
-        never = (-math.inf, -math.inf)
-        for i, (ix, iy) in enumerate(keys.tolist()):
-            out[i] = any(self._live(self.cells.get((ix + dx, iy + dy), never), now)
-                         for dx in (-1, 0, 1) for dy in (-1, 0, 1))
+        live = np.asarray(live, np.int64)
+        lo = keys.min(axis=0) - 1                # cells packed as one integer per cell
+        span = keys.max(axis=0) - lo + 2
+        near = np.all((live >= lo) & (live < lo + span), axis=1)
+        packed = np.sort((live[near, 0] - lo[0]) * span[1] + (live[near, 1] - lo[1]))
+        if not len(packed):
+            return out
+        for dx in (-1, 0, 1):
+            for dy in (-1, 0, 1):
+                q = (keys[:, 0] + dx - lo[0]) * span[1] + (keys[:, 1] + dy - lo[1])
+                i = np.minimum(np.searchsorted(packed, q), len(packed) - 1)
+                out |= packed[i] == q
         return out
 
     def clear(self):
