@@ -55,3 +55,32 @@ def compare(label, seed, demo, batch):
             'demo sim/wall': speed(demo), 'batch sim/wall': speed(batch),
             'status ok': same_status, 'cov ok': cov_ok, 'iter ok': it_ok,
             'agree': same_status and cov_ok and it_ok}
+
+
+def compare_repeated(label, seed, demos, batch):
+    """Return one row for several demo runs of one job: their spread, then the verdicts.
+
+    The ROS demo is not deterministic (message timing decides which frontier a selection
+    sees), so one demo run is one sample. The batch run is compared with the demo runs'
+    median by the same criteria as :func:`compare` ('agree'), and its iterations also with
+    the demo runs' own range ('iter in demo range').
+    """
+    iters = sorted(d['iterations'] for d in demos if d.get('iterations') is not None)
+    covs = sorted(d['coverage_pct'] for d in demos if d.get('coverage_pct') is not None)
+    statuses = [d.get('status') for d in demos]
+    status = max(set(statuses), key=statuses.count) if statuses else None
+
+    def median(xs):
+        n = len(xs)
+        return None if not n else (xs[n // 2] if n % 2 else (xs[n // 2 - 1] + xs[n // 2]) / 2)
+    middle = {'status': status, 'coverage_pct': median(covs), 'iterations': median(iters),
+              'sim_duration_s': None}
+    row = compare(label, seed, middle, batch)
+    del row['demo sim/wall']
+    bi = batch.get('iterations')
+    row.update({'demo runs': len(demos), 'demo statuses': '/'.join(map(str, statuses)),
+                'demo iter range': f'{iters[0]}–{iters[-1]}' if iters else None,
+                'demo cov range': f'{covs[0]:.2f}–{covs[-1]:.2f}' if covs else None,
+                'iter in demo range': bool(iters) and bi is not None
+                and iters[0] <= bi <= iters[-1]})
+    return row
