@@ -122,6 +122,37 @@ def test_the_core_stops_waits_for_a_clear_corridor_and_plans_again():
     assert ex.progress.iteration == 1                           # the same goal, no new one
 
 
+def _feed(ex, now, xy=(0.0, 0.0)):
+    for name in ('scan', 'map', 'map_to_odom'):
+        getattr(ex, 'on_' + name)(now)
+    ex.on_odom(now, xy)
+    ex.on_pose(now, xy, 0.0)
+
+
+def test_waiting_for_a_person_is_not_counted_as_no_progress():
+    # a person standing in the way for 40 s (> progress_timeout_s, 30 s): the goal stays
+    ex, t, _ = following_explorer(guard_clear_s=0.5, guard_wait_s=60.0)
+    ex.on_path_obstructed(t + 1.0, (1.1, 0.0), 0.6)
+    for now in np.arange(t + 2.0, t + 41.0, 1.0):
+        _feed(ex, now)
+        ex.on_path_obstructed(now, (1.1, 0.0), 0.6)
+        assert ex.tick(now) == []
+    _feed(ex, t + 41.0)
+    ex.on_path_clear(t + 41.0)
+    cmds = ex.on_path_clear(t + 41.6)
+    follow = next(c for c in ex.on_path_planned(t + 41.7, cmds[0].request_id, True, PATH, 4.0)
+                  if isinstance(c, FollowPath))
+    ex.on_follow_feedback(t + 41.8, follow.request_id, True)
+    for now in (t + 42.0, t + 45.0):                 # driving again, not yet any closer
+        _feed(ex, now)
+        assert not any(isinstance(c, CancelFollow) for c in ex.tick(now)), ex.message
+    assert ex.progress.goals_failed == 0 and ex.phase == Phase.MOVING
+    for now in np.arange(t + 46.0, t + 80.0, 1.0):   # then truly stuck: it still ends
+        _feed(ex, now)
+        ex.tick(now)
+    assert ex.progress.goals_failed == 1 and 'no progress' in ex.message
+
+
 def test_still_obstructed_it_plans_anyway_then_gives_the_goal_up():
     ex, t, _ = following_explorer(guard_wait_s=2.0, max_replans_per_goal=1)
     ex.on_path_obstructed(t + 1.0, (1.1, 0.0), 0.6)

@@ -392,6 +392,8 @@ class Explorer:
     def _end_hold(self, now, why, cleared=True):
         """Plan from the fresh pose to the held target (or give up on it); return commands."""
         c = self.config
+        if self.goal.monitor is not None:
+            self.goal.monitor.held(now - self.goal.hold.since)
         self.goal.hold = None
         home = self.phase == Phase.RETURNING_HOME
         if not cleared:

@@ -72,6 +72,15 @@ class GoalMonitor:
             self.following = True
             self.last_progress = now
 
+    def held(self, held_s):
+        """Note held_s stopped for an obstruction (a person in the way): not stuck, not late.
+
+        The progress clock and the arrival deadline move on by held_s: waiting for someone
+        to step aside is no sign of a robot that cannot reach its goal.
+        """
+        self.last_progress += max(held_s, 0.0)
+        self.deadline += max(held_s, 0.0)
+
     def advanced(self, now, key, along_m):
         """Count an advance along the followed path (key: its request id) as progress.
 
