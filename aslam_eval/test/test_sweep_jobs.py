@@ -115,3 +115,18 @@ def test_area_budget_grows_with_the_world_and_never_shrinks(tmp_path):
     with pytest.raises(ValueError, match='budget'):
         jobs.expand(specs, ['paper'], [0], tmp_path, worlds=worlds, max_iterations=1,
                     budget='huge')
+
+
+def test_area_budget_of_a_world_that_cannot_run_keeps_the_fixed_limits(tmp_path):
+    # the standard suite's maze_small has no room for the robot; a broken map is no map:
+    # both must become rows that say why, not a traceback before the first run
+    from aslam_testing import SHARED
+    garbage = tmp_path / 'garbage.yaml'
+    garbage.write_text('image: nothing.pgm\nresolution: 0.05\norigin: [0, 0, 0]\n')
+    texts = [str(SHARED / 'data' / 'maps' / 'maze_small.yaml'), str(garbage), 'small_rooms']
+    specs = [jobs.parse_world(t, BUILTIN) for t in texts]
+    out = jobs.expand(specs, ['paper'], [0], tmp_path, worlds={t: t for t in texts},
+                      max_iterations=60, max_sim_s=1800.0, budget='area')
+    assert [(j.job['max_iterations'], j.job['max_sim_s']) for j in out] == [
+        (60, 1800.0), (60, 1800.0), jobs.area_budget(jobs.reachable_area_m2('small_rooms'),
+                                                     60, 1800.0)]

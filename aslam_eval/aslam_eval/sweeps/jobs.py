@@ -154,7 +154,8 @@ def expand(specs, strategies, seeds, out_dir, *, worlds, max_iterations, people=
 
     worlds: {spec.text: what run_job's ``world`` gets} (from prepare_worlds); runs go to
     out_dir/runs/<world label>/<strategy>-s<seed>. budget 'area' raises each world's
-    max_iterations and max_sim_s with its reachable area (area_budget).
+    max_iterations and max_sim_s with its reachable area (area_budget); a world that cannot
+    be run keeps the fixed ones, and its runs end as rows that say why.
     """
     if budget not in BUDGETS:
         raise ValueError(f'budget {budget!r}: not one of {", ".join(BUDGETS)}')
@@ -163,9 +164,14 @@ def expand(specs, strategies, seeds, out_dir, *, worlds, max_iterations, people=
     jobs = []
     base_iterations, base_sim_s = max_iterations, max_sim_s
     for spec in specs:
+        max_iterations, max_sim_s = base_iterations, base_sim_s
         if budget == 'area':
-            max_iterations, max_sim_s = area_budget(
-                reachable_area_m2(worlds[spec.text], start), base_iterations, base_sim_s)
+            try:
+                area_m2 = reachable_area_m2(worlds[spec.text], start)
+            except (ValueError, OSError):
+                pass    # a bad world (no room for the robot, a broken map): its run says so
+            else:
+                max_iterations, max_sim_s = area_budget(area_m2, base_iterations, base_sim_s)
         for strategy in strategies:
             for seed in seeds:
                 label = labels[spec.text]
