@@ -117,10 +117,30 @@ class ScanRegistration:
         self.travelled_m = 0.0
         self._index = None
         self._index_age = 0
+        self._pending = None          # (scan, start, pose) registered, not yet in the map
+        self._previous = self.pose
 
     def reset(self, pose=(0.0, 0.0, 0.0)):
         """Drop the local map and restart at pose."""
         self.__init__(self.config, pose)
+
+    def commit(self):
+        """Put the last registered scan into the local map (see register)."""
+        if self._pending is None:
+            return
+        downsampled, start, pose = self._pending
+        self._pending = None
+        self._threshold._update_model_deviation(
+            np.linalg.inv(se2.to_matrix4(start)) @ se2.to_matrix4(pose))
+        self._map._update(downsampled, se2.to_matrix4(pose))
+
+    def override_pose(self, pose):
+        """Replace the last registered pose (e.g. by odometry's); its scan is dropped."""
+        self._pending = None
+        self.travelled_m -= math.hypot(self.last_delta[0], self.last_delta[1])
+        self.pose = tuple(pose)
+        self.last_delta = se2.relative(self._previous, self.pose)
+        self.travelled_m += math.hypot(self.last_delta[0], self.last_delta[1])
 
     def local_map_points(self):
         """Return the local map as (M, 2) points (for coarse matching and display)."""
@@ -145,13 +165,15 @@ class ScanRegistration:
         """Return the prior pose: previous pose ⊕ motion (default: constant velocity)."""
         return se2.compose(self.pose, self.last_delta if motion is None else motion)
 
-    def register(self, points_xy, motion=None, guess=None, prior_on_weak=True):
+    def register(self, points_xy, motion=None, guess=None, prior_on_weak=True, commit=True):
         """Register one scan (points in beam order, base frame); return RegistrationResult.
 
         ``motion`` is the odometry increment since the previous scan (None: constant
         velocity) and gives the prediction; ``guess`` (e.g. a coarse search result) is
         where ICP starts instead. Along a weak direction the result fades to the prediction
-        when ``prior_on_weak``, else to the start pose.
+        when ``prior_on_weak``, else to the start pose. Without ``commit`` the scan is not
+        yet put into the local map: call commit() once it is judged trustworthy, or
+        override_pose() to put the robot elsewhere (the scan then never enters the map).
         """
         cfg = self.config
         prediction = self.predict(motion)
@@ -197,9 +219,10 @@ class ScanRegistration:
         pose = se2.compose(weak_anchor, delta)
         if not all(math.isfinite(c) for c in pose):
             pose = start
-        self._threshold._update_model_deviation(
-            np.linalg.inv(se2.to_matrix4(start)) @ se2.to_matrix4(pose))
-        self._map._update(downsampled, se2.to_matrix4(pose))
+        self._pending = (downsampled, start, pose)
+        if commit:
+            self.commit()
+        self._previous = self.pose
         self.last_delta = se2.relative(self.pose, pose)
         self.travelled_m += math.hypot(self.last_delta[0], self.last_delta[1])
         self.pose = pose

@@ -12,7 +12,7 @@ registration matches against is never disturbed. map→odom = T_map_base · T_od
 """
 
 from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 import math
 import time
 
@@ -29,6 +29,7 @@ from aslam_slam.core.global_pass import (
     place_isolated,
     run_global_pass,
 )
+from aslam_slam.core.health import LOST, Health, HealthConfig, KeyframeView, Verdict
 from aslam_slam.core.loop_closure import FieldCache, LoopClosureConfig, detect
 from aslam_slam.core.occupancy_grid import GridConfig, OccupancyGrid
 from aslam_slam.core.odometry import OdometryBuffer
@@ -43,6 +44,7 @@ M2O_PENDING = 100        # scans past the last odometry sample kept for map→od
 # of an extrapolation's error is taken back; an error larger than this (the previous scan's
 # odometry, extrapolated then, bracketed by samples since) is not: see Slam._prior_start.
 PRIOR_TAKEBACK_MAX_M = 0.5
+KEYFRAME_VIEWS = 2       # a scan is judged against this many last keyframes (health)
 
 
 @dataclass(frozen=True)
@@ -92,6 +94,7 @@ class SlamConfig:
     loop: LoopClosureConfig = field(default_factory=LoopClosureConfig)
     rest: RestConfig = field(default_factory=RestConfig)   # a keyframe where the robot stops
     global_pass: GlobalPassConfig = field(default_factory=GlobalPassConfig)  # Slam.finalize
+    health: HealthConfig = field(default_factory=HealthConfig)   # OK / DEGRADED / LOST
 
     def validate(self):
         """Raise ValueError (ParameterError for a parameter) naming the bad setting."""
@@ -122,6 +125,7 @@ class SlamConfig:
         self.loop.validate()
         self.rest.validate()
         self.global_pass.validate()
+        self.health.validate()
 
 
 @dataclass(frozen=True)
@@ -139,6 +143,8 @@ class ScanResult:
     covariance: np.ndarray    # 3 × 3 (x, y, yaw), map frame
     timing_ms: dict           # stage → wall ms; 'cpu': the scan's CPU ms (this thread)
     rest_keyframe: bool = False   # the keyframe is the view where the robot came to rest
+    state: str = 'OK'             # localisation state after this scan (core/health.py)
+    reasons: tuple = ()           # what this scan's checks raised
 
 
 class Slam:
@@ -187,6 +193,9 @@ class Slam:
         self.scans_with_prior = 0             # scans registered with an odometry prior
         self.rejected_scans = 0
         self.stale_odometry = 0
+        self.health = Health(config.health)
+        self._kf_views = deque(maxlen=KEYFRAME_VIEWS)   # the last keyframes' KeyframeViews
+        self.relocalise_searches = 0          # wide searches while lost
 
     # ----------------------------------------------------------------- inputs
     def add_odometry(self, stamp_s, pose, twist=None):
@@ -225,6 +234,8 @@ class Slam:
         points = rays.hit_points
         if len(points) < 5:
             self.rejected_scans += 1
+            if cfg.health.enabled and self.scans_processed:
+                self.health.featureless()
             return None
         if self._first_stamp is None:
             self._first_stamp = stamp_s
@@ -236,20 +247,29 @@ class Slam:
             if last is not None:
                 motion = se2.relative(last, odom)
         guess = ambiguity = None
+        judge = cfg.health.enabled and self.scans_processed > 0
+        lost = judge and self.health.state == LOST
         coarse = cfg.coarse_search == 'always' or (cfg.coarse_search == 'auto' and motion is None)
         t1 = time.perf_counter()
-        if coarse and self.scans_processed > 0:
+        if lost:
+            guess = self._relocalise_guess(points, motion)
+        elif coarse and self.scans_processed > 0:
             guess, ambiguity = self._coarse_guess(points, motion)
         t2 = time.perf_counter()
+        previous = self.registration.pose
         result = self.registration.register(points, motion, guess=guess,
-                                            prior_on_weak=guess is None)
+                                            prior_on_weak=guess is None, commit=not judge)
+        verdict = Verdict()
+        if judge:
+            result, verdict = self._judge(points, result, previous, motion, ambiguity)
         t3 = time.perf_counter()
         pose = se2.compose(self.correction, result.pose)
         step = se2.relative(self.pose, pose) if self.scans_processed else (0.0, 0.0, 0.0)
         self._travel_m += math.hypot(step[0], step[1])
-        keyframe = self._is_keyframe(result.pose)
+        trusted = not judge or (self.health.state != LOST and not verdict.bad)
+        keyframe = trusted and self._is_keyframe(result.pose)
         rest = False
-        if self._kf_reg_poses:
+        if self._kf_reg_poses and trusted:
             # the registered step, not odometry: over LoRa /odom comes at ~1 Hz, and its
             # extrapolation keeps a stopped robot moving until the next sample
             moved = se2.relative(self._last_reg_pose or result.pose, result.pose)
@@ -261,7 +281,7 @@ class Slam:
         blind = result.prior_weight * (0.0 if motion is not None else 1.0)
         if blind >= self._pending_blind[0]:
             self._pending_blind = (blind, result.weak_direction)
-        if ambiguity is not None:
+        if ambiguity is not None and trusted:
             self._pending_ambiguity.append(ambiguity)
             self.ambiguous_matches += 1
             self._ambiguity_since_closure_m += ambiguity[0]
@@ -299,12 +319,13 @@ class Slam:
             stamp_s=stamp_s, pose=pose, map_to_odom=self.map_to_odom, keyframe=keyframe,
             loop_closures=closures, constraint_ratio=result.constraint_ratio,
             prior_weight=result.prior_weight, used_odometry=motion is not None,
-            covariance=self._covariance(pose, result),
+            covariance=self.health.inflate(self._covariance(pose, result), pose, ambiguity)
+            if judge else self._covariance(pose, result),
             timing_ms={'preprocess': (t1 - t0) * 1e3, 'coarse': (t2 - t1) * 1e3,
                        'registration': (t3 - t2) * 1e3, 'loop': (t4 - t3) * 1e3,
                        'map': (t5 - t4) * 1e3, 'total': (t5 - t0) * 1e3,
                        'cpu': (time.thread_time() - c0) * 1e3},   # this thread's CPU time
-            rest_keyframe=rest)
+            rest_keyframe=rest, state=self.health.state, reasons=tuple(verdict.reasons))
 
     def global_pass_due(self):
         """Return True if finalize would run the global pass (see finalize)."""
@@ -390,6 +411,50 @@ class Slam:
         return out
 
     # ---------------------------------------------------------------- helpers
+    def _judge(self, points, result, previous, motion, ambiguity):
+        """Check the registration (core/health.py), advance the state; commit or drop it.
+
+        A bad scan, and every scan while lost, stays out of the local map and the keyframes;
+        a bad one's pose is the odometry prediction (without odometry the registration's
+        guess stands: nothing better to track with), and the robot is tracked with odometry
+        until a scan matches the map well again.
+        """
+        cfg = self.config
+        n = len(self._kf_map_poses)
+        views = [(se2.relative(tuple(self._kf_map_poses[n - 1 - k]), result.pose), view)
+                 for k, view in enumerate(reversed(self._kf_views))]
+        degenerate = motion is None \
+            and result.constraint_ratio <= cfg.registration.degenerate_ratio_low
+        verdict = self.health.check(points, views, ambiguity=ambiguity,
+                                    degenerate=degenerate,
+                                    step=se2.relative(previous, result.pose),
+                                    odom_step=motion)
+        if verdict.bad and motion is not None:
+            tracked = se2.compose(previous, motion)
+            self.registration.override_pose(tracked)
+            result = replace(result, pose=tracked, icp_pose=tracked)
+        state = self.health.update(verdict, se2.compose(self.correction, result.pose), motion)
+        if state != LOST and not verdict.bad:
+            self.registration.commit()
+        return result, verdict
+
+    def _relocalise_guess(self, points, motion):
+        """While lost: a wide correlative search around the odometry (or last) estimate."""
+        cfg, hc = self.config, self.config.health
+        pred = self.registration.predict((0.0, 0.0, 0.0) if motion is None else motion)
+        near = points[np.hypot(points[:, 0], points[:, 1]) <= cfg.coarse_max_range_m]
+        ref = self.registration.local_map_points()
+        if len(near) < 10 or len(ref) < 10:
+            return None
+        self.relocalise_searches += 1
+        reach = cfg.coarse_max_range_m + hc.relocalise_window_xy_m + 1.0
+        field = LikelihoodField(
+            ref, 0.05, 0.08, margin_m=hc.relocalise_window_xy_m + 0.5,
+            bounds=((pred[0] - reach, pred[1] - reach), (pred[0] + reach, pred[1] + reach)))
+        found = match(field, near, pred, hc.relocalise_window_xy_m,
+                      hc.relocalise_window_yaw_rad, max_points=120)
+        return found.pose if found.score > 0.3 else None
+
     def _prior_start(self):
         """Return the odometry pose the next prior starts from (None: no prior).
 
@@ -543,6 +608,8 @@ class Slam:
         self._kf_rays.append((rays.origin_xy, rays.end_xy.astype(np.float32), rays.hit.copy()))
         self._kf_stamps.append(stamp_s)
         self._kf_travel.append(self._travel_m)
+        if cfg.health.enabled:
+            self._kf_views.append(KeyframeView(rays.origin_xy, rays.end_xy, rays.hit))
         if not cfg.loop.enabled or j % cfg.loop.attempt_every:
             return 0
         found = detect(self.graph.poses, self._kf_points, self._kf_travel, j, cfg.loop,
