@@ -17,6 +17,7 @@ No rclpy here (scripts/gen_params.py and the offline tools import it).
 from dataclasses import dataclass, field, fields
 
 from aslam_common.params import ParameterError, from_values, param, require, spec_map
+from aslam_slam.core.health import HealthConfig
 from aslam_slam.core.loop_closure import LoopClosureConfig
 from aslam_slam.core.occupancy_grid import GridConfig
 from aslam_slam.core.registration import RegistrationConfig
@@ -68,18 +69,25 @@ class SlamParameters:
     loop_min_travel_m: float = core_param(LoopClosureConfig, 'min_travel_m')
     loop_min_inlier_fraction: float = core_param(LoopClosureConfig, 'min_inlier_fraction')
     max_map_side_m: float = core_param(GridConfig, 'max_side_m')
+    health_checks: bool = core_param(HealthConfig, 'enabled')
+    lost_after_scans: int = core_param(HealthConfig, 'lost_after')
+    recover_after_scans: int = core_param(HealthConfig, 'recover_after')
+    inconsistent_share: float = core_param(HealthConfig, 'inconsistent_share')
+    doubtful_share: float = core_param(HealthConfig, 'doubtful_share')
+    relocalise_window_m: float = core_param(HealthConfig, 'relocalise_window_xy_m')
 
     def to_core(self):
         """Return the core SlamConfig these settings make (core defaults elsewhere)."""
         parts = {cls: {} for cls in (SlamConfig, RegistrationConfig, GridConfig,
-                                     LoopClosureConfig, RestConfig)}
+                                     LoopClosureConfig, RestConfig, HealthConfig)}
         for f in fields(self):
             cls, name = f.metadata['aslam_core']
             parts[cls][name] = getattr(self, f.name)
         return SlamConfig(registration=RegistrationConfig(**parts[RegistrationConfig]),
                           grid=GridConfig(**parts[GridConfig]),
                           loop=LoopClosureConfig(**parts[LoopClosureConfig]),
-                          rest=RestConfig(**parts[RestConfig]), **parts[SlamConfig])
+                          rest=RestConfig(**parts[RestConfig]),
+                          health=HealthConfig(**parts[HealthConfig]), **parts[SlamConfig])
 
     def validate(self):
         """Run the core's own checks (cross-field rules); errors name the ROS parameter."""

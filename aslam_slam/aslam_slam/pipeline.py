@@ -153,6 +153,12 @@ def report(result, recording, extra=None):
         'real_time_factor_cpu': result.real_time_factor_cpu,
         'per_scan_ms': {stage: percentiles(v) for stage, v in result.timing_ms.items()},
         'path_length_m': evaluation.path_length(traj[:, 1:3]),
+        # localisation trust (core/health.py): lost = some part of the trajectory is not
+        # trusted (scans in LOST: tracked by odometry, kept out of the map)
+        'lost': slam.health.lost_scans > 0,
+        'lost_scans': slam.health.lost_scans,
+        'degraded_scans': slam.health.degraded_scans,
+        'localisation': slam.health.summary(),
         'grid': {'width': slam.grid().width, 'height': slam.grid().height,
                  'resolution': slam.grid().resolution},
     }

@@ -14,14 +14,16 @@ save waits for the scan in progress.
 """
 
 from collections import deque
+import json
 import math
 import threading
 import time
 
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from nav_msgs.msg import OccupancyGrid, Odometry
 from rclpy.node import Node
 from sensor_msgs.msg import LaserScan
-from std_msgs.msg import UInt32
+from std_msgs.msg import Header, String, UInt32
 from tf2_msgs.msg import TFMessage
 
 from aslam_common import map_io
@@ -37,6 +39,23 @@ from aslam_slam.publication import MapPublication, tf_stamp
 SCAN_INBOX = 5            # scans waiting for the SLAM, as the sensor-data queue's depth
 DROP_LOG_PERIOD_S = 10.0  # at most one "scans dropped" warning this often
 _MAP_DUE = object()       # worker item: publish /map if it changed
+DIAG_LEVEL = {'OK': DiagnosticStatus.OK, 'DEGRADED': DiagnosticStatus.WARN,
+              'LOST': DiagnosticStatus.ERROR}
+
+
+def status_text(summary, stamp_s):
+    """Return the /slam/status JSON: the localisation state (core/health.py) at a scan."""
+    return json.dumps({'stamp': round(stamp_s, 3), **summary}, sort_keys=True)
+
+
+def diagnostics_msg(summary, stamp, name='slam: localisation'):
+    """Return a DiagnosticArray: OK / WARN (DEGRADED) / ERROR (LOST), with the reason."""
+    st = DiagnosticStatus(name=name, hardware_id='slam')
+    st.level = DIAG_LEVEL[summary['state']]
+    reason = f': {summary["reason"]}' if summary['reason'] else ''
+    st.message = f'{summary["state"]}{reason} ({summary["since_scans"]} scans)'
+    st.values = [KeyValue(key=k, value=str(v)) for k, v in summary.items()]
+    return DiagnosticArray(header=Header(stamp=stamp), status=[st])
 
 
 class SlamNode(Node):
@@ -74,6 +93,11 @@ class SlamNode(Node):
         self._pose_pub = self.create_publisher(
             conversions.PoseWithCovarianceStamped, 'slam/pose', 10)
         self._count_pub = self.create_publisher(UInt32, 'slam/scans_integrated', MAP_QOS)
+        # The localisation state: latched on change, and every map period on /diagnostics.
+        self._status_pub = self.create_publisher(String, 'slam/status', MAP_QOS)
+        self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self._status = None               # (summary, scan stamp) last published
+        self._status_key = None
         self._worker = Worker(self._work, depth=SCAN_INBOX, name='slam',
                               on_error=self._on_worker_error)
         self.create_subscription(LaserScan, 'scan', self._on_scan, SENSOR_QOS)
@@ -150,6 +174,10 @@ class SlamNode(Node):
 
     def _on_map_timer(self):
         """Ask the worker for /map: now if it is idle, else after the scan it is on."""
+        status = self._status
+        if status is not None:
+            self._diag_pub.publish(diagnostics_msg(
+                status[0], conversions.time_msg(status[1])))
         self._map_due = True
         if self._worker.pending() == 0:
             self._worker.submit(_MAP_DUE)
@@ -247,6 +275,7 @@ class SlamNode(Node):
             self._warn_once('bad_scan', f'ignoring bad scan: {exc}')
             return
         self._last_scan_stamp = stamp
+        self._publish_status(stamp)
         if result is None:
             self.counters['bad_scans'] += 1
             return
@@ -258,6 +287,20 @@ class SlamNode(Node):
             self._count_pub.publish(UInt32(data=self.slam.keyframes))
         if self._maps.on_scan(result):
             self._map_due = True    # the first map, and the view from a stop, go out at once
+
+    def _publish_status(self, stamp):
+        """Publish /slam/status and /diagnostics when the state or its reason changed."""
+        summary = self.slam.health.summary()
+        self._status = (summary, stamp)
+        key = (summary['state'], summary['reason'])
+        if key == self._status_key:
+            return
+        if self._status_key is not None or key[0] != 'OK':
+            self.get_logger().info(f'slam: localisation {key[0]}'
+                                   + (f' ({key[1]})' if key[1] else ''))
+        self._status_key = key
+        self._status_pub.publish(String(data=status_text(summary, stamp)))
+        self._diag_pub.publish(diagnostics_msg(summary, conversions.time_msg(stamp)))
 
     def _publish_map(self):
         style = self._map_style

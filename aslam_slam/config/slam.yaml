@@ -67,6 +67,18 @@ slam:
     loop_min_inlier_fraction: 0.65
     # hard bound of the grid side: memory stays bounded (m; > 0)
     max_map_side_m: 400.0
+    # judge every registration; stop mapping while lost
+    health_checks: true
+    # bad scans in a row before LOST (/slam/status) (>= 1)
+    lost_after_scans: 3
+    # good scans in a row (re-localised) before OK again (>= 1)
+    recover_after_scans: 2
+    # share of contradicting points that makes a scan bad (inconsistent) (range [0, 1])
+    inconsistent_share: 0.5
+    # share that makes it doubtful (DEGRADED) (range [0, 1])
+    doubtful_share: 0.25
+    # while lost: half-width of the correlative re-localisation search around the odometry estimate (m; > 0)
+    relocalise_window_m: 3.0
     # fixed frame of the map and of /slam/pose
     map_frame: map
     # odometry frame (parent of base_frame on /tf)

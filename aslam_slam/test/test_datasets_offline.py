@@ -187,6 +187,10 @@ def test_offline_slam_on_carmen_subset_without_odometry(tmp_path, logs):
     report = json.loads((out / 'report.json').read_text())
     assert report['scans'] == 40 and not report['used_odometry']
     assert report['vs_recording_poses']['rmse_m'] < 0.3
+    # the localisation trust (core/health.py): these 40 scans are all trusted
+    assert report['lost'] is False and report['lost_scans'] == 0
+    assert report['localisation']['state'] in ('OK', 'DEGRADED')
+    assert 0 <= report['degraded_scans'] < 40
     # progress on stderr while it runs: every 10 % of the scans, then the global pass
     assert 'offline_slam: 40 / 40 scans' in run.stderr
     assert 'offline_slam: global pass: not needed' in run.stderr       # loop closure off

@@ -170,3 +170,29 @@ def test_state_machine_counts_and_reasons():
     assert s['reasons'] == {'ambiguous': 1, 'inconsistent': 2}
     with pytest.raises(ValueError):
         HealthConfig(doubtful_share=0.5, inconsistent_share=0.3).validate()
+
+
+def test_pipeline_report_says_lost_and_how_many_scans():
+    from aslam_slam import pipeline
+    from aslam_slam.datasets.recording import OdometrySample, Recording, Scan
+
+    rng = np.random.default_rng(7)
+    scans, odom = [], []
+    for k in range(90):
+        t = 0.1 * k
+        truth = (-3.5 + 0.3 * t, 0.0, 0.0)
+        ranges, angles = _garbage_scan(rng) if 40 <= k < 60 else _room_scan(truth)
+        scans.append(Scan(t, ranges, float(angles[0]), float(angles[1] - angles[0])))
+        odom.append(OdometrySample(t, (0.3 * t, 0.0, 0.0), (0.3, 0.0, 0.0)))
+    rec = Recording('garbage', scans, odom)
+    run = pipeline.run(rec, SlamConfig(initial_pose=(-3.5, 0.0, 0.0)))
+    report = pipeline.report(run, rec)
+    assert report['lost'] is True
+    assert 15 <= report['lost_scans'] <= 24
+    assert report['localisation']['state'] == OK
+    assert report['localisation']['reasons']['inconsistent'] == 20
+    assert isinstance(report['degraded_scans'], int)
+    clean = Recording('clean', [s for k, s in enumerate(scans) if not 40 <= k < 60], odom)
+    report = pipeline.report(pipeline.run(clean, SlamConfig(initial_pose=(-3.5, 0.0, 0.0))),
+                             clean)
+    assert report['lost'] is False and report['lost_scans'] == 0

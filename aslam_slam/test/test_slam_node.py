@@ -4,9 +4,11 @@ Scans are ray-cast in aslam_sim's small_rooms world from a robot driving 2 m, od
 at the LoRa rate (2 Hz, with twist), the laser sits 0.1 m ahead of base_link on /tf_static.
 """
 
+import json
 import math
 import time
 
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseWithCovarianceStamped, TransformStamped
 from nav_msgs.msg import OccupancyGrid, Odometry
 import numpy as np
@@ -15,7 +17,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import LaserScan
-from std_msgs.msg import UInt32
+from std_msgs.msg import String, UInt32
 from tf2_msgs.msg import TFMessage
 
 from aslam_common import map_io
@@ -190,6 +192,53 @@ def test_slam_node_maps_a_drive_and_serves_it(start_slam, rig, tmp_path):
     bad = rig.save.call_async(SaveMap.Request(path=''))
     assert wait_for(bad.done, 10.0, spin=rig.spin)
     assert not bad.result().success
+    assert slam.alive()
+
+
+def test_slam_node_says_lost_on_status_and_diagnostics_and_recovers(start_slam, rig):
+    # 2 s of good scans, 1.5 s of garbage (a broken sensor line), 1.5 s of good scans again
+    world = World.load('small_rooms')
+    scanner = Scanner(world, n_beams=720, range_max_m=20.0, noise_std_m=0.005, seed=3)
+    rng = np.random.default_rng(1)
+    statuses, diags = [], []
+    rig.create_subscription(String, '/slam/status', lambda m: statuses.append(
+        json.loads(m.data)), LATCHED)
+    rig.create_subscription(DiagnosticArray, '/diagnostics', lambda m: diags.extend(
+        s for s in m.status if s.name.startswith('slam')), 20)
+    slam = start_slam({'initial_pose': list(START), 'map_publish_period_s': 0.5})
+    rig.static_pub.publish(_mount())
+    assert wait_for(lambda: rig.scan_pub.get_subscription_count() > 0
+                    and rig.pose_sub.get_publisher_count() > 0, 20.0, spin=rig.spin), \
+        slam.output()
+    time.sleep(0.5)
+    t0 = time.time()
+    speed = 0.3
+    for k in range(50):
+        t = k / SCAN_HZ
+        rig.odom_pub.publish(_odom_msg(speed * t, t0 + t))
+        ranges = scanner.scan(START[0] + speed * t + MOUNT_X, START[1], 0.0)
+        if 20 <= k < 35:
+            ranges = rng.uniform(0.3, 1.5, len(ranges))
+        rig.scan_pub.publish(_scan_msg(ranges, float(scanner.angles_rad[0]),
+                                       2 * math.pi / scanner.n_beams, t0 + t + 0.01))
+        deadline = time.monotonic() + 1.0 / SCAN_HZ
+        while time.monotonic() < deadline:
+            rig.spin(0.01)
+    assert wait_for(lambda: statuses and statuses[-1]['state'] == 'OK'
+                    and any(s['state'] == 'LOST' for s in statuses), 10.0, spin=rig.spin), \
+        f'{statuses}\n{slam.output()}'
+    states = [s['state'] for s in statuses]
+    lost = next(s for s in statuses if s['state'] == 'LOST')
+    assert 'inconsistent' in lost['reason'] and lost['lost']
+    assert states.index('LOST') < len(states) - 1 - states[::-1].index('OK')
+    assert statuses[-1]['lost_scans'] >= 10
+    errors = [d for d in diags if d.level == DiagnosticStatus.ERROR]
+    assert errors and errors[0].message.startswith('LOST')
+    assert {kv.key for kv in errors[0].values} >= {'state', 'reason', 'lost_scans'}
+    assert wait_for(lambda: diags[-1].level == DiagnosticStatus.OK, 5.0, spin=rig.spin)
+    # the pose published while lost carries a larger covariance than before it
+    var = [p.pose.covariance[0] for p in rig.poses]
+    assert max(var) > 4 * var[5]
     assert slam.alive()
 
 

@@ -29,7 +29,7 @@ import math
 import numpy as np
 
 from aslam_common import se2
-from aslam_common.params import check_fields, param
+from aslam_common.params import check_fields, param, require
 
 OK, DEGRADED, LOST = 'OK', 'DEGRADED', 'LOST'
 STATES = (OK, DEGRADED, LOST)
@@ -58,7 +58,7 @@ class HealthConfig:
     odom_jump_factor: float = 4.0      # disagreement this many tolerances: a jump (bad)
     max_step_m: float = param(2.5, 'without odometry, a registered step longer than this is a '
                               'jump', unit='m', gt=0.0)
-    lost_after: int = param(3, 'bad scans in a row before LOST', low=1)
+    lost_after: int = param(3, 'bad scans in a row before LOST (/slam/status)', low=1)
     recover_after: int = param(2, 'good scans in a row (re-localised) before OK again', low=1)
     relocalise_window_xy_m: float = param(3.0, 'while lost: half-width of the correlative '
                                           're-localisation search around the odometry '
@@ -72,8 +72,8 @@ class HealthConfig:
     def validate(self):
         """Raise ParameterError naming the first setting out of range."""
         check_fields(self)
-        if self.doubtful_share > self.inconsistent_share:
-            raise ValueError('health.doubtful_share must be <= inconsistent_share')
+        require(self.doubtful_share <= self.inconsistent_share, 'doubtful_share',
+                f'must be <= inconsistent_share {self.inconsistent_share}')
 
 
 @dataclass
