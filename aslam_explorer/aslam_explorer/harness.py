@@ -42,6 +42,8 @@ class Harness:
         self.goals = list(goals)
         self.sensors = {'scan': True, 'odom': True, 'map': True, 'pose': True,
                         'map_to_odom': True, 'base': True}   # False: that input is silent
+        self.slam = None               # (state, reason) fed as /slam/status; None: never
+        self.yaw = 0.0                 # the robot's heading as the pose says (never changes)
         self.base = 'follow'           # follow | blocked | stuck | slow | silent
         self.follow = None             # (request_id, goal_xy) being driven
         self.selects, self.plans, self.follows, self.cancels = [], [], [], 0
@@ -115,11 +117,13 @@ class Harness:
         if self.sensors['odom']:
             self.ex.on_odom(self.t, self.odom)
         if self.sensors['pose']:
-            self.ex.on_pose(self.t, self.robot)
+            self.ex.on_pose(self.t, self.robot, self.yaw)
         if self.sensors['map_to_odom']:
             self.ex.on_map_to_odom(self.t)
         if self.sensors['base']:
             self.ex.on_base_status(self.t)
+        if self.slam is not None:
+            self.ex.on_slam_status(self.t, *self.slam)
         self.execute(self.ex.tick(self.t))
 
     def _drive(self):

@@ -11,6 +11,7 @@ startup_timeout_s, silence_limit_s) go to Explorer.reconfigure, max_speed_mps to
 FollowPath goal; every other one is read-only.
 """
 
+import json
 import math
 import time
 
@@ -23,7 +24,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.task import Future
 from sensor_msgs.msg import LaserScan
-from std_msgs.msg import UInt32
+from std_msgs.msg import String, UInt32
 
 try:
     from tf2_msgs.msg import TFMessage
@@ -47,6 +48,7 @@ from aslam_explorer.core.types import (
     GoalDispatched,
     Phase,
     PlanPath,
+    RelocaliseMove,
     SaveMap,
     SelectGoal,
     State,
@@ -114,6 +116,7 @@ class ExplorerNode(Node):
         self.create_subscription(PoseWithCovarianceStamped, 'slam/pose', self.on_slam_pose, 10)
         self.create_subscription(UInt32, 'slam/scans_integrated', self.on_scans_integrated, 10)
         self.create_subscription(BaseStatus, 'base/status', self.on_base_status, 10)
+        self.create_subscription(String, 'slam/status', self.on_slam_status, MAP_QOS)
         self.server = ActionServer(self, Explore, 'explore', execute_callback=self.execute,
                                    goal_callback=self.on_goal_request,
                                    cancel_callback=lambda _: CancelResponse.ACCEPT)
@@ -244,6 +247,16 @@ class ExplorerNode(Node):
         if stamp_ns >= self.pose_stamp_ns:
             self.pose_stamp_ns = stamp_ns
             self.core.on_pose(self.now(), (p.x, p.y), yaw_of(msg.pose.pose.orientation))
+
+    def on_slam_status(self, msg):
+        """Take the SLAM's localisation state (JSON on /slam/status, aslam_slam)."""
+        try:
+            status = json.loads(msg.data)
+            state, reason = str(status['state']), str(status.get('reason', ''))
+        except (ValueError, KeyError, TypeError):
+            self.get_logger().warning(f'ignoring a bad /slam/status: {msg.data[:80]!r}')
+            return
+        self.core.on_slam_status(self.now(), state, reason)
 
     def on_scans_integrated(self, msg):
         self.scans_integrated = msg.data
@@ -431,6 +444,10 @@ class ExplorerNode(Node):
             return
         self.follow = [rid, None]
         self.follow_xy = None
+        if isinstance(cmd.path, RelocaliseMove):      # the core's own move (re-localising)
+            cmd = FollowPath(rid, path_to_msg(cmd.path.points_xy, self.p.map_frame,
+                                              self.get_clock().now().to_msg(),
+                                              cmd.path.final_yaw), cmd.goal_xy)
         if cmd.path.poses and cmd.path.header.frame_id == self.p.map_frame:
             self.follow_xy = truncate_polyline(
                 [(ps.pose.position.x, ps.pose.position.y) for ps in cmd.path.poses],

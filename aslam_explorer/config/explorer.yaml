@@ -39,6 +39,16 @@ explorer:
     base_silence_s: 20.0
     # paused for this long: the exploration fails; a change applies to a pause under way (s; > 0)
     silence_limit_s: 60.0
+    # SLAM DEGRADED (/slam/status) this long counts as lost: pause and re-localise (0 = only LOST pauses) (s; >= 0)
+    slam_degraded_pause_s: 10.0
+    # SLAM lost: the base stopped, wait this long before moving to re-localise (s; >= 0)
+    relocalise_wait_s: 3.0
+    # then turn in place by this much (a FollowPath to the same spot with a new heading; 0 = no turn) (rad; >= 0)
+    relocalise_turn_rad: 1.0
+    # then drive back to the last well-localised pose if it is this close (0 = never) (m; >= 0)
+    relocalise_back_max_m: 3.0
+    # not re-localised after this long: the exploration fails (s; > 0)
+    relocalise_limit_s: 60.0
     # first scan, odometry, map and pose must arrive within this; a change applies to a start under way (s; > 0)
     startup_timeout_s: 60.0
     # answer time allowed to a service call (s; > 0)

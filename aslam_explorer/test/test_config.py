@@ -13,8 +13,8 @@ from aslam_explorer.core.coverage import map_coverage
 def test_every_parameter_has_a_description_and_the_old_defaults():
     table = {s.name: s for cls in NODES['explorer'] for s in specs(cls)}
     # + map_to_odom_silence_s, map_silence_travel_m, base_silence_s; + the scan guard's 9,
-    # laser_mount and base_frame
-    assert len(table) == 62
+    # laser_mount and base_frame; + the five SLAM-lost (relocalise) settings
+    assert len(table) == 67
     assert all(s.description for s in table.values())
     for name, value in {'max_iterations': 50, 'strategy': 'paper', 'segment_m': 6.0,
                         'aoi': (0.0, 0.0, 0.0, 0.0), 'autostart': False, 'max_speed_mps': 0.0,

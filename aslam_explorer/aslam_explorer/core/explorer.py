@@ -31,6 +31,7 @@ import math
 
 from aslam_explorer.core.attempts import GoalAttempt, Hold, HomeRun
 from aslam_explorer.core.monitors import SENSOR_NAMES, GoalMonitor, SensorWatchdog
+from aslam_explorer.core.relocalise import Relocalisation, SlamTrust
 from aslam_explorer.core.requests import Requests
 from aslam_explorer.core.scan_guard import RecentObstacles
 from aslam_explorer.core.types import (
@@ -100,6 +101,8 @@ class Explorer:
         self.service_failures = 0                 # unanswered calls in a row
         self.clears_used = 0                      # blacklist clears since the last success
         self._last_odom_xy = None
+        self.slam = SlamTrust()                   # /slam/status (optional input)
+        self.relocalising = None                  # Relocalisation while SLAM is lost
         self._odometer_m = 0.0                    # odometry travel, run or not
         self._odometer_at_map = 0.0               # ... when the last /map came
 
@@ -154,6 +157,7 @@ class Explorer:
         self.service_failures = 0
         self.clears_used = 0
         self._last_odom_xy = None
+        self.relocalising = None
         self._enter(Phase.STARTING, 'waiting for the first scan, odometry, map and pose')
         return self.tick(now)
 
@@ -215,6 +219,7 @@ class Explorer:
         self.robot_xy = (float(map_xy[0]), float(map_xy[1]))
         if yaw is not None:
             self.robot_yaw = float(yaw)
+        self.slam.on_pose(self.robot_xy)
 
     @property
     def robot_pose(self):
@@ -222,6 +227,14 @@ class Explorer:
         if self.robot_xy is None or self.robot_yaw is None:
             return None
         return (*self.robot_xy, self.robot_yaw)
+
+    def on_slam_status(self, now, state, reason=''):
+        """Note the SLAM's localisation state (OK / DEGRADED / LOST); optional input.
+
+        LOST (or DEGRADED for slam_degraded_pause_s) pauses the loop to re-localise
+        (core/relocalise.py); OK again resumes it. A caller that never feeds it: always OK.
+        """
+        self.slam.update(now, str(state), str(reason))
 
     def on_odom(self, now, odom_xy):
         """Wheel odometry position (odom frame); accumulates the distance travelled."""
@@ -457,6 +470,9 @@ class Explorer:
         if request_id != self.req.follow_id or not self.running:
             return []
         self.req.follow_id = None
+        if self.relocalising is not None:
+            self.relocalising.on_follow_result(request_id)   # that step is over
+            return self._relocalise(now)
         code = FollowCode(code)
         c = self.config
         if self.phase == Phase.RETURNING_HOME:
@@ -512,6 +528,9 @@ class Explorer:
             return self._service_failed(now, f'no answer within {limit:g} s')
         if not self.running:
             return []
+        cmds = self._check_slam(now)
+        if cmds is not None:
+            return cmds
         cmds = self._check_sensors(now)
         if cmds is not None:
             return cmds
@@ -575,6 +594,54 @@ class Explorer:
         self._enter(Phase.PAUSED, f'paused: {self.watchdog.describe(silent, now)}; base '
                                   f'stopped, giving up after {c.silence_limit_s:g} s paused')
         return cmds
+
+    def _check_slam(self, now):
+        """Pause to re-localise while the SLAM is lost; resume on OK; None = not lost."""
+        c = self.config
+        if self.phase == Phase.STARTING or not self.slam.fed:
+            return None
+        lost = self.slam.lost(now, c.slam_degraded_pause_s)
+        if self.relocalising is None:
+            if not lost or self.phase == Phase.PAUSED:
+                return None
+            cmds = self._cancel_follow()
+            self.req.drop()
+            self.paused_since = now
+            self.relocalising = Relocalisation(now, c)
+            self._enter(Phase.PAUSED, self.relocalising.message(self.slam, now))
+            return cmds
+        if self.slam.state == 'OK':
+            took = now - self.relocalising.started
+            cmds = self._cancel_follow()
+            self.relocalising = None
+            back = f'SLAM re-localised after {took:.1f} s: resuming'
+            self.message = back
+            if self.home.active:
+                return cmds + self._resume_going_home(now)
+            if self.progress.iteration >= self.max_iterations:
+                return cmds + self._go_home(now, f'max_iterations ({self.max_iterations}) '
+                                            'reached')
+            cmds += self._select_after_settle(now)
+            self.message = back + '; selecting the next goal'
+            return cmds
+        if now - self.relocalising.started > c.relocalise_limit_s:
+            why = (f'{self.slam.describe()}: not re-localised within '
+                   f'{c.relocalise_limit_s:g} s')
+            self.relocalising = None
+            return self._finish(now, State.FAILED, why)
+        return self._relocalise(now)
+
+    def _relocalise(self, now):
+        """Run the next re-localisation step (wait, turn, back, hold)."""
+        r = self.relocalising
+        move = r.next_move(now, self.robot_xy, self.robot_yaw, self.slam.last_good,
+                           self.req.new_id)
+        self.message = r.message(self.slam, now)
+        if move is None:
+            return []
+        rid, path, goal = move
+        self.req.follow_id = rid
+        return [FollowPath(rid, path, goal)]
 
     def _check_motion(self, now):
         verdict, d = self.goal.monitor.update(now, self.robot_xy)

@@ -154,6 +154,20 @@ class ExplorerConfig:
     silence_limit_s: float = param(
         60.0, 'paused for this long: the exploration fails; a change applies to a pause under '
         'way', unit='s', low=0.0, runtime=True, gt=0.0)
+    slam_degraded_pause_s: float = param(
+        10.0, 'SLAM DEGRADED (/slam/status) this long counts as lost: pause and re-localise '
+        '(0 = only LOST pauses)', unit='s', low=0.0)
+    relocalise_wait_s: float = param(
+        3.0, 'SLAM lost: the base stopped, wait this long before moving to re-localise',
+        unit='s', low=0.0)
+    relocalise_turn_rad: float = param(
+        1.0, 'then turn in place by this much (a FollowPath to the same spot with a new '
+        'heading; 0 = no turn)', unit='rad', low=0.0)
+    relocalise_back_max_m: float = param(
+        3.0, 'then drive back to the last well-localised pose if it is this close (0 = never)',
+        unit='m', low=0.0)
+    relocalise_limit_s: float = param(
+        60.0, 'not re-localised after this long: the exploration fails', unit='s', gt=0.0)
     startup_timeout_s: float = param(
         60.0, 'first scan, odometry, map and pose must arrive within this; a change applies to '
         'a start under way', unit='s', low=0.0, runtime=True, gt=0.0)
@@ -288,6 +302,14 @@ class FollowPath:
     path: object
     goal_xy: tuple
     max_length_m: float = 0.0             # send only this much of the path (0 = all of it)
+
+
+@dataclass(frozen=True)
+class RelocaliseMove:
+    """A FollowPath path made by the core (re-localising): map-frame points, final heading."""
+
+    points_xy: tuple
+    final_yaw: float = None
 
 
 @dataclass(frozen=True)
