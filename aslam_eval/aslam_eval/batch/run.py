@@ -157,6 +157,7 @@ class BatchRun:
             self.explorer.scans_integrated = self.slam.keyframes
         self.rec.on_slam_pose(self.now, result.pose)
         self.explorer.on_slam_pose(self.now, result.pose, self.now)
+        self.explorer.on_slam_status(self.now, result)
         if map_now:
             self.publish_map()
 

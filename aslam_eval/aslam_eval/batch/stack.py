@@ -333,6 +333,12 @@ class ExplorerSide:
             self.pose_stamp = stamp
             self.core.on_pose(now, pose[:2], pose[2])
 
+    def on_slam_status(self, now, result):
+        """As the node's /slam/status: the SLAM's localisation state (none for truth poses)."""
+        state = getattr(result, 'state', None)
+        if state is not None:
+            self.core.on_slam_status(now, state, ', '.join(result.reasons))
+
     # ---- the clock and the action ------------------------------------------------------------
     def start(self, now, aoi, max_iterations, strategy, save_map_path):
         self.run(self.core.start(now, aoi, max_iterations, strategy, save_map_path), now)
