@@ -23,7 +23,7 @@ from aslam_explorer.core.blocked import distance_along_path
 from aslam_explorer.core.coverage import map_coverage
 from aslam_explorer.core.explorer import Explorer
 from aslam_explorer.core.frames import MapOdomEstimator, truncate_polyline
-from aslam_explorer.core.types import FollowCode, Phase
+from aslam_explorer.core.types import FollowCode, Phase, RelocaliseMove
 from aslam_explorer.core.watch import frontier_commands, path_commands, scan_commands
 from aslam_frontier.core.goal_selection import GoalSelector
 from aslam_frontier.core.reachability import FreeSpace
@@ -381,7 +381,9 @@ class ExplorerSide:
 
     def do_FollowPath(self, cmd, now):  # noqa: N802
         rid = cmd.request_id
-        xy = np.asarray(cmd.path, float).reshape(-1, 2)
+        # the core's own move while re-localising: its points (the LoRa path has no heading)
+        path = cmd.path.points_xy if isinstance(cmd.path, RelocaliseMove) else cmd.path
+        xy = np.asarray(path, float).reshape(-1, 2)
         self.follow_xy = truncate_polyline(xy, cmd.max_length_m) if len(xy) else None
         cut = truncate_polyline(xy, cmd.max_length_m)
         frame_is_map = True
