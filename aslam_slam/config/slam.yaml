@@ -70,7 +70,7 @@ slam:
     # judge every registration; stop mapping while lost
     health_checks: true
     # bad scans in a row before LOST (/slam/status) (>= 1)
-    lost_after_scans: 3
+    lost_after_scans: 4
     # good scans in a row (re-localised) before OK again (>= 1)
     recover_after_scans: 2
     # share of contradicting points that makes a scan bad (inconsistent) (range [0, 1])

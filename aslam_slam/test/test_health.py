@@ -68,7 +68,7 @@ def test_garbage_scans_go_lost_keep_the_map_and_recover_with_odometry():
     assert bad.start < lost_at <= bad.start + slam.config.health.lost_after
     assert all(s == LOST for s in states[lost_at:bad.stop])
     assert all('inconsistent' in r.reasons for _, r in runs[bad.start:bad.stop])
-    # while lost (and for the bad scans before): nothing goes into the map or the graph
+    # bad scans, and all while lost: nothing goes into the grid or the graph
     assert not any(r.keyframe for _, r in runs[bad.start:bad.stop])
     # the covariance grows while odometry carries the pose
     assert traces[bad.stop - 1] > 4 * traces[bad.start - 1]
@@ -98,13 +98,17 @@ def test_the_map_is_not_updated_while_lost():
     results = _drive(slam, scan_for, seconds=8.0)
     lost_at = [r.state for _, r in results].index(LOST)
     kf = [r.keyframe for _, r in results]
-    assert not any(kf[40:])                          # the bad scans before LOST neither
-    grid_at_lost = slam.grid().logodds.copy()
-    # the local map the registration matches against did not take a single garbage point
-    far = slam.registration.local_map_points()
-    assert np.all(np.abs(far[:, 0]) < 5.2) and np.all(np.abs(far[:, 1]) < 3.2)
+    assert not any(kf[40:])
+    assert lost_at == 40 + slam.config.health.lost_after - 1
     assert slam.health.lost_scans == len(results) - lost_at
-    assert np.array_equal(slam.grid().logodds, grid_at_lost)
+    # the registration's local map and the grid stay as they were when LOST began
+    slam2 = Slam(SlamConfig(initial_pose=(-3.5, 0.0, 0.0)))
+    rng2 = np.random.default_rng(5)
+    _drive(slam2, lambda k, t: _garbage_scan(rng2) if k >= 40 else _room_scan(t),
+           seconds=0.1 * lost_at)
+    assert np.array_equal(slam.grid().logodds, slam2.grid().logodds)
+    assert len(slam.registration.local_map_points()) == len(
+        slam2.registration.local_map_points())
 
 
 def test_a_kidnapped_robot_is_lost_then_relocalised_where_the_scans_are():
@@ -122,7 +126,8 @@ def test_a_kidnapped_robot_is_lost_then_relocalised_where_the_scans_are():
     results = _drive(slam, scan_for)
     states = [r.state for _, r in results]
     assert all(s == OK for s in states[:50])
-    assert states[52] == LOST and states[72] == LOST
+    n = slam.config.health.lost_after
+    assert states[49 + n] == LOST and states[69 + n] == LOST
     for k in (60, 69, 100, -1):
         truth, res = results[k]
         where = aside(truth) if 50 <= k < 70 else truth

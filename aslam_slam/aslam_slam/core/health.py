@@ -20,7 +20,8 @@ Checks (each scan, after registration, before anything goes into the maps):
 States: OK; DEGRADED (a doubtful scan: ambiguous, degenerate, odometry, or one bad scan);
 LOST after ``lost_after`` bad scans in a row (inconsistent, jump, featureless). While lost
 the pipeline tracks with odometry, keeps the maps unchanged and tries to re-localise; after
-``recover_after`` good scans in a row it is OK again.
+``recover_after`` scans in a row that the keyframes back (enough evidence, not bad) it is OK
+(or DEGRADED, if the last one was doubtful) again.
 """
 
 from dataclasses import dataclass, field
@@ -45,6 +46,8 @@ class HealthConfig:
                              'measured at its bearing supports the pose (plus support_frac '
                              'of the range)', unit='m', gt=0.0)
     support_frac: float = 0.03
+    max_range_m: float = param(10.0, 'only scan points this close take part in the free-space '
+                               'test (far ones hinge on tiny angle errors)', unit='m', gt=0.0)
     min_evidence: int = param(20, 'points that must say something (support or contradict) '
                               'before a scan is judged on consistency', low=1)
     inconsistent_share: float = param(0.5, 'share of contradicting points that makes a scan '
@@ -58,7 +61,7 @@ class HealthConfig:
     odom_jump_factor: float = 4.0      # disagreement this many tolerances: a jump (bad)
     max_step_m: float = param(2.5, 'without odometry, a registered step longer than this is a '
                               'jump', unit='m', gt=0.0)
-    lost_after: int = param(3, 'bad scans in a row before LOST (/slam/status)', low=1)
+    lost_after: int = param(4, 'bad scans in a row before LOST (/slam/status)', low=1)
     recover_after: int = param(2, 'good scans in a row (re-localised) before OK again', low=1)
     relocalise_window_xy_m: float = param(3.0, 'while lost: half-width of the correlative '
                                           're-localisation search around the odometry '
@@ -97,20 +100,25 @@ class KeyframeView:
     """What one keyframe saw: measured range by bearing around its laser origin."""
 
     BINS = 720
+    WIDTHS = (1, 2, 4, 8, 16, 32)      # half-widths (bins) of the free-range minima
 
     def __init__(self, origin_xy, end_xy, hit):
         o = np.asarray(origin_xy, dtype=float)
         d = np.asarray(end_xy, dtype=float) - o
         r = np.hypot(d[:, 0], d[:, 1])
         b = self._bins(np.arctan2(d[:, 1], d[:, 0]))
-        # A bin's free range: the shortest beam in it (conservative: fewer contradictions);
-        # its surface ranges: the hits in it and its two neighbours (support).
-        free = np.full(self.BINS, np.nan)
-        order = np.argsort(-r)
-        free[b[order]] = r[order]                  # the last write per bin is the shortest
-        near = np.fmin(np.fmin(free, np.roll(free, 1)), np.roll(free, -1))
+        # A bin's free range: the shortest beam in it; a point contradicts only if every beam
+        # within support_m sideways of it went further (a wall seen at a grazing angle from
+        # the keyframe lies beside beams that went on down the corridor: no contradiction).
+        free = np.full(self.BINS, np.inf)
+        np.minimum.at(free, b, r)
+        self.free = {}
+        for w in self.WIDTHS:
+            m = free.copy()
+            for k in range(1, w + 1):
+                m = np.minimum(m, np.minimum(np.roll(free, k), np.roll(free, -k)))
+            self.free[w] = m
         self.origin = o
-        self.free = near
         surf = np.full(self.BINS, np.nan)
         hr, hb = r[hit], b[hit]
         order = np.argsort(hr)
@@ -130,7 +138,15 @@ class KeyframeView:
         support = np.zeros(len(r), bool)
         for ranges in self.surf:
             support |= np.abs(ranges[b] - r) <= tol
-        contra = ~support & (r < self.free[b] - tol)     # nan compares False: no beam
+        # sideways reach of support_m at the point's range, in bins
+        reach = np.arctan2(support_m, np.maximum(r, 1e-3)) * self.BINS / (2 * math.pi)
+        free = np.full(len(r), np.inf)
+        for w in self.WIDTHS[::-1]:
+            use = reach <= w
+            free[use] = self.free[w][b[use]]
+        free[reach > self.WIDTHS[-1]] = 0.0        # right at the laser: says nothing
+        free[~np.isfinite(free)] = 0.0             # no beam there
+        contra = ~support & (r < free - tol)
         return int(support.sum()), int(contra.sum())
 
 
@@ -173,8 +189,10 @@ class Health:
         v = Verdict()
         lost = self.state == LOST
         best = None
+        pts = np.asarray(points_base, dtype=float)
+        pts = pts[np.hypot(pts[:, 0], pts[:, 1]) <= cfg.max_range_m]
         for rel, view in views:
-            sup, con = view.test(se2.transform_points(rel, points_base), cfg.support_m,
+            sup, con = view.test(se2.transform_points(rel, pts), cfg.support_m,
                                  cfg.support_frac)
             if sup + con >= cfg.min_evidence and (best is None or con / (sup + con) < best[0]):
                 best = (con / (sup + con), sup + con)
@@ -186,7 +204,7 @@ class Health:
                 v.reasons.append('doubtful fit')
         confirmed = v.evidence >= cfg.min_evidence and v.inconsistency < cfg.doubtful_share
         if lost:
-            if not confirmed and not v.reasons:
+            if v.evidence < cfg.min_evidence:
                 v.reasons.append('unconfirmed')
             step = odom_step = None
         if ambiguity is not None:
@@ -228,12 +246,13 @@ class Health:
             self.good_run += 1
             self.bad_run = 0
         else:
+            # doubtful but not bad: while lost, a match the keyframes back counts to recover
             self.bad_run = 0
-            self.good_run = 0 if verdict.inconsistency >= cfg.doubtful_share else \
-                self.good_run + (self.state == LOST)
+            confirmed = 'unconfirmed' not in verdict.reasons
+            self.good_run = self.good_run + 1 if confirmed and self.state == LOST else 0
         if self.state == LOST:
             if self.good_run >= cfg.recover_after:
-                self.state = OK
+                self.state = OK if verdict.good else DEGRADED
         elif self.bad_run >= cfg.lost_after:
             self.state = LOST
             self.lost_events += 1

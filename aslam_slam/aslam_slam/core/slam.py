@@ -266,8 +266,8 @@ class Slam:
         pose = se2.compose(self.correction, result.pose)
         step = se2.relative(self.pose, pose) if self.scans_processed else (0.0, 0.0, 0.0)
         self._travel_m += math.hypot(step[0], step[1])
-        trusted = not judge or (self.health.state != LOST and not verdict.bad)
-        keyframe = trusted and self._is_keyframe(result.pose)
+        trusted = not judge or self.health.state != LOST
+        keyframe = trusted and not verdict.bad and self._is_keyframe(result.pose)
         rest = False
         if self._kf_reg_poses and trusted:
             # the registered step, not odometry: over LoRa /odom comes at ~1 Hz, and its
@@ -414,10 +414,13 @@ class Slam:
     def _judge(self, points, result, previous, motion, ambiguity):
         """Check the registration (core/health.py), advance the state; commit or drop it.
 
-        A bad scan, and every scan while lost, stays out of the local map and the keyframes;
-        a bad one's pose is the odometry prediction (without odometry the registration's
-        guess stands: nothing better to track with), and the robot is tracked with odometry
-        until a scan matches the map well again.
+        Every scan while lost stays out of the local map and the keyframes; a bad one's pose
+        is the odometry prediction (without odometry the registration's guess stands:
+        nothing better to track with), and the robot is tracked with odometry until a scan
+        matches the map well again. The bad scans before LOST (lost_after − 1) are not
+        made keyframes (a due keyframe waits for the next scan) but stay in the local map
+        and keep their pose: dropping them too changed the real-log results (they are
+        chaotic: Intel scans alone 9.7 → 10.4 m, MIT CSAIL revisit 0.16 → 0.70 m).
         """
         cfg = self.config
         n = len(self._kf_map_poses)
@@ -429,12 +432,13 @@ class Slam:
                                     degenerate=degenerate,
                                     step=se2.relative(previous, result.pose),
                                     odom_step=motion)
-        if verdict.bad and motion is not None:
+        was_lost = self.health.state == LOST
+        state = self.health.update(verdict, se2.compose(self.correction, result.pose), motion)
+        if state == LOST and (verdict.bad or not was_lost) and motion is not None:
             tracked = se2.compose(previous, motion)
             self.registration.override_pose(tracked)
             result = replace(result, pose=tracked, icp_pose=tracked)
-        state = self.health.update(verdict, se2.compose(self.correction, result.pose), motion)
-        if state != LOST and not verdict.bad:
+        if state != LOST:
             self.registration.commit()
         return result, verdict
 
