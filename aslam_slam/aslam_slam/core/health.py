@@ -35,6 +35,7 @@ from aslam_common.params import check_fields, param, require
 OK, DEGRADED, LOST = 'OK', 'DEGRADED', 'LOST'
 STATES = (OK, DEGRADED, LOST)
 BAD_REASONS = ('inconsistent', 'jump', 'featureless')
+MAX_TEST_POINTS = 180    # scan points per free-space test (thinned evenly beyond)
 
 
 @dataclass(frozen=True)
@@ -100,7 +101,7 @@ class KeyframeView:
     """What one keyframe saw: measured range by bearing around its laser origin."""
 
     BINS = 720
-    WIDTHS = (1, 2, 4, 8, 16, 32)      # half-widths (bins) of the free-range minima
+    WIDTHS = np.array((1, 2, 4, 8, 16, 32))   # half-widths (bins) of the free-range minima
 
     def __init__(self, origin_xy, end_xy, hit):
         o = np.asarray(origin_xy, dtype=float)
@@ -112,12 +113,15 @@ class KeyframeView:
         # the keyframe lies beside beams that went on down the corridor: no contradiction).
         free = np.full(self.BINS, np.inf)
         np.minimum.at(free, b, r)
-        self.free = {}
-        for w in self.WIDTHS:
-            m = free.copy()
-            for k in range(1, w + 1):
-                m = np.minimum(m, np.minimum(np.roll(free, k), np.roll(free, -k)))
-            self.free[w] = m
+        m = np.minimum(free, np.minimum(np.roll(free, 1), np.roll(free, -1)))
+        rows = [m]
+        for w in self.WIDTHS[1:]:            # doubling: half-width w from w / 2
+            h = w // 2
+            m = np.minimum(m, np.minimum(np.roll(m, h), np.roll(m, -h)))
+            rows.append(m)
+        rows.append(np.zeros(self.BINS))      # right at the laser: says nothing
+        self.free = np.vstack(rows)
+        self.free[~np.isfinite(self.free)] = 0.0   # no beam there: says nothing
         self.origin = o
         surf = np.full(self.BINS, np.nan)
         hr, hb = r[hit], b[hit]
@@ -140,12 +144,7 @@ class KeyframeView:
             support |= np.abs(ranges[b] - r) <= tol
         # sideways reach of support_m at the point's range, in bins
         reach = np.arctan2(support_m, np.maximum(r, 1e-3)) * self.BINS / (2 * math.pi)
-        free = np.full(len(r), np.inf)
-        for w in self.WIDTHS[::-1]:
-            use = reach <= w
-            free[use] = self.free[w][b[use]]
-        free[reach > self.WIDTHS[-1]] = 0.0        # right at the laser: says nothing
-        free[~np.isfinite(free)] = 0.0             # no beam there
+        free = self.free[np.searchsorted(self.WIDTHS, reach), b]
         contra = ~support & (r < free - tol)
         return int(support.sum()), int(contra.sum())
 
@@ -191,6 +190,7 @@ class Health:
         best = None
         pts = np.asarray(points_base, dtype=float)
         pts = pts[np.hypot(pts[:, 0], pts[:, 1]) <= cfg.max_range_m]
+        pts = pts[::max(1, len(pts) // MAX_TEST_POINTS)]     # evenly thinned, for speed
         for rel, view in views:
             sup, con = view.test(se2.transform_points(rel, pts), cfg.support_m,
                                  cfg.support_frac)
