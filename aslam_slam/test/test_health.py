@@ -68,8 +68,8 @@ def test_garbage_scans_go_lost_keep_the_map_and_recover_with_odometry():
     assert bad.start < lost_at <= bad.start + slam.config.health.lost_after
     assert all(s == LOST for s in states[lost_at:bad.stop])
     assert all('inconsistent' in r.reasons for _, r in runs[bad.start:bad.stop])
-    # bad scans, and all while lost: nothing goes into the grid or the graph
-    assert not any(r.keyframe for _, r in runs[bad.start:bad.stop])
+    # while lost: nothing goes into the grid or the graph
+    assert not any(r.keyframe for _, r in runs[lost_at:bad.stop])
     # the covariance grows while odometry carries the pose
     assert traces[bad.stop - 1] > 4 * traces[bad.start - 1]
     assert traces[bad.stop - 1] > traces[lost_at]
@@ -98,7 +98,7 @@ def test_the_map_is_not_updated_while_lost():
     results = _drive(slam, scan_for, seconds=8.0)
     lost_at = [r.state for _, r in results].index(LOST)
     kf = [r.keyframe for _, r in results]
-    assert not any(kf[40:])
+    assert not any(kf[lost_at:])
     assert lost_at == 40 + slam.config.health.lost_after - 1
     assert slam.health.lost_scans == len(results) - lost_at
     # the registration's local map and the grid stay as they were when LOST began

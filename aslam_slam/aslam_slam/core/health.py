@@ -64,6 +64,8 @@ class HealthConfig:
                               'jump', unit='m', gt=0.0)
     lost_after: int = param(4, 'bad scans in a row before LOST (/slam/status)', low=1)
     recover_after: int = param(2, 'good scans in a row (re-localised) before OK again', low=1)
+    bad_keyframes: bool = True          # a bad scan before LOST may become a keyframe (False
+                                        # changed MIT CSAIL's revisit 0.16 -> 0.60 m)
     relocalise_window_xy_m: float = param(3.0, 'while lost: half-width of the correlative '
                                           're-localisation search around the odometry '
                                           'estimate', unit='m', gt=0.0)

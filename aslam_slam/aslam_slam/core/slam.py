@@ -194,7 +194,7 @@ class Slam:
         self.rejected_scans = 0
         self.stale_odometry = 0
         self.health = Health(config.health)
-        self._kf_views = deque(maxlen=KEYFRAME_VIEWS)   # the last keyframes' KeyframeViews
+        self._kf_views = deque(maxlen=KEYFRAME_VIEWS)   # (index, KeyframeView) of the last
         self.relocalise_searches = 0          # wide searches while lost
 
     # ----------------------------------------------------------------- inputs
@@ -267,7 +267,8 @@ class Slam:
         step = se2.relative(self.pose, pose) if self.scans_processed else (0.0, 0.0, 0.0)
         self._travel_m += math.hypot(step[0], step[1])
         trusted = not judge or self.health.state != LOST
-        keyframe = trusted and not verdict.bad and self._is_keyframe(result.pose)
+        keyframe = trusted and (cfg.health.bad_keyframes or not verdict.bad) \
+            and self._is_keyframe(result.pose)
         rest = False
         if self._kf_reg_poses and trusted:
             # the registered step, not odometry: over LoRa /odom comes at ~1 Hz, and its
@@ -423,9 +424,8 @@ class Slam:
         chaotic: Intel scans alone 9.7 → 10.4 m, MIT CSAIL revisit 0.16 → 0.70 m).
         """
         cfg = self.config
-        n = len(self._kf_map_poses)
-        views = [(se2.relative(tuple(self._kf_map_poses[n - 1 - k]), result.pose), view)
-                 for k, view in enumerate(reversed(self._kf_views))]
+        views = [(se2.relative(tuple(self._kf_map_poses[k]), result.pose), view)
+                 for k, view in self._kf_views]
         degenerate = motion is None \
             and result.constraint_ratio <= cfg.registration.degenerate_ratio_low
         verdict = self.health.check(points, views, ambiguity=ambiguity,
@@ -612,8 +612,9 @@ class Slam:
         self._kf_rays.append((rays.origin_xy, rays.end_xy.astype(np.float32), rays.hit.copy()))
         self._kf_stamps.append(stamp_s)
         self._kf_travel.append(self._travel_m)
-        if cfg.health.enabled:
-            self._kf_views.append(KeyframeView(rays.origin_xy, rays.end_xy, rays.hit))
+        if cfg.health.enabled and not self.health.last_verdict.bad:
+            # (a bad scan made a keyframe, health.bad_keyframes, is no reference to judge by)
+            self._kf_views.append((j, KeyframeView(rays.origin_xy, rays.end_xy, rays.hit)))
         if not cfg.loop.enabled or j % cfg.loop.attempt_every:
             return 0
         found = detect(self.graph.poses, self._kf_points, self._kf_travel, j, cfg.loop,
