@@ -5,6 +5,7 @@ frontier goal selection, the planner and the base's follow_path action), so this
 node's wiring and message conversions; tests/test_e2e_explore.py runs it with the real nodes.
 """
 
+import json
 import math
 import os
 import signal
@@ -22,6 +23,7 @@ from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 from rclpy.task import Future
 from sensor_msgs.msg import LaserScan
+from std_msgs.msg import String
 
 from aslam_common.ros.qos import MAP_QOS, TF_QOS
 from aslam_msgs.action import Explore, FollowPath
@@ -469,6 +471,34 @@ def test_a_frozen_slam_correction_pauses_though_odometry_still_comes(rclpy_conte
         status_of(stack, ExplorationStatus.PAUSED)[0].message
     assert wait_for(lambda: stack.cancels, 5, spin=spin), 'the base was not stopped'
     stack.slam_on = True
+    assert wait_for(lambda: stack.status and stack.status[-1].state != ExplorationStatus.PAUSED,
+                    10, spin=spin), node.output()
+    sent.result().cancel_goal_async()
+    assert wait_for(result_future.done, 10, spin=spin), node.output()
+    executor.shutdown()
+    stack.destroy_node()
+
+
+def test_slam_lost_on_its_status_topic_pauses_and_stops_the_base(rclpy_context, explorer):
+    # issue 21: /slam/status LOST: the base stops, the status says why; OK again: resumes
+    node = explorer({'tick_period_s': 0.05, 'map_settle_s': 0.0, 'map_wait_s': 0.3,
+                     'segment_m': 0.0, 'relocalise_wait_s': 30.0})
+    stack = FakeStack(rclpy_context, goals=[(3.0, 0.0)])
+    stack.speed_mps = 0.05
+    slam_status = stack.create_publisher(String, 'slam/status', MAP_QOS)
+    executor, client, spin = explore_client(stack, node)
+    sent = client.send_goal_async(Explore.Goal())
+    assert wait_for(sent.done, 10, spin=spin) and sent.result().accepted
+    result_future = sent.result().get_result_async()
+    assert wait_for(lambda: stack.follows, 20, spin=spin), node.output()
+    stack.status.clear()
+    slam_status.publish(String(data=json.dumps({'state': 'LOST', 'reason': 'inconsistent'})))
+    assert wait_for(lambda: status_of(stack, ExplorationStatus.PAUSED), 10, spin=spin), \
+        node.output()
+    assert 'SLAM LOST (inconsistent); base stopped, re-localising' in \
+        status_of(stack, ExplorationStatus.PAUSED)[0].message
+    assert wait_for(lambda: stack.cancels, 5, spin=spin), 'the base was not stopped'
+    slam_status.publish(String(data=json.dumps({'state': 'OK', 'reason': ''})))
     assert wait_for(lambda: stack.status and stack.status[-1].state != ExplorationStatus.PAUSED,
                     10, spin=spin), node.output()
     sent.result().cancel_goal_async()
