@@ -1,17 +1,38 @@
 """Message ↔ numpy conversions of the slam node (the only module that knows message types)."""
 
 import array
+import json
 import math
 
 from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseWithCovarianceStamped, TransformStamped
 from nav_msgs.msg import OccupancyGrid
 import numpy as np
+from std_msgs.msg import Header
 from tf2_msgs.msg import TFMessage
 
 from aslam_common import se2
 from aslam_common.ros.conversions import stamp_s
 from aslam_slam.core.scan_points import rep117_ranges
+
+DIAG_LEVEL = {'OK': DiagnosticStatus.OK, 'DEGRADED': DiagnosticStatus.WARN,
+              'LOST': DiagnosticStatus.ERROR}
+
+
+def status_text(summary, scan_stamp_s):
+    """Return the /slam/status JSON: the localisation state (core/health.py) at a scan."""
+    return json.dumps({'stamp': round(scan_stamp_s, 3), **summary}, sort_keys=True)
+
+
+def diagnostics_msg(summary, stamp, name='slam: localisation'):
+    """Return a DiagnosticArray: OK / WARN (DEGRADED) / ERROR (LOST), with the reason."""
+    st = DiagnosticStatus(name=name, hardware_id='slam')
+    st.level = DIAG_LEVEL[summary['state']]
+    reason = f': {summary["reason"]}' if summary['reason'] else ''
+    st.message = f'{summary["state"]}{reason} ({summary["since_scans"]} scans)'
+    st.values = [KeyValue(key=k, value=str(v)) for k, v in summary.items()]
+    return DiagnosticArray(header=Header(stamp=stamp), status=[st])
 
 
 def time_msg(stamp_s):

@@ -14,16 +14,15 @@ save waits for the scan in progress.
 """
 
 from collections import deque
-import json
 import math
 import threading
 import time
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import OccupancyGrid, Odometry
 from rclpy.node import Node
 from sensor_msgs.msg import LaserScan
-from std_msgs.msg import Header, String, UInt32
+from std_msgs.msg import String, UInt32
 from tf2_msgs.msg import TFMessage
 
 from aslam_common import map_io
@@ -39,23 +38,6 @@ from aslam_slam.publication import MapPublication, tf_stamp
 SCAN_INBOX = 5            # scans waiting for the SLAM, as the sensor-data queue's depth
 DROP_LOG_PERIOD_S = 10.0  # at most one "scans dropped" warning this often
 _MAP_DUE = object()       # worker item: publish /map if it changed
-DIAG_LEVEL = {'OK': DiagnosticStatus.OK, 'DEGRADED': DiagnosticStatus.WARN,
-              'LOST': DiagnosticStatus.ERROR}
-
-
-def status_text(summary, stamp_s):
-    """Return the /slam/status JSON: the localisation state (core/health.py) at a scan."""
-    return json.dumps({'stamp': round(stamp_s, 3), **summary}, sort_keys=True)
-
-
-def diagnostics_msg(summary, stamp, name='slam: localisation'):
-    """Return a DiagnosticArray: OK / WARN (DEGRADED) / ERROR (LOST), with the reason."""
-    st = DiagnosticStatus(name=name, hardware_id='slam')
-    st.level = DIAG_LEVEL[summary['state']]
-    reason = f': {summary["reason"]}' if summary['reason'] else ''
-    st.message = f'{summary["state"]}{reason} ({summary["since_scans"]} scans)'
-    st.values = [KeyValue(key=k, value=str(v)) for k, v in summary.items()]
-    return DiagnosticArray(header=Header(stamp=stamp), status=[st])
 
 
 class SlamNode(Node):
@@ -176,7 +158,7 @@ class SlamNode(Node):
         """Ask the worker for /map: now if it is idle, else after the scan it is on."""
         status = self._status
         if status is not None:
-            self._diag_pub.publish(diagnostics_msg(
+            self._diag_pub.publish(conversions.diagnostics_msg(
                 status[0], conversions.time_msg(status[1])))
         self._map_due = True
         if self._worker.pending() == 0:
@@ -299,8 +281,8 @@ class SlamNode(Node):
             self.get_logger().info(f'slam: localisation {key[0]}'
                                    + (f' ({key[1]})' if key[1] else ''))
         self._status_key = key
-        self._status_pub.publish(String(data=status_text(summary, stamp)))
-        self._diag_pub.publish(diagnostics_msg(summary, conversions.time_msg(stamp)))
+        self._status_pub.publish(String(data=conversions.status_text(summary, stamp)))
+        self._diag_pub.publish(conversions.diagnostics_msg(summary, conversions.time_msg(stamp)))
 
     def _publish_map(self):
         style = self._map_style
