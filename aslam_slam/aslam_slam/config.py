@@ -70,6 +70,7 @@ class SlamParameters:
     loop_min_inlier_fraction: float = core_param(LoopClosureConfig, 'min_inlier_fraction')
     max_map_side_m: float = core_param(GridConfig, 'max_side_m')
     health_checks: bool = core_param(HealthConfig, 'enabled')
+    act_when_lost: bool = core_param(HealthConfig, 'act_when_lost')
     lost_after_scans: int = core_param(HealthConfig, 'lost_after')
     recover_after_scans: int = core_param(HealthConfig, 'recover_after')
     inconsistent_share: float = core_param(HealthConfig, 'inconsistent_share')

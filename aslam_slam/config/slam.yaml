@@ -67,8 +67,10 @@ slam:
     loop_min_inlier_fraction: 0.65
     # hard bound of the grid side: memory stays bounded (m; > 0)
     max_map_side_m: 400.0
-    # judge every registration; stop mapping while lost
+    # judge every registration: OK / DEGRADED / LOST on /slam/status, /diagnostics and the covariance
     health_checks: true
+    # while LOST also keep scans out of the map and the keyframes, track with odometry and search wide to re-localise (measured worse on real logs: Intel scans alone 0.137 -> 2.17 m, MIT CSAIL revisit 0.161 -> 0.345 m; see slam-real-logs.md)
+    act_when_lost: false
     # bad scans in a row before LOST (/slam/status) (>= 1)
     lost_after_scans: 4
     # good scans in a row (re-localised) before OK again (>= 1)

@@ -52,6 +52,9 @@ def _drive(slam, scan_for, seconds=16.0, speed=0.3):
     return out
 
 
+ACTING = HealthConfig(act_when_lost=True)     # the tests of what LOST does, when asked to
+
+
 def test_garbage_scans_go_lost_keep_the_map_and_recover_with_odometry():
     rng = np.random.default_rng(3)
     bad = range(50, 75)                              # 2.5 s of a broken sensor, 0.75 m
@@ -59,7 +62,7 @@ def test_garbage_scans_go_lost_keep_the_map_and_recover_with_odometry():
     def scan_for(k, truth):
         return _garbage_scan(rng) if k in bad else _room_scan(truth)
 
-    slam = Slam(SlamConfig(initial_pose=(-3.5, 0.0, 0.0)))
+    slam = Slam(SlamConfig(initial_pose=(-3.5, 0.0, 0.0), health=ACTING))
     runs = _drive(slam, scan_for)
     states = [r.state for _, r in runs]
     traces = [float(np.trace(r.covariance[:2, :2])) for _, r in runs]
@@ -90,7 +93,7 @@ def test_garbage_scans_go_lost_keep_the_map_and_recover_with_odometry():
 
 def test_the_map_is_not_updated_while_lost():
     rng = np.random.default_rng(5)
-    slam = Slam(SlamConfig(initial_pose=(-3.5, 0.0, 0.0)))
+    slam = Slam(SlamConfig(initial_pose=(-3.5, 0.0, 0.0), health=ACTING))
 
     def scan_for(k, truth):
         return _garbage_scan(rng) if k >= 40 else _room_scan(truth)
@@ -102,7 +105,7 @@ def test_the_map_is_not_updated_while_lost():
     assert lost_at == 40 + slam.config.health.lost_after - 1
     assert slam.health.lost_scans == len(results) - lost_at
     # the registration's local map and the grid stay as they were when LOST began
-    slam2 = Slam(SlamConfig(initial_pose=(-3.5, 0.0, 0.0)))
+    slam2 = Slam(SlamConfig(initial_pose=(-3.5, 0.0, 0.0), health=ACTING))
     rng2 = np.random.default_rng(5)
     _drive(slam2, lambda k, t: _garbage_scan(rng2) if k >= 40 else _room_scan(t),
            seconds=0.1 * lost_at)
@@ -115,7 +118,7 @@ def test_a_kidnapped_robot_is_lost_then_relocalised_where_the_scans_are():
     # scans 50-69 come from 1.6 m aside and turned (kidnapped) while odometry goes on; then
     # the robot is put back: each time LOST within lost_after scans, then re-localised by
     # the wide search against the map (not by odometry, which never saw the jumps)
-    slam = Slam(SlamConfig(initial_pose=(-3.5, 0.0, 0.0)))
+    slam = Slam(SlamConfig(initial_pose=(-3.5, 0.0, 0.0), health=ACTING))
 
     def aside(truth):
         return (truth[0] + 0.2, truth[1] - 1.6, 0.9)
@@ -135,6 +138,24 @@ def test_a_kidnapped_robot_is_lost_then_relocalised_where_the_scans_are():
         assert math.hypot(res.pose[0] - where[0], res.pose[1] - where[1]) < 0.08, k
         assert abs(se2.wrap_angle(res.pose[2] - where[2])) < 0.03
     assert slam.health.lost_events == 2 and slam.relocalise_searches >= 2
+
+
+def test_by_default_lost_is_reported_and_the_registration_stands():
+    # health.act_when_lost off (the default): the same poses and grid as with health off,
+    # while the state, its reasons and the covariance still say the scans are bad
+    rng, rng_off = np.random.default_rng(3), np.random.default_rng(3)
+    bad = range(50, 75)
+    report = Slam(SlamConfig(initial_pose=(-3.5, 0.0, 0.0)))
+    off = Slam(SlamConfig(initial_pose=(-3.5, 0.0, 0.0), health=HealthConfig(enabled=False)))
+    runs = _drive(report, lambda k, t: _garbage_scan(rng) if k in bad else _room_scan(t))
+    runs_off = _drive(off, lambda k, t: _garbage_scan(rng_off) if k in bad else _room_scan(t))
+    assert LOST in [r.state for _, r in runs] and report.health.summary()['lost']
+    assert [r.pose for _, r in runs] == [r.pose for _, r in runs_off]
+    assert np.array_equal(report.grid().logodds, off.grid().logodds)
+    assert report.relocalise_searches == 0
+    lost = [float(np.trace(r.covariance[:2, :2])) for _, r in runs if r.state == LOST]
+    ok = [float(np.trace(r.covariance[:2, :2])) for _, r in runs[:50]]
+    assert min(lost) > max(ok)
 
 
 def test_health_off_changes_nothing():

@@ -42,7 +42,12 @@ MAX_TEST_POINTS = 180    # scan points per free-space test (thinned evenly beyon
 class HealthConfig:
     """Thresholds of the per-scan trust checks (not tuned to one log: see the README)."""
 
-    enabled: bool = param(True, 'judge every registration; stop mapping while lost')
+    enabled: bool = param(True, 'judge every registration: OK / DEGRADED / LOST on '
+                          '/slam/status, /diagnostics and the covariance')
+    act_when_lost: bool = param(
+        False, 'while LOST also keep scans out of the map and the keyframes, track with '
+        'odometry and search wide to re-localise (measured worse on real logs: Intel scans '
+        'alone 0.137 -> 2.17 m, MIT CSAIL revisit 0.161 -> 0.345 m; see slam-real-logs.md)')
     support_m: float = param(0.15, 'a scan point this close to the range the last keyframe '
                              'measured at its bearing supports the pose (plus support_frac '
                              'of the range)', unit='m', gt=0.0)

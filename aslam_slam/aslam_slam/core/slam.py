@@ -248,7 +248,8 @@ class Slam:
                 motion = se2.relative(last, odom)
         guess = ambiguity = None
         judge = cfg.health.enabled and self.scans_processed > 0
-        lost = judge and self.health.state == LOST
+        acting = judge and cfg.health.act_when_lost     # else LOST is reported, not acted on
+        lost = acting and self.health.state == LOST
         coarse = cfg.coarse_search == 'always' or (cfg.coarse_search == 'auto' and motion is None)
         t1 = time.perf_counter()
         if lost:
@@ -258,16 +259,16 @@ class Slam:
         t2 = time.perf_counter()
         previous = self.registration.pose
         result = self.registration.register(points, motion, guess=guess,
-                                            prior_on_weak=guess is None, commit=not judge)
+                                            prior_on_weak=guess is None, commit=not acting)
         verdict = Verdict()
         if judge:
-            result, verdict = self._judge(points, result, previous, motion, ambiguity)
+            result, verdict = self._judge(points, result, previous, motion, ambiguity, acting)
         t3 = time.perf_counter()
         pose = se2.compose(self.correction, result.pose)
         step = se2.relative(self.pose, pose) if self.scans_processed else (0.0, 0.0, 0.0)
         self._travel_m += math.hypot(step[0], step[1])
-        trusted = not judge or self.health.state != LOST
-        keyframe = trusted and (cfg.health.bad_keyframes or not verdict.bad) \
+        trusted = not acting or self.health.state != LOST
+        keyframe = trusted and (not acting or cfg.health.bad_keyframes or not verdict.bad) \
             and self._is_keyframe(result.pose)
         rest = False
         if self._kf_reg_poses and trusted:
@@ -412,8 +413,11 @@ class Slam:
         return out
 
     # ---------------------------------------------------------------- helpers
-    def _judge(self, points, result, previous, motion, ambiguity):
+    def _judge(self, points, result, previous, motion, ambiguity, acting=True):
         """Check the registration (core/health.py), advance the state; commit or drop it.
+
+        Without ``acting`` (health.act_when_lost false, the default) the state and its
+        reasons are only reported: the registration stands and is committed as it is.
 
         Every scan while lost stays out of the local map and the keyframes; a bad one's pose
         is the odometry prediction (without odometry the registration's guess stands:
@@ -434,6 +438,8 @@ class Slam:
                                     odom_step=motion)
         was_lost = self.health.state == LOST
         state = self.health.update(verdict, se2.compose(self.correction, result.pose), motion)
+        if not acting:
+            return result, verdict
         if state == LOST and (verdict.bad or not was_lost) and motion is not None:
             tracked = se2.compose(previous, motion)
             self.registration.override_pose(tracked)
