@@ -18,10 +18,11 @@ import math
 import threading
 import time
 
+from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import OccupancyGrid, Odometry
 from rclpy.node import Node
 from sensor_msgs.msg import LaserScan
-from std_msgs.msg import UInt32
+from std_msgs.msg import String, UInt32
 from tf2_msgs.msg import TFMessage
 
 from aslam_common import map_io
@@ -74,6 +75,11 @@ class SlamNode(Node):
         self._pose_pub = self.create_publisher(
             conversions.PoseWithCovarianceStamped, 'slam/pose', 10)
         self._count_pub = self.create_publisher(UInt32, 'slam/scans_integrated', MAP_QOS)
+        # The localisation state: latched on change, and every map period on /diagnostics.
+        self._status_pub = self.create_publisher(String, 'slam/status', MAP_QOS)
+        self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self._status = None               # (summary, scan stamp) last published
+        self._status_key = None
         self._worker = Worker(self._work, depth=SCAN_INBOX, name='slam',
                               on_error=self._on_worker_error)
         self.create_subscription(LaserScan, 'scan', self._on_scan, SENSOR_QOS)
@@ -150,6 +156,10 @@ class SlamNode(Node):
 
     def _on_map_timer(self):
         """Ask the worker for /map: now if it is idle, else after the scan it is on."""
+        status = self._status
+        if status is not None:
+            self._diag_pub.publish(conversions.diagnostics_msg(
+                status[0], conversions.time_msg(status[1])))
         self._map_due = True
         if self._worker.pending() == 0:
             self._worker.submit(_MAP_DUE)
@@ -247,6 +257,7 @@ class SlamNode(Node):
             self._warn_once('bad_scan', f'ignoring bad scan: {exc}')
             return
         self._last_scan_stamp = stamp
+        self._publish_status(stamp)
         if result is None:
             self.counters['bad_scans'] += 1
             return
@@ -258,6 +269,20 @@ class SlamNode(Node):
             self._count_pub.publish(UInt32(data=self.slam.keyframes))
         if self._maps.on_scan(result):
             self._map_due = True    # the first map, and the view from a stop, go out at once
+
+    def _publish_status(self, stamp):
+        """Publish /slam/status and /diagnostics when the state or its reason changed."""
+        summary = self.slam.health.summary()
+        self._status = (summary, stamp)
+        key = (summary['state'], summary['reason'])
+        if key == self._status_key:
+            return
+        if self._status_key is not None or key[0] != 'OK':
+            self.get_logger().info(f'slam: localisation {key[0]}'
+                                   + (f' ({key[1]})' if key[1] else ''))
+        self._status_key = key
+        self._status_pub.publish(String(data=conversions.status_text(summary, stamp)))
+        self._diag_pub.publish(conversions.diagnostics_msg(summary, conversions.time_msg(stamp)))
 
     def _publish_map(self):
         style = self._map_style
