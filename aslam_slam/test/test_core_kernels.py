@@ -158,12 +158,33 @@ def test_likelihood_field_kernels_on_real_local_maps(csail):
         assert np.array_equal(field.coarse, field.coarse_reference())
 
 
+@pytest.mark.parametrize('seed', range(6))
+@pytest.mark.parametrize('h, w', [(1, 1), (3, 40), (40, 3), (61, 75)])
+def test_sparse_hit_field_kernel_equals_the_row_passes(seed, h, w):
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(1, 3 * h * w // 2 + 2))            # sparse to dense, duplicates
+    iy, ix = rng.integers(0, h, n), rng.integers(0, w, n)
+    iy[0], ix[-1] = h - 1, 0                                 # hits on the borders too
+    for sigma in (0.6, 1.6, 2.5):
+        reach = int(np.ceil(3.0 * sigma))
+        weights = correlative._weights(sigma, reach)
+        rows, sparse = np.zeros((h, w), np.float32), np.zeros((h, w), np.float32)
+        correlative._hit_field_kernel(iy, ix, h, w, weights, np.zeros(h * w, np.float32), rows)
+        seen = np.zeros(h * w, np.bool_)
+        correlative._hit_field_scatter(iy, ix, h, w, weights, seen, sparse)
+        assert np.array_equal(sparse, rows) and rows.max() == 1.0     # bit for bit
+        assert not seen.any()                                         # left zeroed
+        hits = np.zeros((h, w), np.float32)
+        hits[iy, ix] = 1.0
+        assert np.array_equal(sparse, correlative.gaussian_dilation(hits, sigma, binary=True))
+
+
 def test_hit_field_leaves_its_work_array_zeroed():
     rng = np.random.default_rng(5)
     for _ in range(3):
         correlative.LikelihoodField(rng.uniform(0.0, 5.0, (300, 2)))
-        first, _ = correlative._scratch(1)
-        assert not first.any()
+        first, seen = correlative._scratch(1)
+        assert not first.any() and not seen.any()
 
 
 @pytest.mark.parametrize('n', [1, 7, 8, 9, 120, 128, 129, 300, 1000, 4097])
