@@ -17,6 +17,11 @@ def main():
     with tempfile.TemporaryDirectory(prefix='aslam-warm-') as out:
         run_job({'world': 'small_rooms', 'strategy': 'paper', 'seed': 0,
                  'max_iterations': 2, 'out': out, 'max_sim_s': 40.0})
+    # what that run (with odometry) does not reach: the coarse search's bound levels
+    import numpy as np
+
+    from aslam_slam.core.block_search import bound_levels
+    bound_levels(np.eye(8, dtype=np.float32), 2, 1, 0.0)
     print(f'[setup] numba kernels compiled and cached ({time.monotonic() - t0:.0f} s)')
     return 0
 

@@ -6,7 +6,12 @@ from hypothesis import strategies as st
 import numpy as np
 
 from aslam_common import se2
-from aslam_slam.core.block_search import best_first, bound_levels, top_first
+from aslam_slam.core.block_search import (
+    best_first,
+    bound_levels,
+    bound_levels_reference,
+    top_first,
+)
 from aslam_slam.core.correlative import LikelihoodField, match
 from aslam_testing.slam_walls import box, sample  # noqa: E402
 
@@ -166,3 +171,31 @@ def test_top_first_is_the_full_stable_sorts_head(seed, n, count, levels):
     assert np.array_equal(got, best_first(values)[:count])
     if n > count:                                  # the head only, best first
         assert len(got) == count and values[got[0]] == values.max()
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 10_000), h=st.integers(1, 60), w=st.integers(1, 60),
+       block=st.integers(1, 5), levels=st.integers(0, 3), fill=st.sampled_from([0.0, 0.3]),
+       known=st.booleans())
+def test_compiled_bound_levels_equal_the_numpy_ones(seed, h, w, block, levels, fill, known):
+    rng = np.random.default_rng(seed)
+    coarse = np.full((h + 12, w + 9), fill, np.float32)
+    coarse[5:5 + h, 3:3 + w] = (rng.random((h, w)) ** 3).astype(np.float32)
+    support = ((5, 5 + h), (3, 3 + w)) if known else None
+    got = bound_levels(coarse, block, levels, fill, support)
+    want = bound_levels_reference(coarse, block, levels, fill, support)
+    assert len(got) == len(want) == levels + 1
+    for a, b in zip(got, want):
+        assert a.dtype == b.dtype and np.array_equal(a, b)          # bit for bit
+
+
+def test_compiled_bound_levels_on_a_real_field():
+    from aslam_slam.core.correlative import LikelihoodField
+    t = np.linspace(0.0, 1.0, 2000)[:, None]
+    walls = np.concatenate((t * (12.0, 0.0), t * (0.0, 9.0), (3.0, 9.0) + t * (9.0, -2.0)))
+    field = LikelihoodField(walls, 0.05, 0.08, margin_m=1.8)
+    for levels in (1, 2, 3):
+        got = bound_levels(field.coarse, 4, levels, 0.0, field._coarse_support)
+        want = bound_levels_reference(field.coarse, 4, levels, 0.0, field._coarse_support)
+        assert all(np.array_equal(a, b) for a, b in zip(got, want))
+        assert got[-1].max() == 1.0

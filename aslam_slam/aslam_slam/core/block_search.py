@@ -38,6 +38,63 @@ def bound_levels(coarse, block, levels, fill, support=None):
     whole squares of blocks can be skipped when their bound is below the blocks kept.
     Only the crop around the cells not equal to fill is computed (the rest is fill: a
     field's margin and padding are most of it); support ((y0, y1), (x0, x1)) bounds those
+    cells if the caller knows it (else they are looked for). Each level is one compiled
+    pass (_bound_level) over the crop: the maxima bound_levels_reference takes with numpy
+    (the same floats: a maximum is exact), without its four temporaries per level.
+    """
+    out = [coarse]
+    if levels == 0:
+        return out
+    h, w = coarse.shape
+    if support is None:
+        support = nonzero_box(coarse != fill)
+        if support is None:
+            return out + [coarse.copy() for _ in range(levels)]
+    (y0, y1), (x0, x1) = support
+    ext = block * ((1 << levels) - 1)        # how far the levels reach towards lower indices
+    y0, x0 = max(y0 - ext, 0), max(x0 - ext, 0)
+    prev = np.ascontiguousarray(coarse[y0:y1, x0:x1])
+    fill32 = coarse.dtype.type(fill)
+    for level in range(1, levels + 1):
+        cur = np.empty_like(prev)         # contiguous: a strided view is ~5× slower to read
+        _bound_level(prev, block << (level - 1), fill32, cur)
+        # (zeros: untouched pages stay unwritten, most of a field is its margin)
+        full = np.zeros((h, w), coarse.dtype) if fill == 0.0 \
+            else np.full((h, w), fill, coarse.dtype)
+        full[y0:y1, x0:x1] = cur
+        out.append(full)
+        prev = cur
+    return out
+
+
+@numba.njit(cache=True)
+def _bound_level(prev, s, fill, out):
+    """Write out[i, j] = max of prev at (i, j) + s·(0|1, 0|1), the fill past the crop."""
+    ch, cw = prev.shape
+    for i in range(ch):
+        row = out[i]
+        for j in range(cw):
+            a = prev[i, j]
+            b = prev[i, j + s] if j + s < cw else fill
+            v = a if a >= b else b
+            if i + s < ch:
+                c = prev[i + s, j]
+                d = prev[i + s, j + s] if j + s < cw else fill
+                u = c if c >= d else d
+            else:
+                u = fill
+            row[j] = v if v >= u else u
+
+
+def bound_levels_reference(coarse, block, levels, fill, support=None):
+    """Return bound_levels(...) computed with numpy (the reference of _bound_level).
+
+    [coarse, B1, …]: B_l[c] = max of B_(l−1) at c + block·2^(l−1)·(0|1, 0|1).
+
+    B_l bounds the fine score of every translation in a square of block·2^l fine cells, so
+    whole squares of blocks can be skipped when their bound is below the blocks kept.
+    Only the crop around the cells not equal to fill is computed (the rest is fill: a
+    field's margin and padding are most of it); support ((y0, y1), (x0, x1)) bounds those
     cells if the caller knows it (else they are looked for).
     """
     out = [coarse]
