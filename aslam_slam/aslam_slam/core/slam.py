@@ -70,6 +70,9 @@ class SlamConfig:
     coarse_window_xy_m: float = 1.3
     coarse_window_yaw_rad: float = 0.7
     coarse_max_range_m: float = 10.0
+    coarse_window_motion: float = 0.0         # > 0: windows this × the last registered step
+    coarse_window_margin_xy_m: float = 0.25   # ... + these (at most the windows above; a
+    coarse_window_margin_yaw_rad: float = 0.25  # ... best on its border: the full windows)
     coarse_ambiguity_gap: float = 0.04        # runner-up this close in score: ambiguous match
     coarse_alternative_m: float = 0.4         # ... if at least this far from the winner
     s2s_keyframes: int = 1                    # scans alone, close or weak local-map match: ...
@@ -102,6 +105,9 @@ class SlamConfig:
             'coarse_window_xy_m': self.coarse_window_xy_m > 0.0,
             'coarse_window_yaw_rad': self.coarse_window_yaw_rad > 0.0,
             'coarse_max_range_m': self.coarse_max_range_m > 0.0,
+            'coarse_window_motion': self.coarse_window_motion >= 0.0,
+            'coarse_window_margin_xy_m': self.coarse_window_margin_xy_m > 0.0,
+            'coarse_window_margin_yaw_rad': self.coarse_window_margin_yaw_rad > 0.0,
             'coarse_ambiguity_gap': self.coarse_ambiguity_gap >= 0.0,
             'coarse_alternative_m': self.coarse_alternative_m >= 0.0,
             's2s_keyframes': self.s2s_keyframes >= 0,
@@ -139,6 +145,13 @@ class ScanResult:
     covariance: np.ndarray    # 3 × 3 (x, y, yaw), map frame
     timing_ms: dict           # stage → wall ms; 'cpu': the scan's CPU ms (this thread)
     rest_keyframe: bool = False   # the keyframe is the view where the robot came to rest
+
+
+def _on_border(pose, centre, win_xy, win_yaw):
+    """Return True if pose lies in the outer block (0.2 m) or 0.05 rad of match's window."""
+    reach = math.ceil(win_xy / 0.2) * 0.2         # match covers whole blocks of 4 × 0.05 m
+    return (max(abs(pose[0] - centre[0]), abs(pose[1] - centre[1])) >= reach - 0.2
+            or abs(se2.wrap_angle(pose[2] - centre[2])) >= win_yaw - 0.05)
 
 
 class Slam:
@@ -179,6 +192,7 @@ class Slam:
         self.ambiguous_matches = 0            # scans-alone matches with a close runner-up
         self.s2s_searches = 0                 # ... also searched against the last keyframes
         self.s2s_swaps = 0                    # ... where that changed the guess
+        self.coarse_widened = 0               # coarse searches redone with the full windows
         self.local_map_rebuilds = 0
         self.rest_keyframes = 0               # keyframes taken where the robot came to rest
         self.loop_closures = 0
@@ -440,8 +454,15 @@ class Slam:
             self.registration.local_map_points(), 0.05, 0.08,
             margin_m=cfg.coarse_window_xy_m + 0.5,
             bounds=((pred[0] - reach, pred[1] - reach), (pred[0] + reach, pred[1] + reach)))
-        found = match(field, near, pred, cfg.coarse_window_xy_m, cfg.coarse_window_yaw_rad,
-                      max_points=120, alternative_m=cfg.coarse_alternative_m)
+        win_xy, win_yaw = self._coarse_windows(motion)
+        found = match(field, near, pred, win_xy, win_yaw, max_points=120,
+                      alternative_m=cfg.coarse_alternative_m)
+        if (win_xy, win_yaw) != (cfg.coarse_window_xy_m, cfg.coarse_window_yaw_rad) \
+                and (found.score <= 0.2 or _on_border(found.pose, pred, win_xy, win_yaw)):
+            self.coarse_widened += 1       # the motion may have been larger: search it all
+            win_xy, win_yaw = cfg.coarse_window_xy_m, cfg.coarse_window_yaw_rad
+            found = match(field, near, pred, win_xy, win_yaw, max_points=120,
+                          alternative_m=cfg.coarse_alternative_m)
         if found.score <= 0.2:
             return None, None
         best, best_score = found.pose, found.score
@@ -449,7 +470,7 @@ class Slam:
         close = alt is not None and best_score - alt_score < cfg.s2s_gate_gap
         if motion is None and cfg.s2s_keyframes > 0 and self._kf_points \
                 and (close or best_score < cfg.s2s_gate_score):
-            ranked = self._rank_by_keyframes(near, pred, field, found)
+            ranked = self._rank_by_keyframes(near, pred, field, found, win_xy, win_yaw)
             if ranked is not None:
                 (best, best_score), (alt, alt_score) = ranked
         if alt is None or best_score - alt_score >= cfg.coarse_ambiguity_gap:
@@ -460,7 +481,27 @@ class Slam:
         dist = math.hypot(d[0], d[1])
         return best, (dist, (d[0] / dist, d[1] / dist))
 
-    def _rank_by_keyframes(self, near, pred, field, found):
+    def _coarse_windows(self, motion):
+        """Return the coarse search's (xy, yaw) half-windows for this scan.
+
+        Scans alone, the window is centred on no motion, so it has to hold the whole step
+        since the previous scan: coarse_window_motion × the last registered step plus the
+        margins, at most coarse_window_xy_m / coarse_window_yaw_rad (MIT CSAIL's scans are
+        0.2 m and 0.04 rad apart (median), a 0.55 m / 0.31 rad window instead of 1.3 m /
+        0.7 rad: ~10 times fewer poses; Intel's ~1 m apart keep the full windows). With
+        odometry (coarse_search 'always') the step is the odometry's.
+        """
+        cfg = self.config
+        if cfg.coarse_window_motion <= 0.0:
+            return cfg.coarse_window_xy_m, cfg.coarse_window_yaw_rad
+        step = motion if motion is not None else self.registration.last_delta
+        k = cfg.coarse_window_motion
+        return (min(k * math.hypot(step[0], step[1]) + cfg.coarse_window_margin_xy_m,
+                    cfg.coarse_window_xy_m),
+                min(k * abs(step[2]) + cfg.coarse_window_margin_yaw_rad,
+                    cfg.coarse_window_yaw_rad))
+
+    def _rank_by_keyframes(self, near, pred, field, found, win_xy, win_yaw):
         """Search the scan against the last keyframes too; rank all candidates by both fits.
 
         A close call against the local map (a corridor's repeated walls, a first look into
@@ -482,8 +523,8 @@ class Slam:
             return None
         self.s2s_searches += 1
         kf_field = LikelihoodField(ref, 0.05, 0.08, margin_m=cfg.coarse_window_xy_m + 0.5)
-        kf = match(kf_field, near, pred, cfg.coarse_window_xy_m, cfg.coarse_window_yaw_rad,
-                   max_points=120, alternative_m=cfg.coarse_alternative_m)
+        kf = match(kf_field, near, pred, win_xy, win_yaw, max_points=120,
+                   alternative_m=cfg.coarse_alternative_m)
         cands = [p for p in (found.pose, found.alternative, kf.pose, kf.alternative)
                  if p is not None]
         tree = cKDTree(ref)
