@@ -227,3 +227,41 @@ def test_matches_on_real_scans_equal_the_numpy_scores(csail, monkeypatch):
     want = [repr(correlative.match(field, body, guess, **kw)) for body, guess, kw in cases]
     assert found == want
     assert len({f.split('score=')[1][:6] for f in found}) > 5      # varied, real matches
+
+
+def test_fields_built_on_an_arena_equal_fresh_ones(csail):
+    local_map, scans = csail
+    arena = correlative.FieldArena()
+    rng = np.random.default_rng(8)
+    for n, (ranges, angles, pose) in enumerate(scans[::10]):
+        r = 12.3 - 4.0 * (n % 3)                 # larger and smaller fields in turn
+        box = ((pose[0] - r, pose[1] - r), (pose[0] + r, pose[1] + r))
+        fresh = correlative.LikelihoodField(local_map, 0.05, 0.08, margin_m=1.8, bounds=box)
+        reused = correlative.LikelihoodField(local_map, 0.05, 0.08, margin_m=1.8, bounds=box,
+                                             arena=arena)
+        assert np.array_equal(reused.fine, fresh.fine)
+        assert np.array_equal(reused.coarse, fresh.coarse)
+        for a, b in zip(reused.padded(0, 2)[1], fresh.padded(0, 2)[1]):
+            assert np.array_equal(a, b)
+        ok = np.isfinite(ranges) & (ranges < 10.0)
+        body = np.column_stack((ranges[ok] * np.cos(angles[ok]), ranges[ok] * np.sin(angles[ok])))
+        guess = tuple(np.asarray(pose) + rng.normal(0.0, (0.2, 0.2, 0.05)))
+        assert repr(correlative.match(reused, body, guess, 1.3, 0.7, alternative_m=0.4)) \
+            == repr(correlative.match(fresh, body, guess, 1.3, 0.7, alternative_m=0.4))
+    assert len(arena._buffers) == 4                # fine, coarse and two bound levels
+
+
+def test_scans_alone_poses_are_the_same_without_the_arena(monkeypatch):
+    from aslam_slam.core import slam as slam_module
+    from aslam_slam.datasets import carmen
+    from aslam_testing import SHARED
+    rec = carmen.read(SHARED / 'data' / 'logs' / 'mit-csail.clf')
+    scans = rec.scans[50:130]
+
+    def poses():
+        slam = Slam(SlamConfig(use_odometry=False))
+        return [slam.process_scan(s.stamp_s, s.ranges_m, s.angles_rad, rec.laser_mount).pose
+                for s in scans]
+    with_arena = poses()
+    monkeypatch.setattr(slam_module, 'FieldArena', lambda: None)
+    assert poses() == with_arena

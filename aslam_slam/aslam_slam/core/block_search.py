@@ -31,7 +31,7 @@ def grow_box(box, below, above, shape):
             (max(x0 - below, 0), min(x1 + above, shape[1])))
 
 
-def bound_levels(coarse, block, levels, fill, support=None):
+def bound_levels(coarse, block, levels, fill, support=None, zeros=None):
     """Return [coarse, B1, …]: B_l[c] = max of B_(l−1) at c + block·2^(l−1)·(0|1, 0|1).
 
     B_l bounds the fine score of every translation in a square of block·2^l fine cells, so
@@ -41,6 +41,7 @@ def bound_levels(coarse, block, levels, fill, support=None):
     cells if the caller knows it (else they are looked for). Each level is one compiled
     pass (_bound_level) over the crop: the maxima bound_levels_reference takes with numpy
     (the same floats: a maximum is exact), without its four temporaries per level.
+    zeros(shape, slot), if given, makes the zeroed level arrays (fill 0 only; a FieldArena's).
     """
     out = [coarse]
     if levels == 0:
@@ -59,8 +60,12 @@ def bound_levels(coarse, block, levels, fill, support=None):
         cur = np.empty_like(prev)         # contiguous: a strided view is ~5× slower to read
         _bound_level(prev, block << (level - 1), fill32, cur)
         # (zeros: untouched pages stay unwritten, most of a field is its margin)
-        full = np.zeros((h, w), coarse.dtype) if fill == 0.0 \
-            else np.full((h, w), fill, coarse.dtype)
+        if fill != 0.0:
+            full = np.full((h, w), fill, coarse.dtype)
+        elif zeros is None or coarse.dtype != np.float32:
+            full = np.zeros((h, w), coarse.dtype)
+        else:
+            full = zeros((h, w), f'bound {level}')
         full[y0:y1, x0:x1] = cur
         out.append(full)
         prev = cur

@@ -99,7 +99,32 @@ def _scratch(size, name='hits'):
     return buf
 
 
-def _hit_field(iy, ix, h, w, weights):
+class FieldArena:
+    """Reusable zeroed arrays for fields built one after another, each valid until the next.
+
+    A fresh field's arrays cost a page fault per 4 KiB on first touch: MIT CSAIL's coarse
+    search builds a fine field, its block-max level and two bound levels of ~0.7 MB every
+    scan. Handing the same memory out again costs a memset instead (the field and match
+    together ~1.4 ms less per scan, the same floats). Only for a field dropped before the
+    next is built on the arena (Slam's per-scan coarse search), not for kept ones.
+    """
+
+    def __init__(self):
+        self._buffers = {}
+
+    def zeros(self, shape, slot):
+        """Return a zeroed float32 array of shape, the memory of slot's previous one."""
+        n = int(shape[0]) * int(shape[1])
+        buf = self._buffers.get(slot)
+        if buf is None or len(buf) < n:
+            buf = self._buffers[slot] = np.zeros(n + n // 4, np.float32)   # room to grow
+            return buf[:n].reshape(shape)
+        out = buf[:n].reshape(shape)
+        out.fill(0.0)
+        return out
+
+
+def _hit_field(iy, ix, h, w, weights, arena=None):
     """Return the (h, w) gaussian_dilation(hits, binary=True) of hit cells (iy, ix).
 
     Two kernels give the same floats: a sparse one writing each distinct hit's
@@ -110,7 +135,7 @@ def _hit_field(iy, ix, h, w, weights):
     """
     # numpy's zeros (calloc): pages the field never writes stay the shared zero page, as
     # before; the kernel's own zeros would write them all (measured ~15 % slower matches)
-    out = np.zeros((h, w), np.float32)
+    out = np.zeros((h, w), np.float32) if arena is None else arena.zeros((h, w), 'fine')
     reach = len(weights)
     if len(iy) * (2 * reach + 1) < h * w:
         _hit_field_scatter(iy, ix, h, w, weights, _scratch(h * w)[1], out)
@@ -232,8 +257,14 @@ class LikelihoodField:
     """A smoothed occupancy likelihood of reference points, plus a block-max coarse level."""
 
     def __init__(self, points_xy, resolution_m=0.05, sigma_m=0.08, margin_m=2.0, block=4,
-                 bounds=None):
+                 bounds=None, arena=None):
+        """Build the field of points_xy (map frame; only those inside bounds, if given).
+
+        arena: a FieldArena whose memory the field's arrays reuse (valid until the next
+        field built on it).
+        """
         pts = np.asarray(points_xy, dtype=float).reshape(-1, 2)
+        self._arena = arena
         if bounds is not None:
             (x0, y0), (x1, y1) = bounds
             keep = (pts[:, 0] >= x0) & (pts[:, 0] <= x1) & (pts[:, 1] >= y0) & (pts[:, 1] <= y1)
@@ -261,7 +292,8 @@ class LikelihoodField:
         # = gaussian_dilation(hits, sigma_cells, support=box, binary=True) of the hit image
         # (hits[iy, ix] = 1), built from the hits in one compiled kernel (the same floats)
         self.fine = _hit_field(np.ascontiguousarray(ij[:, 1]), np.ascontiguousarray(ij[:, 0]),
-                               int(shape[1]), int(shape[0]), _weights(sigma_cells, reach))
+                               int(shape[1]), int(shape[0]), _weights(sigma_cells, reach),
+                               arena)
         self._fine_support = grow_box(box, reach, reach, self.fine.shape)   # 0 outside
         self._build_coarse()
 
@@ -282,7 +314,8 @@ class LikelihoodField:
         # it is 0 wherever that block of fine is, so only the crop around fine's nonzero
         # cells (k − 1 more towards lower indices) is computed.
         k = self.block
-        self.coarse = np.zeros(self.fine.shape, np.float32)
+        self.coarse = np.zeros(self.fine.shape, np.float32) if self._arena is None \
+            else self._arena.zeros(self.fine.shape, 'coarse')
         self._padded = {}
         box = nonzero_box(self.fine, k - 1, 0) if self._fine_support is None \
             else grow_box(self._fine_support, k - 1, 0, self.fine.shape)
@@ -331,7 +364,9 @@ class LikelihoodField:
             if self.outside_value == 0.0:
                 (y0, y1), (x0, x1) = self._coarse_support
                 support = ((y0 + reach, y1 + reach), (x0 + reach, x1 + reach))
-            bounds = bound_levels(coarse, self.block, levels, self.outside_value, support)
+            zeros = None if self._arena is None or reach else self._arena.zeros
+            bounds = bound_levels(coarse, self.block, levels, self.outside_value, support,
+                                  zeros)
             self._padded = {key: (fine.ravel(), [b.ravel() for b in bounds])}
         return self._padded[key]
 

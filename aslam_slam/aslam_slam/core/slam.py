@@ -21,7 +21,7 @@ from scipy.spatial import cKDTree
 
 from aslam_common import se2
 from aslam_common.params import check_fields, param, require
-from aslam_slam.core.correlative import LikelihoodField, icp_inliers, match
+from aslam_slam.core.correlative import FieldArena, LikelihoodField, icp_inliers, match
 from aslam_slam.core.global_pass import (
     GlobalPassConfig,
     blend_broken_intervals,
@@ -187,6 +187,7 @@ class Slam:
         self._pending_ambiguity = []          # (m, base-frame unit direction) since keyframe
         self._ambiguity_since_closure_m = 0.0
         self._loop_cache = FieldCache()
+        self._coarse_arena = FieldArena()     # the coarse search's field memory, per scan
         self._travel_at_closure = 0.0
         self.scans_processed = 0
         self.ambiguous_matches = 0            # scans-alone matches with a close runner-up
@@ -453,7 +454,8 @@ class Slam:
         field = LikelihoodField(
             self.registration.local_map_points(), 0.05, 0.08,
             margin_m=cfg.coarse_window_xy_m + 0.5,
-            bounds=((pred[0] - reach, pred[1] - reach), (pred[0] + reach, pred[1] + reach)))
+            bounds=((pred[0] - reach, pred[1] - reach), (pred[0] + reach, pred[1] + reach)),
+            arena=self._coarse_arena)
         win_xy, win_yaw = self._coarse_windows(motion)
         found = match(field, near, pred, win_xy, win_yaw, max_points=120,
                       alternative_m=cfg.coarse_alternative_m)
