@@ -503,7 +503,7 @@ class Slam:
                 min(k * abs(step[2]) + cfg.coarse_window_margin_yaw_rad,
                     cfg.coarse_window_yaw_rad))
 
-    def _rank_by_keyframes(self, near, pred, field, found, win_xy, win_yaw):
+    def _rank_by_keyframes(self, near, pred, field, found, win_xy=None, win_yaw=None):
         """Search the scan against the last keyframes too; rank all candidates by both fits.
 
         A close call against the local map (a corridor's repeated walls, a first look into
@@ -514,9 +514,12 @@ class Slam:
         overturned only by more than s2s_margin (smaller margins were measured chaotic on
         Intel: one early wrong swap and the run diverges). Returns ((best, score),
         (runner-up at least coarse_alternative_m away or None, score)) on a 0..1 scale,
-        or None without keyframe points.
+        or None without keyframe points. win_xy, win_yaw: the search's half-windows (default
+        the full coarse windows).
         """
         cfg = self.config
+        win_xy = cfg.coarse_window_xy_m if win_xy is None else win_xy
+        win_yaw = cfg.coarse_window_yaw_rad if win_yaw is None else win_yaw
         n = len(self._kf_points)
         ref = np.concatenate([se2.transform_points(tuple(self._kf_map_poses[k]),
                                                    self._kf_points[k])
