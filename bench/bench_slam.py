@@ -22,17 +22,14 @@ Intel with drifted odometry (seed 1), which give the real-time factors, run one 
   RMS error; baselines wheel odometry alone and plain KISS-ICP.
 - Per-scan times on 720-beam sim scans (registration, grid update) and the Intel real-time
   factors of the per-scan part (what the node runs).
-``--baseline-ref REF`` runs, instead of the table, the speed comparison: MIT CSAIL and exp1 (scans
-alone, raw odometry) and Intel (drifted odometry, seed 1) with this code and with aslam_slam as of
-git REF, side by side (bench/results/bench_slam_speed.json). ``--gaps`` adds the 9-setting
-robustness rows: Intel scans alone at coarse_ambiguity_gap
-0.02, 0.025, …, 0.06, before and after the pass, with the front end's worst heading error after
-scan 760 (the once-visited centre). ``--thresholds`` adds MIT CSAIL at KISS-ICP initial
-thresholds 0.9 … 1.2 m. ``--raw FILE`` keeps every job's figures; ``--replay FILE`` prints
-the table from them without running.
+The per-scan speed against another commit's aslam_slam, side by side: bench/bench_slam_speed.py
+(``--baseline-ref REF``). ``--gaps`` adds the 9-setting robustness rows: Intel scans alone at
+coarse_ambiguity_gap 0.02, 0.025, …, 0.06, before and after the pass, with the front end's
+worst heading error after scan 760 (the once-visited centre). ``--thresholds`` adds MIT CSAIL
+at KISS-ICP initial thresholds 0.9 … 1.2 m. ``--raw FILE`` keeps every job's figures;
+``--replay FILE`` prints the table from them without running.
 
     python bench/bench_slam.py [--gaps] [--thresholds]
-    python bench/bench_slam.py --baseline-ref main
 """
 
 import argparse
@@ -285,14 +282,8 @@ def main(argv=None):
                    help="also write every job's figures to this JSON file")
     p.add_argument('--replay', type=pathlib.Path,
                    help='print the table from a --raw file instead of running')
-    p.add_argument('--baseline-ref', metavar='REF',
-                   help='instead of the table: the speed comparison, every log and input of '
-                        'SPEED_JOBS with this code and with aslam_slam as of git REF (e.g. main), '
-                        'side by side in the same run (bench/results/bench_slam_speed.json)')
     args, _ = p.parse_known_args(argv)
     t0 = time.perf_counter()
-    if args.baseline_ref is not None:
-        return speed_comparison(args.baseline_ref, t0)
     if args.replay is not None:
         return report(json.loads(args.replay.read_text()), args, t0, os.getloadavg())
     load0 = os.getloadavg()
@@ -318,111 +309,6 @@ def main(argv=None):
     if args.raw is not None:
         args.raw.write_text(json.dumps(results, default=_jsonable))
     return report(json.loads(json.dumps(results, default=_jsonable)), args, t0, load0)
-
-
-# the speed comparison (--baseline-ref): per-scan work on the dense log (MIT CSAIL) and the rest
-SPEED_JOBS = (('csail', 'odom'), ('csail', 'scans'), ('exp1', 'odom'), ('exp1', 'scans'),
-              ('intel', 'drift', 1))
-
-
-def _ref_package(ref):
-    """Return a directory holding aslam_slam as of git ref (extracted once per commit).
-
-    Kept under the system's temp directory by commit, so its numba cache survives between
-    runs. Exit code 2 and one line if ref is not a commit of this repository.
-    """
-    import subprocess
-    import tempfile
-    done = subprocess.run(['git', '-C', str(ROOT), 'rev-parse', '--verify', f'{ref}^{{commit}}'],
-                          capture_output=True, text=True)
-    if done.returncode:
-        print(f'bench_slam: --baseline-ref: {ref!r} is not a commit here', file=sys.stderr)
-        raise SystemExit(2)
-    sha = done.stdout.strip()
-    top = pathlib.Path(tempfile.gettempdir()) / f'aslam-bench-ref-{sha[:12]}'
-    if not (top / 'aslam_slam' / 'aslam_slam' / '__init__.py').exists():
-        top.mkdir(parents=True, exist_ok=True)
-        archive = subprocess.run(['git', '-C', str(ROOT), 'archive', sha, 'aslam_slam/aslam_slam'],
-                                 capture_output=True, check=True).stdout
-        subprocess.run(['tar', '-x', '-C', str(top)], input=archive, check=True)
-    return sha, top / 'aslam_slam'
-
-
-def _use_package(path):
-    """Pool initializer: import aslam_slam from path (None: this checkout's)."""
-    if path is not None:
-        sys.path.insert(0, path)
-
-
-def job_warm(_):
-    """Compile (or load) the numba kernels of whichever aslam_slam this process imports."""
-    from aslam_slam import pipeline
-    for log in ('csail', 'exp1'):
-        rec = _read(log).subset(0, 120)
-        for mode in ('odom', 'scans'):
-            pipeline.run(rec, _config(log, mode), use_odometry=mode == 'odom', finalize=True)
-    import aslam_slam
-    return 'warm', {'package': str(pathlib.Path(aslam_slam.__file__).parent)}
-
-
-def speed_comparison(ref, t0):
-    """Run SPEED_JOBS with this code and with ref's aslam_slam, side by side; print, write.
-
-    Two single-worker pools, one per code, take the jobs in the same order at the same
-    time, so both see the same machine load. Per-scan CPU time (the scan's thread time) is
-    the figure to compare on a shared machine; wall time is beside it.
-    """
-    sha, package = _ref_package(ref)
-    ctx = multiprocessing.get_context('spawn')
-    load0 = os.getloadavg()
-    out = {}
-    pools = {side: cf.ProcessPoolExecutor(1, mp_context=ctx, max_tasks_per_child=1,
-                                          initializer=_use_package, initargs=(path,))
-             for side, path in (('new', None), ('ref', str(package)))}
-    try:
-        for pool in pools.values():
-            pool.submit(job_warm, None).result()
-        for spec in SPEED_JOBS:
-            futures = {side: pool.submit(job_log, *spec) for side, pool in pools.items()}
-            for side, f in futures.items():
-                key, value = f.result()
-                out.setdefault(key, {})[side] = value
-            print(f'{key} done, {time.perf_counter() - t0:.0f} s', file=sys.stderr, flush=True)
-    finally:
-        for pool in pools.values():
-            pool.shutdown()
-    head = ('case', 'input', 'metric', 'this code', f'{ref} ({sha[:8]})',
-            'CPU ms/scan median', 'CPU ms/scan p90', 'wall ms/scan median', 'loop closures')
-    rows = []
-    for v in out.values():
-        new, old = v['new'], v['ref']
-        metric = 'ATE RMSE m' if new['log'] == 'intel' else 'revisit median m'
-        if new.get('pass_ran'):
-            metric += ', after the global pass'
-
-        def pair(k, new=new, old=old):
-            return f'{new[k]:.2f} vs {old[k]:.2f}'
-        what = INPUTS[new['mode']] + (f', seed {new["seed"]}' if new['seed'] is not None else '')
-        rows.append((LOG_NAMES[new['log']], what, metric, f'{new["value"]:.4f}',
-                     f'{old["value"]:.4f}', pair('cpu_median'), pair('cpu_p90'),
-                     pair('ms_median'), f'{new["loops"]} vs {old["loops"]}'))
-    table = [head] + rows
-    widths = [max(len(str(row[k])) for row in table) for k in range(len(head))]
-    for n, row in enumerate(table):
-        print(' | '.join(str(c).ljust(w) for c, w in zip(row, widths)))
-        if n == 0:
-            print('-+-'.join('-' * w for w in widths))
-    from results import write as write_results
-    write_results('bench_slam_speed', [dict(zip(head, row)) for row in rows],
-                  baseline={'what': f'aslam_slam as of {ref} ({sha}), same jobs, same run'},
-                  notes='Per-scan work (all of it: the stages Slam.process_scan times) per log '
-                        'and input, this code vs the baseline ref, each pair run at the same '
-                        'time in two single-worker pools; cells "this vs ref". CPU: the '
-                        "scan's thread time (robust on a shared machine); the global pass "
-                        '(scans alone) is not in the per-scan figures.')
-    print(f'\nbench wall time {time.perf_counter() - t0:.0f} s; load average {load0[0]:.1f} at '
-          f'start, {os.getloadavg()[0]:.1f} at the end')
-    return 0
 
 
 def _jsonable(v):
