@@ -22,11 +22,12 @@ Intel with drifted odometry (seed 1), which give the real-time factors, run one 
   RMS error; baselines wheel odometry alone and plain KISS-ICP.
 - Per-scan times on 720-beam sim scans (registration, grid update) and the Intel real-time
   factors of the per-scan part (what the node runs).
-``--gaps`` adds the 9-setting robustness rows: Intel scans alone at coarse_ambiguity_gap
-0.02, 0.025, …, 0.06, before and after the pass, with the front end's worst heading error after
-scan 760 (the once-visited centre). ``--thresholds`` adds MIT CSAIL at KISS-ICP initial
-thresholds 0.9 … 1.2 m. ``--raw FILE`` keeps every job's figures; ``--replay FILE`` prints
-the table from them without running.
+The per-scan speed against another commit's aslam_slam, side by side: bench/bench_slam_speed.py
+(``--baseline-ref REF``). ``--gaps`` adds the 9-setting robustness rows: Intel scans alone at
+coarse_ambiguity_gap 0.02, 0.025, …, 0.06, before and after the pass, with the front end's
+worst heading error after scan 760 (the once-visited centre). ``--thresholds`` adds MIT CSAIL
+at KISS-ICP initial thresholds 0.9 … 1.2 m. ``--raw FILE`` keeps every job's figures;
+``--replay FILE`` prints the table from them without running.
 
     python bench/bench_slam.py [--gaps] [--thresholds]
 """

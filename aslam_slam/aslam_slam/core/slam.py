@@ -21,7 +21,7 @@ from scipy.spatial import cKDTree
 
 from aslam_common import se2
 from aslam_common.params import check_fields, param, require
-from aslam_slam.core.correlative import LikelihoodField, icp_inliers, match
+from aslam_slam.core.correlative import FieldArena, LikelihoodField, icp_inliers, match
 from aslam_slam.core.global_pass import (
     GlobalPassConfig,
     blend_broken_intervals,
@@ -72,6 +72,9 @@ class SlamConfig:
     coarse_window_xy_m: float = 1.3
     coarse_window_yaw_rad: float = 0.7
     coarse_max_range_m: float = 10.0
+    coarse_window_motion: float = 0.0         # > 0: windows this × the last registered step
+    coarse_window_margin_xy_m: float = 0.25   # ... + these (at most the windows above; a
+    coarse_window_margin_yaw_rad: float = 0.25  # ... best on its border: the full windows)
     coarse_ambiguity_gap: float = 0.04        # runner-up this close in score: ambiguous match
     coarse_alternative_m: float = 0.4         # ... if at least this far from the winner
     s2s_keyframes: int = 1                    # scans alone, close or weak local-map match: ...
@@ -105,6 +108,9 @@ class SlamConfig:
             'coarse_window_xy_m': self.coarse_window_xy_m > 0.0,
             'coarse_window_yaw_rad': self.coarse_window_yaw_rad > 0.0,
             'coarse_max_range_m': self.coarse_max_range_m > 0.0,
+            'coarse_window_motion': self.coarse_window_motion >= 0.0,
+            'coarse_window_margin_xy_m': self.coarse_window_margin_xy_m > 0.0,
+            'coarse_window_margin_yaw_rad': self.coarse_window_margin_yaw_rad > 0.0,
             'coarse_ambiguity_gap': self.coarse_ambiguity_gap >= 0.0,
             'coarse_alternative_m': self.coarse_alternative_m >= 0.0,
             's2s_keyframes': self.s2s_keyframes >= 0,
@@ -147,6 +153,13 @@ class ScanResult:
     reasons: tuple = ()           # what this scan's checks raised
 
 
+def _on_border(pose, centre, win_xy, win_yaw):
+    """Return True if pose lies in the outer block (0.2 m) or 0.05 rad of match's window."""
+    reach = math.ceil(win_xy / 0.2) * 0.2         # match covers whole blocks of 4 × 0.05 m
+    return (max(abs(pose[0] - centre[0]), abs(pose[1] - centre[1])) >= reach - 0.2
+            or abs(se2.wrap_angle(pose[2] - centre[2])) >= win_yaw - 0.05)
+
+
 class Slam:
     """One robot's SLAM state: registration, keyframes, pose graph, grid."""
 
@@ -180,11 +193,13 @@ class Slam:
         self._pending_ambiguity = []          # (m, base-frame unit direction) since keyframe
         self._ambiguity_since_closure_m = 0.0
         self._loop_cache = FieldCache()
+        self._coarse_arena = FieldArena()     # the coarse search's field memory, per scan
         self._travel_at_closure = 0.0
         self.scans_processed = 0
         self.ambiguous_matches = 0            # scans-alone matches with a close runner-up
         self.s2s_searches = 0                 # ... also searched against the last keyframes
         self.s2s_swaps = 0                    # ... where that changed the guess
+        self.coarse_widened = 0               # coarse searches redone with the full windows
         self.local_map_rebuilds = 0
         self.rest_keyframes = 0               # keyframes taken where the robot came to rest
         self.loop_closures = 0
@@ -514,9 +529,17 @@ class Slam:
         field = LikelihoodField(
             self.registration.local_map_points(), 0.05, 0.08,
             margin_m=cfg.coarse_window_xy_m + 0.5,
-            bounds=((pred[0] - reach, pred[1] - reach), (pred[0] + reach, pred[1] + reach)))
-        found = match(field, near, pred, cfg.coarse_window_xy_m, cfg.coarse_window_yaw_rad,
-                      max_points=120, alternative_m=cfg.coarse_alternative_m)
+            bounds=((pred[0] - reach, pred[1] - reach), (pred[0] + reach, pred[1] + reach)),
+            arena=self._coarse_arena)
+        win_xy, win_yaw = self._coarse_windows(motion)
+        found = match(field, near, pred, win_xy, win_yaw, max_points=120,
+                      alternative_m=cfg.coarse_alternative_m)
+        if (win_xy, win_yaw) != (cfg.coarse_window_xy_m, cfg.coarse_window_yaw_rad) \
+                and (found.score <= 0.2 or _on_border(found.pose, pred, win_xy, win_yaw)):
+            self.coarse_widened += 1       # the motion may have been larger: search it all
+            win_xy, win_yaw = cfg.coarse_window_xy_m, cfg.coarse_window_yaw_rad
+            found = match(field, near, pred, win_xy, win_yaw, max_points=120,
+                          alternative_m=cfg.coarse_alternative_m)
         if found.score <= 0.2:
             return None, None
         best, best_score = found.pose, found.score
@@ -524,7 +547,7 @@ class Slam:
         close = alt is not None and best_score - alt_score < cfg.s2s_gate_gap
         if motion is None and cfg.s2s_keyframes > 0 and self._kf_points \
                 and (close or best_score < cfg.s2s_gate_score):
-            ranked = self._rank_by_keyframes(near, pred, field, found)
+            ranked = self._rank_by_keyframes(near, pred, field, found, win_xy, win_yaw)
             if ranked is not None:
                 (best, best_score), (alt, alt_score) = ranked
         if alt is None or best_score - alt_score >= cfg.coarse_ambiguity_gap:
@@ -535,7 +558,27 @@ class Slam:
         dist = math.hypot(d[0], d[1])
         return best, (dist, (d[0] / dist, d[1] / dist))
 
-    def _rank_by_keyframes(self, near, pred, field, found):
+    def _coarse_windows(self, motion):
+        """Return the coarse search's (xy, yaw) half-windows for this scan.
+
+        Scans alone, the window is centred on no motion, so it has to hold the whole step
+        since the previous scan: coarse_window_motion × the last registered step plus the
+        margins, at most coarse_window_xy_m / coarse_window_yaw_rad (MIT CSAIL's scans are
+        0.2 m and 0.04 rad apart (median), a 0.55 m / 0.31 rad window instead of 1.3 m /
+        0.7 rad: ~10 times fewer poses; Intel's ~1 m apart keep the full windows). With
+        odometry (coarse_search 'always') the step is the odometry's.
+        """
+        cfg = self.config
+        if cfg.coarse_window_motion <= 0.0:
+            return cfg.coarse_window_xy_m, cfg.coarse_window_yaw_rad
+        step = motion if motion is not None else self.registration.last_delta
+        k = cfg.coarse_window_motion
+        return (min(k * math.hypot(step[0], step[1]) + cfg.coarse_window_margin_xy_m,
+                    cfg.coarse_window_xy_m),
+                min(k * abs(step[2]) + cfg.coarse_window_margin_yaw_rad,
+                    cfg.coarse_window_yaw_rad))
+
+    def _rank_by_keyframes(self, near, pred, field, found, win_xy=None, win_yaw=None):
         """Search the scan against the last keyframes too; rank all candidates by both fits.
 
         A close call against the local map (a corridor's repeated walls, a first look into
@@ -546,9 +589,12 @@ class Slam:
         overturned only by more than s2s_margin (smaller margins were measured chaotic on
         Intel: one early wrong swap and the run diverges). Returns ((best, score),
         (runner-up at least coarse_alternative_m away or None, score)) on a 0..1 scale,
-        or None without keyframe points.
+        or None without keyframe points. win_xy, win_yaw: the search's half-windows (default
+        the full coarse windows).
         """
         cfg = self.config
+        win_xy = cfg.coarse_window_xy_m if win_xy is None else win_xy
+        win_yaw = cfg.coarse_window_yaw_rad if win_yaw is None else win_yaw
         n = len(self._kf_points)
         ref = np.concatenate([se2.transform_points(tuple(self._kf_map_poses[k]),
                                                    self._kf_points[k])
@@ -557,8 +603,8 @@ class Slam:
             return None
         self.s2s_searches += 1
         kf_field = LikelihoodField(ref, 0.05, 0.08, margin_m=cfg.coarse_window_xy_m + 0.5)
-        kf = match(kf_field, near, pred, cfg.coarse_window_xy_m, cfg.coarse_window_yaw_rad,
-                   max_points=120, alternative_m=cfg.coarse_alternative_m)
+        kf = match(kf_field, near, pred, win_xy, win_yaw, max_points=120,
+                   alternative_m=cfg.coarse_alternative_m)
         cands = [p for p in (found.pose, found.alternative, kf.pose, kf.alternative)
                  if p is not None]
         tree = cKDTree(ref)
