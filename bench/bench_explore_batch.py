@@ -107,6 +107,12 @@ def main(argv=None):
     tmp = tempfile.TemporaryDirectory(prefix='bench-batch-base-')
     if args.baseline_ref:
         base_path = archive(args.baseline_ref, tmp.name)
+    # compiled kernels (numba) are built and cached on a tree's first run: not timed
+    warm = {'world': 'small_rooms', 'start': None, 'strategy': args.strategy, 'seed': 0,
+            'max_iterations': 1, 'max_sim_s': 5.0}
+    run_one({**warm, 'out': str(out / 'warm-up')})
+    if base_path:
+        run_one({**warm, 'out': str(out / 'warm-up-baseline')}, base_path)
     rows = []
     for world, name, max_sim in worlds:
         for seed in args.seeds:
