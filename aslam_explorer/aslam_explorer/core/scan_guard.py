@@ -256,31 +256,37 @@ def find_obstruction(path_xy, robot_xy, points, half_width_m, lookahead_m, grid=
     pts = np.asarray(points, float).reshape(-1, 2)
     robot = np.asarray(robot_xy, float)
     reach = max(lookahead_m + half_width_m, near_m) + 1e-6
-    mapped = explained = np.zeros(len(pts), bool)     # by the map alone / taking recent in
+    # The map tests run only on the returns they can change something for (each test is
+    # per return): the free-cell ones (memory of things that moved in) and those in the
+    # corridor. Most scans have neither, and the map test was most of the guard's cost.
     if len(pts) and grid is not None:
         pts = pts[np.hypot(*(pts - robot).T) <= max(reach, MARK_RANGE_M)]
-        mapped = explained = explained_by_map(pts, grid[0], grid[1], grid[2], explained_m)
         if recent is not None:
             # moved in: on a free cell with no wall within twice explained_m (a wall the
             # map holds a cell or two off is no one walking in)
-            clear = ~explained_by_map(pts, grid[0], grid[1], grid[2], 2.0 * explained_m)
-            recent.add(pts[clear & on_free_cells(pts, *grid)], now)
-            explained = mapped & ~recent.contains(pts, now)
+            moved = pts[on_free_cells(pts, *grid)]
+            recent.add(moved[~explained_by_map(moved, grid[0], grid[1], grid[2],
+                                               2.0 * explained_m)], now)
     near = np.hypot(*(pts - robot).T) <= reach if len(pts) else np.zeros(0, bool)
-    pts, explained, mapped = pts[near], explained[near], mapped[near]
+    pts = pts[near]
     if len(pts) < min_returns:
         return None
     line, direction = corridor_path(path_xy, robot, lookahead_m)
     inside, along = in_corridor(pts, line, half_width_m, direction)
     if near_m > 0.0 and direction is not None and recent is not None and grid is not None:
         near = np.hypot(*(pts - line[0]).T)
-        bubble = ((near <= near_m) & ((pts - line[0]) @ direction >= 0.0) & ~inside
-                  & recent.contains(pts, now))
+        bubble = (near <= near_m) & ((pts - line[0]) @ direction >= 0.0) & ~inside
+        bubble[bubble] = recent.contains(pts[bubble], now)
         along = np.where(bubble, near, along)
         inside |= bubble
     if inside.sum() < min_returns:
         return None
+    mapped = np.zeros(len(pts), bool)                 # by the map alone
     if grid is not None:
+        mapped[inside] = explained_by_map(pts[inside], grid[0], grid[1], grid[2], explained_m)
+        explained = mapped.copy()                     # taking recent in
+        if recent is not None:
+            explained[inside] = mapped[inside] & ~recent.contains(pts[inside], now)
         inside &= ~explained
     count = int(inside.sum())
     if count < max(min_returns, 1):
