@@ -16,22 +16,7 @@ from aslam_slam.core.health import (
     Verdict,
 )
 from aslam_slam.core.slam import Slam, SlamConfig
-
-
-def _room_scan(pose, n=360):
-    """Ray-cast a 10 m × 6 m room with a round pillar from pose; return (ranges, angles)."""
-    x, y, yaw = pose
-    a = -math.pi + np.arange(n) * 2 * math.pi / n
-    dx, dy = np.cos(a + yaw), np.sin(a + yaw)
-    with np.errstate(divide='ignore'):
-        tx = np.where(dx > 0, (5.013 - x) / dx, (-5.013 - x) / dx)
-        ty = np.where(dy > 0, (3.021 - y) / dy, (-3.021 - y) / dy)
-    r = np.minimum(np.abs(tx), np.abs(ty))
-    ox, oy = x - 1.0, y - 1.5
-    b = ox * dx + oy * dy
-    disc = b * b - (ox * ox + oy * oy - 0.09)
-    t = -b - np.sqrt(np.maximum(disc, 0.0))
-    return np.where((disc > 0) & (t > 0) & (t < r), t, r).astype(np.float32), a
+from aslam_testing.slam_walls import room_scan
 
 
 def _garbage_scan(rng, n=360):
@@ -60,7 +45,7 @@ def test_garbage_scans_go_lost_keep_the_map_and_recover_with_odometry():
     bad = range(50, 75)                              # 2.5 s of a broken sensor, 0.75 m
 
     def scan_for(k, truth):
-        return _garbage_scan(rng) if k in bad else _room_scan(truth)
+        return _garbage_scan(rng) if k in bad else room_scan(truth)
 
     slam = Slam(SlamConfig(initial_pose=(-3.5, 0.0, 0.0), health=ACTING))
     runs = _drive(slam, scan_for)
@@ -83,7 +68,7 @@ def test_garbage_scans_go_lost_keep_the_map_and_recover_with_odometry():
     assert all(s == OK for s in states[back:])
     truth, res = runs[-1]
     clean = Slam(SlamConfig(initial_pose=(-3.5, 0.0, 0.0)))
-    _, ref = _drive(clean, lambda k, t: _room_scan(t))[-1]
+    _, ref = _drive(clean, lambda k, t: room_scan(t))[-1]
     assert math.hypot(res.pose[0] - ref.pose[0], res.pose[1] - ref.pose[1]) < 0.03
     assert math.hypot(res.pose[0] - truth[0], res.pose[1] - truth[1]) < 0.08
     assert traces[-1] < traces[bad.stop - 1] / 4
@@ -96,7 +81,7 @@ def test_the_map_is_not_updated_while_lost():
     slam = Slam(SlamConfig(initial_pose=(-3.5, 0.0, 0.0), health=ACTING))
 
     def scan_for(k, truth):
-        return _garbage_scan(rng) if k >= 40 else _room_scan(truth)
+        return _garbage_scan(rng) if k >= 40 else room_scan(truth)
 
     results = _drive(slam, scan_for, seconds=8.0)
     lost_at = [r.state for _, r in results].index(LOST)
@@ -107,7 +92,7 @@ def test_the_map_is_not_updated_while_lost():
     # the registration's local map and the grid stay as they were when LOST began
     slam2 = Slam(SlamConfig(initial_pose=(-3.5, 0.0, 0.0), health=ACTING))
     rng2 = np.random.default_rng(5)
-    _drive(slam2, lambda k, t: _garbage_scan(rng2) if k >= 40 else _room_scan(t),
+    _drive(slam2, lambda k, t: _garbage_scan(rng2) if k >= 40 else room_scan(t),
            seconds=0.1 * lost_at)
     assert np.array_equal(slam.grid().logodds, slam2.grid().logodds)
     assert len(slam.registration.local_map_points()) == len(
@@ -124,7 +109,7 @@ def test_a_kidnapped_robot_is_lost_then_relocalised_where_the_scans_are():
         return (truth[0] + 0.2, truth[1] - 1.6, 0.9)
 
     def scan_for(k, truth):
-        return _room_scan(aside(truth) if 50 <= k < 70 else truth)
+        return room_scan(aside(truth) if 50 <= k < 70 else truth)
 
     results = _drive(slam, scan_for)
     states = [r.state for _, r in results]
@@ -147,8 +132,8 @@ def test_by_default_lost_is_reported_and_the_registration_stands():
     bad = range(50, 75)
     report = Slam(SlamConfig(initial_pose=(-3.5, 0.0, 0.0)))
     off = Slam(SlamConfig(initial_pose=(-3.5, 0.0, 0.0), health=HealthConfig(enabled=False)))
-    runs = _drive(report, lambda k, t: _garbage_scan(rng) if k in bad else _room_scan(t))
-    runs_off = _drive(off, lambda k, t: _garbage_scan(rng_off) if k in bad else _room_scan(t))
+    runs = _drive(report, lambda k, t: _garbage_scan(rng) if k in bad else room_scan(t))
+    runs_off = _drive(off, lambda k, t: _garbage_scan(rng_off) if k in bad else room_scan(t))
     assert LOST in [r.state for _, r in runs] and report.health.summary()['lost']
     assert [r.pose for _, r in runs] == [r.pose for _, r in runs_off]
     assert np.array_equal(report.grid().logodds, off.grid().logodds)
@@ -162,14 +147,14 @@ def test_health_off_changes_nothing():
     slam = Slam(SlamConfig(initial_pose=(-3.5, 0.0, 0.0),
                            health=HealthConfig(enabled=False)))
     rng = np.random.default_rng(3)
-    results = _drive(slam, lambda k, t: _garbage_scan(rng) if k >= 50 else _room_scan(t),
+    results = _drive(slam, lambda k, t: _garbage_scan(rng) if k >= 50 else room_scan(t),
                      seconds=6.0)
     assert all(r.state == OK for _, r in results)
     assert slam.health.lost_scans == 0
 
 
 def test_keyframe_view_supports_the_same_scene_and_contradicts_a_shifted_one():
-    ranges, angles = _room_scan((0.0, 0.0, 0.0))
+    ranges, angles = room_scan((0.0, 0.0, 0.0))
     pts = np.column_stack((ranges * np.cos(angles), ranges * np.sin(angles)))
     view = KeyframeView((0.0, 0.0), pts, np.ones(len(pts), bool))
     sup, con = view.test(pts, 0.15, 0.03)
@@ -207,7 +192,7 @@ def test_pipeline_report_says_lost_and_how_many_scans():
     for k in range(90):
         t = 0.1 * k
         truth = (-3.5 + 0.3 * t, 0.0, 0.0)
-        ranges, angles = _garbage_scan(rng) if 40 <= k < 60 else _room_scan(truth)
+        ranges, angles = _garbage_scan(rng) if 40 <= k < 60 else room_scan(truth)
         scans.append(Scan(t, ranges, float(angles[0]), float(angles[1] - angles[0])))
         odom.append(OdometrySample(t, (0.3 * t, 0.0, 0.0), (0.3, 0.0, 0.0)))
     rec = Recording('garbage', scans, odom)

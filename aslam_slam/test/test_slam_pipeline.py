@@ -10,22 +10,7 @@ from aslam_common.params import ParameterError
 from aslam_slam.config import slam_config
 from aslam_slam.core.rest import RestConfig, RestDetector
 from aslam_slam.core.slam import Slam, SlamConfig
-
-
-def _room_scan(pose, n=360):
-    """Ray-cast a 10 m × 6 m room with a pillar from pose; return (ranges, angles)."""
-    x, y, yaw = pose
-    a = -math.pi + np.arange(n) * 2 * math.pi / n
-    dx, dy = np.cos(a + yaw), np.sin(a + yaw)
-    with np.errstate(divide='ignore'):
-        tx = np.where(dx > 0, (5.013 - x) / dx, (-5.013 - x) / dx)
-        ty = np.where(dy > 0, (3.021 - y) / dy, (-3.021 - y) / dy)
-    r = np.minimum(np.abs(tx), np.abs(ty))
-    ox, oy = x - 1.0, y - 1.5
-    b = ox * dx + oy * dy
-    disc = b * b - (ox * ox + oy * oy - 0.09)
-    t = -b - np.sqrt(np.maximum(disc, 0.0))
-    return np.where((disc > 0) & (t > 0) & (t < r), t, r).astype(np.float32), a
+from aslam_testing.slam_walls import room_scan
 
 
 def _drive(slam, start=(-3.0, 0.0, 0.0), speed=0.4, seconds=8.0, odom_hz=2.0, odom=True,
@@ -40,7 +25,7 @@ def _drive(slam, start=(-3.0, 0.0, 0.0), speed=0.4, seconds=8.0, odom_hz=2.0, od
                               (odom_scale * speed, 0.0, 0.0))
             next_odom += 1.0 / odom_hz
         pose = (start[0] + speed * t, start[1], start[2])
-        ranges, angles = _room_scan(pose)
+        ranges, angles = room_scan(pose)
         results.append((pose, slam.process_scan(t + 0.05, ranges, angles)))
     return results
 
@@ -91,7 +76,7 @@ def test_map_to_odom_waits_for_late_odometry_instead_of_assuming_identity():
     # Over LoRa the first /odom may come after the first scans: map→odom must then place the
     # robot at the initial pose, not at the odom origin (the explorer took that as home).
     slam = Slam(SlamConfig(initial_pose=(1.875, 1.275, 0.0)))
-    ranges, angles = _room_scan((1.875, 1.275, 0.0))
+    ranges, angles = room_scan((1.875, 1.275, 0.0))
     first = slam.process_scan(0.0, ranges, angles)
     assert first.map_to_odom is None
     slam.add_odometry(0.3, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
@@ -154,7 +139,7 @@ def _drive_and_stop(config, speed=0.4, drive_s=2.0, stop_s=1.5):
         if k % 10 == 5:                               # samples at 0.5, 1.5, 2.5 ... s
             moving = t < drive_s
             slam.add_odometry(t, (x + 3.0, 0.0, 0.0), (speed if moving else 0.0, 0.0, 0.0))
-        ranges, angles = _room_scan((x, 0.0, 0.0))
+        ranges, angles = room_scan((x, 0.0, 0.0))
         results.append((t, slam.process_scan(t + 0.05, ranges, angles)))
     return slam, results
 
@@ -194,7 +179,7 @@ def test_map_to_odom_after_a_stop_is_not_off_by_the_odometry_extrapolation():
         if k % 10 == 5:
             moving = t < 2.0
             slam.add_odometry(t, (x + 3.0, 0.0, 0.0), (0.4 if moving else 0.0, 0.0, 0.0))
-        ranges, angles = _room_scan((x, 0.0, 0.0))
+        ranges, angles = room_scan((x, 0.0, 0.0))
         result = slam.process_scan(t + 0.05, ranges, angles)
         latest = slam.odometry.latest_stamp
         if result.map_to_odom is None or latest is None:
