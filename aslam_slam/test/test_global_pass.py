@@ -196,7 +196,8 @@ def test_keyframes_the_first_optimisation_moved_far_are_searched_again_around_it
     assert _errors(again.poses, true).max() < 0.7 * _errors(once.poses, true).max()
 
 
-def test_finalize_runs_for_scans_alone_only_and_validates_its_settings():
+@pytest.mark.parametrize('alone_only', (False, True))
+def test_finalize_runs_with_odometry_unless_told_and_validates_its_settings(alone_only):
     with pytest.raises(ValueError, match='every'):
         Slam(SlamConfig(global_pass=GlobalPassConfig(every=0)))
     with pytest.raises(ValueError, match='phi_schedule'):
@@ -208,7 +209,8 @@ def test_finalize_runs_for_scans_alone_only_and_validates_its_settings():
     a = np.linspace(-math.pi, math.pi, 360, endpoint=False)
     c, s = np.cos(a), np.sin(a)
     for use_odom in (True, False):
-        slam = Slam(SlamConfig(use_odometry=use_odom))
+        slam = Slam(SlamConfig(use_odometry=use_odom,
+                               global_pass=GlobalPassConfig(scans_alone_only=alone_only)))
         for k in range(6):
             x = 0.6 * k - 1.5                   # along a 10 × 6 m room, walls at ±5, ±3
             with np.errstate(divide='ignore'):
@@ -218,8 +220,8 @@ def test_finalize_runs_for_scans_alone_only_and_validates_its_settings():
             slam.process_scan(0.5 * k, ranges, a)
         assert slam.keyframes >= 2
         stats = slam.finalize()
-        assert (stats is None) == use_odom
-        if not use_odom:
+        assert (stats is None) == (use_odom and alone_only)
+        if stats is not None:
             assert stats['wide_closures'] == 0 and stats['seconds'] >= 0.0
             assert stats['isolated'] == []
 

@@ -23,6 +23,7 @@ and the 7-stage optimisation.
 """
 
 from collections import OrderedDict
+import dataclasses
 from dataclasses import dataclass
 import math
 
@@ -44,7 +45,7 @@ class GlobalPassConfig:
     """Settings of the global pass (run by Slam.finalize)."""
 
     enabled: bool = True
-    scans_alone_only: bool = True      # skip when most scans had an odometry prior
+    scans_alone_only: bool = False     # True: skip when most scans had an odometry prior
     every: int = 3                     # search from every n-th keyframe
     search_radius_m: float = 10.0      # candidates this close in the run's estimate ...
     window_xy_m: float = 7.0           # ... searched this far around it (first round)
@@ -71,6 +72,9 @@ class GlobalPassConfig:
     sigma_xy_m: float = 0.05           # information of a found closure
     sigma_yaw_rad: float = 0.02
     phi_schedule: tuple = (1e4, 1e3, 1e2, 1e1, 1.0, 0.3, 0.1)   # DCS Φ, loosest first
+    # ... when most scans had an odometry prior: the sequential edges are then sound, and
+    # below Φ = 1 (DCS's usual value) the kernel voted down true closures with them
+    odometry_phi_schedule: tuple = (1e4, 1e3, 1e2, 1e1, 1.0)
     broken_xy_m: float = 0.3           # a sequential edge the pass moved this far (or ...
     broken_yaw_rad: float = 0.1        # ... turned this far) is broken: re-place its scans
     broken_scans: str = 'interpolate'  # ... in time between its keyframes, or 'blend'
@@ -100,6 +104,8 @@ class GlobalPassConfig:
             'sigma_xy_m': self.sigma_xy_m > 0.0,
             'sigma_yaw_rad': self.sigma_yaw_rad > 0.0,
             'phi_schedule': len(self.phi_schedule) > 0 and all(p > 0 for p in self.phi_schedule),
+            'odometry_phi_schedule': len(self.odometry_phi_schedule) > 0
+            and all(p > 0 for p in self.odometry_phi_schedule),
             'iterations': self.iterations >= 1,
             'broken_xy_m': self.broken_xy_m > 0.0,
             'broken_yaw_rad': self.broken_yaw_rad > 0.0,
@@ -114,6 +120,12 @@ class GlobalPassConfig:
     @property
     def information(self):
         return information_matrix(self.sigma_xy_m, self.sigma_yaw_rad)
+
+    def for_run(self, with_odometry):
+        """Return the settings for a run with (most scans had) an odometry prior or without."""
+        if not with_odometry:
+            return self
+        return dataclasses.replace(self, phi_schedule=self.odometry_phi_schedule)
 
 
 @dataclass(frozen=True)

@@ -46,6 +46,8 @@ class LoopClosureConfig:
     attempt_every: int = 1             # try closures on every n-th keyframe
     sigma_xy_m: float = 0.05           # information of an accepted loop edge
     sigma_yaw_rad: float = 0.02
+    ambiguity_m: float = 0.0           # > 0: refuse a closure whose correlative runner-up at
+    ambiguity_gap: float = 0.04        # least this far off scores within this gap (aliasing)
 
     def validate(self):
         """Raise ValueError (ParameterError for a parameter) naming the bad settings."""
@@ -60,6 +62,8 @@ class LoopClosureConfig:
             'field_sigma_m': self.field_sigma_m > 0.0,
             'attempt_every': self.attempt_every >= 1,
             'max_candidates': self.max_candidates >= 1,
+            'ambiguity_m': self.ambiguity_m >= 0.0,
+            'ambiguity_gap': self.ambiguity_gap >= 0.0,
         }
         bad = [k for k, ok in checks.items() if not ok]
         if bad:
@@ -205,9 +209,13 @@ def verify(submap, field, scan_points, guess, window_xy_m, window_yaw_rad, confi
         return None, 0.0, 0.0
     # every block scored and sorted: the block search may break exact ties otherwise, and
     # one other closure changes the rest of the run
-    coarse = match(field, scan_points, guess, window_xy_m, window_yaw_rad, max_levels=0)
+    coarse = match(field, scan_points, guess, window_xy_m, window_yaw_rad, max_levels=0,
+                   alternative_m=config.ambiguity_m)
     if coarse.score < config.min_score:
         return None, coarse.score, 0.0
+    if coarse.alternative is not None \
+            and coarse.score - coarse.alternative_score < config.ambiguity_gap:
+        return None, coarse.score, 0.0     # fits another place about as well: aliasing
     if index is None:
         index = SubmapIndex(submap)
     icp = kiss._Registration(50, 1e-4, 1)

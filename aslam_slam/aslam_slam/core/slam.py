@@ -338,15 +338,15 @@ class Slam:
     def finalize(self):
         """After the last scan: the global pass (wide loop search, robust optimisation).
 
-        Runs only with loop closure on and when most scans had no odometry prior (scans
-        alone), unless the pass's scans_alone_only is off; re-places the keyframes it left
-        unsupported (global_pass.place_isolated), rebuilds the grid and re-expresses the
-        trajectory through the optimised keyframes. Returns the pass's statistics (None if it
-        did not run; 'isolated' lists the re-placed keyframes).
+        Runs with loop closure on (with scans_alone_only, only when most scans had no
+        odometry prior; with a prior, on the pass's odometry_phi_schedule); re-places the
+        keyframes it left unsupported (global_pass.place_isolated), rebuilds the grid and
+        re-expresses the trajectory through the optimised keyframes. Returns the pass's
+        statistics (None if it did not run; 'isolated' lists the re-placed keyframes).
         """
         if not self.global_pass_due():
             return None
-        cfg = self.config.global_pass
+        cfg = self.config.global_pass.for_run(2 * self.scans_with_prior > self.scans_processed)
         t0 = time.perf_counter()
         self.graph, stats = run_global_pass(self.graph, self._kf_points, self._kf_travel, cfg)
         stats['isolated'] = place_isolated(self.graph, self._kf_reg_poses, self._kf_stamps,
