@@ -1,4 +1,4 @@
-"""Loop closures that fit two places are refused; the global pass runs with odometry too."""
+"""Loop closures that fit two places are loose between them; the pass with odometry."""
 
 import dataclasses
 
@@ -8,7 +8,7 @@ import pytest
 from aslam_common import se2
 from aslam_slam.core.correlative import LikelihoodField
 from aslam_slam.core.global_pass import GlobalPassConfig
-from aslam_slam.core.loop_closure import LoopClosureConfig, verify
+from aslam_slam.core.loop_closure import LoopClosure, LoopClosureConfig, verify
 
 
 def _corridor(length_m=14.0, posts_every_m=1.0):
@@ -39,20 +39,31 @@ def _scan(submap, true, half_x_m):
     return se2.transform_points(se2.inverse(true), near[::2])
 
 
-def test_a_closure_that_fits_another_post_as_well_is_refused():
+def test_a_closure_that_fits_another_post_as_well_is_loose_along_the_corridor():
     submap = _corridor()
     field = LikelihoodField(submap, 0.05, 0.06, margin_m=2.5)
     true = (0.0, 0.0, 0.0)
     scan = _scan(submap, true, 2.0)          # a short view: posts 1 m apart, walls only
     guess = (0.6, 0.0, 0.0)                  # drift put it between two posts
-    plain = LoopClosureConfig()
-    gated = dataclasses.replace(plain, ambiguity_m=0.4)
-    pose, _, inliers = verify(submap, field, scan, guess, 1.5, 0.1, plain)
-    assert pose is not None and inliers > 0.9              # fits: the old gate takes it
-    assert verify(submap, field, scan, guess, 1.5, 0.1, gated)[0] is None
-    # a window too narrow to reach the next post leaves one candidate: accepted
-    pose, _, _ = verify(submap, field, scan, (0.1, 0.0, 0.0), 0.3, 0.1, gated)
-    assert pose is not None and abs(pose[0]) < 0.05
+    config = LoopClosureConfig()
+    alias = []
+    pose, _, inliers = verify(submap, field, scan, guess, 1.5, 0.1, config, ambiguity=alias)
+    assert pose is not None and inliers > 0.9              # it fits (the inlier gate takes it)
+    (dist, (ux, uy)), = alias
+    assert dist > 0.85 and abs(dist - round(dist)) < 0.15 and abs(ux) > 0.95   # posts, along x
+    lc = LoopClosure(0, 1, pose, 0.9, inliers, alias[0])
+    info = lc.information(config)
+    assert info[0, 0] < 0.01 * info[1, 1]                  # loose along the corridor ...
+    assert info[1, 1] == pytest.approx(config.information[1, 1], rel=0.01)   # ... not across
+    assert info[2, 2] == config.information[2, 2]
+    # off, or a window too narrow to reach the next post: one place, the plain information
+    for cfg, window, at in ((dataclasses.replace(config, ambiguity_m=0.0), 1.5, guess),
+                            (config, 0.3, (0.1, 0.0, 0.0))):
+        alias = []
+        pose, _, _ = verify(submap, field, scan, at, window, 0.1, cfg, ambiguity=alias)
+        assert pose is not None and alias == [None]
+        assert np.array_equal(LoopClosure(0, 1, pose, 0.9, 1.0, None).information(cfg),
+                              cfg.information)
 
 
 def test_a_closure_that_fits_one_place_passes_the_ambiguity_gate():
@@ -61,8 +72,10 @@ def test_a_closure_that_fits_one_place_passes_the_ambiguity_gate():
     gated = LoopClosureConfig(ambiguity_m=0.4)
     true = (0.4, -0.3, 0.05)
     scan = se2.transform_points(se2.inverse(true), submap[::3])
-    pose, _, inliers = verify(submap, field, scan, (0.0, 0.0, 0.0), 1.0, 0.15, gated)
-    assert pose is not None and inliers > 0.9
+    alias = []
+    pose, _, inliers = verify(submap, field, scan, (0.0, 0.0, 0.0), 1.0, 0.15, gated,
+                              ambiguity=alias)
+    assert pose is not None and inliers > 0.9 and alias == [None]
     assert np.hypot(pose[0] - true[0], pose[1] - true[1]) < 0.03
 
 

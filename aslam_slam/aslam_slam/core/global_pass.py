@@ -45,7 +45,7 @@ class GlobalPassConfig:
     """Settings of the global pass (run by Slam.finalize)."""
 
     enabled: bool = True
-    scans_alone_only: bool = False     # True: skip when most scans had an odometry prior
+    scans_alone_only: bool = True      # skip when most scans had an odometry prior
     every: int = 3                     # search from every n-th keyframe
     search_radius_m: float = 10.0      # candidates this close in the run's estimate ...
     window_xy_m: float = 7.0           # ... searched this far around it (first round)

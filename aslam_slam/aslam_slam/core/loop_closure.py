@@ -46,8 +46,10 @@ class LoopClosureConfig:
     attempt_every: int = 1             # try closures on every n-th keyframe
     sigma_xy_m: float = 0.05           # information of an accepted loop edge
     sigma_yaw_rad: float = 0.02
-    ambiguity_m: float = 0.0           # > 0: refuse a closure whose correlative runner-up at
-    ambiguity_gap: float = 0.04        # least this far off scores within this gap (aliasing)
+    ambiguity_m: float = 0.4           # > 0: a closure whose correlative runner-up at least
+    ambiguity_gap: float = 0.04        # this far off scores within this gap fits two places
+    # (a corridor's repeated doors): its edge is loosened by their distance along the line
+    # between them (it still fixes the other direction and the heading)
 
     def validate(self):
         """Raise ValueError (ParameterError for a parameter) naming the bad settings."""
@@ -99,6 +101,19 @@ class LoopClosure:
     z: tuple
     score: float
     inlier_fraction: float
+    ambiguity: tuple = None     # (m, unit direction in j's frame) to a runner-up place
+
+    def information(self, config):
+        """Return the edge's information: config's, loosened along an ambiguity."""
+        if self.ambiguity is None:
+            return config.information
+        dist, (ux, uy) = self.ambiguity
+        u = np.array([ux, uy])
+        cov = config.sigma_xy_m ** 2 * np.eye(2) + dist ** 2 * np.outer(u, u)
+        info = np.zeros((3, 3))
+        info[:2, :2] = np.linalg.inv(cov)
+        info[2, 2] = 1.0 / config.sigma_yaw_rad ** 2
+        return info
 
 
 def candidates(poses, travel_m, j, config):
@@ -200,10 +215,13 @@ class SubmapIndex:
         return self._tree
 
 
-def verify(submap, field, scan_points, guess, window_xy_m, window_yaw_rad, config, index=None):
+def verify(submap, field, scan_points, guess, window_xy_m, window_yaw_rad, config, index=None,
+           ambiguity=None):
     """Match scan_points (body frame) to submap around guess; return (pose, score, inliers).
 
     index: the submap's SubmapIndex if one is kept (else one is built for this call).
+    ambiguity: a list that gets (m, unit direction in the scan's frame) to a runner-up place
+    fitting about as well (ambiguity_m, ambiguity_gap), or None, when a pose is returned.
     """
     if len(submap) < config.min_points or len(scan_points) < config.min_points:
         return None, 0.0, 0.0
@@ -213,9 +231,12 @@ def verify(submap, field, scan_points, guess, window_xy_m, window_yaw_rad, confi
                    alternative_m=config.ambiguity_m)
     if coarse.score < config.min_score:
         return None, coarse.score, 0.0
+    alias = None
     if coarse.alternative is not None \
             and coarse.score - coarse.alternative_score < config.ambiguity_gap:
-        return None, coarse.score, 0.0     # fits another place about as well: aliasing
+        d = se2.relative(coarse.pose, coarse.alternative)     # in the scan's frame
+        dist = float(np.hypot(d[0], d[1]))
+        alias = (dist, (d[0] / dist, d[1] / dist))
     if index is None:
         index = SubmapIndex(submap)
     icp = kiss._Registration(50, 1e-4, 1)
@@ -226,6 +247,8 @@ def verify(submap, field, scan_points, guess, window_xy_m, window_yaw_rad, confi
         return None, coarse.score, 0.0     # ICP ran away from the correlative peak
     d, _ = index.tree.query(se2.transform_points(pose, scan_points))
     inliers = float(np.mean(d <= config.inlier_distance_m))
+    if ambiguity is not None:
+        ambiguity.append(alias)
     return pose, coarse.score, inliers
 
 
@@ -243,8 +266,9 @@ def detect(poses, points, travel_m, j, config, travel_since_closure_m=float('inf
         submap, field = cache.get(i, j, build) if cache is not None else build()
         guess = se2.relative(tuple(poses[i]), tuple(poses[j]))
         index = cache.index(i) if cache is not None else None
+        alias = []
         pose, score, inliers = verify(submap, field, points[j], guess, win_xy, win_yaw, config,
-                                      index)
+                                      index, alias)
         if pose is not None and inliers >= config.min_inlier_fraction:
-            found.append(LoopClosure(i, j, pose, score, inliers))
+            found.append(LoopClosure(i, j, pose, score, inliers, alias[0]))
     return found

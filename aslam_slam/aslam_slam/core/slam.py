@@ -627,7 +627,7 @@ class Slam:
                        self._travel_m - self._travel_at_closure, self._loop_cache,
                        self._ambiguity_since_closure_m)
         for lc in found:
-            self.graph.add_edge(lc.i, lc.j, lc.z, cfg.loop.information, loop=True)
+            self.graph.add_edge(lc.i, lc.j, lc.z, lc.information(cfg.loop), loop=True)
         if found:
             self.graph.optimize(iterations=10)
             removed = self.graph.prune_loops(max_chi2=50.0)
