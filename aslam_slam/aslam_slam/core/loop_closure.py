@@ -221,14 +221,15 @@ def verify(submap, field, scan_points, guess, window_xy_m, window_yaw_rad, confi
 
     index: the submap's SubmapIndex if one is kept (else one is built for this call).
     ambiguity: a list that gets (m, unit direction in the scan's frame) to a runner-up place
-    fitting about as well (ambiguity_m, ambiguity_gap), or None, when a pose is returned.
+    fitting about as well (ambiguity_m, ambiguity_gap), or None, when a pose is returned;
+    without it no runner-up is searched for.
     """
     if len(submap) < config.min_points or len(scan_points) < config.min_points:
         return None, 0.0, 0.0
     # every block scored and sorted: the block search may break exact ties otherwise, and
     # one other closure changes the rest of the run
     coarse = match(field, scan_points, guess, window_xy_m, window_yaw_rad, max_levels=0,
-                   alternative_m=config.ambiguity_m)
+                   alternative_m=config.ambiguity_m if ambiguity is not None else 0.0)
     if coarse.score < config.min_score:
         return None, coarse.score, 0.0
     alias = None
@@ -253,8 +254,14 @@ def verify(submap, field, scan_points, guess, window_xy_m, window_yaw_rad, confi
 
 
 def detect(poses, points, travel_m, j, config, travel_since_closure_m=float('inf'),
-           cache=None, extra_window_m=0.0):
-    """Return the LoopClosure list verified for keyframe j (possibly empty)."""
+           cache=None, extra_window_m=0.0, ambiguity=True):
+    """Return the LoopClosure list verified for keyframe j (possibly empty).
+
+    ambiguity: look for a runner-up place of each closure (LoopClosure.ambiguity). Scans
+    alone (no odometry prior) the slam passes False: there the sequential edges are already
+    loose along ambiguous matches, and a closure loose that way too leaves that direction
+    to nothing (Intel scans alone: 0.137 -> 0.395 m ATE).
+    """
     found = []
     win_xy, win_yaw = config.windows(travel_since_closure_m, extra_window_m)
     for i in candidates(poses, travel_m, j, config):
@@ -266,9 +273,9 @@ def detect(poses, points, travel_m, j, config, travel_since_closure_m=float('inf
         submap, field = cache.get(i, j, build) if cache is not None else build()
         guess = se2.relative(tuple(poses[i]), tuple(poses[j]))
         index = cache.index(i) if cache is not None else None
-        alias = []
+        alias = [] if ambiguity else None
         pose, score, inliers = verify(submap, field, points[j], guess, win_xy, win_yaw, config,
                                       index, alias)
         if pose is not None and inliers >= config.min_inlier_fraction:
-            found.append(LoopClosure(i, j, pose, score, inliers, alias[0]))
+            found.append(LoopClosure(i, j, pose, score, inliers, alias[0] if alias else None))
     return found

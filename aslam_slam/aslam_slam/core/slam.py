@@ -625,7 +625,7 @@ class Slam:
             return 0
         found = detect(self.graph.poses, self._kf_points, self._kf_travel, j, cfg.loop,
                        self._travel_m - self._travel_at_closure, self._loop_cache,
-                       self._ambiguity_since_closure_m)
+                       self._ambiguity_since_closure_m, ambiguity=not without_prior)
         for lc in found:
             self.graph.add_edge(lc.i, lc.j, lc.z, lc.information(cfg.loop), loop=True)
         if found:
