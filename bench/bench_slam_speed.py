@@ -51,9 +51,20 @@ def _ref_package(ref):
 
 
 def _use_package(path):
-    """Pool initializer: import aslam_slam from path (None: this checkout's)."""
-    if path is not None:
-        sys.path.insert(0, path)
+    """Pool initializer: import aslam_slam from the folder path holds (None: this checkout's).
+
+    The package is loaded from that copy by file location and registered as aslam_slam, so
+    its submodules (``from aslam_slam import pipeline``) come from the same copy.
+    """
+    if path is None:
+        return
+    import importlib.util
+    folder = pathlib.Path(path) / 'aslam_slam'
+    spec = importlib.util.spec_from_file_location(
+        'aslam_slam', folder / '__init__.py', submodule_search_locations=[str(folder)])
+    module = importlib.util.module_from_spec(spec)
+    sys.modules['aslam_slam'] = module
+    spec.loader.exec_module(module)
 
 
 def job_warm(_):
