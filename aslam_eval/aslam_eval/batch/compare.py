@@ -8,6 +8,7 @@ bench/bench_equivalence.py.
 
 import json
 import pathlib
+import statistics
 import subprocess
 import sys
 
@@ -71,8 +72,7 @@ def compare_repeated(label, seed, demos, batch):
     status = max(set(statuses), key=statuses.count) if statuses else None
 
     def median(xs):
-        n = len(xs)
-        return None if not n else (xs[n // 2] if n % 2 else (xs[n // 2 - 1] + xs[n // 2]) / 2)
+        return statistics.median(xs) if xs else None
     middle = {'status': status, 'coverage_pct': median(covs), 'iterations': median(iters),
               'sim_duration_s': None}
     row = compare(label, seed, middle, batch)
